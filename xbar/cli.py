@@ -1,0 +1,68 @@
+"""The ``xbar`` command: one entry point, argparse subcommands.
+
+Each group of subcommands lives in a module of :mod:`xbar.commands` that
+exposes ``register(subparsers)``; a subcommand's handler takes the parsed
+arguments and returns the exit status.  Any :class:`xbar.errors.InputError`
+(a bad card, config, protocol or data file) becomes one line on stderr and
+exit status 2; ``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from xbar import __version__
+from xbar.errors import InputError
+
+#: Modules of :mod:`xbar.commands` whose ``register`` adds subcommands, in help order.
+COMMAND_MODULES: tuple[str, ...] = (
+    "xbar.commands.device",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="xbar",
+        description="Spiking neural networks on memristive crossbars, at device level.",
+    )
+    parser.add_argument("--version", action="version", version=f"xbar {__version__}")
+    parser.add_argument(
+        "--debug", action="store_true", help="show full tracebacks instead of one-line errors"
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``xbar`` command line and return its exit status.
+
+    Parameters
+    ----------
+    argv
+        Arguments without the program name; ``None`` reads ``sys.argv[1:]``.
+    """
+    parser = build_parser()
+    args = parser.parse_args(None if argv is None else list(argv))
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        if args.debug:
+            raise
+        print(f"xbar: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("xbar: interrupted; results written so far are kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of the ``xbar`` command line, one module per group."""

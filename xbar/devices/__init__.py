@@ -1,0 +1,1 @@
+"""Vectorised device physics: model cards, SNO / RRAM / spin cells, variability, fitting."""
