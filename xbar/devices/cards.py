@@ -1,0 +1,493 @@
+"""Device model cards: TOML on disk, frozen dataclasses in memory.
+
+:func:`load_card` is the only way in.  It accepts a shipped card's name
+(``"sno_gas"``) or a path, parses the TOML, validates every field (type,
+range, unknown keys, cross-field rules) and returns a :class:`Card`.  Any
+problem raises :class:`xbar.errors.CardError` naming the file, the field path
+and the allowed range, before any simulation starts.
+
+A card has these tables::
+
+    [card]          name, model ("sno", "rram" or "spin"), description
+    [sno] | [rram] | [spin]   the physics of that model (exactly one)
+    [read]          read voltage and I-V law
+    [pulse]         default programming pulse (amplitude, width)
+    [variability]   device-to-device spread, cycle noise, read noise, levels,
+                    stuck-at faults, drift
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from xbar.errors import CardError
+from xbar.resources import device_models_dir
+from xbar.schema import build, field_rule, numeric_paths, spec
+
+MODELS = ("sno", "rram", "spin")
+
+
+@dataclass(frozen=True)
+class CardInfo:
+    """Identification of a card."""
+
+    name: str = field(metadata=spec("Short name of the card, e.g. 'sno_gas'."))
+    model: str = field(metadata=spec("Device model the card parametrises.", choices=MODELS))
+    description: str = field(default="", metadata=spec("One line shown by `xbar devices`."))
+
+
+# --------------------------------------------------------------------------- SNO
+
+
+@dataclass(frozen=True)
+class SnoCondition:
+    """One environment (gas) or gate condition of an SNO cell.
+
+    Each dopant reservoir ``x`` (fast: surface exchange, slow: bulk diffusion)
+    relaxes first-order toward its target: ``dx/dt = k (x_target - x)``.
+    """
+
+    k_fast_per_s: float = field(
+        metadata=spec("Rate of the fast (surface) reservoir.", unit="1/s", lo=0, lo_open=True)
+    )
+    k_slow_per_s: float = field(
+        metadata=spec("Rate of the slow (bulk) reservoir.", unit="1/s", lo=0, lo_open=True)
+    )
+    target_fast: float = field(
+        metadata=spec("Doping the fast reservoir relaxes to (0 undoped, 1 full).", lo=0, hi=1)
+    )
+    target_slow: float = field(
+        metadata=spec("Doping the slow reservoir relaxes to (0 undoped, 1 full).", lo=0, hi=1)
+    )
+
+
+@dataclass(frozen=True)
+class SnoGate:
+    """Electrically gated (pulse-driven) operation of an SNO cell (Supp. I).
+
+    During a pulse of amplitude ``V`` and width ``w`` both reservoirs relax
+    toward 0 (polarity +1: protons pulled out, conductance up, potentiation) or
+    toward 1 (polarity -1: protons driven in, conductance down, depression)
+    at the field-dependent rates ``k = k0 * exp((|V| - v_ref_V) / v_slope_V)``.
+    """
+
+    k0_fast_per_s: float = field(
+        metadata=spec("Fast-reservoir rate at |V| = v_ref_V.", unit="1/s", lo=0, lo_open=True)
+    )
+    k0_slow_per_s: float = field(
+        metadata=spec("Slow-reservoir rate at |V| = v_ref_V.", unit="1/s", lo=0, lo_open=True)
+    )
+    v_ref_V: float = field(
+        metadata=spec("Reference gate amplitude.", unit="V", lo=0, lo_open=True)
+    )
+    v_slope_V: float = field(
+        metadata=spec("Voltage for an e-fold change of the rates.", unit="V", lo=0, lo_open=True)
+    )
+
+
+@dataclass(frozen=True)
+class SnoParams:
+    """Two-reservoir proton-doping kinetics of a SmNiO3 cell.
+
+    Conductance ``G = g_pristine_S * (1 - amp_fast*x_fast - amp_slow*x_slow)``,
+    so within a constant condition the response ``(G0 - G)/G0`` of a pristine
+    cell is exactly ``C - A1 exp(-k1 t) - A2 exp(-k2 t)`` (Methods).
+    """
+
+    g_pristine_S: float = field(
+        metadata=spec("Conductance of the undoped film.", unit="S", lo=0, lo_open=True)
+    )
+    amp_fast: float = field(
+        metadata=spec("Relative conductance drop at full fast-reservoir doping.", lo=0, hi=1)
+    )
+    amp_slow: float = field(
+        metadata=spec("Relative conductance drop at full slow-reservoir doping.", lo=0, hi=1)
+    )
+    stimulus: str = field(
+        metadata=spec("The condition counted as a stimulus in cycles.csv (e.g. 'h2').")
+    )
+    conditions: dict[str, SnoCondition] = field(
+        metadata=spec("Named conditions (environments or gate states).")
+    )
+    initial_fast: float = field(
+        default=0.0, metadata=spec("Initial fast-reservoir doping.", lo=0, hi=1)
+    )
+    initial_slow: float = field(
+        default=0.0, metadata=spec("Initial slow-reservoir doping.", lo=0, hi=1)
+    )
+    rest_condition: str = field(
+        default="",
+        metadata=spec("Condition a gated cell relaxes under between pulses ('' = none)."),
+    )
+    gate: SnoGate | None = field(default=None, metadata=spec("Pulse-driven operation."))
+
+
+# --------------------------------------------------------------------------- RRAM
+
+
+@dataclass(frozen=True)
+class RramParams:
+    """Filamentary RRAM cell: non-volatile, bounded, nonlinear pulse response.
+
+    With ``x = (G - g_min_S) / (g_max_S - g_min_S)`` and pulse strength
+    ``s = (w / width_ref_s) * exp((|V| - v_ref_V) / v_slope_V)``, one pulse changes
+
+    * potentiation: ``dG = +s * dg_pot_S * exp(-nl_pot * x)``
+    * depression:   ``dG = -s * dg_dep_S * exp(-nl_dep * (1 - x))``
+
+    clipped to ``[g_min_S, g_max_S]``; ``nl = 0`` is linear.  With
+    ``abrupt_set`` a potentiating pulse of ``|V| >= v_set_V`` sets the cell to
+    ``g_max_S`` at once (gradual reset stays).  Between pulses the filament
+    relaxes toward ``g_min_S`` with time constant ``retention_tau_s``.
+    """
+
+    g_min_S: float = field(metadata=spec("Lowest conductance (HRS).", unit="S", lo=0, lo_open=True))
+    g_max_S: float = field(metadata=spec("Highest conductance (LRS).", unit="S", lo=0, lo_open=True))
+    dg_pot_S: float = field(
+        metadata=spec("Potentiation step at G = g_min_S, reference pulse.", unit="S", lo=0)
+    )
+    dg_dep_S: float = field(
+        metadata=spec("Depression step at G = g_max_S, reference pulse.", unit="S", lo=0)
+    )
+    nl_pot: float = field(default=0.0, metadata=spec("Potentiation nonlinearity.", lo=0))
+    nl_dep: float = field(default=0.0, metadata=spec("Depression nonlinearity.", lo=0))
+    g_initial_S: float = field(
+        default=0.0, metadata=spec("Initial conductance (0 = g_min_S).", unit="S", lo=0)
+    )
+    v_ref_V: float = field(
+        default=1.0, metadata=spec("Reference pulse amplitude.", unit="V", lo=0, lo_open=True)
+    )
+    v_slope_V: float = field(
+        default=0.2,
+        metadata=spec("Amplitude for an e-fold change of the step.", unit="V", lo=0, lo_open=True),
+    )
+    width_ref_s: float = field(
+        default=1e-7, metadata=spec("Reference pulse width.", unit="s", lo=0, lo_open=True)
+    )
+    abrupt_set: bool = field(default=False, metadata=spec("Abrupt (one-pulse) set."))
+    v_set_V: float = field(
+        default=1.0, metadata=spec("Set threshold for abrupt_set.", unit="V", lo=0, lo_open=True)
+    )
+    retention_tau_s: float = field(
+        default=math.inf,
+        metadata=spec("Retention time constant (inf = none).", unit="s", lo=0, lo_open=True,
+                      allow_inf=True),
+    )
+
+
+# --------------------------------------------------------------------------- spin
+
+
+@dataclass(frozen=True)
+class SpinParams:
+    """Domain-wall MTJ (or binary stochastic MTJ).
+
+    The wall sits at one of ``positions`` places ``p = 0 .. positions-1``; the
+    conductance is the parallel combination of the two domains,
+    ``G = g_ap_S + (g_p_S - g_ap_S) * p / (positions - 1)``.  Each pulse moves
+    the wall one place in its polarity's direction (+1 toward parallel) with
+    probability ``P = 1 - exp(-w / tau)``, ``tau = tau0_s * exp(delta * (1 - |V|/v_c_V))``
+    (thermally assisted switching).  ``mode = "binary"`` is a stochastic MTJ
+    with two states.
+    """
+
+    g_p_S: float = field(metadata=spec("Parallel-state conductance.", unit="S", lo=0, lo_open=True))
+    g_ap_S: float = field(
+        metadata=spec("Antiparallel-state conductance.", unit="S", lo=0, lo_open=True)
+    )
+    mode: str = field(default="domain_wall", metadata=spec("Device kind.",
+                                                          choices=("domain_wall", "binary")))
+    positions: int = field(default=16, metadata=spec("Wall positions (binary: 2).", lo=2))
+    initial_position: int = field(default=0, metadata=spec("Initial wall position.", lo=0))
+    tau0_s: float = field(
+        default=1e-9, metadata=spec("Attempt time at |V| = v_c_V.", unit="s", lo=0, lo_open=True)
+    )
+    delta: float = field(default=40.0, metadata=spec("Thermal stability factor.", lo=0))
+    v_c_V: float = field(
+        default=0.5, metadata=spec("Critical switching voltage.", unit="V", lo=0, lo_open=True)
+    )
+
+
+# --------------------------------------------------------------------------- common
+
+
+@dataclass(frozen=True)
+class ReadSpec:
+    """How the cell is read.
+
+    ``iv = "ohmic"``: ``I = G V``.  ``iv = "sinh"``: ``I = G v_nl_V sinh(V / v_nl_V)``,
+    ohmic for ``|V| << v_nl_V`` and super-linear above (sneak-path studies).
+    """
+
+    v_read_V: float = field(default=0.1, metadata=spec("Read voltage.", unit="V", lo=0, lo_open=True))
+    iv: str = field(default="ohmic", metadata=spec("I-V law.", choices=("ohmic", "sinh")))
+    v_nl_V: float = field(
+        default=0.25, metadata=spec("Nonlinearity voltage of the sinh law.", unit="V", lo=0,
+                                    lo_open=True)
+    )
+
+
+@dataclass(frozen=True)
+class PulseDefaults:
+    """Default programming pulse."""
+
+    amplitude_V: float = field(metadata=spec("Pulse amplitude.", unit="V", lo=0, lo_open=True))
+    width_s: float = field(metadata=spec("Pulse width.", unit="s", lo=0, lo_open=True))
+
+
+@dataclass(frozen=True)
+class Spread:
+    """Device-to-device spread of one parameter (``sigma`` relative to the nominal).
+
+    ``normal``: ``p (1 + sigma z)``; ``lognormal``: ``p exp(sigma z)``;
+    ``uniform``: ``p (1 + sigma u)``, ``u`` uniform with unit variance.
+    Values are clipped into the parameter's allowed range.
+    """
+
+    sigma: float = field(metadata=spec("Relative spread.", lo=0))
+    distribution: str = field(
+        default="normal", metadata=spec("Distribution.", choices=("normal", "lognormal", "uniform"))
+    )
+
+
+@dataclass(frozen=True)
+class Variability:
+    """Non-idealities, all off by default.
+
+    ``spread`` keys are dotted paths of numeric card fields, e.g.
+    ``"sno.conditions.h2.k_fast_per_s"`` or ``"rram.g_max_S"``.
+    """
+
+    spread: dict[str, Spread] = field(
+        default_factory=dict, metadata=spec("Device-to-device spread per parameter path.")
+    )
+    cycle_noise: float = field(
+        default=0.0, metadata=spec("Relative std of each pulse's state change.", lo=0)
+    )
+    read_noise: float = field(
+        default=0.0, metadata=spec("Relative std of the conductance at each read.", lo=0)
+    )
+    levels: int = field(
+        default=0, metadata=spec("Distinguishable conductance levels (0 = continuous).", lo=0)
+    )
+    stuck_on_fraction: float = field(
+        default=0.0, metadata=spec("Fraction of cells stuck at the highest conductance.", lo=0, hi=1)
+    )
+    stuck_off_fraction: float = field(
+        default=0.0, metadata=spec("Fraction of cells stuck at the lowest conductance.", lo=0, hi=1)
+    )
+    drift_nu: float = field(
+        default=0.0, metadata=spec("Drift exponent: G (1 + t/t0)^-nu since the last pulse.", lo=0)
+    )
+    drift_t0_s: float = field(
+        default=1.0, metadata=spec("Drift reference time.", unit="s", lo=0, lo_open=True)
+    )
+
+
+@dataclass(frozen=True)
+class Card:
+    """A validated device model card."""
+
+    card: CardInfo = field(metadata=spec("Identification."))
+    read: ReadSpec = field(default_factory=ReadSpec, metadata=spec("Read."))
+    pulse: PulseDefaults | None = field(default=None, metadata=spec("Default pulse."))
+    variability: Variability = field(default_factory=Variability, metadata=spec("Variability."))
+    sno: SnoParams | None = field(default=None, metadata=spec("SNO kinetics."))
+    rram: RramParams | None = field(default=None, metadata=spec("RRAM physics."))
+    spin: SpinParams | None = field(default=None, metadata=spec("Spin-cell physics."))
+    source: str = field(default="", init=False, compare=False)
+
+    @property
+    def name(self) -> str:
+        """The card's name."""
+        return self.card.name
+
+    @property
+    def model(self) -> str:
+        """``"sno"``, ``"rram"`` or ``"spin"``."""
+        return self.card.model
+
+    @property
+    def params(self) -> SnoParams | RramParams | SpinParams:
+        """The model section (``card.sno``, ``card.rram`` or ``card.spin``)."""
+        return getattr(self, self.card.model)
+
+
+def shipped_cards() -> list[Path]:
+    """Paths of the cards shipped in ``device_models/``, sorted by name."""
+    return sorted(device_models_dir().glob("*.toml"))
+
+
+def resolve_card_path(name_or_path: str | Path) -> Path:
+    """Turn a shipped card's name or a path into a path.
+
+    Raises
+    ------
+    CardError
+        If neither a file of that path nor a shipped card of that name exists.
+    """
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    stem = p.name[:-5] if p.name.endswith(".toml") else p.name
+    shipped = device_models_dir() / f"{stem}.toml"
+    if not p.parent.parts and shipped.is_file():
+        return shipped
+    names = ", ".join(c.stem for c in shipped_cards())
+    raise CardError(
+        f"no card file {str(name_or_path)!r} and no shipped card of that name (shipped: {names})",
+        source=str(name_or_path),
+    )
+
+
+def load_card(name_or_path: str | Path) -> Card:
+    """Load and validate a device model card.
+
+    Parameters
+    ----------
+    name_or_path
+        A shipped card's name (``"sno_gas"``, ``"rram"``, ...) or a path to a TOML file.
+
+    Returns
+    -------
+    Card
+        The validated, frozen card.
+
+    Raises
+    ------
+    CardError
+        Naming the file, the field path and the allowed range, for any unknown,
+        missing, mistyped or out-of-range field, or a TOML syntax error.
+
+    Examples
+    --------
+    >>> load_card("rram").model
+    'rram'
+    """
+    path = resolve_card_path(name_or_path)
+    source = str(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise CardError(f"is not valid TOML: {exc}", source=source) from None
+    except OSError as exc:
+        raise CardError(f"cannot be read: {exc.strerror}", source=source) from None
+    return card_from_mapping(data, source=source)
+
+
+def card_from_mapping(data: dict[str, Any], *, source: str = "<card>") -> Card:
+    """Validate a parsed card table (as :func:`load_card` does after parsing)."""
+    card = build(Card, data, source=source)
+    _check_cross_fields(card, source)
+    object.__setattr__(card, "source", source)
+    return card
+
+
+def _check_cross_fields(card: Card, source: str) -> None:
+    model = card.card.model
+    present = [m for m in MODELS if getattr(card, m) is not None]
+    if getattr(card, model) is None:
+        raise CardError(f"is required for card.model = {model!r}", source=source, field=model)
+    for other in present:
+        if other != model:
+            raise CardError(
+                f"does not belong in a card with card.model = {model!r} (remove the table)",
+                source=source,
+                field=other,
+            )
+    v = card.variability
+    if v.levels == 1:
+        raise CardError("must be 0 (continuous) or >= 2 (got 1)", source=source,
+                        field="variability.levels")
+    if v.stuck_on_fraction + v.stuck_off_fraction > 1:
+        raise CardError(
+            "stuck_on_fraction + stuck_off_fraction must be <= 1 "
+            f"(got {v.stuck_on_fraction} + {v.stuck_off_fraction})",
+            source=source, field="variability",
+        )
+    paths = numeric_paths(card.params, model)
+    paths.update(numeric_paths(card.read, "read"))
+    for key in v.spread:
+        if key not in paths:
+            import difflib
+
+            close = difflib.get_close_matches(key, list(paths), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise CardError(
+                f"names no numeric parameter of this card{hint}",
+                source=source, field=f"variability.spread.{key}",
+            )
+    if model == "sno":
+        _check_sno(card.sno, source)
+    elif model == "rram":
+        _check_rram(card.rram, source)
+    else:
+        _check_spin(card.spin, source)
+
+
+def _check_sno(p: SnoParams, source: str) -> None:
+    if not p.conditions:
+        raise CardError("must define at least one condition", source=source,
+                        field="sno.conditions")
+    if p.amp_fast + p.amp_slow >= 1:
+        raise CardError(
+            f"amp_fast + amp_slow must be < 1 so the conductance stays positive "
+            f"(got {p.amp_fast} + {p.amp_slow})", source=source, field="sno",
+        )
+    if p.stimulus not in p.conditions:
+        raise CardError(
+            f"must name a condition of sno.conditions ({', '.join(p.conditions)}); "
+            f"got {p.stimulus!r}", source=source, field="sno.stimulus",
+        )
+    if p.rest_condition and p.rest_condition not in p.conditions:
+        raise CardError(
+            f"must be '' or a condition of sno.conditions ({', '.join(p.conditions)}); "
+            f"got {p.rest_condition!r}", source=source, field="sno.rest_condition",
+        )
+
+
+def _check_rram(p: RramParams, source: str) -> None:
+    if p.g_min_S >= p.g_max_S:
+        raise CardError(
+            f"g_min_S must be < g_max_S (got {p.g_min_S:g} >= {p.g_max_S:g})",
+            source=source, field="rram.g_min_S",
+        )
+    if p.g_initial_S and not (p.g_min_S <= p.g_initial_S <= p.g_max_S):
+        raise CardError(
+            f"must be 0 or in [g_min_S, g_max_S] = [{p.g_min_S:g}, {p.g_max_S:g}] "
+            f"(got {p.g_initial_S:g})", source=source, field="rram.g_initial_S",
+        )
+
+
+def _check_spin(p: SpinParams, source: str) -> None:
+    if p.g_ap_S >= p.g_p_S:
+        raise CardError(
+            f"g_ap_S must be < g_p_S (got {p.g_ap_S:g} >= {p.g_p_S:g})",
+            source=source, field="spin.g_ap_S",
+        )
+    if p.mode == "binary" and p.positions != 2:
+        raise CardError(
+            f"must be 2 for mode = 'binary' (got {p.positions})",
+            source=source, field="spin.positions",
+        )
+    if p.initial_position >= p.positions:
+        raise CardError(
+            f"must be in [0, positions - 1] = [0, {p.positions - 1}] (got {p.initial_position})",
+            source=source, field="spin.initial_position",
+        )
+
+
+def parameter_table(card: Card) -> dict[str, float]:
+    """Every numeric parameter of the card's model and read sections, by full dotted path."""
+    out = numeric_paths(card.params, card.model)
+    out.update(numeric_paths(card.read, "read"))
+    return out
+
+
+def parameter_rule(card: Card, path: str):
+    """The allowed range (and whether ``inf`` is allowed) of a numeric parameter path."""
+    return field_rule(card, path)

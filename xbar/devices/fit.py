@@ -1,0 +1,304 @@
+"""Fit measured SNO relaxation data to the two-reservoir kinetics and write a card.
+
+Two stages:
+
+1. **Per phase** (each run of one condition), the paper's form
+   ``r(t) = C - A1 exp(-k1 t) - A2 exp(-k2 t)`` with ``r = (G0 - G)/G0``,
+   ``G0`` the first measured conductance and ``t`` the time since the phase
+   began (the last sample of the previous phase).  Solved by variable
+   projection: for given rates the amplitudes are a linear least-squares
+   problem, so only ``log k1, log k2`` are searched (a grid, then
+   ``scipy.optimize.least_squares``); ``k1`` is the faster rate.
+2. **Whole trace**: the card's model (amplitudes ``amp_fast, amp_slow`` and
+   per-condition rates, the template's targets and initial doping) fitted to
+   all samples at once, started from the per-phase rates.  This is what the
+   written card contains, so the card reproduces the whole measurement,
+   carry-over between phases included.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import least_squares
+
+from xbar.devices.cards import Card, SnoCondition, card_from_mapping, load_card
+from xbar.errors import DataError
+from xbar.schema import to_mapping
+from xbar.tomlwrite import dumps
+
+MIN_POINTS_PER_PHASE = 8
+REQUIRED_COLUMNS = ("time_s", "condition", "conductance_S")
+
+
+@dataclass(frozen=True)
+class PhaseFit:
+    """Double-exponential fit of one phase (``k1 > k2``)."""
+
+    phase: int
+    condition: str
+    C: float
+    A1: float
+    k1_per_s: float
+    A2: float
+    k2_per_s: float
+    r2: float
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Per-phase fits and the fitted card."""
+
+    phases: list[PhaseFit]
+    card: Card
+    rms_residual: float
+
+
+def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.DataFrame:
+    """Read and check a measurement CSV (``time_s,condition,conductance_S``).
+
+    Raises
+    ------
+    DataError
+        Missing columns, non-numeric or non-finite values, time not strictly
+        increasing, non-positive conductance, or a condition not in ``conditions``.
+    """
+    source = str(path)
+    try:
+        df = pd.read_csv(path)
+    except FileNotFoundError:
+        raise DataError("file not found", source=source) from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise DataError(f"is not a readable CSV ({exc})", source=source) from None
+    missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
+    if missing:
+        raise DataError(
+            f"lacks column(s) {', '.join(missing)}; need {', '.join(REQUIRED_COLUMNS)} "
+            f"(found {', '.join(map(str, df.columns))})", source=source,
+        )
+    for col in ("time_s", "conductance_S"):
+        values = pd.to_numeric(df[col], errors="coerce")
+        bad = ~np.isfinite(values.to_numpy(dtype=float))
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise DataError(
+                f"must be finite numbers (row {row + 2} has {df[col].iloc[row]!r})",
+                source=source, field=col,
+            )
+        df[col] = values.astype(float)
+    if len(df) < MIN_POINTS_PER_PHASE:
+        raise DataError(
+            f"has {len(df)} rows; need at least {MIN_POINTS_PER_PHASE} per phase", source=source
+        )
+    dt = np.diff(df["time_s"].to_numpy())
+    if np.any(dt <= 0):
+        row = int(np.flatnonzero(dt <= 0)[0]) + 1
+        raise DataError(
+            f"must increase strictly (row {row + 2}: {df['time_s'].iloc[row]!r} after "
+            f"{df['time_s'].iloc[row - 1]!r})", source=source, field="time_s",
+        )
+    if np.any(df["conductance_S"].to_numpy() <= 0):
+        raise DataError("must be > 0", source=source, field="conductance_S")
+    df["condition"] = df["condition"].astype(str).str.strip()
+    unknown = sorted(set(df["condition"]) - set(conditions))
+    if unknown:
+        raise DataError(
+            f"has condition(s) {', '.join(map(repr, unknown))} that the template card does not "
+            f"define (defined: {', '.join(conditions)})", source=source, field="condition",
+        )
+    return df
+
+
+def split_phases(df: pd.DataFrame) -> list[tuple[str, np.ndarray]]:
+    """Row indices of each run of one condition, in time order."""
+    cond = df["condition"].to_numpy()
+    starts = np.flatnonzero(np.r_[True, cond[1:] != cond[:-1]])
+    ends = np.r_[starts[1:], len(cond)]
+    return [(str(cond[s]), np.arange(s, e)) for s, e in zip(starts, ends, strict=True)]
+
+
+def _basis(t: np.ndarray, k1: float, k2: float) -> np.ndarray:
+    return np.column_stack([np.ones_like(t), -np.exp(-k1 * t), -np.exp(-k2 * t)])
+
+
+def fit_double_exponential(t_s: np.ndarray, r: np.ndarray) -> tuple[float, ...]:
+    """Fit ``r = C - A1 exp(-k1 t) - A2 exp(-k2 t)``; returns ``(C, A1, k1, A2, k2, r2)``.
+
+    Raises
+    ------
+    DataError
+        If the fit does not converge to finite, distinct positive rates.
+    """
+    span = float(t_s[-1] - t_s[0]) if t_s[-1] > t_s[0] else float(t_s[-1])
+    dt_min = float(np.min(np.diff(t_s))) if t_s.size > 1 else span
+    k_lo, k_hi = 0.05 / span, 3.0 / max(dt_min, span * 1e-6)
+    grid = np.geomspace(k_lo, k_hi, 28)
+
+    def linear(k1, k2):
+        basis = _basis(t_s, k1, k2)
+        coef, *_ = np.linalg.lstsq(basis, r, rcond=None)
+        return coef, r - basis @ coef
+
+    best = (np.inf, None)
+    for i, k1 in enumerate(grid):
+        for k2 in grid[:i]:
+            _, res = linear(k1, k2)
+            ss = float(res @ res)
+            if ss < best[0]:
+                best = (ss, (k1, k2))
+    if best[1] is None:
+        raise DataError("the double-exponential fit found no starting point")
+    sol = least_squares(
+        lambda lk: linear(np.exp(lk[0]), np.exp(lk[1]))[1],
+        x0=np.log(best[1]), method="lm", xtol=1e-12, ftol=1e-12, max_nfev=2000,
+    )
+    k1, k2 = np.exp(sol.x)
+    if not (sol.success and np.isfinite([k1, k2]).all()) or np.isclose(k1, k2, rtol=1e-6):
+        raise DataError(f"the double-exponential fit did not converge ({sol.message})")
+    if k1 < k2:
+        k1, k2 = k2, k1
+    coef, res = linear(k1, k2)
+    ss_tot = float(np.sum((r - r.mean()) ** 2))
+    r2 = 1.0 - float(res @ res) / ss_tot if ss_tot > 0 else 1.0
+    c, a1, a2 = (float(x) for x in coef)
+    return c, a1, float(k1), a2, float(k2), r2
+
+
+def fit_relaxation(
+    data: str | Path | pd.DataFrame, *, template: Card | str = "sno_gas", name: str = "fitted"
+) -> FitResult:
+    """Fit relaxation data and return per-phase fits and a fitted card.
+
+    Parameters
+    ----------
+    data
+        A CSV path or a DataFrame with ``time_s, condition, conductance_S`` in time order.
+    template
+        The card whose structure, targets and untouched conditions the result keeps.
+    name
+        ``card.name`` of the result.
+
+    Raises
+    ------
+    DataError
+        For unusable data (see :func:`read_relaxation_csv`; fewer than
+        8 points in a phase) or a fit that does not converge.
+    """
+    tmpl = template if isinstance(template, Card) else load_card(template)
+    if tmpl.model != "sno":
+        raise DataError(f"template card {tmpl.name!r} is a {tmpl.model!r} card; fitting needs an "
+                        "'sno' card", source=tmpl.source)
+    conditions = tuple(tmpl.sno.conditions)
+    if isinstance(data, pd.DataFrame):
+        df, source = data.copy(), "<data>"
+    else:
+        source = str(data)
+        df = read_relaxation_csv(data, conditions=conditions)
+    t = df["time_s"].to_numpy(float)
+    g = df["conductance_S"].to_numpy(float)
+    g0 = g[0]
+    r = (g0 - g) / g0
+    runs = split_phases(df)
+    phase_fits: list[PhaseFit] = []
+    for i, (cond, idx) in enumerate(runs):
+        if idx.size < MIN_POINTS_PER_PHASE:
+            raise DataError(
+                f"phase {i} ({cond!r}, rows {idx[0] + 2}-{idx[-1] + 2}) has {idx.size} points; "
+                f"need at least {MIN_POINTS_PER_PHASE}", source=source,
+            )
+        t_start = t[idx[0] - 1] if idx[0] > 0 else t[idx[0]]
+        try:
+            fit = fit_double_exponential(t[idx] - t_start, r[idx])
+        except DataError as exc:
+            raise DataError(f"phase {i} ({cond!r}): {exc.message}", source=source) from None
+        phase_fits.append(PhaseFit(i, cond, *fit))
+    card, rms = _fit_card(tmpl, t, r, g0, runs, phase_fits, name=name, source=source)
+    return FitResult(phase_fits, card, rms)
+
+
+def _fit_card(tmpl, t, r, g0, runs, phase_fits, *, name, source):
+    p = tmpl.sno
+    used = list(dict.fromkeys(cond for cond, _ in runs))
+    init_k = []
+    for cond in used:
+        k1 = np.median([f.k1_per_s for f in phase_fits if f.condition == cond])
+        k2 = np.median([f.k2_per_s for f in phase_fits if f.condition == cond])
+        init_k += [np.log(k1), np.log(k2)]
+    first = phase_fits[0]
+    tgt = p.conditions[first.condition]
+    a_f0 = abs(first.A1) / max(abs(tgt.target_fast - p.initial_fast), 1e-3)
+    a_s0 = abs(first.A2) / max(abs(tgt.target_slow - p.initial_slow), 1e-3)
+    x0 = np.r_[np.clip([a_f0, a_s0], 1e-3, 0.99), init_k]
+    seg_t0 = np.array([t[idx[0] - 1] if idx[0] > 0 else t[idx[0]] for _, idx in runs])
+    seg_cond = [used.index(cond) for cond, _ in runs]
+    targets = np.array([[p.conditions[c].target_fast, p.conditions[c].target_slow] for c in used])
+
+    def predict(x):
+        a = x[:2]
+        k = np.exp(x[2:]).reshape(-1, 2)
+        xf, xs = p.initial_fast, p.initial_slow
+        out = np.empty_like(r)
+        for (cond, idx), ts, ci in zip(runs, seg_t0, seg_cond, strict=True):
+            dt = t[idx] - ts
+            ef, es = np.exp(-k[ci, 0] * dt), np.exp(-k[ci, 1] * dt)
+            tf, tsl = targets[ci]
+            xf_t = tf + (xf - tf) * ef
+            xs_t = tsl + (xs - tsl) * es
+            out[idx] = a[0] * xf_t + a[1] * xs_t
+            xf, xs = xf_t[-1], xs_t[-1]
+        # the model's response is against the pristine film, the data's against the
+        # first sample: (G0 - G)/G0 = (rho - rho_0) / (1 - rho_0)
+        return (out - out[0]) / (1.0 - out[0])
+
+    lo = np.r_[0.0, 0.0, np.full(len(init_k), -np.inf)]
+    hi = np.r_[1.0, 1.0, np.full(len(init_k), np.inf)]
+    sol = least_squares(lambda x: predict(x) - r, x0=x0, bounds=(lo, hi), xtol=1e-12,
+                        ftol=1e-12, max_nfev=5000)
+    if not sol.success or not np.all(np.isfinite(sol.x)):
+        raise DataError(f"the whole-trace fit did not converge ({sol.message})", source=source)
+    a_f, a_s = (float(v) for v in sol.x[:2])
+    if a_f + a_s >= 1:
+        raise DataError("the whole-trace fit gives amp_fast + amp_slow >= 1 (conductance would "
+                        "reach zero); the data do not fit the two-reservoir model", source=source)
+    k = np.exp(sol.x[2:]).reshape(-1, 2)
+    conditions = dict(p.conditions)
+    for ci, cond in enumerate(used):
+        kf, ks = (float(v) for v in k[ci])
+        conditions[cond] = SnoCondition(kf, ks, p.conditions[cond].target_fast,
+                                        p.conditions[cond].target_slow)
+    r_init = a_f * p.initial_fast + a_s * p.initial_slow
+    sno = dataclasses.replace(
+        p, g_pristine_S=float(g0 / (1.0 - r_init)), amp_fast=a_f, amp_slow=a_s,
+        conditions=conditions,
+    )
+    info = dataclasses.replace(
+        tmpl.card, name=name,
+        description=f"fitted by `xbar device fit` from {Path(source).name} "
+                    f"(template {tmpl.name})",
+    )
+    mapping = to_mapping(dataclasses.replace(tmpl, card=info, sno=sno))
+    card = card_from_mapping(mapping, source=f"{name}.toml")
+    rms = float(np.sqrt(np.mean(sol.fun ** 2)))
+    return card, rms
+
+
+def write_fit(result: FitResult, out_card: str | Path, *, data_name: str) -> tuple[Path, Path]:
+    """Write the fitted card and ``<card>.fit.csv`` (one row per phase) beside it."""
+    out_card = Path(out_card)
+    out_card.parent.mkdir(parents=True, exist_ok=True)
+    header = (
+        f"Fitted by `xbar device fit` from {data_name}: these values are fits to that data,\n"
+        f"not the shipped representative card. RMS residual of the response: "
+        f"{result.rms_residual:.3g}.\nPer-phase double-exponential fits: "
+        f"{out_card.stem}.fit.csv"
+    )
+    out_card.write_text(dumps(to_mapping(result.card), header=header), encoding="utf-8")
+    load_card(out_card)  # the written card must load as it is
+    table = pd.DataFrame([dataclasses.asdict(f) for f in result.phases])
+    fit_csv = out_card.with_name(out_card.stem + ".fit.csv")
+    table.to_csv(fit_csv, index=False, float_format="%.10g")
+    return out_card, fit_csv

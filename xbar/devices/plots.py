@@ -1,0 +1,81 @@
+"""Figures of device behaviour (matplotlib imported only when a figure is drawn)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from xbar.devices.protocol import Phase
+
+MAX_CELLS_DRAWN = 50
+
+
+def _time_axis(t_end_s: float) -> tuple[float, str]:
+    for scale, unit in ((3600.0, "h"), (60.0, "min"), (1.0, "s"), (1e-3, "ms")):
+        if t_end_s >= 3 * scale:
+            return scale, unit
+    return 1e-6, "us"
+
+
+def plot_trace(
+    trace: pd.DataFrame, phases: list[Phase], stimulus: str | None, path: Path, *, title: str
+) -> None:
+    """Conductance against time with the stimulus phases shaded (cf. the paper's Fig. 2b, S2)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t_end = float(sum(p.duration_s for p in phases))
+    scale, unit = _time_axis(t_end)
+    fig, ax = plt.subplots(figsize=(9, 3.6), constrained_layout=True)
+    start = 0.0
+    for ph in phases:
+        if ph.condition == stimulus:
+            ax.axvspan(start / scale, (start + ph.duration_s) / scale, color="tab:orange",
+                       alpha=0.18, lw=0)
+        start += ph.duration_s
+    cells = trace["cell"].unique()
+    many = len(cells) > 1
+    for c in cells[:MAX_CELLS_DRAWN]:
+        d = trace[trace["cell"] == c]
+        ax.plot(d["time_s"] / scale, d["conductance_S"] * 1e6, lw=0.8 if many else 1.4,
+                alpha=0.5 if many else 1.0, color="tab:blue")
+    if many:
+        mean = trace.groupby("time_s")["conductance_S"].mean()
+        ax.plot(mean.index / scale, mean.values * 1e6, color="k", lw=1.4, label="mean")
+        ax.legend(loc="best")
+    ax.set_xlabel(f"time ({unit})")
+    ax.set_ylabel("conductance (uS)")
+    shade = f"; shaded: {stimulus}" if stimulus else ""
+    ax.set_title(f"{title}{shade}")
+    ax.set_xlim(0, t_end / scale)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_pulses(table: pd.DataFrame, path: Path, *, title: str) -> None:
+    """Conductance against pulse number (LTP then LTD)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 3.6), constrained_layout=True)
+    cells = table["cell"].unique()
+    many = len(cells) > 1
+    for c in cells[:MAX_CELLS_DRAWN]:
+        d = table[table["cell"] == c]
+        ax.plot(d["pulse"], d["conductance_S"] * 1e6, lw=0.8, alpha=0.5 if many else 1.0,
+                color="tab:blue", marker=None if many else ".", ms=3)
+    first_dep = table.loc[table["polarity"] < 0, "pulse"]
+    if len(first_dep):
+        ax.axvline(first_dep.min() - 0.5, color="0.5", ls="--", lw=0.8)
+    ax.set_xlabel("pulse number")
+    ax.set_ylabel("conductance (uS)")
+    ax.set_title(f"{title}: potentiation then depression")
+    ax.set_xlim(0, max(1, int(np.max(table["pulse"]))))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
