@@ -7,6 +7,7 @@ are turned into seconds here and nowhere else.
 from __future__ import annotations
 
 import re
+from decimal import Decimal
 
 from xbar.errors import InputError
 
@@ -65,4 +66,5 @@ def parse_duration_s(text: str, *, source: str | None = None, field: str | None 
             field=field,
             value=text,
         )
-    return float(number) * TIME_UNITS_S[unit]
+    # decimal arithmetic so that '350ms' is exactly 0.35, not 0.35000000000000003
+    return float(Decimal(number) * Decimal(repr(TIME_UNITS_S[unit])))

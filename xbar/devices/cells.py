@@ -297,10 +297,10 @@ def _as_cells(value, shape: tuple[int, ...], name: str) -> np.ndarray:
 
 def _check_sampled_window(card: Card, params: dict) -> None:
     g_min, g_max = KERNELS[card.model].window(card, params)
-    bad = np.asarray(g_min >= g_max)
+    bad = np.asarray((g_min >= g_max) | (g_min <= 0))
     if bad.any():
         raise CardError(
-            f"device-to-device spread is too large: {int(bad.sum())} cell(s) get an empty "
-            "conductance window (g_min >= g_max); reduce the sigma of the window parameters",
+            f"device-to-device spread is too large: {int(bad.sum())} cell(s) get an empty or "
+            "non-positive conductance window (need 0 < g_min < g_max); reduce the sigma",
             source=card.source or card.name, field="variability.spread",
         )

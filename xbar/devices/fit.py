@@ -202,6 +202,9 @@ def fit_relaxation(
     g = df["conductance_S"].to_numpy(float)
     g0 = g[0]
     r = (g0 - g) / g0
+    if np.ptp(r) < 1e-9:
+        raise DataError("shows no conductance change: there is no relaxation to fit",
+                        source=source, field="conductance_S")
     runs = split_phases(df)
     phase_fits: list[PhaseFit] = []
     for i, (cond, idx) in enumerate(runs):
