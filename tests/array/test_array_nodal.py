@@ -1,0 +1,291 @@
+"""The nodal solver: closed-form cases, the ideal limit, KCL, reciprocity, direct agreement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from xbar.array import (
+    ConvergenceError,
+    CrossbarParams,
+    CrossbarSolver,
+    SinhIV,
+    ideal_read,
+    kcl_residual,
+)
+from xbar.errors import DataError
+
+
+def _params(r, c, topo="1R", rw=2.5, rc=2.5, rd=1.0, rs=1.0, ron=1000.0):
+    return CrossbarParams(r, c, topo, rw, rc, rd, rs, ron)
+
+
+def _rand(rng, r, c, n=3):
+    return rng.uniform(1e-6, 1e-4, (r, c)), rng.uniform(-0.3, 0.3, (n, r))
+
+
+# --------------------------------------------------------------------- ideal limit
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (3, 5), (16, 8)])
+def test_zero_wire_resistance_gives_gt_v(shape):
+    rng = np.random.default_rng(0)
+    g, v = _rand(rng, *shape)
+    p = CrossbarParams(*shape, "1R")
+    for method in ("auto", "sparse"):
+        i = CrossbarSolver(p, g, method=method).read(v)
+        np.testing.assert_allclose(i, v @ g, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(ideal_read(g, v), v @ g, rtol=1e-15)
+
+
+def test_small_wire_resistance_tends_to_ideal():
+    rng = np.random.default_rng(1)
+    g, v = _rand(rng, 32, 32, n=1)
+    v = np.abs(v)
+    i = CrossbarSolver(_params(32, 32, rw=1e-6, rc=1e-6, rd=1e-6, rs=1e-6), g).read(v)
+    np.testing.assert_allclose(i, v @ g, rtol=1e-6)
+
+
+# --------------------------------------------------------------------- closed forms
+
+
+@pytest.mark.parametrize("topo", ["1R", "1T1R"])
+def test_one_by_one_by_hand(topo):
+    g, vin, rd, rs, ron = 4e-5, 0.25, 3.0, 7.0, 1500.0
+    p = _params(1, 1, topo, rd=rd, rs=rs, ron=ron)
+    r_cell = 1 / g + (ron if topo == "1T1R" else 0.0)
+    expected = vin / (rd + r_cell + rs)
+    for method in ("lines", "sparse"):
+        i = CrossbarSolver(p, np.array([[g]]), method=method).read(np.array([vin]))
+        assert i[0] == pytest.approx(expected, rel=1e-14)
+
+
+def test_one_by_two_ladder_by_hand():
+    g0, g1, rd, rw, rs, vin = 2e-4, 5e-5, 2.0, 10.0, 4.0, 0.3
+    r0 = 1 / g0 + rs
+    r1 = rw + 1 / g1 + rs
+    par = r0 * r1 / (r0 + r1)
+    i_tot = vin / (rd + par)
+    v_w0 = vin - i_tot * rd
+    expected = [v_w0 / r0, v_w0 / r1]
+    for method in ("lines", "sparse"):
+        i = CrossbarSolver(_params(1, 2, rw=rw, rd=rd, rs=rs), np.array([[g0, g1]]), method=method)
+        np.testing.assert_allclose(i.read(np.array([vin])), expected, rtol=1e-13)
+
+
+def test_two_by_two_bit_ladder_by_cramer():
+    # ideal word lines (V0, V1 at every word node); each bit line is a two-node ladder
+    g = np.array([[3e-5, 8e-5], [6e-5, 1e-5]])
+    rb, rs = 5.0, 2.0
+    v0, v1 = 0.2, -0.1
+    p = CrossbarParams(2, 2, "1R", 0.0, rb, 0.0, rs)
+    gb, gs = 1 / rb, 1 / rs
+    expected = []
+    for j in range(2):
+        a11, a12, a22 = gb + g[0, j], -gb, gb + gs + g[1, j]
+        f1, f2 = g[0, j] * v0, g[1, j] * v1
+        det = a11 * a22 - a12 * a12
+        b1 = (a22 * f1 - a12 * f2) / det  # noqa: F841 - the top node, for completeness
+        b2 = (a11 * f2 - a12 * f1) / det
+        expected.append(gs * b2)
+    i = CrossbarSolver(p, g).read(np.array([v0, v1]))
+    np.testing.assert_allclose(i, expected, rtol=1e-12, atol=1e-13 * max(map(abs, expected)))
+
+
+def test_two_by_two_full_parasitics_hand_assembled():
+    g = np.array([[3e-5, 8e-5], [6e-5, 1e-5]])
+    rw, rb, rd, rs = 2.0, 3.0, 1.5, 0.5
+    v = np.array([0.3, 0.1])
+    # unknowns: w00 w01 w10 w11 b00 b01 b10 b11, written out by hand
+    gw, gb, gd, gs = 1 / rw, 1 / rb, 1 / rd, 1 / rs
+    a, b_, c, d = g[0, 0], g[0, 1], g[1, 0], g[1, 1]
+    K = np.array(
+        [
+            [gd + gw + a, -gw, 0, 0, -a, 0, 0, 0],
+            [-gw, gw + b_, 0, 0, 0, -b_, 0, 0],
+            [0, 0, gd + gw + c, -gw, 0, 0, -c, 0],
+            [0, 0, -gw, gw + d, 0, 0, 0, -d],
+            [-a, 0, 0, 0, a + gb, 0, -gb, 0],
+            [0, -b_, 0, 0, 0, b_ + gb, 0, -gb],
+            [0, 0, -c, 0, -gb, 0, c + gb + gs, 0],
+            [0, 0, 0, -d, 0, -gb, 0, d + gb + gs],
+        ]
+    )
+    f = np.array([gd * v[0], 0, gd * v[1], 0, 0, 0, 0, 0])
+    x = np.linalg.solve(K, f)
+    expected = gs * x[[6, 7]]
+    for method in ("lines", "sparse"):
+        res = CrossbarSolver(_params(2, 2, rw=rw, rc=rb, rd=rd, rs=rs), g, method=method).solve(v)
+        np.testing.assert_allclose(res.currents_A[0], expected, rtol=1e-13)
+        np.testing.assert_allclose(res.w_V[0].ravel(), x[:4], rtol=1e-13)
+        np.testing.assert_allclose(res.b_V[0].ravel(), x[4:], rtol=1e-12)
+
+
+# --------------------------------------------------------------------- exactness
+
+
+@pytest.mark.parametrize("topo", ["1R", "1T1R"])
+@pytest.mark.parametrize("shape", [(1, 7), (9, 1), (24, 17), (64, 64)])
+def test_fast_solver_matches_sparse_lu(topo, shape):
+    rng = np.random.default_rng(hash(shape) % 2**32)
+    g, v = _rand(rng, *shape)
+    p = _params(*shape, topo)
+    fast = CrossbarSolver(p, g)
+    assert fast.method == "lines"
+    ref = CrossbarSolver(p, g, method="sparse").read(v)
+    np.testing.assert_allclose(fast.read(v), ref, rtol=1e-11, atol=1e-22)
+
+
+def test_kcl_holds_at_every_node():
+    rng = np.random.default_rng(2)
+    g, v = _rand(rng, 40, 30)
+    p = _params(40, 30)
+    res = CrossbarSolver(p, g).solve(v)
+    k = kcl_residual(p, g, v, res)
+    assert k.shape == (3, 2, 40, 30)
+    scale = np.abs(res.currents_A).max()
+    assert np.abs(k).max() <= 1e-11 * scale
+
+
+def test_reciprocity_under_mirror_transposition():
+    # drive bit line C-1-a and sense word line R-1-b of the mirrored array: T' = T[::-1, ::-1].T
+    rng = np.random.default_rng(3)
+    g, _ = _rand(rng, 12, 20)
+    p = _params(12, 20, rw=2.0, rc=3.0, rd=1.0, rs=4.0)
+    pm = _params(20, 12, rw=3.0, rc=2.0, rd=4.0, rs=1.0)
+    t = CrossbarSolver(p, g).transfer_matrix()
+    tm = CrossbarSolver(pm, g[::-1, ::-1].T).transfer_matrix()
+    np.testing.assert_allclose(tm, t[::-1, ::-1].T, rtol=1e-11)
+
+
+def test_uniform_array_symmetric_scaling():
+    # conductances x k and resistances / k scale every current by k
+    rng = np.random.default_rng(4)
+    g, v = _rand(rng, 10, 10)
+    i1 = CrossbarSolver(_params(10, 10), g).read(v)
+    i2 = CrossbarSolver(_params(10, 10, rw=0.25, rc=0.25, rd=0.1, rs=0.1), 10 * g).read(v)
+    np.testing.assert_allclose(i2, 10 * i1, rtol=1e-12)
+
+
+def test_transfer_matrix_gives_the_reads():
+    rng = np.random.default_rng(5)
+    g, v = _rand(rng, 30, 20, n=5)
+    s = CrossbarSolver(_params(30, 20), g)
+    direct = s.read(v)
+    t = s.transfer_matrix()
+    np.testing.assert_allclose(v @ t, direct, rtol=1e-11, atol=1e-22)
+    np.testing.assert_allclose(s.read(v), direct, rtol=1e-11, atol=1e-22)  # now via T
+    # the batched CG route of the transfer matrix agrees with the direct block elimination
+    np.testing.assert_allclose(s._lines.read(np.eye(30)), t, rtol=1e-10, atol=1e-22)
+
+
+def test_update_columns_equals_rebuild():
+    rng = np.random.default_rng(6)
+    g, v = _rand(rng, 20, 24)
+    s = CrossbarSolver(_params(20, 24, "1T1R"), g)
+    s.transfer_matrix()
+    g2 = g.copy()
+    g2[:, [3, 17]] = rng.uniform(1e-6, 1e-4, (20, 2))
+    s.update_columns([3, 17], g2[:, [3, 17]])
+    ref = CrossbarSolver(_params(20, 24, "1T1R"), g2).read(v)
+    np.testing.assert_allclose(s.read(v), ref, rtol=1e-11)
+
+
+def test_single_read_shape_and_zero_cells():
+    g = np.zeros((4, 3))
+    g[1, 2] = 1e-5
+    s = CrossbarSolver(_params(4, 3), g)
+    i = s.read(np.ones(4))
+    assert i.shape == (3,)
+    assert i[0] == 0 and i[1] == 0 and 0 < i[2] < 1e-5
+
+
+def test_bad_inputs_are_refused_with_field_names():
+    p = _params(2, 3)
+    with pytest.raises(DataError, match=r"g_S must have shape \(rows, cols\) = \(2, 3\)"):
+        CrossbarSolver(p, np.ones((3, 2)))
+    with pytest.raises(DataError, match="g_S must be finite"):
+        CrossbarSolver(p, np.full((2, 3), np.nan))
+    with pytest.raises(DataError, match="g_S must be >= 0"):
+        CrossbarSolver(p, -np.ones((2, 3)))
+    s = CrossbarSolver(p, np.full((2, 3), 1e-5))
+    with pytest.raises(DataError, match="v_V must have shape"):
+        s.read(np.ones(3))
+
+
+# --------------------------------------------------------------------- nonlinear cells
+
+
+@pytest.mark.parametrize("topo", ["1R", "1T1R"])
+def test_newton_sinh_matches_sparse_newton_and_kcl(topo):
+    rng = np.random.default_rng(7)
+    g, v = _rand(rng, 12, 9, n=2)
+    v = 3 * np.abs(v)
+    p = _params(12, 9, topo)
+    iv = SinhIV(0.25)
+    fast = CrossbarSolver(p, g, iv=iv).solve(v)
+    ref = CrossbarSolver(p, g, iv=iv, method="sparse").solve(v)
+    assert fast.iterations >= 2
+    np.testing.assert_allclose(fast.currents_A, ref.currents_A, rtol=1e-10)
+    k = kcl_residual(p, g, v, fast, iv=iv)
+    assert np.abs(k).max() <= 1e-11 * np.abs(fast.currents_A).max()
+    # a sinh cell conducts more than its ohmic small-signal twin
+    lin = CrossbarSolver(p, g).read(v)
+    assert np.all(np.abs(fast.currents_A) >= np.abs(lin) * (1 - 1e-12))
+
+
+def test_newton_failure_is_reported():
+    rng = np.random.default_rng(8)
+    g, v = _rand(rng, 6, 6, n=1)
+    s = CrossbarSolver(_params(6, 6), g, iv=SinhIV(0.05), max_newton=1)
+    with pytest.raises(ConvergenceError, match="did not converge in 1 steps"):
+        s.read(3 * v)
+
+
+def test_nonlinear_has_no_transfer_matrix():
+    s = CrossbarSolver(_params(2, 2), np.full((2, 2), 1e-5), iv=SinhIV(0.2))
+    with pytest.raises(ValueError, match="no transfer matrix"):
+        s.transfer_matrix()
+
+
+# --------------------------------------------------------------------- properties
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    rows=st.integers(1, 12),
+    cols=st.integers(1, 12),
+    seed=st.integers(0, 2**31 - 1),
+    r_wire=st.floats(0.01, 50.0),
+    r_end=st.floats(0.01, 50.0),
+)
+def test_property_bounds_and_kcl(rows, cols, seed, r_wire, r_end):
+    rng = np.random.default_rng(seed)
+    g = rng.uniform(0, 1e-3, (rows, cols))
+    v = rng.uniform(0, 0.5, (2, rows))
+    p = _params(rows, cols, rw=r_wire, rc=r_wire * 0.7, rd=r_end, rs=r_end * 1.3)
+    res = CrossbarSolver(p, g).solve(v)
+    ideal = v @ g
+    # IR drop only lowers the output; every cell voltage lies within [0, V_i]
+    assert np.all(res.currents_A >= -1e-18)
+    assert np.all(res.currents_A <= ideal * (1 + 1e-12) + 1e-18)
+    assert np.all(res.cell_v_V <= v[:, :, None] * (1 + 1e-12) + 1e-15)
+    k = kcl_residual(p, g, v, res)
+    assert np.abs(k).max() <= 1e-10 * max(np.abs(ideal).max(), 1e-12)
+
+
+@settings(max_examples=20, deadline=None)
+@given(rows=st.integers(1, 10), cols=st.integers(1, 10), seed=st.integers(0, 2**31 - 1))
+def test_property_linearity_and_determinism(rows, cols, seed):
+    rng = np.random.default_rng(seed)
+    g = rng.uniform(1e-6, 1e-4, (rows, cols))
+    v1, v2 = rng.uniform(-1, 1, (2, rows))
+    s = CrossbarSolver(_params(rows, cols, "1T1R"), g)
+    a, b = 0.7, -1.9
+    np.testing.assert_allclose(
+        s.read(a * v1 + b * v2), a * s.read(v1) + b * s.read(v2), rtol=1e-9, atol=1e-20
+    )
+    again = CrossbarSolver(_params(rows, cols, "1T1R"), g).read(v1)
+    np.testing.assert_array_equal(again, s.read(v1))

@@ -1,0 +1,268 @@
+"""Batched tridiagonal line solves (numba kernels) for the crossbar solver.
+
+Every word line and every bit line of a crossbar is a chain of equal wire
+segments, so the matrix of one line is tridiagonal with a *constant*
+off-diagonal ``-g_seg``.  A line is factored once (Thomas / LDLᵀ) into two
+arrays of the same shape as the line's nodes:
+
+``inv[k] = 1 / d'_k`` and ``e[k] = g_seg * inv[k]``, with ``d'_0 = d_0`` and
+``d'_k = d_k - g_seg**2 / d'_{k-1}``,
+
+after which a solve is a forward and a backward recursion,
+
+``y_k = r_k * inv_k + e_k * y_{k-1}`` and ``x_k = y_k + e_k * x_{k+1}``.
+
+Word lines run along axis 1 of an ``(rows, cols)`` array and bit lines along
+axis 0.  The kernels recurse along the line and vectorise across the lines
+(the inner loop runs over contiguous memory for bit lines), and take a
+leading batch axis for many right-hand sides at once.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from numba import njit, prange
+
+_PARALLEL: dict[str, object] = {}
+
+
+def _kernel(fn):
+    """A serial, cached numba build of ``fn`` (a parallel one is made on demand by :func:`get`)."""
+    return njit(cache=True)(fn)
+
+
+def parallel_enabled() -> bool:
+    """Whether the line kernels run multi-threaded: ``XBAR_PARALLEL=1`` in the environment.
+
+    Off by default: each CG iteration opens several short parallel regions, and
+    on a loaded machine (other processes on the cores) OpenMP threads waiting
+    at a barrier make a parallel kernel many times slower than a serial one.
+    """
+    return os.environ.get("XBAR_PARALLEL", "0") == "1"
+
+
+def get(name: str):
+    """The kernel ``name``, parallel (compiled on first use) or serial per :func:`parallel_enabled`."""
+    serial = globals()[name]
+    if not parallel_enabled():
+        return serial
+    if name not in _PARALLEL:
+        _PARALLEL[name] = njit(parallel=True)(serial.py_func)
+    return _PARALLEL[name]
+
+
+# ---------------------------------------------------------------------------
+# Factorisation
+# ---------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def factor_rows(diag: np.ndarray, g_seg: float) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """Factor one tridiagonal system per row (recursion along axis 1)."""
+    r, c = diag.shape
+    inv = np.empty((r, c))
+    e = np.empty((r, c))
+    g2 = g_seg * g_seg
+    for i in range(r):
+        d = diag[i, 0]
+        inv[i, 0] = 1.0 / d
+        e[i, 0] = g_seg / d
+        for j in range(1, c):
+            d = diag[i, j] - g2 * inv[i, j - 1]
+            inv[i, j] = 1.0 / d
+            e[i, j] = g_seg / d
+    return inv, e
+
+
+@njit(cache=True)
+def factor_cols(diag: np.ndarray, g_seg: float) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """Factor one tridiagonal system per column (recursion along axis 0)."""
+    r, c = diag.shape
+    inv = np.empty((r, c))
+    e = np.empty((r, c))
+    g2 = g_seg * g_seg
+    for j in range(c):
+        d = diag[0, j]
+        inv[0, j] = 1.0 / d
+        e[0, j] = g_seg / d
+    for i in range(1, r):
+        for j in range(c):
+            d = diag[i, j] - g2 * inv[i - 1, j]
+            inv[i, j] = 1.0 / d
+            e[i, j] = g_seg / d
+    return inv, e
+
+
+# ---------------------------------------------------------------------------
+# Solves, batched over a leading axis: rhs and out have shape (n, rows, cols)
+# ---------------------------------------------------------------------------
+
+
+@_kernel
+def solve_rows(inv: np.ndarray, e: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+    """Solve every row's tridiagonal system for every batch member (in place into ``out``)."""
+    nb, r, c = rhs.shape
+    for t in prange(nb * r):
+        b = t // r
+        i = t % r
+        y = rhs[b, i, 0] * inv[i, 0]
+        out[b, i, 0] = y
+        for j in range(1, c):
+            y = rhs[b, i, j] * inv[i, j] + e[i, j] * y
+            out[b, i, j] = y
+        x = out[b, i, c - 1]
+        for j in range(c - 2, -1, -1):
+            x = out[b, i, j] + e[i, j] * x
+            out[b, i, j] = x
+
+
+@_kernel
+def solve_cols(inv: np.ndarray, e: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+    """Solve every column's tridiagonal system for every batch member (in place into ``out``)."""
+    nb, r, c = rhs.shape
+    # Split the columns into chunks so that both cores get work even for one rhs.
+    nchunk = max(1, min(16, c // 64))
+    step = (c + nchunk - 1) // nchunk
+    for t in prange(nb * nchunk):
+        b = t // nchunk
+        j0 = (t % nchunk) * step
+        j1 = min(c, j0 + step)
+        for j in range(j0, j1):
+            out[b, 0, j] = rhs[b, 0, j] * inv[0, j]
+        for i in range(1, r):
+            for j in range(j0, j1):
+                out[b, i, j] = rhs[b, i, j] * inv[i, j] + e[i, j] * out[b, i - 1, j]
+        for i in range(r - 2, -1, -1):
+            for j in range(j0, j1):
+                out[b, i, j] = out[b, i, j] + e[i, j] * out[b, i + 1, j]
+
+
+# ---------------------------------------------------------------------------
+# Fused kernels of the Schur-complement PCG (see xbar.array.nodal)
+# ---------------------------------------------------------------------------
+
+
+@_kernel
+def schur_matvec(winv, we, g, db, gb, p, q, tmp, pq):  # pragma: no cover
+    """``q = S p`` with ``S = A_b + D - D (T_w + D)^-1 D``, and ``pq[b, i] = p[b, i]·q[b, i]``.
+
+    ``db`` is the diagonal of the bit-line wire matrix ``A_b`` (without the cells),
+    ``gb`` its segment conductance; ``winv, we`` the factors of ``T_w + D``.
+    """
+    nb, r, c = p.shape
+    for t in prange(nb * r):
+        b = t // r
+        i = t % r
+        # word-line solve of (g * p) along row i into tmp[b, i]
+        y = g[i, 0] * p[b, i, 0] * winv[i, 0]
+        tmp[b, i, 0] = y
+        for j in range(1, c):
+            y = g[i, j] * p[b, i, j] * winv[i, j] + we[i, j] * y
+            tmp[b, i, j] = y
+        xw = tmp[b, i, c - 1]
+        for j in range(c - 2, -1, -1):
+            xw = tmp[b, i, j] + we[i, j] * xw
+            tmp[b, i, j] = xw
+        acc = 0.0
+        for j in range(c):
+            v = (db[i, j] + g[i, j]) * p[b, i, j] - g[i, j] * tmp[b, i, j]
+            if i > 0:
+                v -= gb * p[b, i - 1, j]
+            if i < r - 1:
+                v -= gb * p[b, i + 1, j]
+            q[b, i, j] = v
+            acc += v * p[b, i, j]
+        pq[b, i] = acc
+
+
+@_kernel
+def update_precondition(x, rr, p, q, alpha, pinv, pe, z, rz, rn):  # pragma: no cover
+    """``x += α p``, ``r -= α q``, ``z = M^-1 r`` (bit-line solves); partial ``r·z``, ``r·r``.
+
+    ``rz`` and ``rn`` have shape ``(nb, nchunk)`` and receive per-chunk sums.
+    """
+    nb, r, c = x.shape
+    nchunk = rz.shape[1]
+    step = (c + nchunk - 1) // nchunk
+    for t in prange(nb * nchunk):
+        b = t // nchunk
+        k = t % nchunk
+        j0 = k * step
+        j1 = min(c, j0 + step)
+        a = alpha[b]
+        for i in range(r):
+            for j in range(j0, j1):
+                x[b, i, j] += a * p[b, i, j]
+                v = rr[b, i, j] - a * q[b, i, j]
+                rr[b, i, j] = v
+                if i == 0:
+                    z[b, i, j] = v * pinv[i, j]
+                else:
+                    z[b, i, j] = v * pinv[i, j] + pe[i, j] * z[b, i - 1, j]
+        s_rz = 0.0
+        s_rn = 0.0
+        for j in range(j0, j1):
+            v = z[b, r - 1, j]
+            s_rz += v * rr[b, r - 1, j]
+            s_rn += rr[b, r - 1, j] * rr[b, r - 1, j]
+        for i in range(r - 2, -1, -1):
+            for j in range(j0, j1):
+                v = z[b, i, j] + pe[i, j] * z[b, i + 1, j]
+                z[b, i, j] = v
+                s_rz += v * rr[b, i, j]
+                s_rn += rr[b, i, j] * rr[b, i, j]
+        rz[b, k] = s_rz
+        rn[b, k] = s_rn
+
+
+@_kernel
+def update_direction(p, z, beta):  # pragma: no cover
+    """``p = z + β p`` for every batch member."""
+    nb, r, c = p.shape
+    for t in prange(nb * r):
+        b = t // r
+        i = t % r
+        bb = beta[b]
+        for j in range(c):
+            p[b, i, j] = z[b, i, j] + bb * p[b, i, j]
+
+
+@_kernel
+def factor_rows_par(diag, g_seg, inv, e, j_start):  # pragma: no cover
+    """Refactor every row from column ``j_start`` on, in place (parallel over rows)."""
+    r, c = diag.shape
+    g2 = g_seg * g_seg
+    for i in prange(r):
+        for j in range(j_start, c):
+            if j == 0:
+                d = diag[i, 0]
+            else:
+                d = diag[i, j] - g2 * inv[i, j - 1]
+            inv[i, j] = 1.0 / d
+            e[i, j] = g_seg / d
+
+
+@_kernel
+def factor_cols_par(diag, g_seg, inv, e, cols):  # pragma: no cover
+    """Refactor the columns listed in ``cols``, in place (parallel over chunks of them)."""
+    r = diag.shape[0]
+    n = cols.shape[0]
+    g2 = g_seg * g_seg
+    nchunk = max(1, min(16, n // 64))
+    step = (n + nchunk - 1) // nchunk
+    for k in prange(nchunk):
+        k0 = k * step
+        k1 = min(n, k0 + step)
+        for kk in range(k0, k1):
+            j = cols[kk]
+            d = diag[0, j]
+            inv[0, j] = 1.0 / d
+            e[0, j] = g_seg / d
+        for i in range(1, r):
+            for kk in range(k0, k1):
+                j = cols[kk]
+                d = diag[i, j] - g2 * inv[i - 1, j]
+                inv[i, j] = 1.0 / d
+                e[i, j] = g_seg / d

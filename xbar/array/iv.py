@@ -1,0 +1,122 @@
+"""Current–voltage laws of a crossbar cell, elementwise over the whole array.
+
+A law maps the cell conductance ``g_S`` (its small-signal conductance at 0 V)
+and the voltage across the cell ``v_V`` to the cell current and to the
+differential conductance ``dI/dV`` that Newton iterations need.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from xbar.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class OhmicIV:
+    """A linear cell: ``I = G·V``."""
+
+    linear = True
+
+    def current(self, g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
+        """Cell current in A, elementwise (shapes broadcast)."""
+        return g_S * v_V
+
+    def didv(self, g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
+        """Differential conductance in S, elementwise."""
+        return np.broadcast_to(g_S, np.broadcast_shapes(np.shape(g_S), np.shape(v_V))).copy()
+
+
+@dataclass(frozen=True)
+class SinhIV:
+    """A selector-like nonlinear cell: ``I = G·v_nl·sinh(V / v_nl)``.
+
+    Attributes
+    ----------
+    v_nl_V
+        Voltage scale of the nonlinearity, V, > 0; for ``|V| << v_nl`` the cell
+        is ohmic with conductance ``G``.
+    """
+
+    v_nl_V: float
+    linear = False
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.v_nl_V) or self.v_nl_V <= 0:
+            raise ConfigError(f"must be > 0 V (got {self.v_nl_V!r})", field="read.v_nl_V")
+
+    def current(self, g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
+        """Cell current in A, elementwise."""
+        return g_S * self.v_nl_V * np.sinh(v_V / self.v_nl_V)
+
+    def didv(self, g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
+        """Differential conductance in S, elementwise."""
+        return g_S * np.cosh(v_V / self.v_nl_V)
+
+
+@dataclass(frozen=True)
+class SeriesIV:
+    """A cell law in series with a linear access resistance (1T1R, transistor on).
+
+    The element current ``I`` for a voltage ``V`` across the series pair solves
+    ``V = I·r_on + v_cell(I)``; it is found by a vectorised scalar Newton
+    iteration (monotone, so it always converges) to machine precision.
+
+    Attributes
+    ----------
+    cell
+        The cell's own law.
+    r_on_ohm
+        The access on-resistance, ohm, >= 0.
+    """
+
+    cell: OhmicIV | SinhIV
+    r_on_ohm: float
+
+    @property
+    def linear(self) -> bool:  # noqa: D401
+        """Whether the pair is linear."""
+        return bool(self.cell.linear)
+
+    def cell_voltage(self, g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
+        """Voltage across the cell itself (V) when ``v_V`` is across the pair."""
+        if self.r_on_ohm == 0:
+            return np.asarray(v_V, dtype=float).copy()
+        g_S, v_V = np.broadcast_arrays(np.asarray(g_S, float), np.asarray(v_V, float))
+        if self.cell.linear:
+            return v_V / (1.0 + g_S * self.r_on_ohm)
+        u = v_V / (1.0 + g_S * self.r_on_ohm)  # the ohmic split as the start
+        for _ in range(200):
+            f = u + self.r_on_ohm * self.cell.current(g_S, u) - v_V
+            fp = 1.0 + self.r_on_ohm * self.cell.didv(g_S, u)
+            step = f / fp
+            # a monotone convex-concave function: keep the iterate between 0 and v
+            u_new = u - step
+            u_new = np.where(np.abs(u_new) > np.abs(v_V), 0.5 * (u + v_V), u_new)
+            done = np.abs(u_new - u) <= 1e-15 * np.maximum(np.abs(v_V), 1e-300)
+            u = u_new
+            if np.all(done):
+                break
+        return u
+
+    def current(self, g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
+        """Current through the pair in A, elementwise."""
+        return self.cell.current(g_S, self.cell_voltage(g_S, v_V))
+
+    def didv(self, g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
+        """Differential conductance of the pair in S, elementwise."""
+        gd = self.cell.didv(g_S, self.cell_voltage(g_S, v_V))
+        return gd / (1.0 + gd * self.r_on_ohm)
+
+
+def iv_from_card(card) -> OhmicIV | SinhIV:
+    """The read law of a device card (``card.read.iv`` is ``"ohmic"`` or ``"sinh"``)."""
+    read = getattr(card, "read", None)
+    kind = getattr(read, "iv", "ohmic") if read is not None else "ohmic"
+    if kind == "ohmic":
+        return OhmicIV()
+    if kind == "sinh":
+        return SinhIV(float(read.v_nl_V))
+    raise ConfigError(f"unknown read law {kind!r}; expected 'ohmic' or 'sinh'", field="read.iv")

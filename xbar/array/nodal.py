@@ -1,0 +1,674 @@
+"""Exact nodal analysis of a crossbar with wire parasitics: the fast line-structured solver.
+
+The network
+-----------
+Word line ``i`` is driven at its column-0 end through ``g_d = 1/r_driver``;
+its nodes ``W[i, j]`` are joined by segments ``g_w = 1/r_wire_row``.  Bit line
+``j`` has nodes ``B[i, j]`` joined by ``g_b = 1/r_wire_col`` and reaches the
+virtual ground at row ``rows-1`` through ``g_s = 1/r_sense``.  Cell ``(i, j)``
+(for 1T1R the cell in series with the access on-resistance) joins ``W[i, j]``
+to ``B[i, j]`` with conductance ``G[i, j]``.  Kirchhoff's current law at every
+node gives the symmetric positive definite system
+
+.. math::
+
+    \\begin{pmatrix} T_w + D & -D \\\\ -D & A_b + D \\end{pmatrix}
+    \\begin{pmatrix} W \\\\ B \\end{pmatrix} =
+    \\begin{pmatrix} g_d V e_0 \\\\ 0 \\end{pmatrix},
+
+with ``D = diag(G)``, ``T_w`` the word lines' (tridiagonal) wire matrix and
+``A_b`` the bit lines'.  Column ``j``'s output current is ``I_j = g_s B[rows-1, j]``.
+
+The method
+----------
+Every node lies on exactly one word line and one bit line, so ``T_w + D`` is a
+batch of independent tridiagonal systems: the word nodes are eliminated
+*exactly* (``W = (T_w + D)^-1 (f + D B)``), leaving the Schur complement on the
+bit nodes
+
+.. math:: S = A_b + D - D (T_w + D)^{-1} D,
+
+which is solved by conjugate gradients preconditioned with ``M = A_b + D`` (a
+batch of tridiagonal bit-line solves).  ``M`` captures the wires exactly; what
+it leaves out is the cells' coupling ``D (T_w+D)^{-1} D`` whose size relative
+to ``M`` is below one because wire conductance dwarfs cell conductance, so the
+preconditioned spectrum lies in ``(0, 1]`` with a small condition number
+(about 11 iterations at 256×256, 30 at 1024×1024 for a 1–100 µS array on
+2.5 Ω wires).  Each iteration is one word-line and one bit-line sweep
+(numba, parallel), O(rows·cols).  "Factoring" a conductance state is the
+Thomas factorisation of every line, also O(rows·cols); it is done once and
+reused by every read and batch of reads.  CG runs to a relative residual of
+``rtol`` (1e-13) on the recursively updated residual, then the true residual
+is recomputed and a refinement pass corrects what rounding left.
+
+The transfer matrix ``T`` (``I = V @ T``) is exact by superposition; it is
+computed directly (no iteration) by a block elimination along the bit lines
+with dense ``cols×cols`` Schur complements (O(rows·cols³) in BLAS-3), or for
+very wide arrays by batched CG with unit inputs.
+
+When a wire, driver or sense resistance is zero, or for single-cell reads
+with floating or biased lines, the general network of :mod:`xbar.array.network`
+(sparse LU) is used instead; when all four are zero the read is ``Gᵀ·V``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.linalg import lapack as _lapack
+
+from xbar.array import _lines
+from xbar.array import network as _net
+from xbar.array.errors import ConvergenceError
+from xbar.array.iv import OhmicIV, SeriesIV, SinhIV
+from xbar.array.params import CrossbarParams
+from xbar.errors import DataError
+
+#: Batch elements of rows×cols doubles held at once by the batched solves.
+_BATCH_DOUBLES = 24_000_000
+
+
+def check_conductances(params: CrossbarParams, g_S: np.ndarray, *, name: str = "g_S") -> np.ndarray:
+    """Validate a ``(rows, cols)`` array of cell conductances (finite, >= 0) and return it as float."""
+    g = np.asarray(g_S, dtype=float)
+    if g.shape != params.shape:
+        raise DataError(
+            f"must have shape (rows, cols) = {params.shape} (got {g.shape})", field=name, value=g.shape
+        )
+    bad = ~np.isfinite(g)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise DataError(f"must be finite (got {g[i, j]} at [{i}, {j}])", field=name, value=g[i, j])
+    if (g < 0).any():
+        i, j = np.argwhere(g < 0)[0]
+        raise DataError(
+            f"must be >= 0 S (got {g[i, j]} at [{i}, {j}])", field=name, value=g[i, j]
+        )
+    return g
+
+
+def check_voltages(params: CrossbarParams, v_V: np.ndarray, *, name: str = "v_V") -> np.ndarray:
+    """Validate read voltages, ``(rows,)`` or ``(reads, rows)``, finite; return them 2-D."""
+    v = np.asarray(v_V, dtype=float)
+    if v.ndim == 1:
+        v = v[None, :]
+    if v.ndim != 2 or v.shape[1] != params.rows:
+        raise DataError(
+            f"must have shape (reads, rows) with rows = {params.rows} (got {np.shape(v_V)})",
+            field=name,
+            value=np.shape(v_V),
+        )
+    if not np.isfinite(v).all():
+        k, i = np.argwhere(~np.isfinite(v))[0]
+        raise DataError(f"must be finite (got {v[k, i]} at [{k}, {i}])", field=name, value=v[k, i])
+    return v
+
+
+def element_law(params: CrossbarParams, iv=None):
+    """The law of one cell element: the cell, or for 1T1R the cell in series with the transistor."""
+    iv = OhmicIV() if iv is None else iv
+    if params.topology == "1T1R" and params.r_access_on_ohm > 0:
+        return SeriesIV(iv, params.r_access_on_ohm)
+    return iv
+
+
+def effective_conductance(params: CrossbarParams, g_S: np.ndarray) -> np.ndarray:
+    """Conductance of each ohmic cell element (S): ``G``, or ``G / (1 + G r_on)`` for 1T1R."""
+    g = np.asarray(g_S, dtype=float)
+    if params.topology == "1T1R" and params.r_access_on_ohm > 0:
+        return g / (1.0 + g * params.r_access_on_ohm)
+    return g
+
+
+def ideal_read(g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
+    """The ideal crossbar read ``I = Gᵀ·V``.
+
+    Parameters
+    ----------
+    g_S
+        ``(rows, cols)`` conductances, S.
+    v_V
+        ``(rows,)`` or ``(reads, rows)`` read voltages, V.
+
+    Returns
+    -------
+    ndarray
+        ``(cols,)`` or ``(reads, cols)`` column currents, A.
+
+    Examples
+    --------
+    >>> ideal_read(np.array([[1e-6, 2e-6]]), np.array([0.5]))
+    array([5.e-07, 1.e-06])
+    """
+    return np.asarray(v_V, float) @ np.asarray(g_S, float)
+
+
+# ---------------------------------------------------------------------------
+# The line-structured solver (every wire, driver and sense resistance > 0)
+# ---------------------------------------------------------------------------
+
+
+class LineSolver:
+    """Factored line-structured system for one set of element conductances.
+
+    Parameters
+    ----------
+    params
+        The array; every wire, driver and sense resistance must be > 0.
+    g_S
+        ``(rows, cols)`` element conductances, S (already combined with the
+        access transistor for 1T1R).
+    rtol
+        Relative residual at which CG stops.
+    """
+
+    def __init__(self, params: CrossbarParams, g_S: np.ndarray, *, rtol: float = 1e-13) -> None:
+        if not params.all_resistive:
+            raise ValueError("LineSolver needs every wire, driver and sense resistance > 0")
+        self.params = params
+        self.rtol = rtol
+        R, C = params.shape
+        self.g_w = 1.0 / params.r_wire_row_ohm
+        self.g_b = 1.0 / params.r_wire_col_ohm
+        self.g_d = 1.0 / params.r_driver_ohm
+        self.g_s = 1.0 / params.r_sense_ohm
+        dw = np.full((R, C), 2 * self.g_w)
+        dw[:, -1] = self.g_w
+        dw[:, 0] = self.g_w + self.g_d
+        if C == 1:
+            dw[:, 0] = self.g_d
+        db = np.full((R, C), 2 * self.g_b)
+        db[0, :] = self.g_b
+        db[-1, :] = self.g_b + self.g_s
+        if R == 1:
+            db[0, :] = self.g_s
+        self._dw_wire = dw
+        self.db = db
+        self.g = np.ascontiguousarray(g_S, dtype=float).copy()
+        self.winv = np.empty((R, C))
+        self.we = np.empty((R, C))
+        self.pinv = np.empty((R, C))
+        self.pe = np.empty((R, C))
+        _lines.get("factor_rows_par")(dw + self.g, self.g_w, self.winv, self.we, 0)
+        _lines.get("factor_cols_par")(db + self.g, self.g_b, self.pinv, self.pe, np.arange(C))
+        self.last_iterations = 0
+
+    def update_columns(self, cols: np.ndarray, g_cols_S: np.ndarray) -> None:
+        """Replace the element conductances of some columns and refactor only what they touch.
+
+        The bit-line factors of the changed columns are recomputed, and the
+        word-line factors from the first changed column on (a Thomas sweep
+        runs from the driven end): changing the last few columns costs a few
+        per cent of a full factorisation.
+        """
+        cols = np.asarray(cols, dtype=np.int64)
+        self.g[:, cols] = g_cols_S
+        j0 = int(cols.min())
+        _lines.get("factor_rows_par")(self._dw_wire + self.g, self.g_w, self.winv, self.we, j0)
+        _lines.get("factor_cols_par")(self.db + self.g, self.g_b, self.pinv, self.pe, cols)
+
+    # -- elementary operators ------------------------------------------------
+
+    def _word_solve(self, rhs: np.ndarray) -> np.ndarray:
+        out = np.empty_like(rhs)
+        _lines.get("solve_rows")(self.winv, self.we, rhs, out)
+        return out
+
+    def _schur(self, p: np.ndarray) -> np.ndarray:
+        q = np.empty_like(p)
+        tmp = np.empty_like(p)
+        pq = np.empty(p.shape[:2])
+        _lines.get("schur_matvec")(self.winv, self.we, self.g, self.db, self.g_b, p, q, tmp, pq)
+        return q
+
+    def solve(
+        self, b_w: np.ndarray, b_b: np.ndarray, *, max_iter: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Solve ``K [W; B] = [b_w; b_b]`` for a batch of right-hand sides.
+
+        Parameters
+        ----------
+        b_w, b_b
+            ``(n, rows, cols)`` current injections into word and bit nodes, A.
+
+        Returns
+        -------
+        W, B : ndarray, shape (n, rows, cols)
+            Node voltages, V.
+        """
+        R, C = self.params.shape
+        nb = b_w.shape[0]
+        g = self.g
+        t = self._word_solve(np.ascontiguousarray(b_w))
+        rhs = np.ascontiguousarray(b_b + g * t)
+        x = np.zeros_like(rhs)
+        max_iter = max_iter or 50 + 20 * int(np.sqrt(R * C))
+        bn = np.sqrt(np.einsum("bij,bij->b", rhs, rhs))
+        bn = np.where(bn > 0, bn, 1.0)
+        r = rhs.copy()
+        total = self._pcg(x, r, bn, max_iter)
+        # iterative refinement: recompute the true residual, correct while it helps
+        for _refine in range(3):
+            r = rhs - self._schur(x)
+            rel = np.sqrt(np.einsum("bij,bij->b", r, r)) / bn
+            if np.all(rel <= max(100 * self.rtol, 1e-11)):
+                break
+            total += self._pcg(x, r, bn, max_iter)
+        if np.any(rel > 1e-10):
+            raise ConvergenceError(
+                f"preconditioned CG reached a relative residual of {rel.max():.2e} "
+                f"after {total} iterations (tolerance {self.rtol:.0e}); the conductances "
+                "may span too many decades for the line preconditioner; use method='sparse'",
+                iterations=total,
+            )
+        self.last_iterations = total
+        w = self._word_solve(np.ascontiguousarray(b_w + g * x))
+        return w, x
+
+    def _pcg(self, x: np.ndarray, r: np.ndarray, bn: np.ndarray, max_iter: int) -> int:
+        """CG on ``S dx = r`` started from ``dx = 0``; adds ``dx`` to ``x`` in place."""
+        nb, R, C = x.shape
+        nchunk = max(1, min(16, C // 64))
+        dx = np.zeros_like(x)
+        z = np.empty_like(x)
+        rz_p = np.empty((nb, nchunk))
+        rn_p = np.empty((nb, nchunk))
+        # z = M^-1 r via the fused kernel with alpha = 0
+        zero = np.zeros(nb)
+        p0 = np.zeros_like(x)
+        _lines.get("update_precondition")(dx, r, p0, p0, zero, self.pinv, self.pe, z, rz_p, rn_p)
+        rz = rz_p.sum(axis=1)
+        rn = np.sqrt(rn_p.sum(axis=1))
+        tol = self.rtol * bn
+        if np.all(rn <= tol):
+            return 0
+        p = z.copy()
+        q = np.empty_like(x)
+        tmp = np.empty_like(x)
+        pq_p = np.empty((nb, R))
+        active = np.ones(nb, bool)
+        for it in range(1, max_iter + 1):
+            _lines.get("schur_matvec")(self.winv, self.we, self.g, self.db, self.g_b, p, q, tmp, pq_p)
+            pq = pq_p.sum(axis=1)
+            alpha = np.where(active & (pq > 0), rz / np.where(pq > 0, pq, 1.0), 0.0)
+            _lines.get("update_precondition")(dx, r, p, q, alpha, self.pinv, self.pe, z, rz_p, rn_p)
+            rz_new = rz_p.sum(axis=1)
+            rn = np.sqrt(rn_p.sum(axis=1))
+            active &= rn > tol
+            if not active.any():
+                break
+            beta = np.where(active, rz_new / np.where(rz != 0, rz, 1.0), 0.0)
+            rz = rz_new
+            _lines.get("update_direction")(p, z, beta)
+        x += dx
+        return it
+
+    def transfer_matrix(self) -> np.ndarray:
+        """Exact ``(rows, cols)`` transfer matrix ``T`` with ``I = V @ T`` (driven-end voltages)."""
+        R, C = self.params.shape
+        if R * C**3 <= 2.0e10:
+            return self._transfer_direct()
+        out = np.empty((R, C))
+        chunk = max(1, _BATCH_DOUBLES // (8 * R * C))
+        for k0 in range(0, R, chunk):
+            k1 = min(R, k0 + chunk)
+            v = np.zeros((k1 - k0, R))
+            v[np.arange(k1 - k0), np.arange(k0, k1)] = 1.0
+            out[k0:k1] = self.read(v)
+        return out
+
+    def _transfer_direct(self) -> np.ndarray:
+        """Block elimination along the bit lines with dense ``cols×cols`` Schur complements."""
+        R, C = self.params.shape
+        g_b, g_s, g_d = self.g_b, self.g_s, self.g_d
+        eye = np.zeros((C, 1, C))
+        eye[np.arange(C), 0, np.arange(C)] = 1.0
+        z = np.empty_like(eye)
+        P = None  # inverse of the previous Sigma
+        G = None  # Sigma^-1 H of the previous row, (C, i)
+        for i in range(R):
+            gi = self.g[i]
+            _lines.get("solve_rows")(self.winv[i : i + 1], self.we[i : i + 1], eye, z)
+            Z = z[:, 0, :]  # (T_i + D_i)^-1, symmetric
+            u = g_d * Z[:, 0]
+            sigma = -(gi[:, None] * Z * gi[None, :])
+            sigma[np.diag_indices(C)] += gi + self.db[i]
+            h_new = (gi * u)[:, None]
+            if P is not None:
+                sigma -= (g_b * g_b) * P
+                H = np.concatenate([g_b * G, h_new], axis=1)
+            else:
+                H = h_new
+            chol, info = _lapack.dpotrf(sigma, lower=1, overwrite_a=1, clean=0)
+            if info != 0:
+                raise ConvergenceError(f"transfer-matrix elimination lost definiteness at row {i}")
+            if i < R - 1:
+                P, info = _lapack.dpotri(chol, lower=1, overwrite_c=0)
+                P = np.tril(P) + np.tril(P, -1).T
+                G = P @ H
+            else:
+                G = sla.cho_solve((chol, True), H, check_finite=False)
+        return g_s * G.T
+
+    def read(self, v_V: np.ndarray) -> np.ndarray:
+        """Column currents ``(n, cols)`` in A for driven-end voltages ``(n, rows)``."""
+        return self.solve_reads(v_V)[2]
+
+    def solve_reads(self, v_V: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Word and bit node voltages ``(n, rows, cols)`` and currents ``(n, cols)``."""
+        R, C = self.params.shape
+        n = v_V.shape[0]
+        chunk = max(1, _BATCH_DOUBLES // (8 * R * C))
+        W = np.empty((n, R, C))
+        B = np.empty((n, R, C))
+        for k0 in range(0, n, chunk):
+            k1 = min(n, k0 + chunk)
+            bw = np.zeros((k1 - k0, R, C))
+            bw[:, :, 0] = self.g_d * v_V[k0:k1]
+            W[k0:k1], B[k0:k1] = self.solve(bw, np.zeros_like(bw))
+        return W, B, self.g_s * B[:, R - 1, :]
+
+
+def _apply_k(ls: LineSolver, w: np.ndarray, b: np.ndarray, g: np.ndarray):
+    """Apply the full conductance matrix to grid voltages (used for residuals)."""
+    gw, gb = ls.g_w, ls.g_b
+    fw = (ls._dw_wire + g) * w - g * b
+    fw[..., 1:] -= gw * w[..., :-1]
+    fw[..., :-1] -= gw * w[..., 1:]
+    fb = (ls.db + g) * b - g * w
+    fb[..., 1:, :] -= gb * b[..., :-1, :]
+    fb[..., :-1, :] -= gb * b[..., 1:, :]
+    return fw, fb
+
+
+# ---------------------------------------------------------------------------
+# Public solver
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class NodalResult:
+    """The solution of a batch of reads.
+
+    Attributes
+    ----------
+    currents_A
+        ``(reads, cols)`` output current of each bit line into its sense amplifier, A.
+    w_V, b_V
+        ``(reads, rows, cols)`` word-side and bit-side node voltage of each cell, V.
+    cell_v_V
+        ``(reads, rows, cols)`` voltage across each cell itself (for 1T1R without
+        the transistor's drop), V.
+    iterations
+        CG iterations (ohmic, fast path) or Newton iterations (nonlinear) of the
+        last solve; 0 for direct solves.
+    """
+
+    currents_A: np.ndarray
+    w_V: np.ndarray
+    b_V: np.ndarray
+    cell_v_V: np.ndarray
+    iterations: int = 0
+
+
+class CrossbarSolver:
+    """Nodal solver for a crossbar in one conductance state, factored once and reused.
+
+    Parameters
+    ----------
+    params
+        Geometry and parasitics.
+    g_S
+        ``(rows, cols)`` cell conductances, S (finite, >= 0).
+    iv
+        Cell law (:class:`~xbar.array.iv.OhmicIV` by default, or
+        :class:`~xbar.array.iv.SinhIV`); nonlinear laws are solved by Newton's method.
+    method
+        ``"auto"`` (fast line solver when every wire, driver and sense resistance
+        is > 0; the ideal read when all are zero; sparse LU otherwise),
+        ``"lines"``, ``"sparse"`` or ``"ideal"``.
+    rtol
+        CG tolerance (relative residual) of the line solver.
+    newton_vtol_V
+        Newton stops when every update is below this voltage (and KCL holds to
+        1e-12 of the largest branch current plus ``newton_abstol_A``).
+    newton_abstol_A
+        Absolute KCL tolerance of Newton's method, A.
+    max_newton
+        Newton iteration limit; beyond it :class:`~xbar.array.errors.ConvergenceError`.
+
+    Examples
+    --------
+    >>> p = CrossbarParams(2, 2, r_wire_row_ohm=1.0, r_wire_col_ohm=1.0,
+    ...                    r_driver_ohm=1.0, r_sense_ohm=1.0)
+    >>> s = CrossbarSolver(p, np.full((2, 2), 1e-4))
+    >>> i = s.read(np.array([0.2, 0.2]))
+    >>> bool(np.all(i < 2 * 0.2 * 1e-4))
+    True
+    """
+
+    def __init__(
+        self,
+        params: CrossbarParams,
+        g_S: np.ndarray,
+        *,
+        iv=None,
+        method: str = "auto",
+        rtol: float = 1e-13,
+        newton_vtol_V: float = 1e-12,
+        newton_abstol_A: float = 1e-15,
+        max_newton: int = 100,
+    ) -> None:
+        self.params = params
+        self.g_S = check_conductances(params, g_S).copy()
+        self.iv = OhmicIV() if iv is None else iv
+        self.law = element_law(params, self.iv)
+        if method == "auto":
+            method = "ideal" if params.is_ideal else ("lines" if params.all_resistive else "sparse")
+        if method not in ("lines", "sparse", "ideal"):
+            raise ValueError(f"method must be 'auto', 'lines', 'sparse' or 'ideal' (got {method!r})")
+        if method == "lines" and not params.all_resistive:
+            raise ValueError("method='lines' needs every wire, driver and sense resistance > 0")
+        if method == "ideal" and not params.is_ideal:
+            raise ValueError("method='ideal' needs zero wire, driver and sense resistances")
+        self.method = method
+        self.rtol = rtol
+        self.newton = dict(vtol_V=newton_vtol_V, abstol_A=newton_abstol_A, max_iter=max_newton)
+        self._transfer = None
+        self._factor()
+
+    @property
+    def linear(self) -> bool:
+        """Whether the cells are ohmic (then reads are linear in the voltages)."""
+        return bool(getattr(self.law, "linear", True))
+
+    def _factor(self) -> None:
+        g_eff = effective_conductance(self.params, self.g_S)
+        self._g_eff = g_eff
+        self._lines = self._sparse = self._net = None
+        if self.method == "lines" and self.linear:
+            self._lines = LineSolver(self.params, g_eff, rtol=self.rtol)
+        elif self.method == "sparse":
+            self._net = _net.build_network(self.params)
+            if self.linear:
+                self._sparse = _net.SparseSystem(self._net, g_eff)
+
+    def update_columns(self, cols, g_cols_S: np.ndarray) -> None:
+        """Change the conductances of some columns, refactoring only what they touch.
+
+        Parameters
+        ----------
+        cols
+            Column indices.
+        g_cols_S
+            ``(rows, len(cols))`` new conductances, S.
+        """
+        cols = np.atleast_1d(np.asarray(cols, dtype=np.int64))
+        g_new = self.g_S.copy()
+        g_new[:, cols] = g_cols_S
+        self.g_S = check_conductances(self.params, g_new)
+        self._transfer = None
+        if self._lines is not None:
+            g_eff = effective_conductance(self.params, self.g_S)
+            self._g_eff = g_eff
+            self._lines.update_columns(cols, g_eff[:, cols])
+        else:
+            self._factor()
+
+    # -- reads -----------------------------------------------------------------
+
+    def read(self, v_V: np.ndarray) -> np.ndarray:
+        """Column currents for one read ``(rows,)`` -> ``(cols,)`` or a batch ``(reads, rows)``."""
+        single = np.ndim(v_V) == 1
+        v = check_voltages(self.params, v_V)
+        if self._transfer is not None:
+            out = v @ self._transfer
+        elif self.method == "ideal" and self.linear:
+            out = v @ self._g_eff
+        elif self._lines is not None:
+            out = self._lines.read(v)
+        else:
+            out = self.solve(v).currents_A
+        return out[0] if single else out
+
+    def solve(self, v_V: np.ndarray) -> NodalResult:
+        """Node voltages, cell voltages and column currents of a batch of reads.
+
+        Parameters
+        ----------
+        v_V
+            ``(rows,)`` or ``(reads, rows)`` voltages at the word-line drivers, V.
+        """
+        v = check_voltages(self.params, v_V)
+        R, C = self.params.shape
+        its = 0
+        if self.method == "ideal":
+            w = np.broadcast_to(v[:, :, None], (v.shape[0], R, C)).copy()
+            b = np.zeros_like(w)
+            i_out = np.einsum("kij->kj", self.law.current(self.g_S, w - b))
+        elif self._lines is not None:
+            w, b, i_out = self._lines.solve_reads(v)
+            its = self._lines.last_iterations
+        elif self.method == "lines":
+            w, b, i_out, its = self._newton_lines(v)
+        else:
+            zeros = np.zeros((v.shape[0], C))
+            if self.linear:
+                x = self._sparse.solve(self._net.terminal_voltages(v, zeros))
+                s = self._sparse
+                i_br = s.br_g * (x[:, s.br_a] - x[:, s.br_b])
+                w, b = _net.grid_voltages(self._net, x)
+                i_term = _net.terminal_currents(self._net, x, s.br_a, s.br_b, i_br)
+            else:
+                w, b, i_term, its = _net.solve_nonlinear(
+                    self._net, self.g_S, self.law, v, zeros, **self.newton
+                )
+            i_out = i_term[:, R:]
+        cell_v = _cell_voltage(self.law, self.g_S, w - b)
+        return NodalResult(currents_A=i_out, w_V=w, b_V=b, cell_v_V=cell_v, iterations=its)
+
+    def transfer_matrix(self) -> np.ndarray:
+        """The exact ``(rows, cols)`` transfer matrix ``T`` (``I = V @ T``), cached.
+
+        Once computed, :meth:`read` of this state is one matrix product.
+
+        Raises
+        ------
+        ValueError
+            For nonlinear cells (there is no transfer matrix).
+        """
+        if not self.linear:
+            raise ValueError("a crossbar with nonlinear cells has no transfer matrix")
+        if self._transfer is None:
+            R = self.params.rows
+            if self.method == "ideal":
+                t = self._g_eff.copy()
+            elif self._lines is not None:
+                t = self._lines.transfer_matrix()
+            else:
+                t = self.solve(np.eye(R)).currents_A
+            self._transfer = t
+        return self._transfer
+
+    # -- Newton on the line solver --------------------------------------------
+
+    def _newton_lines(self, v: np.ndarray):
+        """Newton per read; each Jacobian is the line system with the cells' dI/dV."""
+        p = self.params
+        R, C = p.shape
+        law, g = self.law, self.g_S
+        ls0 = LineSolver(p, law.didv(g, np.zeros_like(g)), rtol=self.rtol)
+        no_cells = np.zeros_like(g)
+        tol = self.newton
+        n = v.shape[0]
+        W = np.empty((n, R, C))
+        B = np.empty((n, R, C))
+        worst = 0
+        for k in range(n):
+            bw = np.zeros((1, R, C))
+            bw[0, :, 0] = ls0.g_d * v[k]
+            w, b = ls0.solve(bw, np.zeros_like(bw))  # small-signal start
+            for it in range(1, tol["max_iter"] + 1):
+                i_cell = law.current(g, w - b)
+                fw, fb = _apply_k(ls0, w, b, no_cells)
+                fw += i_cell - bw
+                fb -= i_cell
+                res = float(max(np.max(np.abs(fw)), np.max(np.abs(fb))))
+                scale = float(np.max(np.abs(i_cell), initial=0.0))
+                jac = LineSolver(p, law.didv(g, (w - b)[0]), rtol=self.rtol)
+                dw, db = jac.solve(-fw, -fb)
+                w = w + dw
+                b = b + db
+                step_max = float(max(np.max(np.abs(dw)), np.max(np.abs(db))))
+                if step_max <= tol["vtol_V"] and res <= tol["abstol_A"] + 1e-12 * max(scale, 1.0):
+                    worst = max(worst, it)
+                    break
+            else:
+                raise ConvergenceError(
+                    f"Newton iterations did not converge in {tol['max_iter']} steps for read "
+                    f"{k}: last update {step_max:.3e} V (tolerance {tol['vtol_V']:.1e} V), "
+                    f"KCL residual {res:.3e} A; lower the read voltage or raise max_newton",
+                    iterations=tol["max_iter"],
+                )
+            W[k], B[k] = w[0], b[0]
+        return W, B, ls0.g_s * B[:, R - 1, :], worst
+
+
+def _cell_voltage(law, g_S: np.ndarray, v_elem: np.ndarray) -> np.ndarray:
+    if isinstance(law, SeriesIV):
+        return law.cell_voltage(g_S, v_elem)
+    return v_elem
+
+
+def kcl_residual(params: CrossbarParams, g_S: np.ndarray, v_V: np.ndarray, result: NodalResult,
+                 *, iv=None) -> np.ndarray:
+    """Net current leaving every node, computed element by element from a solution.
+
+    An independent check of a solve: every wire segment, driver, sense resistor
+    and cell current is recomputed from the node voltages and summed at each
+    node.  Only for arrays with every wire, driver and sense resistance > 0.
+
+    Returns
+    -------
+    ndarray, shape (reads, 2, rows, cols)
+        ``[:, 0]`` at word nodes, ``[:, 1]`` at bit nodes, A.
+    """
+    law = element_law(params, iv)
+    v = check_voltages(params, v_V)
+    w, b = result.w_V, result.b_V
+    gw, gb = 1 / params.r_wire_row_ohm, 1 / params.r_wire_col_ohm
+    gd, gs = 1 / params.r_driver_ohm, 1 / params.r_sense_ohm
+    i_cell = law.current(np.asarray(g_S, float), w - b)
+    fw = i_cell.copy()
+    seg = gw * (w[..., 1:] - w[..., :-1])  # current from j+1 to j
+    fw[..., 1:] += seg
+    fw[..., :-1] -= seg
+    fw[..., 0] += gd * (w[..., 0] - v)
+    fb = -i_cell
+    segb = gb * (b[..., 1:, :] - b[..., :-1, :])
+    fb[..., 1:, :] += segb
+    fb[..., :-1, :] -= segb
+    fb[..., -1, :] += gs * b[..., -1, :]
+    return np.stack([fw, fb], axis=1)
