@@ -101,12 +101,6 @@ def spec(
     }
 
 
-def describe_rule(cls: type, name: str) -> str:
-    """The allowed range of field ``name`` of record ``cls``, in words."""
-    f = {f.name: f for f in dataclasses.fields(cls)}[name]
-    return f.metadata["rule"].describe() if "rule" in f.metadata else "any value"
-
-
 def _is_record(tp: Any) -> bool:
     return isinstance(tp, type) and dataclasses.is_dataclass(tp)
 

@@ -6,6 +6,7 @@ are turned into seconds here and nowhere else.
 
 from __future__ import annotations
 
+import math
 import re
 from decimal import Decimal
 
@@ -67,4 +68,8 @@ def parse_duration_s(text: str, *, source: str | None = None, field: str | None 
             value=text,
         )
     # decimal arithmetic so that '350ms' is exactly 0.35, not 0.35000000000000003
-    return float(Decimal(number) * Decimal(repr(TIME_UNITS_S[unit])))
+    value = float(Decimal(number) * Decimal(repr(TIME_UNITS_S[unit])))
+    if not math.isfinite(value):
+        raise InputError(f"bad duration {text!r}: too large", source=source, field=field,
+                         value=text)
+    return value

@@ -54,17 +54,26 @@ def test_spread_varies_the_named_parameter_only(tmp_path):
     assert np.std(np.log(dg)) == pytest.approx(0.2, rel=0.03)
     assert np.median(dg) == pytest.approx(card.rram.dg_pot_S, rel=0.02)
     assert np.ndim(cells.params["rram.dg_dep_S"]) == 0
-    np.testing.assert_array_equal(cells.conductance(), cells.g_min_S), "initial state unchanged"
+    np.testing.assert_array_equal(cells.conductance(), cells.g_min_S)  # initial state unchanged
     cells.apply_pulses(1, +1)
     steps = cells.conductance() - cells.g_min_S
     np.testing.assert_allclose(steps, dg, rtol=1e-9)
 
 
-def test_spread_is_clipped_into_the_parameter_range(tmp_path):
+def test_spread_is_truncated_to_the_parameter_range(tmp_path):
     card = _card(tmp_path, "sno_gas", '[variability.spread."sno.conditions.h2.k_fast_per_s"]\n'
                  "sigma = 2.0")
     k = CellArray.create(card, (5000,), rng=0).params["sno.conditions.h2.k_fast_per_s"]
-    assert np.any(k < 1e-300 * 10) and np.all(k > 0), "negative draws clipped to just above 0"
+    nominal = card.sno.conditions["h2"].k_fast_per_s
+    assert np.all(k > 0), "negative draws are redrawn, not kept"
+    assert np.min(k) > 1e-4 * nominal, "and not clipped onto the bound"
+
+
+def test_spread_of_an_infinite_parameter_is_refused(tmp_path):
+    text = shipped_text("rram").replace("retention_tau_s = 3.15e8", "retention_tau_s = inf")
+    text = text.replace("[variability]", '[variability.spread."rram.retention_tau_s"]\nsigma = 0.1')
+    with pytest.raises(ValueError, match="retention_tau_s cannot spread .* inf"):
+        load_card(write_card(tmp_path, "inf.toml", text))
 
 
 def test_spread_that_empties_the_window_is_refused(tmp_path):
@@ -108,17 +117,29 @@ def test_read_noise_changes_reads_not_state(tmp_path):
     assert np.std(cells.current(0.1) / (g * 0.1) - 1) == pytest.approx(0.02, rel=0.05)
 
 
-def test_finite_levels_quantise_the_conductance(tmp_path):
+def test_finite_levels_make_the_rram_state_discrete(tmp_path):
     card = _card(tmp_path, "rram", "levels = 8")
-    cells = CellArray.create(card, (200,), rng=0)
-    cells.apply_pulses(np.arange(200) % 40, +1)
+    grid = np.linspace(card.rram.g_min_S, card.rram.g_max_S, 8)
+    cells = CellArray.create(card, (3,), rng=0)
+    assert card.rram.dg_pot_S < (grid[1] - grid[0]) / 2
+    cells.apply_pulses(20, +1)
+    np.testing.assert_array_equal(cells.conductance(), grid[0]), "sub-level steps are lost"
+    cells.apply_pulses([1, 2, 3], +1, amplitude_V=1.6)
     g = cells.conductance()
-    grid = np.linspace(cells.g_min_S, cells.g_max_S, 8)
-    assert len(np.unique(g)) <= 8
     assert np.min(np.abs(g[:, None] - grid[None, :]), axis=1).max() < 1e-18
-    cont = CellArray.create("rram", (200,), rng=0)
-    cont.apply_pulses(np.arange(200) % 40, +1)
-    assert np.max(np.abs(cont.conductance() - g)) <= (grid[1] - grid[0]) / 2 + 1e-18
+    assert len(np.unique(g)) == 3 and np.all(g > grid[0])
+
+
+def test_finite_levels_round_what_an_analog_cell_presents(tmp_path):
+    card = _card(tmp_path, "sno_gated", "levels = 5")
+    cells = CellArray.create(card, (40,), rng=0)
+    cells.apply_pulses(np.arange(40), -1)
+    g = cells.conductance()
+    grid = np.linspace(cells.g_min_S, cells.g_max_S, 5)
+    assert set(np.round(g / grid[-1], 12)) <= set(np.round(grid / grid[-1], 12))
+    analog = CellArray.create("sno_gated", (40,), rng=0)
+    analog.apply_pulses(np.arange(40), -1)
+    assert np.max(np.abs(analog.conductance() - g)) <= (grid[1] - grid[0]) / 2 * (1 + 1e-9)
 
 
 def test_stuck_cells_do_not_move_and_others_do(tmp_path):
@@ -164,3 +185,50 @@ def test_bad_pulse_arguments_are_clear_errors():
         cells.relax(1.0, "h2")
     with pytest.raises(ValueError, match="dt_s must be a finite duration"):
         cells.relax(-1.0)
+
+
+SPIN_NOISY = "cycle_noise = 0.2"
+
+
+def test_stuck_faults_leave_the_other_cells_trajectories_unchanged(tmp_path):
+    clean = CellArray.create(_card(tmp_path, "spin_dw", SPIN_NOISY), (3000,), rng=7)
+    faulty = CellArray.create(_card(tmp_path, "spin_dw", SPIN_NOISY + "\nstuck_on_fraction = 0.05"),
+                              (3000,), rng=7)
+    for cells in (clean, faulty):
+        cells.apply_pulses(6, +1)
+        cells.apply_pulses(2, -1)
+    free = ~faulty.stuck_on
+    assert 0 < (~free).sum() < 300
+    np.testing.assert_array_equal(faulty.conductance()[free], clean.conductance()[free])
+
+
+def test_an_extra_read_does_not_change_later_pulses(tmp_path):
+    card = _card(tmp_path, "spin_dw", SPIN_NOISY + "\nread_noise = 0.01")
+    a, b = (CellArray.create(card, (2000,), rng=3) for _ in range(2))
+    a.read_conductance()
+    for cells in (a, b):
+        cells.apply_pulses(5, +1)
+    np.testing.assert_array_equal(a.conductance(), b.conductance())
+
+
+def test_a_spread_on_one_parameter_does_not_change_another(tmp_path):
+    one = _card(tmp_path, "rram", '[variability.spread."rram.g_max_S"]\nsigma = 0.05')
+    two = _card(tmp_path, "rram", '[variability.spread."rram.g_max_S"]\nsigma = 0.05\n'
+                '[variability.spread."rram.dg_pot_S"]\nsigma = 0.1')
+    g1 = CellArray.create(one, (100,), rng=1).params["rram.g_max_S"]
+    g2 = CellArray.create(two, (100,), rng=1).params["rram.g_max_S"]
+    np.testing.assert_array_equal(g1, g2)
+
+
+def test_cycle_noise_does_not_touch_the_abrupt_set(tmp_path):
+    text = shipped_text("rram").replace("abrupt_set = false", "abrupt_set = true").replace(
+        "[variability]", "[variability]\ncycle_noise = 0.2")
+    cells = CellArray.create(load_card(write_card(tmp_path, "set.toml", text)), (500,), rng=0)
+    cells.apply_pulses(1, +1, amplitude_V=1.6)
+    np.testing.assert_array_equal(cells.conductance(), cells.g_max_S)
+
+
+def test_drift_stays_in_the_window(tmp_path):
+    cells = CellArray.create(_card(tmp_path, "rram", "drift_nu = 0.1"), (2,), rng=0)
+    cells.relax(1e6)
+    assert np.all(cells.conductance() >= cells.g_min_S)

@@ -381,10 +381,25 @@ def load_card(name_or_path: str | Path) -> Card:
 
 def card_from_mapping(data: dict[str, Any], *, source: str = "<card>") -> Card:
     """Validate a parsed card table (as :func:`load_card` does after parsing)."""
+    _hint_unquoted_spread_paths(data, source)
     card = build(Card, data, source=source)
     _check_cross_fields(card, source)
     object.__setattr__(card, "source", source)
     return card
+
+
+def _hint_unquoted_spread_paths(data: dict[str, Any], source: str) -> None:
+    variability = data.get("variability")
+    spread = variability.get("spread") if isinstance(variability, dict) else None
+    if not isinstance(spread, dict):
+        return
+    for key, value in spread.items():
+        if key in MODELS + ("read",) and isinstance(value, dict) and "sigma" not in value:
+            raise CardError(
+                "looks like an unquoted parameter path: write the table header as "
+                f'[variability.spread."{key}.<parameter>"], the path in quotes',
+                source=source, field=f"variability.spread.{key}",
+            )
 
 
 def _check_cross_fields(card: Card, source: str) -> None:
@@ -409,9 +424,13 @@ def _check_cross_fields(card: Card, source: str) -> None:
             f"(got {v.stuck_on_fraction} + {v.stuck_off_fraction})",
             source=source, field="variability",
         )
-    paths = numeric_paths(card.params, model)
-    paths.update(numeric_paths(card.read, "read"))
+    paths = parameter_table(card)
     for key in v.spread:
+        if key in paths and not math.isfinite(paths[key]):
+            raise CardError(
+                f"cannot spread a parameter whose nominal value is {paths[key]}",
+                source=source, field=f"variability.spread.{key}",
+            )
         if key not in paths:
             import difflib
 
@@ -430,9 +449,18 @@ def _check_cross_fields(card: Card, source: str) -> None:
 
 
 def _check_sno(p: SnoParams, source: str) -> None:
+    from xbar.devices.protocol import CONDITION_NAME
+
     if not p.conditions:
         raise CardError("must define at least one condition", source=source,
                         field="sno.conditions")
+    for name in p.conditions:
+        if not CONDITION_NAME.match(name):
+            raise CardError(
+                "is not a usable condition name: letters, digits, '_' and '-', starting with a "
+                "letter or '_' (protocols must be able to name it)",
+                source=source, field=f"sno.conditions.{name}",
+            )
     if p.amp_fast + p.amp_slow >= 1:
         raise CardError(
             f"amp_fast + amp_slow must be < 1 so the conductance stays positive "
@@ -482,9 +510,13 @@ def _check_spin(p: SpinParams, source: str) -> None:
 
 
 def parameter_table(card: Card) -> dict[str, float]:
-    """Every numeric parameter of the card's model and read sections, by full dotted path."""
+    """Every per-cell numeric parameter (model section and I-V law), by full dotted path.
+
+    The read voltage is a property of the circuit, not of a cell, and is not listed.
+    """
     out = numeric_paths(card.params, card.model)
     out.update(numeric_paths(card.read, "read"))
+    out.pop("read.v_read_V", None)
     return out
 
 

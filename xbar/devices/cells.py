@@ -43,7 +43,7 @@ class CellArray:
         state: dict[str, np.ndarray],
         stuck_on: np.ndarray,
         stuck_off: np.ndarray,
-        rng: np.random.Generator,
+        streams: variability.Streams,
     ) -> None:
         self.card = card
         self.shape = shape
@@ -52,7 +52,7 @@ class CellArray:
         self.stuck_on = stuck_on
         self.stuck_off = stuck_off
         self.t_since_pulse_s = np.zeros(shape)
-        self.rng = rng
+        self.streams = streams
         self._kernel = KERNELS[card.model]
 
     @classmethod
@@ -83,13 +83,13 @@ class CellArray:
         if not isinstance(card, Card):
             card = load_card(card)
         shape = (shape,) if isinstance(shape, (int, np.integer)) else tuple(shape)
-        rng = np.random.default_rng(rng)
-        params = variability.sample_parameters(card, shape, rng=rng)
+        streams = variability.Streams.from_generator(np.random.default_rng(rng))
+        params = variability.sample_parameters(card, shape, streams=streams)
         _check_sampled_window(card, params)
         kernel = KERNELS[card.model]
         state = kernel.init_state(card, params, shape)
-        stuck_on, stuck_off = variability.sample_faults(card, shape, rng=rng)
-        return cls(card, shape, params, state, stuck_on, stuck_off, rng)
+        stuck_on, stuck_off = variability.sample_faults(card, shape, rng=streams.faults)
+        return cls(card, shape, params, state, stuck_on, stuck_off, streams)
 
     # ------------------------------------------------------------------ properties
 
@@ -189,7 +189,7 @@ class CellArray:
         the pulse index, never over cells), so state dependence and per-pulse
         cycle noise are exact.  Stuck cells do not change.
         """
-        self._kernel.check_pulses(self.card)
+        self.require_pulses()
         count = _as_cells(count, self.shape, "count")
         if not np.all(np.isfinite(count)) or np.any(count < 0) or np.any(count != np.round(count)):
             raise InputError("must be non-negative integers", field="count")
@@ -204,13 +204,17 @@ class CellArray:
         n_max = int(count.max(initial=0))
         for k in range(n_max):
             active = (count > k) & (polarity != 0) & ~frozen
-            noise = variability.pulse_noise(self.card, self.shape, rng=self.rng)
+            noise = variability.pulse_noise(self.card, self.shape, rng=self.streams.cycle)
             self.state = self._kernel.pulse(
                 self.card, self.params, self.state,
                 active=active, polarity=polarity, amplitude_V=amplitude_V, width_s=width_s,
-                noise=noise, rng=self.rng,
+                noise=noise, rng=self.streams.switching,
             )
         self.t_since_pulse_s = np.where(pulsed, 0.0, self.t_since_pulse_s)
+
+    def require_pulses(self) -> None:
+        """Raise :class:`CardError` unless the card describes pulse-driven operation."""
+        self._kernel.check_pulses(self.card)
 
     def _pulse_default(self, value, name: str) -> np.ndarray:
         if value is None:
@@ -239,7 +243,7 @@ class CellArray:
 
     def read_conductance(self) -> np.ndarray:
         """One read of the conductances, with the card's read noise, S."""
-        return variability.read_noise(self.card, self.conductance(), rng=self.rng)
+        return variability.read_noise(self.card, self.conductance(), rng=self.streams.read)
 
     def current(self, v_V, g_S: np.ndarray | None = None) -> np.ndarray:
         """Cell current at voltage ``v_V`` (broadcast to the cells), A.
@@ -251,6 +255,11 @@ class CellArray:
         g_S
             Conductances to use (e.g. one noisy snapshot from :meth:`read_conductance`
             kept fixed through a Newton solve); ``None`` draws a new read.
+
+        Notes
+        -----
+        For a consistent nonlinear solve take one ``g = read_conductance()`` and
+        pass it to both :meth:`current` and :meth:`didv`.
         """
         g = self.read_conductance() if g_S is None else g_S
         v = np.asarray(v_V, dtype=float)
@@ -260,7 +269,10 @@ class CellArray:
         return g * v_nl * np.sinh(v / v_nl)
 
     def didv(self, v_V, g_S: np.ndarray | None = None) -> np.ndarray:
-        """Differential conductance ``dI/dV`` at ``v_V``, S (for Newton iterations)."""
+        """Differential conductance ``dI/dV`` at ``v_V``, S (for Newton iterations).
+
+        ``g_S`` as in :meth:`current`; ``None`` uses the noise-free conductance.
+        """
         g = self.conductance() if g_S is None else g_S
         v = np.asarray(v_V, dtype=float)
         if self.card.read.iv == "ohmic":
@@ -268,11 +280,11 @@ class CellArray:
         return g * np.cosh(v / self.params["read.v_nl_V"])
 
     def copy(self) -> CellArray:
-        """An independent copy (state, parameters, faults; the generator is shared)."""
+        """An independent copy (state, parameters, faults; the random streams are shared)."""
         out = CellArray(
             self.card, self.shape, dict(self.params),
             {k: v.copy() for k, v in self.state.items()},
-            self.stuck_on.copy(), self.stuck_off.copy(), self.rng,
+            self.stuck_on.copy(), self.stuck_off.copy(), self.streams,
         )
         out.t_since_pulse_s = self.t_since_pulse_s.copy()
         return out

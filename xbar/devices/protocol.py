@@ -18,6 +18,12 @@ from dataclasses import dataclass
 from xbar.errors import ProtocolError
 from xbar.units import parse_duration_s
 
+#: Most phases a protocol may expand to (a guard against typos like 10000000*(...)).
+MAX_PHASES = 100_000
+
+#: What a condition name may look like (cards are checked against it too).
+CONDITION_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
+
 _TOKEN = re.compile(r"\s*(?:(?P<num>\d+)\s*\*|(?P<open>\()|(?P<close>\))|(?P<comma>,)|"
                     r"(?P<step>[A-Za-z_][A-Za-z0-9_\-]*\s*:\s*[0-9.eE+\-]+\s*[A-Za-z]+))")
 
@@ -114,6 +120,8 @@ def _parse_items(tokens, i, text, source) -> tuple[list[Phase], int]:
                     _fail(text, len(text), "missing ')'", source)
                 if not inner:
                     _fail(text, pos, "empty repetition", source)
+                if n * len(inner) + len(phases) > MAX_PHASES:
+                    _fail(text, pos, f"expands to more than {MAX_PHASES} phases", source)
                 phases.extend(inner * n)
                 i = j + 1
             else:

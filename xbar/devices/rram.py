@@ -8,8 +8,10 @@ potentiation) or ``-1`` (reset, depression) changes it by
 
 with ``x = (G - G_min) / (G_max - G_min)``; the step shrinks as the cell nears
 the bound it is driven to (state dependence), the two directions have their own
-size and nonlinearity (asymmetry).  With ``abrupt_set`` a potentiating pulse of
-``|V| >= v_set`` jumps to ``G_max``.  Retention: between pulses
+size and nonlinearity (asymmetry); cycle-to-cycle noise scales the gradual step.
+With ``abrupt_set`` a potentiating pulse of ``|V| >= v_set`` jumps to ``G_max``.
+With finite ``levels`` the programmed conductance is rounded to the level grid
+after every pulse, so a step smaller than half a level is lost.  Retention: between pulses
 ``G -> G_min + (G - G_min) exp(-dt / tau_ret)``.
 """
 
@@ -18,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from xbar.devices.cards import Card
-from xbar.errors import CardError
+from xbar.devices.variability import quantize
 
 
 def conditions(card: Card) -> tuple[str, ...]:
@@ -51,8 +53,6 @@ def relax(card: Card, p: dict, s: dict, dt_s: float, condition: str) -> dict[str
 
 def check_pulses(card: Card) -> None:
     """RRAM cells always take pulses."""
-    if card.rram is None:  # pragma: no cover - guarded by the loader
-        raise CardError("is required", source=card.source, field="rram")
 
 
 def pulse(
@@ -76,9 +76,10 @@ def pulse(
     )
     up = strength * p["rram.dg_pot_S"] * np.exp(-p["rram.nl_pot"] * x)
     down = -strength * p["rram.dg_dep_S"] * np.exp(-p["rram.nl_dep"] * (1.0 - x))
-    step = np.where(polarity > 0, up, down)
+    g_new = np.clip(g + np.where(polarity > 0, up, down) * noise, g_min, g_max)
     if card.rram.abrupt_set:
         set_now = (polarity > 0) & (amplitude_V >= p["rram.v_set_V"])
-        step = np.where(set_now, g_max - g, step)
-    g_new = np.clip(g + step * noise, g_min, g_max)
+        g_new = np.where(set_now, g_max, g_new)
+    # finite levels: the programmed state itself is discrete, sub-level steps are lost
+    g_new = quantize(g_new, g_min, g_max, card.variability.levels)
     return {"g": np.where(active, g_new, g)}
