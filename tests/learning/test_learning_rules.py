@@ -1,0 +1,155 @@
+"""STDP window, power-law STDP and ASP's recovery and decay phases on hand-built traces."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "snn"))
+from snn_harness import Hand  # noqa: E402
+
+from xbar.errors import ConfigError  # noqa: E402
+from xbar.learning import ASPParams, PowerLawParams, STDPParams, rule_from_dict  # noqa: E402
+from xbar.learning.asp import leak_exponent, recovery_dw  # noqa: E402
+from xbar.learning.powerlaw import powerlaw_dw  # noqa: E402
+from xbar.learning.stdp import stdp_window  # noqa: E402
+from xbar.snn import NetworkParams  # noqa: E402
+from xbar.snn import kernels as K  # noqa: E402
+
+DT = 0.5e-3
+# input 0 is a "driver" strong enough to make the neuron spike the step after it fires;
+# input 1 is the probe synapse whose weight change we measure
+GAIN = 40.0
+W_DRIVE = 1.0
+W_PROBE = 0.005
+
+
+def _post_spikes(raster):
+    return np.flatnonzero(raster[:, 0])
+
+
+@pytest.mark.parametrize("lag", [-30, -10, -4, 4, 10, 30])
+def test_stdp_window_from_the_kernel(lag):
+    rule = STDPParams()
+    h = Hand([[W_DRIVE], [W_PROBE]], NetworkParams(n_exc=1, theta_plus_V=0.0), rule=rule,
+             learn=True, gain=GAIN)
+    # a priming post spike, then at step 200 a second one, with the probe spiking at 200 + lag
+    raster = h.run(400, spikes=[(50, 0), (199, 0), (201 + lag, 1)])
+    post = _post_spikes(raster)
+    assert post.tolist() == [52, 201]
+    dw = h.w[1, 0] - W_PROBE
+    if lag < 0:  # pre before post: potentiation by eta_post * pre * post2_before
+        post2_before = math.exp(-(201 - 52) * DT / rule.tau_post2_s)
+        expected = rule.eta_post * math.exp(lag * DT / rule.tau_pre_s) * post2_before
+        # ... less the depression at the probe's own spike from the priming post spike
+        expected -= rule.eta_pre * math.exp(-(201 + lag - 52) * DT / rule.tau_post1_s)
+    else:  # post before pre: depression by eta_pre * post1
+        expected = -rule.eta_pre * math.exp(-lag * DT / rule.tau_post1_s)
+    assert dw == pytest.approx(expected, rel=1e-9)
+    # the pair term of stdp_window has the same shape
+    shape = stdp_window(np.array([-lag * DT]), rule)[0]
+    if lag < 0:
+        assert shape == pytest.approx(rule.eta_post * math.exp(lag * DT / rule.tau_pre_s))
+    else:
+        assert shape == pytest.approx(expected)
+
+
+def test_stdp_weights_stay_in_bounds():
+    h = Hand([[W_DRIVE], [0.9995]], NetworkParams(n_exc=1), rule=STDPParams(eta_post=0.5),
+             learn=True, gain=GAIN)
+    h.run(300, spikes=[(s, 1) for s in range(0, 300, 3)] + [(s, 0) for s in range(0, 300, 20)])
+    assert 0 <= h.w[1, 0] <= 1
+
+
+def test_powerlaw_update():
+    assert powerlaw_dw(0.5, 1.0, 0.01, 0.4, 0.2, 1.0) == pytest.approx(0.5 + 0.01 * 0.6 * 0.5**0.2)
+    assert powerlaw_dw(0.5, 0.0, 0.01, 0.4, 0.2, 1.0) == pytest.approx(0.5 - 0.01 * 0.4 * 0.5**0.2)
+    assert powerlaw_dw(1.0, 1.0, 0.01, 0.4, 0.2, 1.0) == 1.0  # no growth at w_max
+    assert powerlaw_dw(0.001, 0.0, 1.0, 0.4, 0.2, 1.0) == 0.0  # clipped at 0
+    rule = PowerLawParams()
+    h = Hand([[W_DRIVE], [W_PROBE]], NetworkParams(n_exc=1), rule=rule, learn=True, gain=GAIN)
+    h.run(100, spikes=[(40, 1), (48, 0)])
+    pre = math.exp(-10 * DT / rule.tau_pre_s)
+    assert h.w[1, 0] == pytest.approx(powerlaw_dw(W_PROBE, pre, rule.eta_post, rule.x_tar,
+                                                  rule.mu, rule.w_max))
+
+
+def test_asp_recovery_phase_eq4_on_hand_built_traces():
+    rule = ASPParams(tau_rec_s=0.02, eta0=0.01, offset=0.4, k_const=1e-3)
+    # three probes: one spiking often (significant), one once long ago, one never
+    h = Hand([[W_DRIVE], [0.01], [0.01], [0.01]], NetworkParams(n_exc=1, theta_plus_V=0.0),
+             rule=rule, learn=True, gain=GAIN)
+    probe1 = [(s, 1) for s in range(100, 200, 10)]
+    raster = h.run(260, spikes=probe1 + [(20, 2), (198, 0)])
+    post = _post_spikes(raster)
+    assert post.size == 1 and 198 < post[0] <= 201
+    t = int(post[0])
+    pre_rec1 = math.exp(-(t - 190) * DT / rule.tau_rec_s)
+    pre_acc1 = sum(math.exp(-(t - s) * DT / rule.tau_acc_s) for s, _ in probe1)
+    pre_rec2 = math.exp(-(t - 20) * DT / rule.tau_rec_s)
+    pre_acc2 = math.exp(-(t - 20) * DT / rule.tau_acc_s)
+    post_tr = 1.0  # first post spike: Post = 0 + 1
+    for i, (rec, acc) in enumerate([(pre_rec1, pre_acc1), (pre_rec2, pre_acc2), (0.0, 0.0)],
+                                   start=1):
+        expected = 0.01 + rule.eta0 / post_tr * (rec - rule.offset) - rule.k_const / 2**acc
+        assert h.w[i, 0] == pytest.approx(max(expected, 0.0), rel=1e-9), i
+    # the significant input gained, the silent ones lost
+    assert h.w[1, 0] > 0.01 > h.w[2, 0] > h.w[3, 0] - 1e-12
+
+
+def test_asp_learning_rate_falls_with_post_trace():
+    # eta = eta0 / Post: the same pre traces give a smaller change when Post is larger
+    a = recovery_dw(1.0, 5.0, 1.0, 0.01, 0.4, 0.0)
+    b = recovery_dw(1.0, 5.0, 4.0, 0.01, 0.4, 0.0)
+    assert a == pytest.approx(0.006) and b == pytest.approx(a / 4)
+    # k / 2**Pre_acc: significant inputs are depressed less
+    assert recovery_dw(0.0, 0.0, 1.0, 0.0, 0.0, 1e-3) == pytest.approx(-1e-3)
+    assert recovery_dw(0.0, 3.0, 1.0, 0.0, 0.0, 1e-3) == pytest.approx(-1e-3 / 8)
+
+
+@pytest.mark.parametrize("post0,scale", [(0.0, 1.0), (0.3, 1.0), (3.0, 1.0), (3.0, 2.5)])
+def test_asp_decay_phase_closed_form_matches_quadrature(post0, scale):
+    rule = ASPParams(tau_rec_s=0.05, tau_leak_s=2.0, post_eps=0.05, alpha=1.0)
+    T = 0.15
+    lam = leak_exponent(post0, T, rule.tau_post_s, rule.tau_leak_s, rule.alpha, rule.post_eps,
+                        scale)
+
+    def rate(t):
+        post = post0 * math.exp(-t / rule.tau_post_s)
+        return rule.alpha / (rule.tau_leak_s * (post + rule.post_eps) * scale)
+
+    assert lam == pytest.approx(quad(rate, 0, T, epsabs=1e-14)[0], rel=1e-9)
+
+
+def test_asp_decay_phase_in_the_rest_leaks_toward_baseline_per_neuron():
+    rule = ASPParams(tau_rec_s=0.05, tau_leak_s=2.0, post_eps=0.05, w_base=0.1)
+    p = NetworkParams(n_exc=2)
+    w = np.array([[0.5, 0.5], [0.0, 0.0]])
+    h = Hand(w, p, rule=rule, learn=True)
+    s = h.s
+    s.post1[:] = [0.0, 4.0]      # neuron 0 silent, neuron 1 recently active
+    s.theta[:] = [0.0, 0.013]    # neuron 1 also has a raised threshold (scale 2)
+    K.rest(h.w, 0.15, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e, s.theta,
+           s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+    for j, (post0, scale) in enumerate([(0.0, 1.0), (4.0, 2.0)]):
+        lam = leak_exponent(post0, 0.15, rule.tau_post_s, rule.tau_leak_s, 1.0, 0.05, scale)
+        f = math.exp(-lam)
+        assert h.w[0, j] == pytest.approx(0.1 + 0.4 * f, rel=1e-6)
+        assert h.w[1, j] == pytest.approx(0.1 - 0.1 * f, rel=1e-6)
+    # the silent neuron forgets much faster than the active, significant one
+    assert abs(h.w[0, 0] - 0.1) < abs(h.w[0, 1] - 0.1)
+    assert s.post1[1] == pytest.approx(4.0 * math.exp(-0.15 / rule.tau_post_s))
+
+
+def test_rule_config_errors_name_the_field():
+    with pytest.raises(ConfigError, match=r"asp\.tau_rec_s must be > 0"):
+        rule_from_dict("asp", {"tau_rec_s": -1.0})
+    with pytest.raises(ConfigError, match="did you mean 'eta_post'"):
+        rule_from_dict("stdp", {"eta_pots": 0.1})
+    with pytest.raises(ConfigError, match="did you mean 'asp'"):
+        rule_from_dict("aps")

@@ -1,0 +1,63 @@
+"""Hand-built runs of the compiled network kernel for the unit tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xbar.snn import kernels as K
+from xbar.snn.network import NetworkState, neuron_constants, rule_constants
+from xbar.snn.params import NetworkParams
+
+
+def events(n_steps: int, spikes: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """CSR events from ``(step, input)`` pairs."""
+    spikes = sorted(spikes)
+    ptr = np.zeros(n_steps + 1, dtype=np.int64)
+    for s, _ in spikes:
+        ptr[s + 1] += 1
+    ptr = np.cumsum(ptr)
+    inp = np.array([i for _, i in spikes], dtype=np.int64)
+    return ptr, inp
+
+
+class Hand:
+    """A network with hand-set weights and state, stepped through the real kernel."""
+
+    def __init__(self, w, params: NetworkParams | None = None, rule=None, learn=False,
+                 adapt=True, gain: float = 1.0):
+        self.w = np.ascontiguousarray(np.asarray(w, dtype=np.float64))
+        n_in, n_exc = self.w.shape
+        p = (params or NetworkParams(n_exc=n_exc)).resolve(n_in)
+        if p.n_exc != n_exc:
+            raise ValueError("n_exc mismatch")
+        if params is None or params.input_gain is None:
+            import dataclasses
+
+            p = dataclasses.replace(p, input_gain=gain)
+        self.p = p
+        self.nc = neuron_constants(p)
+        self.code, self.rc = rule_constants(rule, p, n_in)
+        self.s = NetworkState.rested(p, n_in)
+        self.learn = learn
+        self.adapt = adapt
+
+    def run(self, n_steps: int, spikes=(), s0: int | None = None) -> np.ndarray:
+        """Run ``n_steps`` with input spikes ``[(step, input), ...]``.
+
+        Returns the ``(n_steps, n_exc)`` raster: 1 where a neuron spiked at that step.
+        """
+        ptr, inp = events(n_steps, list(spikes))
+        s = self.s
+        raster = np.zeros((n_steps, self.w.shape[1]), dtype=np.int64)
+        counts = np.zeros(self.w.shape[1], dtype=np.int64)
+        # one step at a time so the test sees the raster
+        for n in range(n_steps):
+            sub_ptr = np.array([0, ptr[n + 1] - ptr[n]], dtype=np.int64)
+            sub_inp = inp[ptr[n]:ptr[n + 1]]
+            K.run_image(self.w, sub_ptr, sub_inp, 1, s.step, self.nc, self.code, self.rc,
+                        self.learn, self.adapt, s.v_e, s.ge_e, s.gi_e, s.theta, s.last_e,
+                        s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2, s.pre_last,
+                        s.pre_acc, s.pre_acc_s, counts)
+            raster[n] = counts
+            s.step += 1
+        return raster

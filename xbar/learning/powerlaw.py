@@ -1,0 +1,55 @@
+"""Power-law weight-dependent STDP (Diehl & Cook 2015, after Querlioz et al.).
+
+Only post spikes change weights: ``w <- clip(w + eta_post * (pre - x_tar) *
+(w_max - w)**mu, 0, w_max)``, with the pre trace set to 1 at each pre spike
+(time constant ``tau_pre_s``).  ``x_tar`` is the target trace: inputs whose
+trace is below it at a post spike are depressed, which disconnects pixels
+that rarely precede a post spike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+
+from xbar.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class PowerLawParams:
+    """Parameters of power-law weight-dependent STDP."""
+
+    tau_pre_s: float = 0.020
+    """Pre trace time constant (s), > 0."""
+    eta_post: float = 1e-2
+    """Learning rate at a post spike, >= 0."""
+    x_tar: float = 0.4
+    """Target pre trace (the offset of Diehl & Cook's code, ``STDP_offset``), in [0, 1]."""
+    mu: float = 0.2
+    """Weight-dependence exponent (``exp_ee_post`` of the reference code), >= 0."""
+    w_max: float = 1.0
+    """Upper weight bound, > 0."""
+
+    name = "powerlaw"
+
+    def validate(self, source: str | None = None) -> None:
+        """Raise :class:`ConfigError` naming the first out-of-range field."""
+        checks = [
+            ("tau_pre_s", self.tau_pre_s > 0, "> 0"),
+            ("eta_post", self.eta_post >= 0, ">= 0"),
+            ("x_tar", 0 <= self.x_tar <= 1, "in [0, 1]"),
+            ("mu", self.mu >= 0, ">= 0"),
+            ("w_max", self.w_max > 0, "> 0"),
+        ]
+        for f, ok, rule in checks:
+            if not ok:
+                raise ConfigError(f"must be {rule} (got {getattr(self, f)})", source=source,
+                                  field=f"powerlaw.{f}", value=getattr(self, f))
+
+
+@numba.njit(cache=True, inline="always")
+def powerlaw_dw(w, pre, eta_post, x_tar, mu, w_max):
+    """Weight after one post spike for a synapse of weight ``w`` and pre trace ``pre``."""
+    x = w + eta_post * (pre - x_tar) * (w_max - w) ** mu
+    return 0.0 if x < 0.0 else (w_max if x > w_max else x)

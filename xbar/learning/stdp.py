@@ -1,0 +1,82 @@
+"""Trace STDP as in Diehl & Cook's reference code (``ee_input`` rule).
+
+Traces are event driven and decay exponentially: the pre trace is set to 1 at a
+pre spike (time constant ``tau_pre_s``); the post traces are set to 1 at a post
+spike (``tau_post1_s`` for depression, ``tau_post2_s`` for potentiation).
+
+- at a pre spike:  ``w <- clip(w - eta_pre * post1, 0, w_max)``
+- at a post spike: ``w <- clip(w + eta_post * pre * post2_before, 0, w_max)``
+
+where ``post2_before`` is the post trace just before this spike's reset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from xbar.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class STDPParams:
+    """Parameters of trace STDP (Diehl & Cook 2015 reference code)."""
+
+    tau_pre_s: float = 0.020
+    """Pre-synaptic trace time constant (s), > 0."""
+    tau_post1_s: float = 0.020
+    """Post trace time constant used for depression at pre spikes (s), > 0."""
+    tau_post2_s: float = 0.040
+    """Post trace time constant used for potentiation at post spikes (s), > 0."""
+    eta_pre: float = 1e-4
+    """Depression step at a pre spike, per unit post1 trace, >= 0."""
+    eta_post: float = 1e-2
+    """Potentiation step at a post spike, per unit pre trace, >= 0."""
+    w_max: float = 1.0
+    """Upper weight bound, > 0 (lower bound is 0)."""
+
+    name = "stdp"
+
+    def validate(self, source: str | None = None) -> None:
+        """Raise :class:`ConfigError` naming the first out-of-range field."""
+        for f in ("tau_pre_s", "tau_post1_s", "tau_post2_s", "w_max"):
+            if not getattr(self, f) > 0:
+                raise ConfigError(f"must be > 0 (got {getattr(self, f)})", source=source,
+                                  field=f"stdp.{f}", value=getattr(self, f))
+        for f in ("eta_pre", "eta_post"):
+            if not getattr(self, f) >= 0:
+                raise ConfigError(f"must be >= 0 (got {getattr(self, f)})", source=source,
+                                  field=f"stdp.{f}", value=getattr(self, f))
+
+
+def stdp_window(delta_t_s: np.ndarray, params: STDPParams = STDPParams()) -> np.ndarray:
+    """Weight change of one pre/post spike pair as a function of ``t_post - t_pre``.
+
+    For an isolated pair far from the bounds: ``+eta_post * exp(-dt/tau_pre)``
+    when the post spike follows (``dt >= 0``) -- the post2 trace before the
+    first post spike is 0, so this is the pure pre trace term -- and
+    ``-eta_pre * exp(dt/tau_post1)`` when the pre spike follows (``dt < 0``).
+    """
+    dt = np.asarray(delta_t_s, dtype=np.float64)
+    return np.where(
+        dt >= 0,
+        params.eta_post * np.exp(-np.abs(dt) / params.tau_pre_s),
+        -params.eta_pre * np.exp(-np.abs(dt) / params.tau_post1_s),
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def on_pre(w_row, post1, eta_pre, w_max):
+    """Depress the synapses of one input (``w_row``, over post neurons) at its spike."""
+    for j in range(w_row.shape[0]):
+        x = w_row[j] - eta_pre * post1[j]
+        w_row[j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
+
+
+@numba.njit(cache=True, inline="always")
+def pre_trace(t, t_last, tau):
+    """Pre trace set to 1 at ``t_last`` and decayed to ``t`` (0 if never spiked)."""
+    return math.exp(-(t - t_last) / tau)

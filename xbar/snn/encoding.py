@@ -1,0 +1,89 @@
+"""Poisson encoding of images into input spike events.
+
+Each pixel drives one input neuron firing as a Bernoulli process per time step
+with probability ``rate * dt``, ``rate = intensity / max_intensity * max_rate``
+(Brian2's ``PoissonGroup``).  It is drawn as a binomial spike count per input
+and uniformly random steps for the spikes, then sorted by step into a
+compressed row layout (``ptr``, ``inputs``); two spikes of one input may
+share a step (probability ``< rate*dt/2`` per spike), which adds the weight twice.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from xbar.errors import DataError
+
+
+@numba.njit(cache=True)
+def _bucket(cells, counts, steps, n_in, n_steps, n_keys):
+    """Counting sort of the spikes by (image, step): returns ``ptr`` and ``inputs``."""
+    ptr = np.zeros(n_keys + 1, dtype=np.int64)
+    keys = np.empty(steps.size, dtype=np.int64)
+    q = 0
+    for c in range(cells.size):
+        img = cells[c] // n_in
+        for _ in range(counts[c]):
+            k = img * n_steps + steps[q]
+            keys[q] = k
+            ptr[k + 1] += 1
+            q += 1
+    for k in range(n_keys):
+        ptr[k + 1] += ptr[k]
+    fill = ptr[:-1].copy()
+    inputs = np.empty(steps.size, dtype=np.int64)
+    q = 0
+    for c in range(cells.size):
+        i = cells[c] % n_in
+        for _ in range(counts[c]):
+            k = keys[q]
+            inputs[fill[k]] = i
+            fill[k] += 1
+            q += 1
+    return ptr, inputs
+
+
+def rates_Hz(images: np.ndarray, max_intensity: float, max_rate_Hz: float) -> np.ndarray:
+    """Poisson rates (Hz) of the input neurons for ``images`` (``(..., n_pixels)``)."""
+    return np.clip(np.asarray(images, dtype=np.float64), 0.0, None) * (max_rate_Hz / max_intensity)
+
+
+def poisson_events(rates: np.ndarray, n_steps: int, dt_s: float, *,
+                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Draw Poisson input spike events for one or many images.
+
+    Parameters
+    ----------
+    rates
+        ``(n_inputs,)`` or ``(n_images, n_inputs)`` rates in Hz.
+    n_steps
+        Steps of the presentation.
+    dt_s
+        Time step (s).
+    rng
+        The random generator (keyword-only).
+
+    Returns
+    -------
+    ptr : numpy.ndarray
+        ``(n_images * n_steps + 1,)`` int64 offsets; the events of image ``b``
+        at step ``n`` are ``inputs[ptr[b*n_steps + n] : ptr[b*n_steps + n + 1]]``.
+    inputs : numpy.ndarray
+        int64 input indices.
+    """
+    rates = np.asarray(rates, dtype=np.float64)
+    if rates.ndim == 1:
+        rates = rates[None, :]
+    if rates.ndim != 2:
+        raise DataError(f"rates must be 1-D or 2-D (got shape {rates.shape})", field="rates")
+    p = rates * dt_s
+    if np.any(p < 0) or np.any(p > 1) or not np.all(np.isfinite(p)):
+        raise DataError("rate * dt must lie in [0, 1]", field="rates")
+    n_img, n_in = p.shape
+    flat = p.ravel()
+    cells = np.flatnonzero(flat > 0)  # only active pixels draw (most MNIST pixels are 0)
+    counts = rng.binomial(n_steps, flat[cells])
+    steps = rng.integers(0, n_steps, size=int(counts.sum()))
+    return _bucket(cells.astype(np.int64), counts.astype(np.int64), steps.astype(np.int64),
+                   n_in, n_steps, n_img * n_steps)

@@ -1,0 +1,119 @@
+"""Label assignment, prediction and continual-learning metrics.
+
+Diehl & Cook's evaluation: each excitatory neuron is assigned the class for
+which its mean response over labelled images is highest (``-1`` if it never
+responds); an image is predicted as the class whose assigned neurons have the
+highest mean spike count.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xbar.errors import DataError
+
+
+def _check(counts: np.ndarray, labels: np.ndarray | None = None) -> np.ndarray:
+    counts = np.asarray(counts)
+    if counts.ndim != 2:
+        raise DataError(f"counts must be (n_images, n_neurons) (got shape {counts.shape})",
+                        field="counts")
+    if labels is not None and np.shape(labels) != (counts.shape[0],):
+        raise DataError(f"labels must be ({counts.shape[0]},) (got shape {np.shape(labels)})",
+                        field="labels")
+    return counts
+
+
+def assign_labels(counts: np.ndarray, labels: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """Assign each neuron the class of its highest mean response.
+
+    Parameters
+    ----------
+    counts
+        ``(n_images, n_neurons)`` spike counts on labelled images.
+    labels
+        ``(n_images,)`` their classes.
+    classes
+        The classes that may be assigned (e.g. the classes seen so far).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_neurons,)`` int64 class per neuron, ``-1`` for a neuron that did not
+        respond to any image of ``classes`` (ties go to the first class listed).
+
+    Examples
+    --------
+    >>> assign_labels(np.array([[3, 0], [0, 2]]), np.array([0, 1]), np.array([0, 1])).tolist()
+    [0, 1]
+    """
+    counts = _check(counts, labels)
+    labels = np.asarray(labels)
+    classes = np.asarray(classes)
+    means = np.zeros((classes.size, counts.shape[1]))
+    for k, c in enumerate(classes):
+        sel = labels == c
+        if sel.any():
+            means[k] = counts[sel].mean(axis=0)
+    best = np.argmax(means, axis=0)
+    out = classes[best].astype(np.int64)
+    out[means.max(axis=0) <= 0] = -1
+    return out
+
+
+def predict(counts: np.ndarray, assignments: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """Predict each image's class by the mean spike count of each class's neurons.
+
+    A class with no assigned neuron scores 0; ties go to the first class listed.
+
+    Examples
+    --------
+    >>> predict(np.array([[1, 4], [5, 0]]), np.array([0, 1]), np.array([0, 1])).tolist()
+    [1, 0]
+    """
+    counts = _check(counts)
+    assignments = np.asarray(assignments)
+    classes = np.asarray(classes)
+    if assignments.shape != (counts.shape[1],):
+        raise DataError(f"assignments must be ({counts.shape[1]},) (got {assignments.shape})",
+                        field="assignments")
+    scores = np.zeros((counts.shape[0], classes.size))
+    for k, c in enumerate(classes):
+        sel = assignments == c
+        if sel.any():
+            scores[:, k] = counts[:, sel].mean(axis=1)
+    return classes[np.argmax(scores, axis=1)]
+
+
+def class_accuracies(predicted: np.ndarray, labels: np.ndarray,
+                     classes: np.ndarray) -> dict[int, float]:
+    """Accuracy on each class of ``classes`` (NaN for a class without test images)."""
+    predicted = np.asarray(predicted)
+    labels = np.asarray(labels)
+    out = {}
+    for c in np.asarray(classes):
+        sel = labels == c
+        out[int(c)] = float(np.mean(predicted[sel] == c)) if sel.any() else float("nan")
+    return out
+
+
+def forgetting(history: list[dict[int, float]], seen_before: list[int]) -> float:
+    """Mean over ``seen_before`` classes of (best earlier accuracy - latest accuracy).
+
+    ``history`` holds the per-class accuracies after each task so far, the
+    latest last; the best is taken over the tasks before the latest.  Returns
+    0 when there is no earlier class.
+
+    Examples
+    --------
+    >>> forgetting([{0: 0.9}, {0: 0.5, 1: 0.8}], [0])
+    0.4
+    """
+    if not seen_before or len(history) < 2:
+        return 0.0
+    vals = []
+    for c in seen_before:
+        earlier = [h[c] for h in history[:-1] if c in h and not np.isnan(h[c])]
+        if earlier and not np.isnan(history[-1].get(c, np.nan)):
+            vals.append(max(earlier) - history[-1][c])
+    return round(float(np.mean(vals)), 12) if vals else 0.0

@@ -1,0 +1,307 @@
+"""Compiled (numba) kernels of the Diehl & Cook network.
+
+Nothing here is public API: :mod:`xbar.snn.network` packs the parameters and
+state and calls these.  Every loop over synapses is inside a compiled function;
+Python does per-image work only (drawing Poisson spike events, the boost retry).
+
+Integration within a step follows Brian2's ``exponential_euler`` scheme and its
+schedule (state update, thresholds, synaptic events, resets): the conductances
+decay exactly and the membrane relaxes exactly toward the instantaneous
+equilibrium ``(E_rest + ge E_exc + gi E_inh) / (1 + ge + gi)`` with rate
+``(1 + ge + gi) / tau`` (exact for constant conductances).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from xbar.learning.asp import leak_exponent, recovery_dw
+from xbar.learning.powerlaw import powerlaw_dw
+from xbar.learning.rules import RULE_ASP, RULE_POWERLAW, RULE_STDP
+
+# indices into the neuron-constant vector ``nc``
+DT, TAU_E, EREST_E, EEXC_E, EINH_E, VTH_E, VRESET_E, REF_E = 0, 1, 2, 3, 4, 5, 6, 7
+TAU_GE, TAU_GI, THETA_PLUS, TAU_THETA = 8, 9, 10, 11
+TAU_I, EREST_I, EEXC_I, EINH_I, VTH_I, VRESET_I, REF_I = 12, 13, 14, 15, 16, 17, 18
+W_EI, W_IE, GAIN = 19, 20, 21
+N_NC = 22
+
+# indices into the rule-constant vector ``rc``
+# stdp: tau_pre, tau_post1, tau_post2, eta_pre, eta_post, w_max
+# powerlaw: tau_pre, eta_post, x_tar, mu, w_max
+# asp: tau_rec, tau_acc, tau_post, eta0, offset, k_const, w_max, alpha, tau_leak, post_eps, w_base,
+#      v_th_rel
+
+NEVER = -(10**15)  # "last spike" step of a neuron or input that never spiked
+
+
+@numba.njit(cache=True, inline="always")
+def _expm(x):
+    """``exp(-x)`` for ``x >= 0``; a 6-term series below 0.1 (relative error < 2e-9)."""
+    if x < 0.1:
+        return 1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x * (1.0 / 120.0)))))
+    return math.exp(-x)
+
+
+@numba.njit(cache=True, inline="always")
+def _v_step(v, ge, gi, e_rest, e_exc, e_inh, dt_over_tau):
+    if ge == 0.0 and gi == 0.0:
+        return e_rest + (v - e_rest) * _expm(dt_over_tau)
+    g = 1.0 + ge + gi
+    v_inf = (e_rest + ge * e_exc + gi * e_inh) / g
+    return v_inf + (v - v_inf) * _expm(dt_over_tau * g)
+
+
+@numba.njit(cache=True)
+def normalise_columns(w, total):
+    """Scale each column (post neuron) of ``w`` to sum to ``total`` (zero columns untouched)."""
+    n_in, n_exc = w.shape
+    sums = np.zeros(n_exc)
+    for i in range(n_in):
+        for j in range(n_exc):
+            sums[j] += w[i, j]
+    for j in range(n_exc):
+        sums[j] = total / sums[j] if sums[j] > 0.0 else 1.0
+    for i in range(n_in):
+        for j in range(n_exc):
+            w[i, j] *= sums[j]
+
+
+@numba.njit(cache=True)
+def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
+              v_e, ge_e, gi_e, theta, last_e, v_i, ge_i, gi_i, last_i,
+              post1, post2, pre_last, pre_acc, pre_acc_s, counts):
+    """Present one image for ``n_steps`` steps starting at global step ``s0``.
+
+    ``ev_ptr[n]:ev_ptr[n+1]`` indexes ``ev_inp``, the inputs that spike at step
+    ``n``.  State arrays are updated in place; ``counts`` (n_exc) receives the
+    excitatory spike counts.  With ``learn`` the rule ``rule`` updates ``w``.
+    """
+    n_in, n_exc = w.shape
+    dt = nc[DT]
+    dte = dt / nc[TAU_E]
+    dti = dt / nc[TAU_I]
+    dge = math.exp(-dt / nc[TAU_GE])
+    dgi = math.exp(-dt / nc[TAU_GI])
+    dth = math.exp(-dt / nc[TAU_THETA])
+    ref_e = int(nc[REF_E])
+    ref_i = int(nc[REF_I])
+    gain = nc[GAIN]
+    w_ei = nc[W_EI]
+    w_ie = nc[W_IE]
+    if rule == RULE_STDP:
+        dp1 = math.exp(-dt / rc[1])
+        dp2 = math.exp(-dt / rc[2])
+    elif rule == RULE_ASP:
+        dp1 = math.exp(-dt / rc[2])
+        dp2 = 1.0
+    else:
+        dp1 = 1.0
+        dp2 = 1.0
+    spk_e = np.empty(n_exc, dtype=np.int64)
+    spk_i = np.empty(n_exc, dtype=np.int64)
+    for j in range(n_exc):
+        counts[j] = 0
+    for n in range(n_steps):
+        s = s0 + n
+        # 1. state update
+        for j in range(n_exc):
+            if s - last_e[j] >= ref_e:
+                v_e[j] = _v_step(v_e[j], ge_e[j], gi_e[j], nc[EREST_E], nc[EEXC_E], nc[EINH_E], dte)
+            # conductances below 1e-12 (in units of the leak) are flushed to 0
+            ge_e[j] = ge_e[j] * dge if ge_e[j] > 1e-12 else 0.0
+            gi_e[j] = gi_e[j] * dgi if gi_e[j] > 1e-12 else 0.0
+            if s - last_i[j] >= ref_i:
+                v_i[j] = _v_step(v_i[j], ge_i[j], gi_i[j], nc[EREST_I], nc[EEXC_I], nc[EINH_I], dti)
+            ge_i[j] = ge_i[j] * dge if ge_i[j] > 1e-12 else 0.0
+            gi_i[j] = gi_i[j] * dgi if gi_i[j] > 1e-12 else 0.0
+        if adapt:
+            for j in range(n_exc):
+                theta[j] *= dth
+        if learn:
+            for j in range(n_exc):
+                post1[j] *= dp1
+                post2[j] *= dp2
+        # 2. thresholds
+        ne = 0
+        ni = 0
+        for j in range(n_exc):
+            if s - last_e[j] >= ref_e and v_e[j] > nc[VTH_E] + theta[j]:
+                spk_e[ne] = j
+                ne += 1
+            if s - last_i[j] >= ref_i and v_i[j] > nc[VTH_I]:
+                spk_i[ni] = j
+                ni += 1
+        # 3. synaptic events: input -> exc (with the pre-spike part of the rule)
+        for q in range(ev_ptr[n], ev_ptr[n + 1]):
+            i = ev_inp[q]
+            row = w[i]
+            for j in range(n_exc):
+                ge_e[j] += gain * row[j]
+            if learn:
+                if rule == RULE_STDP:
+                    eta_pre = rc[3]
+                    w_max = rc[5]
+                    for j in range(n_exc):
+                        x = row[j] - eta_pre * post1[j]
+                        row[j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
+                elif rule == RULE_ASP:
+                    pre_acc[i] = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[1]) + 1.0
+                    pre_acc_s[i] = s
+                pre_last[i] = s
+        # exc -> inh one-to-one; post-spike part of the rule
+        for q in range(ne):
+            j = spk_e[q]
+            ge_i[j] += w_ei
+            counts[j] += 1
+            if learn:
+                if rule == RULE_STDP:
+                    tau_pre = rc[0]
+                    eta_post = rc[4]
+                    w_max = rc[5]
+                    p2 = post2[j]
+                    for i in range(n_in):
+                        pre = math.exp(-(s - pre_last[i]) * dt / tau_pre)
+                        x = w[i, j] + eta_post * pre * p2
+                        w[i, j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
+                    post1[j] = 1.0
+                    post2[j] = 1.0
+                elif rule == RULE_POWERLAW:
+                    for i in range(n_in):
+                        pre = math.exp(-(s - pre_last[i]) * dt / rc[0])
+                        w[i, j] = powerlaw_dw(w[i, j], pre, rc[1], rc[2], rc[3], rc[4])
+                elif rule == RULE_ASP:
+                    post1[j] += 1.0
+                    w_max = rc[6]
+                    for i in range(n_in):
+                        pre_rec = math.exp(-(s - pre_last[i]) * dt / rc[0])
+                        acc = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[1])
+                        x = w[i, j] + recovery_dw(pre_rec, acc, post1[j], rc[3], rc[4], rc[5])
+                        w[i, j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
+        # inh -> every other exc
+        for q in range(ni):
+            j = spk_i[q]
+            for k in range(n_exc):
+                if k != j:
+                    gi_e[k] += w_ie
+        # 4. resets
+        for q in range(ne):
+            j = spk_e[q]
+            v_e[j] = nc[VRESET_E]
+            last_e[j] = s
+            if adapt:
+                theta[j] += nc[THETA_PLUS]
+        for q in range(ni):
+            j = spk_i[q]
+            v_i[j] = nc[VRESET_I]
+            last_i[j] = s
+
+
+@numba.njit(cache=True, inline="always")
+def _pulse(v, qe, qi, e_exc, e_inh, tau):
+    """Membrane after the remaining conductance pulses (charges ``qe``, ``qi``, in s).
+
+    The pulses last ~ms << tau, so they act as ``dv/dt = -(g(t)/tau)(v - E)``:
+    ``v -> E_eff + (v - E_eff) exp(-(qe + qi)/tau)``.
+    """
+    q = qe + qi
+    if q <= 0.0:
+        return v
+    e_eff = (qe * e_exc + qi * e_inh) / q
+    return e_eff + (v - e_eff) * math.exp(-q / tau)
+
+
+@numba.njit(cache=True)
+def rest(w, duration_s, nc, rule, rc, learn, adapt,
+         v_e, ge_e, gi_e, theta, v_i, ge_i, gi_i, post1, post2):
+    """Advance the network over a rest period (no input) in closed form.
+
+    The conductances, traces and adaptive thresholds decay exactly; the
+    membranes relax exactly toward rest after the still-decaying conductances
+    have acted as short pulses (:func:`_pulse`; error of order
+    ``(tau_g / tau) * g tau_g / tau``, below 0.02 mV in the tests);
+    spikes during the rest are neglected (the input is off and the
+    conductances decay within a few ms).  Under ASP the decay phase (eq. 5) is
+    applied to every column of ``w`` exactly.
+    """
+    n_in, n_exc = w.shape
+    T = duration_s
+    # charge per unit conductance the time-stepped scheme delivers from a
+    # conductance decaying from 1 (held constant over each step): dt / (1 - e^{-dt/tau_g})
+    qe_unit = nc[DT] / (1.0 - math.exp(-nc[DT] / nc[TAU_GE]))
+    qi_unit = nc[DT] / (1.0 - math.exp(-nc[DT] / nc[TAU_GI]))
+    fe = math.exp(-T / nc[TAU_E])
+    fi = math.exp(-T / nc[TAU_I])
+    for j in range(n_exc):
+        v1 = _pulse(v_e[j], ge_e[j] * qe_unit, gi_e[j] * qi_unit, nc[EEXC_E], nc[EINH_E],
+                    nc[TAU_E])
+        v_e[j] = nc[EREST_E] + (v1 - nc[EREST_E]) * fe
+        v1 = _pulse(v_i[j], ge_i[j] * qe_unit, gi_i[j] * qi_unit, nc[EEXC_I], nc[EINH_I],
+                    nc[TAU_I])
+        v_i[j] = nc[EREST_I] + (v1 - nc[EREST_I]) * fi
+        ge_e[j] *= math.exp(-T / nc[TAU_GE])
+        gi_e[j] *= math.exp(-T / nc[TAU_GI])
+        ge_i[j] *= math.exp(-T / nc[TAU_GE])
+        gi_i[j] *= math.exp(-T / nc[TAU_GI])
+    if learn and rule == RULE_ASP and rc[7] > 0.0:
+        w_base = rc[10]
+        for j in range(n_exc):
+            scale = (rc[11] + theta[j]) / rc[11]
+            lam = leak_exponent(post1[j], T, rc[2], rc[8], rc[7], rc[9], scale)
+            f = math.exp(-lam)
+            for i in range(n_in):
+                w[i, j] = w_base + (w[i, j] - w_base) * f
+    if adapt:
+        ft = math.exp(-T / nc[TAU_THETA])
+        for j in range(n_exc):
+            theta[j] *= ft
+    if learn:
+        if rule == RULE_STDP:
+            f1 = math.exp(-T / rc[1])
+            f2 = math.exp(-T / rc[2])
+        elif rule == RULE_ASP:
+            f1 = math.exp(-T / rc[2])
+            f2 = 1.0
+        else:
+            f1 = 1.0
+            f2 = 1.0
+        for j in range(n_exc):
+            post1[j] *= f1
+            post2[j] *= f2
+
+
+@numba.njit(cache=True, parallel=True)
+def infer_batch(w, ev_ptr, ev_inp, n_images, n_steps, nc, theta, counts):
+    """Present ``n_images`` images independently (no learning, frozen ``theta``).
+
+    ``ev_ptr`` has ``n_images * n_steps + 1`` entries: the events of image
+    ``b`` at step ``n`` are ``ev_inp[ev_ptr[b*n_steps+n]:ev_ptr[b*n_steps+n+1]]``.
+    Each image starts from rest.  ``counts`` is ``(n_images, n_exc)``.
+    """
+    n_in, n_exc = w.shape
+    dummy_rc = np.zeros(1)
+    for b in numba.prange(n_images):
+        v_e = np.full(n_exc, nc[EREST_E])
+        ge_e = np.zeros(n_exc)
+        gi_e = np.zeros(n_exc)
+        th = theta.copy()
+        last_e = np.full(n_exc, NEVER, dtype=np.int64)
+        v_i = np.full(n_exc, nc[EREST_I])
+        ge_i = np.zeros(n_exc)
+        gi_i = np.zeros(n_exc)
+        last_i = np.full(n_exc, NEVER, dtype=np.int64)
+        p1 = np.zeros(n_exc)
+        p2 = np.zeros(n_exc)
+        pl = np.zeros(1, dtype=np.int64)
+        pa = np.zeros(1)
+        pas = np.zeros(1, dtype=np.int64)
+        c = np.zeros(n_exc, dtype=np.int64)
+        lo = b * n_steps
+        run_image(w, ev_ptr[lo:lo + n_steps + 1], ev_inp, n_steps, 0, nc, 0, dummy_rc,
+                  False, False, v_e, ge_e, gi_e, th, last_e, v_i, ge_i, gi_i, last_i,
+                  p1, p2, pl, pa, pas, c)
+        for j in range(n_exc):
+            counts[b, j] = c[j]

@@ -1,0 +1,260 @@
+"""The Diehl & Cook network: training image by image, batched inference.
+
+Topology: Poisson inputs -> (plastic weights) -> excitatory LIF with adaptive
+threshold -> one-to-one -> inhibitory LIF -> every other excitatory neuron.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from xbar.errors import ConfigError, DataError
+from xbar.learning.asp import ASPParams
+from xbar.learning.powerlaw import PowerLawParams
+from xbar.learning.rules import RULE_ASP, RULE_NONE, RULE_POWERLAW, RULE_STDP, RuleParams
+from xbar.learning.stdp import STDPParams
+from xbar.snn import kernels as K
+from xbar.snn.encoding import poisson_events, rates_Hz
+from xbar.snn.params import NetworkParams
+from xbar.snn.synapses import IdealWeights, WeightStore
+
+
+def neuron_constants(p: NetworkParams) -> np.ndarray:
+    """Pack resolved network parameters into the compiled loop's constant vector."""
+    if p.input_gain is None:
+        raise ConfigError("parameters must be resolved for an input count first (resolve())")
+    nc = np.zeros(K.N_NC)
+    nc[K.DT] = p.dt_s
+    nc[K.TAU_E], nc[K.EREST_E], nc[K.EEXC_E], nc[K.EINH_E] = (p.tau_exc_s, p.e_rest_exc_V,
+                                                             p.e_exc_V, p.e_inh_exc_V)
+    nc[K.VTH_E], nc[K.VRESET_E] = p.v_thresh_exc_V, p.v_reset_exc_V
+    nc[K.REF_E] = round(p.t_ref_exc_s / p.dt_s)
+    nc[K.TAU_GE], nc[K.TAU_GI] = p.tau_ge_s, p.tau_gi_s
+    nc[K.THETA_PLUS], nc[K.TAU_THETA] = p.theta_plus_V, p.tau_theta_s
+    nc[K.TAU_I], nc[K.EREST_I], nc[K.EEXC_I], nc[K.EINH_I] = (p.tau_inh_s, p.e_rest_inh_V,
+                                                             p.e_exc_V, p.e_inh_inh_V)
+    nc[K.VTH_I], nc[K.VRESET_I] = p.v_thresh_inh_V, p.v_reset_inh_V
+    nc[K.REF_I] = round(p.t_ref_inh_s / p.dt_s)
+    nc[K.W_EI], nc[K.W_IE], nc[K.GAIN] = p.w_ei, p.w_ie, p.input_gain
+    return nc
+
+
+def rule_constants(rule: RuleParams | None, p: NetworkParams,
+                   n_inputs: int) -> tuple[int, np.ndarray]:
+    """The compiled loop's rule code and constant vector for ``rule``."""
+    if rule is None:
+        return RULE_NONE, np.zeros(1)
+    if isinstance(rule, STDPParams):
+        return RULE_STDP, np.array([rule.tau_pre_s, rule.tau_post1_s, rule.tau_post2_s,
+                                    rule.eta_pre, rule.eta_post, rule.w_max])
+    if isinstance(rule, PowerLawParams):
+        return RULE_POWERLAW, np.array([rule.tau_pre_s, rule.eta_post, rule.x_tar, rule.mu,
+                                        rule.w_max])
+    if isinstance(rule, ASPParams):
+        w_base = rule.w_base
+        if w_base is None:
+            w_base = p.column_total / n_inputs
+        return RULE_ASP, np.array([rule.tau_rec_s, rule.tau_acc_s, rule.tau_post_s, rule.eta0,
+                                   rule.offset, rule.k_const, rule.w_max, rule.alpha,
+                                   rule.tau_leak_s, rule.post_eps, w_base,
+                                   p.v_thresh_exc_V - p.e_rest_exc_V])
+    raise ConfigError(f"unknown rule parameters {type(rule).__name__}")
+
+
+@dataclass
+class NetworkState:
+    """Mutable state of the neurons and traces (arrays of the excitatory/input size)."""
+
+    v_e: np.ndarray
+    ge_e: np.ndarray
+    gi_e: np.ndarray
+    theta: np.ndarray
+    last_e: np.ndarray
+    v_i: np.ndarray
+    ge_i: np.ndarray
+    gi_i: np.ndarray
+    last_i: np.ndarray
+    post1: np.ndarray
+    post2: np.ndarray
+    pre_last: np.ndarray
+    pre_acc: np.ndarray
+    pre_acc_s: np.ndarray
+    step: int = 0
+
+    @classmethod
+    def rested(cls, p: NetworkParams, n_inputs: int) -> NetworkState:
+        """All neurons at rest, no spikes, zero traces and thresholds."""
+        n = p.n_exc
+        return cls(
+            v_e=np.full(n, p.e_rest_exc_V), ge_e=np.zeros(n), gi_e=np.zeros(n),
+            theta=np.zeros(n), last_e=np.full(n, K.NEVER, dtype=np.int64),
+            v_i=np.full(n, p.e_rest_inh_V), ge_i=np.zeros(n), gi_i=np.zeros(n),
+            last_i=np.full(n, K.NEVER, dtype=np.int64),
+            post1=np.zeros(n), post2=np.zeros(n),
+            pre_last=np.full(n_inputs, K.NEVER, dtype=np.int64),
+            pre_acc=np.zeros(n_inputs), pre_acc_s=np.zeros(n_inputs, dtype=np.int64),
+        )
+
+
+class Network:
+    """A Diehl & Cook network with one learning rule.
+
+    Parameters
+    ----------
+    params
+        Network parameters (input-dependent defaults are resolved here).
+    n_inputs
+        Number of input neurons (pixels).
+    max_intensity
+        The pixel value that maps to ``params.max_rate_Hz``.
+    rule
+        Learning rule parameters, or ``None`` for a frozen network.
+    rng
+        Random generator for the initial weights (keyword-only).
+    store
+        Weight store; default: :meth:`IdealWeights.random`.
+    mean_fill
+        Mean intensity of the data over ``max_intensity``, for the input-gain
+        default (:meth:`NetworkParams.resolve`); ``None``: MNIST's.
+    """
+
+    def __init__(self, params: NetworkParams, n_inputs: int, max_intensity: float,
+                 rule: RuleParams | None, *, rng: np.random.Generator,
+                 store: WeightStore | None = None, mean_fill: float | None = None) -> None:
+        params.validate()
+        if not max_intensity > 0:
+            raise DataError(f"max_intensity must be > 0 (got {max_intensity})",
+                            field="max_intensity")
+        self.params = params.resolve(n_inputs, mean_fill)
+        self.n_inputs = int(n_inputs)
+        self.max_intensity = float(max_intensity)
+        self.rule = rule
+        w_max = getattr(rule, "w_max", 1.0)
+        if store is None:
+            store = IdealWeights.random(n_inputs, self.params.n_exc,
+                                        scale=self.params.w_init_scale,
+                                        offset=self.params.w_init_offset, w_max=w_max, rng=rng)
+        if not isinstance(store, IdealWeights):
+            raise ConfigError("the compiled loop of this version drives IdealWeights stores only; "
+                              "device crossbar stores come with device-level learning")
+        if (store.n_inputs, store.n_outputs) != (n_inputs, self.params.n_exc):
+            raise ConfigError(f"store is {store.n_inputs}x{store.n_outputs}, network needs "
+                              f"{n_inputs}x{self.params.n_exc}")
+        self.store = store
+        self.state = NetworkState.rested(self.params, n_inputs)
+        self._nc = neuron_constants(self.params)
+        self._rule_code, self._rc = rule_constants(rule, self.params, n_inputs)
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _check_images(self, images: np.ndarray) -> np.ndarray:
+        images = np.asarray(images, dtype=np.float64)
+        if images.ndim == 1:
+            images = images[None, :]
+        if images.ndim != 2 or images.shape[1] != self.n_inputs:
+            raise DataError(f"images must be (n, {self.n_inputs}) (got shape {images.shape})",
+                            field="images")
+        return images
+
+    def _rates(self, images: np.ndarray, boost: int) -> np.ndarray:
+        p = self.params
+        return rates_Hz(images, self.max_intensity, p.max_rate_Hz + boost * p.boost_rate_Hz)
+
+    # -- training -----------------------------------------------------------------------------
+    def train(self, images: np.ndarray, *, rng: np.random.Generator,
+              progress: Callable[[int], None] | None = None) -> np.ndarray:
+        """Present ``images`` one after another with learning on.
+
+        Each image is shown for ``t_present_s`` (columns normalised first), then
+        the network rests ``t_rest_s`` (closed form); while it drew fewer than
+        ``min_spikes`` excitatory spikes it is shown again with the rate raised
+        by ``boost_rate_Hz``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n_images, n_exc)`` spike counts of each image's last presentation.
+        """
+        images = self._check_images(images)
+        p = self.params
+        s = self.state
+        w = self.store.compiled_array()
+        n_steps = p.n_steps
+        rest_steps = int(round(p.t_rest_s / p.dt_s))
+        learn = self.rule is not None
+        out = np.zeros((images.shape[0], p.n_exc), dtype=np.int64)
+        counts = np.zeros(p.n_exc, dtype=np.int64)
+        for b in range(images.shape[0]):
+            boost = 0
+            while True:
+                ptr, inp = poisson_events(self._rates(images[b], boost), n_steps, p.dt_s, rng=rng)
+                if learn and p.normalise:
+                    K.normalise_columns(w, p.column_total)
+                K.run_image(w, ptr, inp, n_steps, s.step, self._nc, self._rule_code, self._rc,
+                            learn, True, s.v_e, s.ge_e, s.gi_e, s.theta, s.last_e, s.v_i,
+                            s.ge_i, s.gi_i, s.last_i, s.post1, s.post2, s.pre_last, s.pre_acc,
+                            s.pre_acc_s, counts)
+                s.step += n_steps
+                K.rest(w, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True,
+                       s.v_e, s.ge_e, s.gi_e, s.theta, s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+                s.step += rest_steps
+                if counts.sum() >= p.min_spikes or boost >= p.max_boosts:
+                    break
+                boost += 1
+            out[b] = counts
+            if progress is not None:
+                progress(1)
+        return out
+
+    # -- inference ----------------------------------------------------------------------------
+    def respond(self, images: np.ndarray, *, rng: np.random.Generator,
+                batch_size: int = 1000) -> np.ndarray:
+        """Excitatory spike counts for ``images`` with learning and thresholds frozen.
+
+        Images run independently and in parallel, each from rest; one with
+        fewer than ``min_spikes`` spikes is run again with a boosted rate (as in
+        training).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n_images, n_exc)`` int64 spike counts.
+        """
+        images = self._check_images(images)
+        if batch_size < 1:
+            raise DataError(f"batch_size must be >= 1 (got {batch_size})", field="batch_size")
+        return respond(self.store.weights(), self.state.theta.copy(), images, self.params,
+                       self.max_intensity, rng=rng, batch_size=batch_size)
+
+    def weights(self) -> np.ndarray:
+        """A copy of the input -> excitatory weights, ``(n_inputs, n_exc)``."""
+        return self.store.weights()
+
+
+def respond(w: np.ndarray, theta: np.ndarray, images: np.ndarray, params: NetworkParams,
+            max_intensity: float, *, rng: np.random.Generator,
+            batch_size: int = 1000) -> np.ndarray:
+    """Batched, frozen-network spike counts (see :meth:`Network.respond`)."""
+    p = params
+    nc = neuron_constants(p)
+    w = np.ascontiguousarray(w, dtype=np.float64)
+    n = images.shape[0]
+    out = np.zeros((n, p.n_exc), dtype=np.int64)
+    todo = np.arange(n)
+    boost = 0
+    while todo.size:
+        rate_max = p.max_rate_Hz + boost * p.boost_rate_Hz
+        for lo in range(0, todo.size, batch_size):
+            idx = todo[lo:lo + batch_size]
+            rates = rates_Hz(images[idx], max_intensity, rate_max)
+            ptr, inp = poisson_events(rates, p.n_steps, p.dt_s, rng=rng)
+            counts = np.zeros((idx.size, p.n_exc), dtype=np.int64)
+            K.infer_batch(w, ptr, inp, idx.size, p.n_steps, nc, theta, counts)
+            out[idx] = counts
+        if boost >= p.max_boosts:
+            break
+        todo = todo[out[todo].sum(axis=1) < p.min_spikes]
+        boost += 1
+    return out
