@@ -20,6 +20,7 @@ from xbar.errors import InputError
 #: Modules of :mod:`xbar.commands` whose ``register`` adds subcommands, in help order.
 COMMAND_MODULES: tuple[str, ...] = (
     "xbar.commands.device",
+    "xbar.commands.array",
 )
 
 

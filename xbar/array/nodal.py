@@ -145,6 +145,19 @@ def ideal_read(g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
     return np.asarray(v_V, float) @ np.asarray(g_S, float)
 
 
+def ideal_element_read(params: CrossbarParams, g_S: np.ndarray, v_V: np.ndarray, iv=None) -> np.ndarray:
+    """Column currents without wire, driver or sense parasitics (each cell sees its full V_i).
+
+    For ohmic 1R cells this is ``Gᵀ·V``; a 1T1R cell keeps its access
+    transistor in series; a nonlinear cell its own law.  ``(reads, cols)``, A.
+    """
+    v = check_voltages(params, v_V)
+    law = element_law(params, iv)
+    if getattr(law, "linear", True):
+        return v @ effective_conductance(params, g_S)
+    return law.current(np.asarray(g_S, float)[None], v[:, :, None]).sum(axis=1)
+
+
 # ---------------------------------------------------------------------------
 # The line-structured solver (every wire, driver and sense resistance > 0)
 # ---------------------------------------------------------------------------

@@ -1,0 +1,163 @@
+"""``xbar array solve``, ``xbar array irdrop``, ``xbar netlist``, bad configs, and the examples."""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from xbar.array import CrossbarParams, CrossbarSolver
+from xbar.cli import main
+from xbar.spice import available
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "arrays"
+
+BASE = """\
+[array]
+rows = 3
+cols = 2
+topology = "1R"
+r_wire_row = 2.5
+r_wire_col = 2.5
+r_driver = 1.0
+r_sense = 1.0
+[cells]
+conductance_file = "g.csv"
+[read]
+voltages_file = "v.csv"
+"""
+
+
+@pytest.fixture()
+def cfg(tmp_path):
+    rng = np.random.default_rng(0)
+    g = rng.uniform(1e-6, 1e-4, (3, 2))
+    v = rng.uniform(0, 0.2, (2, 3))
+    sub = tmp_path / "conf"
+    sub.mkdir()
+    np.savetxt(sub / "g.csv", g, delimiter=",", fmt="%.17g")
+    np.save(sub / "v.npy", v)
+    np.savetxt(sub / "v.csv", v, delimiter=",", fmt="%.17g")
+    path = sub / "array.toml"
+    path.write_text(BASE)
+    return path, g, v
+
+
+def _currents(path: Path) -> np.ndarray:
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["read", "col", "current_A"]
+    n = max(int(r["read"]) for r in rows) + 1
+    c = max(int(r["col"]) for r in rows) + 1
+    out = np.empty((n, c))
+    for r in rows:
+        out[int(r["read"]), int(r["col"])] = float(r["current_A"])
+    return out
+
+
+def test_solve_nodal_and_ideal(cfg, tmp_path, capsys, monkeypatch):
+    path, g, v = cfg
+    monkeypatch.chdir(tmp_path)  # relative paths resolve against the config's folder, not here
+    assert main(["array", "solve", str(path), "--out", "out_nodal"]) == 0
+    assert " s; wrote " in capsys.readouterr().out
+    p = CrossbarParams(3, 2, "1R", 2.5, 2.5, 1.0, 1.0)
+    np.testing.assert_allclose(_currents(tmp_path / "out_nodal" / "currents.csv"),
+                               CrossbarSolver(p, g).read(v), rtol=1e-15)
+    resolved = (tmp_path / "out_nodal" / "config.resolved.toml").read_text()
+    assert "xbar_version" in resolved and str(path.parent / "g.csv") in resolved
+    assert main(["array", "solve", str(path), "--backend", "ideal", "--out", "out_ideal"]) == 0
+    np.testing.assert_allclose(_currents(tmp_path / "out_ideal" / "currents.csv"), v @ g, rtol=1e-15)
+
+
+@pytest.mark.ngspice
+def test_solve_ngspice_backend(cfg, tmp_path):
+    if not available():
+        if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
+            pytest.fail("XBAR_REQUIRE_NGSPICE=1 but ngspice is not available")
+        pytest.skip("ngspice is not available")
+    path, g, v = cfg
+    assert main(["array", "solve", str(path), "--backend", "ngspice", "--out", str(tmp_path / "o")]) == 0
+    p = CrossbarParams(3, 2, "1R", 2.5, 2.5, 1.0, 1.0)
+    got = _currents(tmp_path / "o" / "currents.csv")
+    assert np.max(np.abs(got - CrossbarSolver(p, g).read(v)) / np.abs(got)) <= 1e-9
+
+
+def test_irdrop_writes_csv_and_heatmaps(cfg, tmp_path):
+    path, g, v = cfg
+    out = tmp_path / "ir"
+    assert main(["array", "irdrop", str(path), "--out", str(out), "--read", "1"]) == 0
+    with open(out / "irdrop.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["col", "ideal_A", "actual_A", "rel_error"]
+    ideal = v[1] @ g
+    for j, r in enumerate(rows):
+        assert float(r["ideal_A"]) == pytest.approx(ideal[j], rel=1e-14)
+        assert -0.2 < float(r["rel_error"]) < 0
+    for png in ("cell_voltage.png", "column_error.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_netlist_command(cfg, tmp_path):
+    path, g, v = cfg
+    out = tmp_path / "n" / "read1.cir"
+    assert main(["netlist", str(path), "--out", str(out), "--read", "1"]) == 0
+    text = out.read_bytes().decode()
+    assert "\r" not in text and "vsense_1 sa_1 tin_1 dc 0" in text
+    assert f"vin_2 drv_2 0 dc {float(v[1, 2])!r}" in text
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda s: s.replace('conductance_file = "g.csv"', 'conductance_file = "nope.csv"'),
+         "cells.conductance_file file not found"),
+        (lambda s: s.replace("rows = 3", "rows = 4"), "cells.conductance_file must be rows x cols = 4 x 2"),
+        (lambda s: s.replace("r_sense = 1.0", "r_sense = -1.0"), "array.r_sense must be >= 0 ohm"),
+        (lambda s: s.replace("r_driver = 1.0", "r_driver = nan"), "array.r_driver must be finite"),
+        (lambda s: s.replace("r_wire_col", "r_wire_coll"), "array.r_wire_coll unknown key; did you mean 'r_wire_col'?"),
+        (lambda s: s.replace("[read]", "[reed]"), "reed unknown key; did you mean 'read'?"),
+        (lambda s: s.replace('"1R"', '"2R"'), "array.topology must be one of"),
+        (lambda s: s.replace("rows = 3", "rows = 0"), "array.rows must be an integer >= 1"),
+        (lambda s: s.replace('voltages_file = "v.csv"', 'voltages_file = "g.csv"'),
+         "read.voltages_file must be reads x rows with rows = 3"),
+        (lambda s: s.replace("[array]", "[array"), "is not valid TOML"),
+    ],
+)
+def test_bad_configs_exit_2_with_one_line(cfg, capsys, edit, message, tmp_path):
+    path, _, _ = cfg
+    path.write_text(edit(BASE))
+    assert main(["array", "solve", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err
+    assert err.startswith("xbar: error: array.toml: ")
+    assert message in err
+
+
+def test_nan_in_data_file_and_missing_config(cfg, capsys, tmp_path):
+    path, g, _ = cfg
+    g = g.copy()
+    g[1, 1] = np.nan
+    np.savetxt(path.parent / "g.csv", g, delimiter=",")
+    assert main(["netlist", str(path), "--out", str(tmp_path / "x.cir")]) == 2
+    assert "not finite" in capsys.readouterr().err
+    assert main(["array", "irdrop", str(tmp_path / "missing.toml"), "--out", str(tmp_path)]) == 2
+    assert "config file not found" in capsys.readouterr().err
+
+
+def test_read_index_out_of_range(cfg, capsys, tmp_path):
+    path, _, _ = cfg
+    assert main(["netlist", str(path), "--out", str(tmp_path / "x.cir"), "--read", "5"]) == 2
+    assert "--read 5 is out of range" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("example", sorted(p.name for p in EXAMPLES.glob("*.toml")))
+def test_examples_run(example, tmp_path):
+    work = tmp_path / "ex"
+    shutil.copytree(EXAMPLES, work)
+    assert main(["array", "solve", str(work / example), "--out", str(tmp_path / "s")]) == 0
+    assert main(["array", "irdrop", str(work / example), "--out", str(tmp_path / "i")]) == 0
+    assert main(["netlist", str(work / example), "--out", str(tmp_path / "e.cir")]) == 0

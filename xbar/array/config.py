@@ -1,0 +1,300 @@
+"""Array configuration files (TOML) for the ``xbar array`` and ``xbar netlist`` commands.
+
+.. code-block:: toml
+
+    [array]
+    rows = 64               # word lines (inputs)
+    cols = 64               # bit lines (outputs)
+    topology = "1R"         # "1R" or "1T1R"
+    r_wire_row = 2.5        # ohm per segment along a word line
+    r_wire_col = 2.5        # ohm per segment along a bit line
+    r_driver = 1.0          # ohm at each word line's driven end
+    r_sense = 1.0           # ohm from each bit line's end to virtual ground
+    r_access_on = 1000.0    # ohm, 1T1R only
+    [cells]
+    conductance_file = "g.npy"    # rows×cols siemens (.npy or .csv); or instead:
+    # card = "rram"; state = "random"; seed = 1
+    [read]
+    voltages_file = "v.csv"       # reads×rows volts (.npy or .csv)
+
+Relative paths resolve against the config file's folder.  Every problem is a
+:class:`~xbar.errors.ConfigError` naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xbar.array.iv import OhmicIV, SinhIV, iv_from_card
+from xbar.array.params import TOPOLOGIES, CrossbarParams
+from xbar.errors import ConfigError, InputError
+
+#: Allowed keys of each table, with their meaning (used for hints and docs).
+SCHEMA: dict[str, dict[str, str]] = {
+    "array": {
+        "rows": "word lines (inputs), integer >= 1",
+        "cols": "bit lines (outputs), integer >= 1",
+        "topology": "'1R' or '1T1R'",
+        "r_wire_row": "ohm per word-line segment, >= 0",
+        "r_wire_col": "ohm per bit-line segment, >= 0",
+        "r_driver": "ohm at each word line's driven end, >= 0",
+        "r_sense": "ohm from each bit line's end to virtual ground, >= 0",
+        "r_access_on": "ohm, access transistor on-resistance (1T1R), >= 0",
+    },
+    "cells": {
+        "conductance_file": "rows x cols conductances in S (.npy or .csv)",
+        "card": "device card name or path (with state and seed)",
+        "state": "'random' (uniform in the card's window) or 'initial'",
+        "seed": "integer seed of the random state",
+    },
+    "read": {
+        "voltages_file": "reads x rows word-line voltages in V (.npy or .csv)",
+    },
+}
+
+_RESISTANCES = ("r_wire_row", "r_wire_col", "r_driver", "r_sense", "r_access_on")
+
+
+@dataclass(frozen=True)
+class ArrayConfig:
+    """A loaded, validated array configuration.
+
+    Attributes
+    ----------
+    path
+        The config file.
+    params
+        The array.
+    g_S
+        ``(rows, cols)`` cell conductances, S.
+    v_V
+        ``(reads, rows)`` read voltages, V.
+    iv
+        The cells' read law (from the card; ohmic for a conductance file).
+    seed
+        The seed of a random state, or None.
+    resolved
+        The configuration with every path made absolute (written beside results).
+    """
+
+    path: Path
+    params: CrossbarParams
+    g_S: np.ndarray
+    v_V: np.ndarray
+    iv: OhmicIV | SinhIV = field(default_factory=OhmicIV)
+    seed: int | None = None
+    resolved: dict[str, Any] = field(default_factory=dict)
+
+
+def _unknown(source: str, table: str, key: str, allowed) -> ConfigError:
+    close = difflib.get_close_matches(key, list(allowed), n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else f"; allowed: {', '.join(allowed)}"
+    where = f"{table}.{key}" if table else key
+    return ConfigError(f"unknown key{hint}", source=source, field=where, value=key)
+
+
+def _number(source: str, table: str, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"must be a number (got {value!r})", source=source, field=f"{table}.{key}")
+    if not math.isfinite(value):
+        raise ConfigError(f"must be finite (got {value!r})", source=source, field=f"{table}.{key}")
+    return float(value)
+
+
+def load_matrix(path: Path, *, source: str, field: str) -> np.ndarray:
+    """Load a 2-D float array from ``.npy`` or ``.csv``; missing or unreadable files are refused."""
+    if not path.is_file():
+        raise ConfigError(f"file not found: {path}", source=source, field=field, value=str(path))
+    try:
+        if path.suffix.lower() == ".npy":
+            arr = np.load(path, allow_pickle=False)
+        elif path.suffix.lower() == ".csv":
+            arr = np.loadtxt(path, delimiter=",", ndmin=2, dtype=float)
+        else:
+            raise ConfigError(
+                f"must be a .npy or .csv file (got {path.name})", source=source, field=field
+            )
+    except InputError:
+        raise
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"cannot read {path.name}: {exc}", source=source, field=field) from None
+    arr = np.asarray(arr, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2:
+        raise ConfigError(f"must hold a 2-D array (got shape {arr.shape})", source=source, field=field)
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise ConfigError(
+            f"holds a value that is not finite ({arr[i, j]} at row {i}, column {j}) in {path.name}",
+            source=source,
+            field=field,
+        )
+    return arr
+
+
+def load_array_config(path: str | Path) -> ArrayConfig:
+    """Read and validate an array config.
+
+    Parameters
+    ----------
+    path
+        The TOML file.
+
+    Returns
+    -------
+    ArrayConfig
+
+    Raises
+    ------
+    ConfigError
+        For a missing or malformed file, an unknown key (with a close-match hint),
+        a wrong type, a negative or non-finite resistance, a missing data file or
+        a data file of the wrong shape.
+    """
+    path = Path(path)
+    source = str(path)
+    if not path.is_file():
+        raise ConfigError(f"config file not found: {path}", source=source)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"is not valid TOML: {exc}", source=source) from None
+    for table, body in data.items():
+        if table not in SCHEMA:
+            raise _unknown(source, "", table, SCHEMA)
+        if not isinstance(body, dict):
+            raise ConfigError("must be a table", source=source, field=table)
+        for key in body:
+            if key not in SCHEMA[table]:
+                raise _unknown(source, table, key, SCHEMA[table])
+    folder = path.resolve().parent
+    arr = data.get("array")
+    if arr is None:
+        raise ConfigError("missing table [array]", source=source, field="array")
+    for key in ("rows", "cols"):
+        if key not in arr:
+            raise ConfigError("is required", source=source, field=f"array.{key}")
+        v = arr[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ConfigError(f"must be an integer >= 1 (got {v!r})", source=source, field=f"array.{key}")
+    topology = arr.get("topology", "1R")
+    if topology not in TOPOLOGIES:
+        raise ConfigError(
+            f"must be one of {', '.join(repr(t) for t in TOPOLOGIES)} (got {topology!r})",
+            source=source,
+            field="array.topology",
+        )
+    res = {}
+    for key in _RESISTANCES:
+        val = _number(source, "array", key, arr.get(key, 0.0))
+        if val < 0:
+            raise ConfigError(f"must be >= 0 ohm (got {val!r})", source=source, field=f"array.{key}")
+        res[key] = val
+    params = CrossbarParams(
+        rows=arr["rows"],
+        cols=arr["cols"],
+        topology=topology,
+        r_wire_row_ohm=res["r_wire_row"],
+        r_wire_col_ohm=res["r_wire_col"],
+        r_driver_ohm=res["r_driver"],
+        r_sense_ohm=res["r_sense"],
+        r_access_on_ohm=res["r_access_on"],
+    )
+    resolved: dict[str, Any] = {"array": {"rows": params.rows, "cols": params.cols, "topology": topology, **res}}
+
+    cells = data.get("cells")
+    if cells is None:
+        raise ConfigError("missing table [cells]", source=source, field="cells")
+    iv: OhmicIV | SinhIV = OhmicIV()
+    seed = None
+    if "conductance_file" in cells:
+        if "card" in cells:
+            raise ConfigError(
+                "give either conductance_file or card, not both", source=source, field="cells.card"
+            )
+        if not isinstance(cells["conductance_file"], str):
+            raise ConfigError("must be a file name", source=source, field="cells.conductance_file")
+        gpath = (folder / cells["conductance_file"]).resolve()
+        g = load_matrix(gpath, source=source, field="cells.conductance_file")
+        if g.shape != params.shape:
+            raise ConfigError(
+                f"must be rows x cols = {params.rows} x {params.cols} (got {g.shape[0]} x {g.shape[1]} "
+                f"in {gpath.name})",
+                source=source,
+                field="cells.conductance_file",
+            )
+        if (g < 0).any():
+            i, j = np.argwhere(g < 0)[0]
+            raise ConfigError(
+                f"conductances must be >= 0 S (got {g[i, j]} at row {i}, column {j})",
+                source=source,
+                field="cells.conductance_file",
+            )
+        resolved["cells"] = {"conductance_file": str(gpath)}
+    elif "card" in cells:
+        g, iv, seed, card_ref = _cells_from_card(cells, params, folder, source)
+        resolved["cells"] = {"card": card_ref, "state": cells.get("state", "random"), "seed": seed}
+    else:
+        raise ConfigError(
+            "needs conductance_file, or card with state and seed", source=source, field="cells"
+        )
+
+    read = data.get("read")
+    if read is None or "voltages_file" not in read:
+        raise ConfigError("is required", source=source, field="read.voltages_file")
+    if not isinstance(read["voltages_file"], str):
+        raise ConfigError("must be a file name", source=source, field="read.voltages_file")
+    vpath = (folder / read["voltages_file"]).resolve()
+    v = load_matrix(vpath, source=source, field="read.voltages_file")
+    if v.shape[1] != params.rows and v.shape[0] == params.rows and v.shape[1] == 1:
+        v = v.T  # a single read written as a column
+    if v.shape[1] != params.rows:
+        raise ConfigError(
+            f"must be reads x rows with rows = {params.rows} (got {v.shape[0]} x {v.shape[1]} in "
+            f"{vpath.name})",
+            source=source,
+            field="read.voltages_file",
+        )
+    resolved["read"] = {"voltages_file": str(vpath)}
+    return ArrayConfig(
+        path=path, params=params, g_S=g, v_V=v, iv=iv, seed=seed, resolved=resolved
+    )
+
+
+def _cells_from_card(cells: dict, params: CrossbarParams, folder: Path, source: str):
+    ref = cells["card"]
+    if not isinstance(ref, str):
+        raise ConfigError("must be a card name or path", source=source, field="cells.card")
+    state = cells.get("state", "random")
+    if state not in ("random", "initial"):
+        raise ConfigError(
+            f"must be 'random' or 'initial' (got {state!r})", source=source, field="cells.state"
+        )
+    seed = cells.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"must be an integer >= 0 (got {seed!r})", source=source, field="cells.seed")
+    candidate = (folder / ref)
+    card_ref = str(candidate.resolve()) if ("/" in ref or ref.endswith(".toml")) else ref
+    from xbar.devices import CellArray, load_card  # the device layer, below this one
+
+    card = load_card(card_ref)
+    cells_arr = CellArray.create(card, shape=params.shape, rng=np.random.default_rng(seed))
+    if state == "initial":
+        g = np.asarray(cells_arr.conductance(), dtype=float)
+    else:
+        lo, hi = float(cells_arr.g_min_S), float(cells_arr.g_max_S)
+        g = np.random.default_rng(seed).uniform(lo, hi, params.shape)
+        levels = int(cells_arr.levels or 0)
+        if levels >= 2:
+            step = (hi - lo) / (levels - 1)
+            g = lo + np.round((g - lo) / step) * step
+    return g, iv_from_card(card), seed, card_ref

@@ -1,0 +1,266 @@
+"""Explicit, invertible maps between weights and conductances, and DAC/ADC models.
+
+Weights ``W[i, j]`` (input ``i`` -> output ``j``) become conductances within a
+device window ``[g_min_S, g_max_S]``, optionally snapped to ``levels`` equally
+spaced values.  Two schemes:
+
+* :class:`DifferentialMapping` — each weight is a pair of cells,
+  ``w ∝ G+ − G−``; the array has ``2·cols`` columns (``G+`` columns first, then
+  ``G−``), and the output of column j is ``I+_j − I−_j``.
+* :class:`ReferenceMapping` — one cell per weight plus one reference column at
+  the window's midpoint; the output of column j is ``I_j − I_ref``.
+
+Both are linear: ``to_conductance`` then ``to_weight`` returns the weights
+(clipped to ``[-w_max, w_max]``, and rounded to the levels when there are levels),
+and ``output_weighted(I)`` turns the array's column currents into ``V @ W``
+units: for an ideal read ``output_weighted(V @ G) == V @ W`` exactly up to rounding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from xbar.errors import ConfigError, DataError
+
+
+def _check_window(g_min_S: float, g_max_S: float, levels: int) -> None:
+    if not (np.isfinite(g_min_S) and np.isfinite(g_max_S)) or g_min_S < 0 or g_max_S <= g_min_S:
+        raise ConfigError(
+            f"conductance window must satisfy 0 <= g_min_S < g_max_S (got {g_min_S!r}, {g_max_S!r})",
+            field="g_min_S",
+        )
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 0 or levels == 1:
+        raise ConfigError(f"must be 0 (continuous) or an integer >= 2 (got {levels!r})", field="levels")
+
+
+def _check_weights(w: np.ndarray) -> np.ndarray:
+    w = np.asarray(w, dtype=float)
+    if w.ndim != 2:
+        raise DataError(f"weights must be a 2-D (inputs, outputs) array (got shape {w.shape})", field="w")
+    if not np.isfinite(w).all():
+        raise DataError("weights must be finite", field="w")
+    return w
+
+
+def quantize(g_S: np.ndarray, g_min_S: float, g_max_S: float, levels: int) -> np.ndarray:
+    """Clip conductances to the window and snap them to ``levels`` equal steps (0: continuous)."""
+    g = np.clip(np.asarray(g_S, float), g_min_S, g_max_S)
+    if levels:
+        step = (g_max_S - g_min_S) / (levels - 1)
+        g = g_min_S + np.round((g - g_min_S) / step) * step
+        g = np.clip(g, g_min_S, g_max_S)
+    return g
+
+
+@dataclass(frozen=True)
+class DifferentialMapping:
+    """Weight ``w`` as a differential pair ``G+ − G−`` within a window.
+
+    ``G± = g_min + max(±w, 0)·(g_max − g_min)/w_max`` so that
+    ``w = (G+ − G−)·w_max/(g_max − g_min)``; one cell of each pair sits at ``g_min``.
+
+    Attributes
+    ----------
+    g_min_S, g_max_S
+        The cells' conductance window, S.
+    w_max
+        The weight magnitude mapped to a full-window difference, > 0.
+    levels
+        Conductance levels of a cell, 0 for continuous.
+    """
+
+    g_min_S: float
+    g_max_S: float
+    w_max: float = 1.0
+    levels: int = 0
+
+    def __post_init__(self) -> None:
+        _check_window(self.g_min_S, self.g_max_S, self.levels)
+        if not np.isfinite(self.w_max) or self.w_max <= 0:
+            raise ConfigError(f"must be > 0 (got {self.w_max!r})", field="w_max")
+
+    @property
+    def scale_S(self) -> float:
+        """Conductance per unit weight, S."""
+        return (self.g_max_S - self.g_min_S) / self.w_max
+
+    def to_conductance(self, w: np.ndarray) -> np.ndarray:
+        """``(rows, cols)`` weights -> ``(rows, 2·cols)`` conductances ``[G+ | G−]``, S."""
+        w = np.clip(_check_weights(w), -self.w_max, self.w_max)
+        gp = self.g_min_S + np.maximum(w, 0.0) * self.scale_S
+        gm = self.g_min_S + np.maximum(-w, 0.0) * self.scale_S
+        g = np.concatenate([gp, gm], axis=1)
+        return quantize(g, self.g_min_S, self.g_max_S, self.levels)
+
+    def to_weight(self, g_S: np.ndarray) -> np.ndarray:
+        """``(rows, 2·cols)`` conductances -> ``(rows, cols)`` weights."""
+        g = np.asarray(g_S, float)
+        if g.ndim != 2 or g.shape[1] % 2:
+            raise DataError(f"expected (rows, 2*cols) conductances (got shape {g.shape})", field="g_S")
+        c = g.shape[1] // 2
+        return (g[:, :c] - g[:, c:]) / self.scale_S
+
+    def output_weighted(self, i_A: np.ndarray) -> np.ndarray:
+        """Column currents ``(..., 2·cols)`` -> weighted sums ``(..., cols)`` in V·(weight units)."""
+        i = np.asarray(i_A, float)
+        c = i.shape[-1] // 2
+        return (i[..., :c] - i[..., c:]) / self.scale_S
+
+
+@dataclass(frozen=True)
+class ReferenceMapping:
+    """Weight ``w`` as one cell against a reference column at the window midpoint.
+
+    ``G = g_mid + w·(g_max − g_min)/(2·w_max)``; the array has ``cols + 1``
+    columns, the last one the reference (every cell at ``g_mid``), and the
+    output is ``I_j − I_ref``.
+
+    Attributes
+    ----------
+    g_min_S, g_max_S, w_max, levels
+        As :class:`DifferentialMapping`.
+    """
+
+    g_min_S: float
+    g_max_S: float
+    w_max: float = 1.0
+    levels: int = 0
+
+    def __post_init__(self) -> None:
+        _check_window(self.g_min_S, self.g_max_S, self.levels)
+        if not np.isfinite(self.w_max) or self.w_max <= 0:
+            raise ConfigError(f"must be > 0 (got {self.w_max!r})", field="w_max")
+
+    @property
+    def scale_S(self) -> float:
+        """Conductance per unit weight, S."""
+        return (self.g_max_S - self.g_min_S) / (2 * self.w_max)
+
+    @property
+    def g_ref_S(self) -> float:
+        """Conductance of the reference cells (the levelled window midpoint), S."""
+        mid = 0.5 * (self.g_min_S + self.g_max_S)
+        return float(quantize(np.array(mid), self.g_min_S, self.g_max_S, self.levels))
+
+    def to_conductance(self, w: np.ndarray) -> np.ndarray:
+        """``(rows, cols)`` weights -> ``(rows, cols + 1)`` conductances, reference last, S."""
+        w = np.clip(_check_weights(w), -self.w_max, self.w_max)
+        g = self.g_ref_S + w * self.scale_S
+        g = quantize(g, self.g_min_S, self.g_max_S, self.levels)
+        ref = np.full((w.shape[0], 1), self.g_ref_S)
+        return np.concatenate([g, ref], axis=1)
+
+    def to_weight(self, g_S: np.ndarray) -> np.ndarray:
+        """``(rows, cols + 1)`` conductances -> ``(rows, cols)`` weights."""
+        g = np.asarray(g_S, float)
+        if g.ndim != 2 or g.shape[1] < 2:
+            raise DataError(f"expected (rows, cols + 1) conductances (got shape {g.shape})", field="g_S")
+        return (g[:, :-1] - g[:, -1:]) / self.scale_S
+
+    def output_weighted(self, i_A: np.ndarray) -> np.ndarray:
+        """Column currents ``(..., cols + 1)`` -> weighted sums ``(..., cols)``."""
+        i = np.asarray(i_A, float)
+        return (i[..., :-1] - i[..., -1:]) / self.scale_S
+
+
+@dataclass(frozen=True)
+class DAC:
+    """Digital-to-analogue converter driving the word lines.
+
+    A code ``k`` in ``[0, 2**bits − 1]`` gives ``v_min_V + k·LSB``; ``to_voltage``
+    of a real input in ``[0, 1]`` rounds to the nearest code.
+
+    Attributes
+    ----------
+    bits
+        Resolution, 1..32.
+    v_min_V, v_max_V
+        Output range, V.
+    """
+
+    bits: int = 8
+    v_min_V: float = 0.0
+    v_max_V: float = 0.2
+
+    def __post_init__(self) -> None:
+        if isinstance(self.bits, bool) or not isinstance(self.bits, (int, np.integer)) or not 1 <= self.bits <= 32:
+            raise ConfigError(f"must be an integer in 1..32 (got {self.bits!r})", field="dac.bits")
+        if not (np.isfinite(self.v_min_V) and np.isfinite(self.v_max_V)) or self.v_max_V <= self.v_min_V:
+            raise ConfigError(
+                f"needs v_min_V < v_max_V (got {self.v_min_V!r}, {self.v_max_V!r})", field="dac.v_max_V"
+            )
+
+    @property
+    def lsb_V(self) -> float:
+        """Voltage of one code step, V."""
+        return (self.v_max_V - self.v_min_V) / (2**self.bits - 1)
+
+    def code(self, x: np.ndarray) -> np.ndarray:
+        """Inputs in ``[0, 1]`` (clipped) -> integer codes."""
+        x = np.clip(np.asarray(x, float), 0.0, 1.0)
+        return np.round(x * (2**self.bits - 1)).astype(np.int64)
+
+    def voltage(self, code: np.ndarray) -> np.ndarray:
+        """Integer codes -> word-line voltages, V."""
+        return self.v_min_V + np.asarray(code, float) * self.lsb_V
+
+    def to_voltage(self, x: np.ndarray) -> np.ndarray:
+        """Inputs in ``[0, 1]`` -> quantised voltages, V."""
+        return self.voltage(self.code(x))
+
+    def to_input(self, v_V: np.ndarray) -> np.ndarray:
+        """Voltages -> inputs in ``[0, 1]`` (inverse of :meth:`to_voltage` on codes)."""
+        return (np.asarray(v_V, float) - self.v_min_V) / (self.v_max_V - self.v_min_V)
+
+
+@dataclass(frozen=True)
+class ADC:
+    """Analogue-to-digital converter on the sense amplifiers' outputs.
+
+    A current ``I`` becomes the code ``round((I − i_min)/LSB)`` clipped to
+    ``[0, 2**bits − 1]``; optional Gaussian input-referred noise of
+    ``noise_A`` (A, standard deviation) is added first from ``rng``.
+
+    Attributes
+    ----------
+    bits
+        Resolution, 1..32.
+    i_min_A, i_max_A
+        Input range, A.
+    noise_A
+        Input-referred noise, A, >= 0.
+    """
+
+    bits: int = 8
+    i_min_A: float = 0.0
+    i_max_A: float = 1e-4
+    noise_A: float = 0.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.bits, bool) or not isinstance(self.bits, (int, np.integer)) or not 1 <= self.bits <= 32:
+            raise ConfigError(f"must be an integer in 1..32 (got {self.bits!r})", field="adc.bits")
+        if not (np.isfinite(self.i_min_A) and np.isfinite(self.i_max_A)) or self.i_max_A <= self.i_min_A:
+            raise ConfigError(
+                f"needs i_min_A < i_max_A (got {self.i_min_A!r}, {self.i_max_A!r})", field="adc.i_max_A"
+            )
+        if not np.isfinite(self.noise_A) or self.noise_A < 0:
+            raise ConfigError(f"must be >= 0 A (got {self.noise_A!r})", field="adc.noise_A")
+
+    @property
+    def lsb_A(self) -> float:
+        """Current of one code step, A."""
+        return (self.i_max_A - self.i_min_A) / (2**self.bits - 1)
+
+    def convert(self, i_A: np.ndarray, *, rng=None) -> np.ndarray:
+        """Currents -> integer codes (noise drawn from ``rng`` when ``noise_A > 0``)."""
+        i = np.asarray(i_A, float)
+        if self.noise_A > 0:
+            i = i + np.random.default_rng(rng).normal(0.0, self.noise_A, i.shape)
+        k = np.round((i - self.i_min_A) / self.lsb_A)
+        return np.clip(k, 0, 2**self.bits - 1).astype(np.int64)
+
+    def to_current(self, code: np.ndarray) -> np.ndarray:
+        """Codes -> the currents they stand for, A."""
+        return self.i_min_A + np.asarray(code, float) * self.lsb_A

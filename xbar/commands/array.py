@@ -1,0 +1,183 @@
+"""``xbar array solve``, ``xbar array irdrop`` and ``xbar netlist``.
+
+Each reads an array config (see :mod:`xbar.array.config`).  ``--out DIR`` also
+gets ``config.resolved.toml``: the config with absolute paths, the seed and the
+xbar version, so a result can be reproduced from its folder.  Exit status: 0 on
+success, 2 for a bad config (one line on stderr), 1 when a solve fails
+(ngspice missing or failing, Newton not converging).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from xbar import __version__
+
+
+def register(subparsers) -> None:
+    """Add the ``array`` group and the ``netlist`` command."""
+    arr = subparsers.add_parser("array", help="crossbar array reads: nodal, ngspice or ideal")
+    sub = arr.add_subparsers(dest="array_command", metavar="SUBCOMMAND")
+
+    solve = sub.add_parser("solve", help="solve every read of a config; write DIR/currents.csv")
+    solve.add_argument("config", type=Path, help="array config (TOML)")
+    solve.add_argument("--backend", choices=("nodal", "ngspice", "ideal"), default="nodal")
+    solve.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    solve.set_defaults(func=cmd_solve)
+
+    ir = sub.add_parser("irdrop", help="IR-drop heatmaps and per-column error against the ideal read")
+    ir.add_argument("config", type=Path, help="array config (TOML)")
+    ir.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    ir.add_argument("--read", type=int, default=0, metavar="K", help="read to analyse (default 0)")
+    ir.set_defaults(func=cmd_irdrop)
+
+    arr.set_defaults(func=lambda args: (arr.print_help(), 2)[1])
+
+    net = subparsers.add_parser("netlist", help="write the SPICE netlist of one read of a config")
+    net.add_argument("config", type=Path, help="array config (TOML)")
+    net.add_argument("--out", type=Path, required=True, metavar="FILE.cir", help="netlist file")
+    net.add_argument("--read", type=int, default=0, metavar="K", help="read to export (default 0)")
+    net.set_defaults(func=cmd_netlist)
+
+
+def _load(args):
+    from xbar.array.config import load_array_config
+
+    return load_array_config(args.config)
+
+
+def _check_read(cfg, k: int) -> None:
+    from xbar.errors import ConfigError
+
+    n = cfg.v_V.shape[0]
+    if not 0 <= k < n:
+        raise ConfigError(
+            f"--read {k} is out of range: the voltages file has {n} read(s) (0..{n - 1})",
+            source=str(cfg.path),
+            field="read.voltages_file",
+        )
+
+
+def _write_resolved(cfg, out: Path, extra: dict | None = None) -> None:
+    from xbar.tomlwrite import dumps
+
+    data = dict(cfg.resolved)
+    data["run"] = {"xbar_version": __version__, "config": str(cfg.path.resolve()), **(extra or {})}
+    if cfg.seed is not None:
+        data["run"]["seed"] = cfg.seed
+    (out / "config.resolved.toml").write_text(
+        dumps(data, header="resolved array config written by xbar"), encoding="utf-8"
+    )
+
+
+def _fail(msg: str) -> int:
+    print(f"xbar: error: {msg}", file=sys.stderr)
+    return 1
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    """``xbar array solve CONFIG --backend nodal|ngspice|ideal --out DIR``."""
+    from xbar.array import CrossbarSolver, SolverError
+    from xbar.array.nodal import ideal_element_read
+
+    cfg = _load(args)
+    t0 = time.perf_counter()
+    try:
+        if args.backend == "ideal":
+            currents = ideal_element_read(cfg.params, cfg.g_S, cfg.v_V, cfg.iv)
+        elif args.backend == "nodal":
+            currents = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv).read(cfg.v_V)
+        else:
+            from xbar.spice import solve_ngspice
+
+            currents = solve_ngspice(cfg.params, cfg.g_S, cfg.v_V, iv=cfg.iv).currents_A
+    except SolverError as exc:
+        return _fail(str(exc))
+    elapsed = time.perf_counter() - t0
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    n, c = currents.shape
+    rows = np.repeat(np.arange(n), c)
+    cols = np.tile(np.arange(c), n)
+    with open(out / "currents.csv", "w", encoding="utf-8", newline="\n") as fh:
+        fh.write("read,col,current_A\n")
+        for r, j, i in zip(rows, cols, currents.ravel(), strict=True):
+            fh.write(f"{r},{j},{float(i)!r}\n")
+    _write_resolved(cfg, out, {"backend": args.backend, "solve_s": elapsed})
+    print(
+        f"solved {n} read(s) of a {cfg.params.rows}x{cfg.params.cols} {cfg.params.topology} array "
+        f"with the {args.backend} backend in {elapsed:.6f} s; wrote {out / 'currents.csv'}"
+    )
+    return 0
+
+
+def cmd_irdrop(args: argparse.Namespace) -> int:
+    """``xbar array irdrop CONFIG --out DIR [--read K]``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from xbar.array import CrossbarSolver, SolverError
+    from xbar.array.nodal import ideal_element_read
+
+    cfg = _load(args)
+    _check_read(cfg, args.read)
+    try:
+        res = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv).solve(cfg.v_V)
+    except SolverError as exc:
+        return _fail(str(exc))
+    ideal = ideal_element_read(cfg.params, cfg.g_S, cfg.v_V, cfg.iv)
+    actual = res.currents_A
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(ideal != 0, (actual - ideal) / np.abs(ideal), np.where(actual == 0, 0.0, np.inf))
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    k = args.read
+    with open(out / "irdrop.csv", "w", encoding="utf-8", newline="\n") as fh:
+        fh.write("col,ideal_A,actual_A,rel_error\n")
+        for j in range(cfg.params.cols):
+            fh.write(f"{j},{float(ideal[k, j])!r},{float(actual[k, j])!r},{float(rel[k, j])!r}\n")
+
+    fig, ax = plt.subplots(figsize=(6, 5))
+    im = ax.imshow(res.cell_v_V[k], aspect="auto", cmap="viridis", interpolation="nearest")
+    ax.set(xlabel="column (bit line)", ylabel="row (word line)", title=f"cell voltage, read {k}")
+    fig.colorbar(im, ax=ax, label="V")
+    fig.tight_layout()
+    fig.savefig(out / "cell_voltage.png", dpi=100)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 3 + 0.02 * actual.shape[0]))
+    shown = np.where(np.isfinite(rel), rel, np.nan)
+    im = ax.imshow(100 * shown, aspect="auto", cmap="magma", interpolation="nearest")
+    ax.set(xlabel="column (bit line)", ylabel="read", title="column current error vs ideal read")
+    fig.colorbar(im, ax=ax, label="%")
+    fig.tight_layout()
+    fig.savefig(out / "column_error.png", dpi=100)
+    plt.close(fig)
+    _write_resolved(cfg, out, {"read": k})
+    worst = float(np.nanmax(np.abs(rel[k][np.isfinite(rel[k])]), initial=0.0))
+    print(
+        f"read {k}: worst column error {100 * worst:.3f} % against the ideal read; wrote "
+        f"{out / 'irdrop.csv'}, cell_voltage.png, column_error.png"
+    )
+    return 0
+
+
+def cmd_netlist(args: argparse.Namespace) -> int:
+    """``xbar netlist CONFIG --out FILE.cir [--read K]``."""
+    from xbar.spice import crossbar_netlist
+
+    cfg = _load(args)
+    _check_read(cfg, args.read)
+    text = crossbar_netlist(cfg.params, cfg.g_S, cfg.v_V[args.read], iv=cfg.iv).render()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with open(args.out, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(text)
+    print(f"wrote {args.out} (read {args.read}; column j current is i(vsense_<j>))")
+    return 0

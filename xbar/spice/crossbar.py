@@ -1,0 +1,150 @@
+"""Export a crossbar read as a SPICE netlist that ngspice runs unmodified.
+
+Node names: word node of cell (i, j) ``wl_<i>_<j>``, bit node ``bl_<i>_<j>``,
+internal 1T1R node ``m_<i>_<j>``, driver source node ``drv_<i>``, sense node
+``sa_<j>``, TIA input ``tin_<j>`` and output ``out_<j>``.  Column j's output
+current flows through the zero-volt source ``vsense_<j>`` (from ``sa_<j>``
+into the TIA), so ``i(vsense_<j>)`` is that current in A.  A zero wire,
+driver or sense resistance merges the nodes it would join.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xbar import __version__
+from xbar.array.nodal import check_conductances, check_voltages
+from xbar.array.params import CrossbarParams
+from xbar.resources import circuits_dir
+from xbar.spice.netlist import Netlist
+
+#: Simulator options that make ngspice's answer exact to well below 1e-9.
+TIGHT_OPTIONS: dict[str, float] = {
+    "reltol": 1e-12,
+    "abstol": 1e-18,
+    "vntol": 1e-15,
+    "gmin": 1e-30,
+    "itl1": 500,
+}
+
+#: Libraries of ``circuits/`` copied into every crossbar netlist.
+LIBRARIES: tuple[str, ...] = ("xbar_cells.lib", "xbar_tia.lib")
+
+
+def node_names(params: CrossbarParams) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, cols)`` arrays of the word-side and bit-side node name of each cell."""
+    R, C = params.shape
+    ii, jj = np.meshgrid(np.arange(R), np.arange(C), indexing="ij")
+    if params.r_wire_row_ohm > 0:
+        word = np.char.add(np.char.add(np.char.add("wl_", ii.astype(str)), "_"), jj.astype(str))
+        if params.r_driver_ohm == 0:
+            word[:, 0] = np.char.add("drv_", np.arange(R).astype(str))
+    else:
+        base = "drv_" if params.r_driver_ohm == 0 else "wl_"
+        word = np.char.add(base, ii.astype(str))
+    if params.r_wire_col_ohm > 0:
+        bit = np.char.add(np.char.add(np.char.add("bl_", ii.astype(str)), "_"), jj.astype(str))
+        if params.r_sense_ohm == 0:
+            bit[R - 1, :] = np.char.add("sa_", np.arange(C).astype(str))
+    else:
+        base = "sa_" if params.r_sense_ohm == 0 else "bl_"
+        bit = np.char.add(base, jj.astype(str))
+    return word, bit
+
+
+def crossbar_netlist(
+    params: CrossbarParams,
+    g_S: np.ndarray,
+    v_V: np.ndarray,
+    *,
+    iv=None,
+    r_feedback_ohm: float = 1e4,
+    title: str | None = None,
+) -> Netlist:
+    """The netlist of one vector–matrix read (all word lines driven, all bit lines sensed).
+
+    Parameters
+    ----------
+    params
+        The array.
+    g_S
+        ``(rows, cols)`` cell conductances, S (finite, >= 0; a zero cell is left open).
+    v_V
+        ``(rows,)`` word-line driver voltages, V.
+    iv
+        Cell law: ohmic (default) or :class:`~xbar.array.iv.SinhIV`.
+    r_feedback_ohm
+        Feedback resistance of each TIA, ohm.
+    title
+        First line of the netlist.
+
+    Returns
+    -------
+    Netlist
+    """
+    g = check_conductances(params, g_S)
+    v = check_voltages(params, v_V)
+    if v.shape[0] != 1:
+        raise ValueError(f"crossbar_netlist writes one read; got {v.shape[0]} reads")
+    v = v[0]
+    R, C = params.shape
+    nonlinear = iv is not None and not getattr(iv, "linear", True)
+    net = Netlist(title or f"xbar crossbar {R}x{C} {params.topology} read")
+    net.comments += [
+        f"written by xbar {__version__}",
+        f"rows={R} cols={C} topology={params.topology} "
+        f"r_wire_row={params.r_wire_row_ohm!r} r_wire_col={params.r_wire_col_ohm!r} "
+        f"r_driver={params.r_driver_ohm!r} r_sense={params.r_sense_ohm!r} "
+        f"r_access_on={params.r_access_on_ohm!r}",
+        "column j current: i(vsense_<j>) in A (0-based j)",
+        "run: ngspice -b -r out.raw THIS_FILE",
+    ]
+    for lib in LIBRARIES:
+        net.add_library(f"circuits/{lib}", (circuits_dir() / lib).read_text())
+    net.options.update(TIGHT_OPTIONS)
+    word, bit = node_names(params)
+
+    for i in range(R):
+        net.add(f"vin_{i}", (f"drv_{i}", "0"), f"dc {_num(v[i])}")
+        if params.r_driver_ohm > 0:
+            net.add(f"rdrv_{i}", (f"drv_{i}", word[i, 0]), params.r_driver_ohm)
+    if params.r_wire_row_ohm > 0:
+        for i in range(R):
+            for j in range(C - 1):
+                net.add(f"rw_{i}_{j}", (word[i, j], word[i, j + 1]), params.r_wire_row_ohm)
+    if params.r_wire_col_ohm > 0:
+        for j in range(C):
+            for i in range(R - 1):
+                net.add(f"rb_{i}_{j}", (bit[i, j], bit[i + 1, j]), params.r_wire_col_ohm)
+    one_t = params.topology == "1T1R"
+    for i in range(R):
+        for j in range(C):
+            if g[i, j] == 0:
+                continue
+            top = word[i, j]
+            if one_t:
+                mid = f"m_{i}_{j}"
+                net.add(f"xa_{i}_{j}", (top, mid), "xbar_access", (("ron", params.r_access_on_ohm),))
+                top = mid
+            if nonlinear:
+                net.add(
+                    f"xc_{i}_{j}",
+                    (top, bit[i, j]),
+                    "xbar_cell_sinh",
+                    (("g", g[i, j]), ("vnl", iv.v_nl_V)),
+                )
+            else:
+                net.add(f"xc_{i}_{j}", (top, bit[i, j]), "xbar_cell", (("r", 1.0 / g[i, j]),))
+    for j in range(C):
+        if params.r_sense_ohm > 0:
+            net.add(f"rsense_{j}", (bit[R - 1, j], f"sa_{j}"), params.r_sense_ohm)
+        net.add(f"vsense_{j}", (f"sa_{j}", f"tin_{j}"), "dc 0")
+        net.add(f"xtia_{j}", (f"tin_{j}", f"out_{j}"), "xbar_tia", (("rf", r_feedback_ohm),))
+    net.analyses.append(".op")
+    return net
+
+
+def _num(x: float) -> str:
+    from xbar.spice.netlist import format_value
+
+    return format_value(x, what="voltage")
