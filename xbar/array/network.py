@@ -374,6 +374,8 @@ def solve_nonlinear(
 
         f, scale = residual(x)
         for it in range(1, max_iter + 1):
+            if keep.size == 0:  # every node is held by a source
+                break
             gd = np.zeros_like(np.asarray(g_S, float))
             gd[m] = iv.didv(gm, x[ca] - x[cb])
             jac = SparseSystem(net, gd)
