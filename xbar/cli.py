@@ -4,7 +4,9 @@ Each group of subcommands lives in a module of :mod:`xbar.commands` that
 exposes ``register(subparsers)``; a subcommand's handler takes the parsed
 arguments and returns the exit status.  Any :class:`xbar.errors.InputError`
 (a bad card, config, protocol or data file) becomes one line on stderr and
-exit status 2; ``--debug`` shows the traceback instead.
+exit status 2, and so does a file-system error (an unwritable ``--out``);
+``--debug`` shows the traceback instead.  Handlers find the argument list
+they were called with in ``args.argv`` (for the run records they write).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from xbar.errors import InputError
 COMMAND_MODULES: tuple[str, ...] = (
     "xbar.commands.device",
     "xbar.commands.array",
+    "xbar.commands.run", "xbar.commands.data",
 )
 
 
@@ -49,7 +52,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         Arguments without the program name; ``None`` reads ``sys.argv[1:]``.
     """
     parser = build_parser()
-    args = parser.parse_args(None if argv is None else list(argv))
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(argv)
+    args.argv = argv
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
@@ -59,6 +64,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"xbar: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # an unwritable --out, a folder given as a file, a full disk ...
+        if args.debug:
+            raise
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"xbar: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("xbar: interrupted; results written so far are kept", file=sys.stderr)

@@ -184,3 +184,54 @@ def test_a_fit_that_does_not_converge_is_a_clear_error(tmp_path, capsys, monkeyp
     _noisy_measurement("h2:1h", 0).to_csv(data, index=False)
     assert run_cli("device", "fit", data, "--out", tmp_path / "c.toml") == 2
     assert "did not converge (iteration limit)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fit_recovers_rates_from_the_habituation_protocol_itself(tmp_path, seed):
+    """The 15-cycle protocol of Fig. S2a, 1% noise: every rate within 10%."""
+    truth = load_card("sno_gas").sno
+    res = fit_relaxation(_noisy_measurement("15*(h2:30min,air:10min)", seed))
+    for cond, c in truth.conditions.items():
+        got = res.card.sno.conditions[cond]
+        assert got.k_fast_per_s == pytest.approx(c.k_fast_per_s, rel=0.10)
+        assert got.k_slow_per_s == pytest.approx(c.k_slow_per_s, rel=0.10)
+    assert res.poorly_determined == {}
+
+
+def test_fit_reports_a_rate_the_data_cannot_pin_down(tmp_path, capsys):
+    """1 ms rests cannot show a 500 ms slow rate: the fit says so instead of pretending."""
+    cells = CellArray.create("sno_gated", (1,), rng=0)
+    trace, _ = simulate_protocol(cells, parse_protocol("10*(dope:3ms,rest:1ms)"))
+    data = tmp_path / "gated.csv"
+    trace[["time_s", "condition", "conductance_S"]].assign(
+        conductance_S=lambda d: d.conductance_S
+        * (1 + 0.01 * np.random.default_rng(0).standard_normal(len(d)))).to_csv(data, index=False)
+    assert run_cli("device", "fit", data, "--out", tmp_path / "g.toml", "--template",
+                   "sno_gated") == 0
+    out = capsys.readouterr().out
+    assert "rest.k_slow_per_s is poorly determined" in out
+    assert "dope.k_fast_per_s is poorly" not in out
+
+
+def test_data_that_do_not_follow_the_kinetics_are_refused(tmp_path, capsys):
+    t = np.linspace(0, 3600, 200)
+    rising = pd.DataFrame({"time_s": t, "condition": "h2",
+                           "conductance_S": 1e-4 * (1 + 0.5 * (1 - np.exp(-t / 600)))})
+    data = tmp_path / "rising.csv"
+    rising.to_csv(data, index=False)
+    assert run_cli("device", "fit", data, "--out", tmp_path / "c.toml") == 2
+    assert "do not follow the template's two-reservoir kinetics" in capsys.readouterr().err
+
+
+def test_fit_checks_a_dataframe_like_a_file():
+    df = _noisy_measurement("h2:1h", 0).assign(condition="argon")
+    with pytest.raises(InputError, match="'argon'"):
+        fit_relaxation(df)
+
+
+def test_run_record_holds_the_exact_command(tmp_path):
+    out = tmp_path / "with space"
+    assert run_cli("device", "simulate", "sno_gas", "--protocol", "h2:1min", "--out", out,
+                   "--seed", "7") == 0
+    text = (out / "run.toml").read_text()
+    assert "--out '" in text and "seed = 7" in text

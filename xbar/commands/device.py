@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
+import shlex
 import time
 from pathlib import Path
 
@@ -58,7 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sim.add_argument("--cells", type=_positive_int, metavar="N",
                      help="simulate N cells sampled with the card's variability "
                           "(default: one nominal cell)")
-    sim.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    sim.add_argument("--seed", type=_count, default=0, metavar="S", help="random seed (default 0)")
     sim.add_argument("--points", type=_positive_int, default=60, metavar="K",
                      help="linear samples per phase in trace.csv (default 60)")
     sim.set_defaults(func=cmd_simulate)
@@ -69,7 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     pul.add_argument("--depress", required=True, type=_count, metavar="D")
     pul.add_argument("--out", required=True, type=Path, metavar="DIR")
     pul.add_argument("--cells", type=_positive_int, metavar="N")
-    pul.add_argument("--seed", type=int, default=0, metavar="S")
+    pul.add_argument("--seed", type=_count, default=0, metavar="S")
     pul.set_defaults(func=cmd_pulses)
 
     fit = sub.add_parser("fit", help="fit relaxation data to the SNO kinetics and write a card")
@@ -104,8 +104,8 @@ def _cells_for(card: Card, n: int | None, seed: int) -> CellArray:
     return CellArray.create(card, (n,), rng=seed)
 
 
-def _write_run_info(out: Path, card: Card, **fields) -> None:
-    info = {"xbar": {"version": __version__, "command": " ".join(["xbar", *sys.argv[1:]])},
+def _write_run_info(out: Path, card: Card, argv: list[str], **fields) -> None:
+    info = {"xbar": {"version": __version__, "command": shlex.join(["xbar", *argv])},
             "run": {"card": card.source, **{k: v for k, v in fields.items() if v is not None}}}
     (out / "run.toml").write_text(dumps(info, header="How these results were made."), "utf-8")
     (out / "card.toml").write_text(Path(card.source).read_text("utf-8"), "utf-8")
@@ -130,7 +130,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     stimulus = card.sno.stimulus if card.model == "sno" else None
     plot_trace(trace.assign(cell=trace.get("cell", 0)), phases, stimulus,
                args.out / "trace.png", title=f"{card.name}: {args.protocol}")
-    _write_run_info(args.out, card, protocol=args.protocol, cells=args.cells, seed=args.seed)
+    _write_run_info(args.out, card, args.argv, protocol=args.protocol, cells=args.cells, seed=args.seed)
     n_cells = args.cells or 1
     print(f"{card.name}: {len(phases)} phases, {sum(p.duration_s for p in phases):g} s, "
           f"{n_cells} cell(s) in {time.perf_counter() - t0:.2f} s -> {args.out}")
@@ -148,14 +148,14 @@ def cmd_pulses(args: argparse.Namespace) -> int:
 
     card = load_card(args.card)
     cells = _cells_for(card, args.cells, args.seed)
-    cells._kernel.check_pulses(card)
+    cells.require_pulses()
     args.out.mkdir(parents=True, exist_ok=True)
     table = pulse_train(cells, args.potentiate, args.depress)
     plot_pulses(table, args.out / "pulses.png", title=card.name)
     if args.cells is None:
         table = table.drop(columns="cell")
     table.to_csv(args.out / "pulses.csv", index=False, float_format=FLOAT_FORMAT)
-    _write_run_info(args.out, card, potentiate=args.potentiate, depress=args.depress,
+    _write_run_info(args.out, card, args.argv, potentiate=args.potentiate, depress=args.depress,
                     cells=args.cells, seed=args.seed)
     g = table["conductance_S"].to_numpy()
     print(f"{card.name}: {args.potentiate} + {args.depress} pulses, conductance "
@@ -174,4 +174,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
           f"{result.rms_residual:.3g} -> {card_path}, {fit_csv}")
     for cond, c in result.card.sno.conditions.items():
         print(f"  {cond}: k_fast = {c.k_fast_per_s:.4g} /s, k_slow = {c.k_slow_per_s:.4g} /s")
+    for key, err in result.poorly_determined.items():
+        print(f"  note: {key} is poorly determined by these data (relative standard error "
+              f"{100 * err:.3g}%); longer phases of that condition would pin it down")
     return 0

@@ -4,14 +4,20 @@ Two stages:
 
 1. **Per phase** (each run of one condition), the paper's form
    ``r(t) = C - A1 exp(-k1 t) - A2 exp(-k2 t)`` with ``r = (G0 - G)/G0``,
-   ``G0`` the first measured conductance and ``t`` the time since the phase
-   began (the last sample of the previous phase).  Solved by variable
+   ``G0`` the first measured conductance of the whole trace (as in
+   ``trace.csv``, so C and A of later phases include the carried-over
+   response) and ``t`` the time since the phase began (the last sample of the
+   previous phase).  Solved by variable
    projection: for given rates the amplitudes are a linear least-squares
    problem, so only ``log k1, log k2`` are searched (a grid, then
    ``scipy.optimize.least_squares``); ``k1`` is the faster rate.
-2. **Whole trace**: the card's model (amplitudes ``amp_fast, amp_slow`` and
-   per-condition rates, the template's targets and initial doping) fitted to
-   all samples at once, started from the per-phase rates.  This is what the
+2. **Whole trace**: the card's model (pristine conductance, amplitudes
+   ``amp_fast, amp_slow`` and per-condition rates, the template's targets and
+   initial doping) fitted to all conductance samples at once with relative
+   residuals, from several starts (the per-phase rates, the same with the
+   reservoirs swapped, the template's values).  The standard error of each
+   rate comes from the Jacobian at the optimum; rates the data cannot pin
+   down (e.g. a slow rate seen only over short phases) are reported.  This is what the
    written card contains, so the card reproduces the whole measurement,
    carry-over between phases included.
 """
@@ -32,6 +38,9 @@ from xbar.schema import to_mapping
 from xbar.tomlwrite import dumps
 
 MIN_POINTS_PER_PHASE = 8
+MIN_WHOLE_TRACE_R2 = 0.9
+#: A fitted rate whose relative standard error exceeds this is reported as poorly determined.
+WELL_DETERMINED = 0.10
 REQUIRED_COLUMNS = ("time_s", "condition", "conductance_S")
 
 
@@ -56,6 +65,12 @@ class FitResult:
     phases: list[PhaseFit]
     card: Card
     rms_residual: float
+    rate_rel_errors: dict[str, float]
+
+    @property
+    def poorly_determined(self) -> dict[str, float]:
+        """Rates whose relative standard error exceeds :data:`WELL_DETERMINED`."""
+        return {k: v for k, v in self.rate_rel_errors.items() if not v <= WELL_DETERMINED}
 
 
 def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.DataFrame:
@@ -69,17 +84,26 @@ def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.
     """
     source = str(path)
     try:
-        df = pd.read_csv(path)
-    except FileNotFoundError:
-        raise DataError("file not found", source=source) from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        df = pd.read_csv(path, index_col=False, dtype={"condition": str})
+    except OSError as exc:
+        raise DataError(f"cannot be read ({exc.strerror or exc})", source=source) from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
+            ValueError) as exc:
         raise DataError(f"is not a readable CSV ({exc})", source=source) from None
+    return check_relaxation_frame(df, conditions=conditions, source=source)
+
+
+def check_relaxation_frame(
+    df: pd.DataFrame, *, conditions: tuple[str, ...], source: str = "<data>"
+) -> pd.DataFrame:
+    """Check measured relaxation data (the rules of :func:`read_relaxation_csv`); returns a copy."""
     missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
     if missing:
         raise DataError(
             f"lacks column(s) {', '.join(missing)}; need {', '.join(REQUIRED_COLUMNS)} "
             f"(found {', '.join(map(str, df.columns))})", source=source,
         )
+    df = df.copy()
     for col in ("time_s", "conductance_S"):
         values = pd.to_numeric(df[col], errors="coerce")
         bad = ~np.isfinite(values.to_numpy(dtype=float))
@@ -103,7 +127,12 @@ def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.
         )
     if np.any(df["conductance_S"].to_numpy() <= 0):
         raise DataError("must be > 0", source=source, field="conductance_S")
-    df["condition"] = df["condition"].astype(str).str.strip()
+    cond = df["condition"]
+    empty = cond.isna() | (cond.astype(str).str.strip() == "")
+    if empty.any():
+        raise DataError(f"is empty in row {int(np.flatnonzero(empty)[0]) + 2}", source=source,
+                        field="condition")
+    df["condition"] = cond.astype(str).str.strip()
     unknown = sorted(set(df["condition"]) - set(conditions))
     if unknown:
         raise DataError(
@@ -152,12 +181,15 @@ def fit_double_exponential(t_s: np.ndarray, r: np.ndarray) -> tuple[float, ...]:
                 best = (ss, (k1, k2))
     if best[1] is None:
         raise DataError("the double-exponential fit found no starting point")
+    bounds = (np.log([k_lo / 10, k_lo / 10]), np.log([10 * k_hi, 10 * k_hi]))
+    x0 = np.clip(np.log(best[1]), bounds[0] + 1e-9, bounds[1] - 1e-9)
     sol = least_squares(
         lambda lk: linear(np.exp(lk[0]), np.exp(lk[1]))[1],
-        x0=np.log(best[1]), method="lm", xtol=1e-12, ftol=1e-12, max_nfev=2000,
+        x0=x0, bounds=bounds, method="trf", x_scale="jac", xtol=1e-10, ftol=1e-10,
+        max_nfev=10000,
     )
     k1, k2 = np.exp(sol.x)
-    if not (sol.success and np.isfinite([k1, k2]).all()) or np.isclose(k1, k2, rtol=1e-6):
+    if sol.status < 1 or not np.isfinite([k1, k2]).all() or np.isclose(k1, k2, rtol=1e-6):
         raise DataError(f"the double-exponential fit did not converge ({sol.message})")
     if k1 < k2:
         k1, k2 = k2, k1
@@ -194,7 +226,8 @@ def fit_relaxation(
                         "'sno' card", source=tmpl.source)
     conditions = tuple(tmpl.sno.conditions)
     if isinstance(data, pd.DataFrame):
-        df, source = data.copy(), "<data>"
+        source = "<data>"
+        df = check_relaxation_frame(data, conditions=conditions, source=source)
     else:
         source = str(data)
         df = read_relaxation_csv(data, conditions=conditions)
@@ -219,85 +252,139 @@ def fit_relaxation(
         except DataError as exc:
             raise DataError(f"phase {i} ({cond!r}): {exc.message}", source=source) from None
         phase_fits.append(PhaseFit(i, cond, *fit))
-    card, rms = _fit_card(tmpl, t, r, g0, runs, phase_fits, name=name, source=source)
-    return FitResult(phase_fits, card, rms)
+    card, rms, rel_err = _fit_card(tmpl, t, g, runs, phase_fits, name=name, source=source)
+    return FitResult(phase_fits, card, rms, rel_err)
 
 
-def _fit_card(tmpl, t, r, g0, runs, phase_fits, *, name, source):
+# Whole-trace parameter vector: [amp_fast, amp_slow, log g_pristine, log k_fast(c0), log k_slow(c0),
+# log k_fast(c1), ...] over the conditions in the order they first appear in the data.
+_RATES = 3
+
+
+def _swapped(x: np.ndarray) -> np.ndarray:
+    """The same parameters with the two reservoirs' labels exchanged."""
+    k = x[_RATES:].reshape(-1, 2)[:, ::-1].reshape(-1)
+    return np.r_[x[1], x[0], x[2], k]
+
+
+def _reservoirs_symmetric(p) -> bool:
+    """Whether exchanging the reservoirs' labels leaves the model unchanged."""
+    return p.initial_fast == p.initial_slow and all(
+        c.target_fast == c.target_slow for c in p.conditions.values())
+
+
+def _relative_rate_errors(sol, used: list[str]) -> dict[str, float]:
+    """Relative standard error of each fitted rate, from the Jacobian at the optimum."""
+    jac = sol.jac
+    dof = max(len(sol.fun) - jac.shape[1], 1)
+    cov = np.linalg.pinv(jac.T @ jac) * (2.0 * sol.cost / dof)
+    # the rates are fitted as log k, whose standard error is the relative error of k
+    err = np.sqrt(np.clip(np.diag(cov)[_RATES:], 0, np.inf))
+    names = [f"{c}.k_{r}_per_s" for c in used for r in ("fast", "slow")]
+    return dict(zip(names, (float(e) for e in err), strict=True))
+
+
+def _fit_card(tmpl, t, g, runs, phase_fits, *, name, source):
+    """Fit the card's model to the whole conductance trace (relative residuals)."""
     p = tmpl.sno
     used = list(dict.fromkeys(cond for cond, _ in runs))
     init_k = []
     for cond in used:
-        k1 = np.median([f.k1_per_s for f in phase_fits if f.condition == cond])
-        k2 = np.median([f.k2_per_s for f in phase_fits if f.condition == cond])
-        init_k += [np.log(k1), np.log(k2)]
+        init_k += [np.log(np.median([f.k1_per_s for f in phase_fits if f.condition == cond])),
+                   np.log(np.median([f.k2_per_s for f in phase_fits if f.condition == cond]))]
     first = phase_fits[0]
     tgt = p.conditions[first.condition]
     a_f0 = abs(first.A1) / max(abs(tgt.target_fast - p.initial_fast), 1e-3)
     a_s0 = abs(first.A2) / max(abs(tgt.target_slow - p.initial_slow), 1e-3)
-    x0 = np.r_[np.clip([a_f0, a_s0], 1e-3, 0.99), init_k]
+    amps0 = np.clip([a_f0, a_s0], 1e-3, 0.49)
+    rho0 = amps0[0] * p.initial_fast + amps0[1] * p.initial_slow
+    log_gp0 = np.log(g[0] / (1.0 - rho0))
     seg_t0 = np.array([t[idx[0] - 1] if idx[0] > 0 else t[idx[0]] for _, idx in runs])
     seg_cond = [used.index(cond) for cond, _ in runs]
     targets = np.array([[p.conditions[c].target_fast, p.conditions[c].target_slow] for c in used])
 
     def predict(x):
-        a = x[:2]
-        k = np.exp(x[2:]).reshape(-1, 2)
+        k = np.exp(x[_RATES:]).reshape(-1, 2)
         xf, xs = p.initial_fast, p.initial_slow
-        out = np.empty_like(r)
-        for (cond, idx), ts, ci in zip(runs, seg_t0, seg_cond, strict=True):
+        rho = np.empty_like(g)
+        for (_, idx), ts, ci in zip(runs, seg_t0, seg_cond, strict=True):
             dt = t[idx] - ts
-            ef, es = np.exp(-k[ci, 0] * dt), np.exp(-k[ci, 1] * dt)
             tf, tsl = targets[ci]
-            xf_t = tf + (xf - tf) * ef
-            xs_t = tsl + (xs - tsl) * es
-            out[idx] = a[0] * xf_t + a[1] * xs_t
+            xf_t = tf + (xf - tf) * np.exp(-k[ci, 0] * dt)
+            xs_t = tsl + (xs - tsl) * np.exp(-k[ci, 1] * dt)
+            rho[idx] = x[0] * xf_t + x[1] * xs_t
             xf, xs = xf_t[-1], xs_t[-1]
-        # the model's response is against the pristine film, the data's against the
-        # first sample: (G0 - G)/G0 = (rho - rho_0) / (1 - rho_0)
-        return (out - out[0]) / (1.0 - out[0])
+        return np.exp(x[2]) * (1.0 - rho)
 
-    lo = np.r_[0.0, 0.0, np.full(len(init_k), -np.inf)]
-    hi = np.r_[1.0, 1.0, np.full(len(init_k), np.inf)]
-    sol = least_squares(lambda x: predict(x) - r, x0=x0, bounds=(lo, hi), xtol=1e-12,
-                        ftol=1e-12, max_nfev=5000)
-    if not sol.success or not np.all(np.isfinite(sol.x)):
-        raise DataError(f"the whole-trace fit did not converge ({sol.message})", source=source)
+    def residual(x):
+        return predict(x) / g - 1.0  # relative: measurement noise scales with G
+
+    span = float(t[-1] - t[0])
+    k_lo, k_hi = np.log(1e-3 / span), np.log(1e3 / float(np.min(np.diff(t))))
+    lo = np.r_[0.0, 0.0, log_gp0 - 1.0, np.full(len(init_k), k_lo)]
+    hi = np.r_[1.0, 1.0, log_gp0 + 1.0, np.full(len(init_k), k_hi)]
+    x0 = np.r_[amps0, log_gp0, init_k]
+    tmpl_k = [np.log(getattr(p.conditions[c], f"k_{r}_per_s")) for c in used
+              for r in ("fast", "slow")]
+    starts = [x0, _swapped(x0), np.r_[p.amp_fast, p.amp_slow, log_gp0, tmpl_k]]
+    sol, trial = None, None
+    for start in starts:
+        trial = least_squares(residual, x0=np.clip(start, lo + 1e-9, hi - 1e-9),
+                              bounds=(lo, hi), x_scale="jac", xtol=1e-12, ftol=1e-12,
+                              max_nfev=5000)
+        if trial.status >= 1 and np.all(np.isfinite(trial.x)) and (
+                sol is None or trial.cost < sol.cost):
+            sol = trial
+    if sol is None:
+        raise DataError(f"the whole-trace fit did not converge ({trial.message})", source=source)
+    rate_err = _relative_rate_errors(sol, used)
+    stim = used.index(p.stimulus) if p.stimulus in used else 0
+    if sol.x[_RATES + 2 * stim] < sol.x[_RATES + 2 * stim + 1] and _reservoirs_symmetric(p):
+        sol.x = _swapped(sol.x)  # the same fit with the labels swapped: "fast" is the faster
+        rate_err = {f"{c}.k_{r}_per_s": rate_err[f"{c}.k_{o}_per_s"]
+                    for c in used for r, o in (("fast", "slow"), ("slow", "fast"))}
+    rel = g / g[0]
+    r2 = 1.0 - float(np.sum((predict(sol.x) / g[0] - rel) ** 2)) / float(
+        np.sum((rel - rel.mean()) ** 2))
+    if r2 < MIN_WHOLE_TRACE_R2:
+        raise DataError(
+            f"the data do not follow the template's two-reservoir kinetics (whole-trace "
+            f"R^2 = {r2:.3f} < {MIN_WHOLE_TRACE_R2}); check the conditions and their targets "
+            f"in the template card", source=source,
+        )
     a_f, a_s = (float(v) for v in sol.x[:2])
     if a_f + a_s >= 1:
         raise DataError("the whole-trace fit gives amp_fast + amp_slow >= 1 (conductance would "
                         "reach zero); the data do not fit the two-reservoir model", source=source)
-    k = np.exp(sol.x[2:]).reshape(-1, 2)
+    k = np.exp(sol.x[_RATES:]).reshape(-1, 2)
     conditions = dict(p.conditions)
     for ci, cond in enumerate(used):
-        kf, ks = (float(v) for v in k[ci])
-        conditions[cond] = SnoCondition(kf, ks, p.conditions[cond].target_fast,
+        conditions[cond] = SnoCondition(float(k[ci, 0]), float(k[ci, 1]),
+                                        p.conditions[cond].target_fast,
                                         p.conditions[cond].target_slow)
-    r_init = a_f * p.initial_fast + a_s * p.initial_slow
-    sno = dataclasses.replace(
-        p, g_pristine_S=float(g0 / (1.0 - r_init)), amp_fast=a_f, amp_slow=a_s,
-        conditions=conditions,
-    )
+    sno = dataclasses.replace(p, g_pristine_S=float(np.exp(sol.x[2])), amp_fast=a_f,
+                              amp_slow=a_s, conditions=conditions)
     info = dataclasses.replace(
         tmpl.card, name=name,
         description=f"fitted by `xbar device fit` from {Path(source).name} "
                     f"(template {tmpl.name})",
     )
-    mapping = to_mapping(dataclasses.replace(tmpl, card=info, sno=sno))
-    card = card_from_mapping(mapping, source=f"{name}.toml")
+    card = card_from_mapping(to_mapping(dataclasses.replace(tmpl, card=info, sno=sno)),
+                             source=f"{name}.toml")
     rms = float(np.sqrt(np.mean(sol.fun ** 2)))
-    return card, rms
+    return card, rms, rate_err
 
 
 def write_fit(result: FitResult, out_card: str | Path, *, data_name: str) -> tuple[Path, Path]:
     """Write the fitted card and ``<card>.fit.csv`` (one row per phase) beside it."""
     out_card = Path(out_card)
     out_card.parent.mkdir(parents=True, exist_ok=True)
+    errors = ", ".join(f"{k} +-{100 * v:.2g}%" for k, v in result.rate_rel_errors.items())
     header = (
         f"Fitted by `xbar device fit` from {data_name}: these values are fits to that data,\n"
-        f"not the shipped representative card. RMS residual of the response: "
-        f"{result.rms_residual:.3g}.\nPer-phase double-exponential fits: "
-        f"{out_card.stem}.fit.csv"
+        f"not the shipped representative card. RMS relative residual of the conductance: "
+        f"{result.rms_residual:.3g}.\nRelative standard errors of the rates: {errors}.\n"
+        f"Per-phase double-exponential fits: {out_card.stem}.fit.csv"
     )
     out_card.write_text(dumps(to_mapping(result.card), header=header), encoding="utf-8")
     load_card(out_card)  # the written card must load as it is
