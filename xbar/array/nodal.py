@@ -57,6 +57,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import blas as _blas
 from scipy.linalg import lapack as _lapack
 
 from xbar.array import _lines
@@ -334,35 +335,36 @@ class LineSolver:
 
     def _transfer_direct(self) -> np.ndarray:
         """Block elimination along the bit lines with dense ``cols×cols`` Schur complements."""
+        with _blas_threads():
+            return self._transfer_sweep()
+
+    def _transfer_sweep(self) -> np.ndarray:
         R, C = self.params.shape
         g_b, g_s, g_d = self.g_b, self.g_s, self.g_d
         eye = np.zeros((C, 1, C))
         eye[np.arange(C), 0, np.arange(C)] = 1.0
         z = np.empty_like(eye)
-        P = None  # inverse of the previous Sigma
+        P = None  # lower triangle of the inverse of the previous Sigma
         G = None  # Sigma^-1 H of the previous row, (C, i)
+        H = np.zeros((C, R), order="F")
         for i in range(R):
             gi = self.g[i]
             _lines.get("solve_rows")(self.winv[i : i + 1], self.we[i : i + 1], eye, z)
             Z = z[:, 0, :]  # (T_i + D_i)^-1, symmetric
-            u = g_d * Z[:, 0]
-            sigma = -(gi[:, None] * Z * gi[None, :])
+            sigma = Z * np.multiply.outer(-gi, gi)
             sigma[np.diag_indices(C)] += gi + self.db[i]
-            h_new = (gi * u)[:, None]
             if P is not None:
-                sigma -= (g_b * g_b) * P
-                H = np.concatenate([g_b * G, h_new], axis=1)
-            else:
-                H = h_new
+                sigma -= (g_b * g_b) * P  # only the lower triangle is used below
+                H[:, :i] = g_b * G
+            H[:, i] = gi * (g_d * Z[:, 0])
             chol, info = _lapack.dpotrf(sigma, lower=1, overwrite_a=1, clean=0)
             if info != 0:
                 raise ConvergenceError(f"transfer-matrix elimination lost definiteness at row {i}")
             if i < R - 1:
-                P, info = _lapack.dpotri(chol, lower=1, overwrite_c=0)
-                P = np.tril(P) + np.tril(P, -1).T
-                G = P @ H
+                P, info = _lapack.dpotri(chol, lower=1, overwrite_c=1)
+                G = _blas.dsymm(1.0, P, H[:, : i + 1], side=0, lower=1)
             else:
-                G = sla.cho_solve((chol, True), H, check_finite=False)
+                G = sla.cho_solve((chol, True), H[:, : i + 1], check_finite=False)
         return g_s * G.T
 
     def read(self, v_V: np.ndarray) -> np.ndarray:
@@ -382,6 +384,23 @@ class LineSolver:
             bw[:, :, 0] = self.g_d * v_V[k0:k1]
             W[k0:k1], B[k0:k1] = self.solve(bw, np.zeros_like(bw))
         return W, B, self.g_s * B[:, R - 1, :]
+
+
+def _blas_threads():
+    """Single-threaded BLAS unless ``XBAR_PARALLEL=1`` (see :func:`xbar.array._lines.parallel_enabled`).
+
+    Many small dense factorisations in a row are where multi-threaded OpenBLAS
+    loses most on a shared machine (threads spinning at barriers).
+    """
+    import contextlib
+
+    if _lines.parallel_enabled():
+        return contextlib.nullcontext()
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional: without it BLAS keeps its own setting
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _apply_k(ls: LineSolver, w: np.ndarray, b: np.ndarray, g: np.ndarray):
