@@ -84,3 +84,13 @@ def test_adc_range_clipping_and_noise():
 
 def test_quantize_continuous_only_clips():
     np.testing.assert_array_equal(quantize(np.array([0.0, 5e-5, 1.0]), G_MIN, G_MAX, 0), [G_MIN, 5e-5, G_MAX])
+
+
+def test_mapping_from_a_device_array():
+    from xbar.devices import CellArray, load_card
+
+    cells = CellArray.create(load_card("rram"), shape=(4, 3), rng=np.random.default_rng(0))
+    m = DifferentialMapping.from_cells(cells, w_max=2.0)
+    assert (m.g_min_S, m.g_max_S, m.levels) == (cells.g_min_S, cells.g_max_S, cells.levels or 0)
+    g = m.to_conductance(np.array([[1.0, -2.0, 0.0]] * 4))
+    assert g.min() >= cells.g_min_S and g.max() <= cells.g_max_S

@@ -84,3 +84,22 @@ def test_number_format_round_trips(x):
     s = format_value(x)
     assert float(s) == x
     assert format_value(float(s)) == s
+
+
+def test_missing_ngspice_names_the_package(monkeypatch):
+    from xbar.spice import NgspiceNotFoundError, ngspice, run_netlist
+
+    monkeypatch.setattr(ngspice, "find_program", lambda: None)
+    monkeypatch.setattr(ngspice, "_shared", lambda: None)
+    with pytest.raises(NgspiceNotFoundError, match="apt-get install ngspice"):
+        run_netlist("t\n.end\n")
+    with pytest.raises(NgspiceNotFoundError, match="libngspice0"):
+        run_netlist("t\n.end\n", backend="shared")
+
+
+def test_library_is_found_without_an_unversioned_name():
+    from xbar.spice import find_library
+
+    lib = find_library()
+    if lib is not None:
+        assert lib.is_file() and "ngspice" in lib.name

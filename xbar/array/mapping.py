@@ -81,6 +81,12 @@ class DifferentialMapping:
         if not np.isfinite(self.w_max) or self.w_max <= 0:
             raise ConfigError(f"must be > 0 (got {self.w_max!r})", field="w_max")
 
+    @classmethod
+    def from_cells(cls, cells, *, w_max: float = 1.0) -> DifferentialMapping:
+        """The mapping for a device array (``xbar.devices.CellArray``) or anything with
+        ``g_min_S``, ``g_max_S`` and ``levels``: the card's window and levels."""
+        return cls(float(cells.g_min_S), float(cells.g_max_S), w_max=w_max, levels=int(cells.levels or 0))
+
     @property
     def scale_S(self) -> float:
         """Conductance per unit weight, S."""
@@ -132,6 +138,12 @@ class ReferenceMapping:
         _check_window(self.g_min_S, self.g_max_S, self.levels)
         if not np.isfinite(self.w_max) or self.w_max <= 0:
             raise ConfigError(f"must be > 0 (got {self.w_max!r})", field="w_max")
+
+    @classmethod
+    def from_cells(cls, cells, *, w_max: float = 1.0) -> ReferenceMapping:
+        """The mapping for a device array (``xbar.devices.CellArray``) or anything with
+        ``g_min_S``, ``g_max_S`` and ``levels``: the card's window and levels."""
+        return cls(float(cells.g_min_S), float(cells.g_max_S), w_max=w_max, levels=int(cells.levels or 0))
 
     @property
     def scale_S(self) -> float:
