@@ -105,6 +105,12 @@ def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
     spk_i = np.empty(n_exc, dtype=np.int64)
     for j in range(n_exc):
         counts[j] = 0
+    asp_decay = learn and rule == RULE_ASP and rc[7] > 0.0
+    if asp_decay:
+        post_start = post1.copy()
+        pre_active = np.zeros(n_in, dtype=np.bool_)
+        for q in range(ev_ptr[0], ev_ptr[n_steps]):
+            pre_active[ev_inp[q]] = True
     for n in range(n_steps):
         s = s0 + n
         # 1. state update
@@ -198,6 +204,20 @@ def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
             j = spk_i[q]
             v_i[j] = nc[VRESET_I]
             last_i[j] = s
+    if asp_decay:
+        # ASP decay phase over the presentation: synapses whose pre and post
+        # neurons were both silent throughout it leak toward w_base (eq. 5)
+        duration = n_steps * dt
+        w_base = rc[10]
+        for j in range(n_exc):
+            if counts[j] > 0:
+                continue
+            scale = (rc[11] + theta[j]) / rc[11]
+            f = math.exp(-leak_exponent(post_start[j], duration, rc[2], rc[8], rc[7], rc[9],
+                                        scale))
+            for i in range(n_in):
+                if not pre_active[i]:
+                    w[i, j] = w_base + (w[i, j] - w_base) * f
 
 
 @numba.njit(cache=True, inline="always")

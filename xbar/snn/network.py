@@ -208,6 +208,45 @@ class Network:
                 progress(1)
         return out
 
+    def train_events(self, events: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        """Present pre-drawn input events (one ``(ptr, inputs)`` per image) with learning on.
+
+        Like :meth:`train` but with the Poisson draws given (e.g. to feed the same
+        inputs to another simulator) and no boosted repetition.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n_images, n_exc)`` spike counts.
+        """
+        p = self.params
+        s = self.state
+        w = self.store.compiled_array()
+        n_steps = p.n_steps
+        rest_steps = int(round(p.t_rest_s / p.dt_s))
+        learn = self.rule is not None
+        out = np.zeros((len(events), p.n_exc), dtype=np.int64)
+        counts = np.zeros(p.n_exc, dtype=np.int64)
+        for b, (ptr, inp) in enumerate(events):
+            ptr = np.asarray(ptr, dtype=np.int64)
+            inp = np.asarray(inp, dtype=np.int64)
+            if ptr.shape != (n_steps + 1,) or (inp.size and (inp.min() < 0
+                                                             or inp.max() >= self.n_inputs)):
+                raise DataError(f"events of image {b} do not fit {n_steps} steps and "
+                                f"{self.n_inputs} inputs", field="events")
+            if learn and p.normalise:
+                K.normalise_columns(w, p.column_total)
+            K.run_image(w, ptr, inp, n_steps, s.step, self._nc, self._rule_code, self._rc,
+                        learn, True, s.v_e, s.ge_e, s.gi_e, s.theta, s.last_e, s.v_i,
+                        s.ge_i, s.gi_i, s.last_i, s.post1, s.post2, s.pre_last, s.pre_acc,
+                        s.pre_acc_s, counts)
+            s.step += n_steps
+            K.rest(w, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True,
+                   s.v_e, s.ge_e, s.gi_e, s.theta, s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+            s.step += rest_steps
+            out[b] = counts
+        return out
+
     # -- inference ----------------------------------------------------------------------------
     def respond(self, images: np.ndarray, *, rng: np.random.Generator,
                 batch_size: int = 1000) -> np.ndarray:

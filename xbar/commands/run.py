@@ -1,0 +1,87 @@
+"""``xbar run CONFIG --out DIR``: run an experiment config (continual learning with STDP/ASP)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from xbar.errors import ConfigError
+from xbar.learning.rules import RULE_NAMES
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _rules(text: str) -> tuple[str, ...]:
+    rules = tuple(r.strip() for r in text.split(",") if r.strip())
+    if not rules:
+        raise argparse.ArgumentTypeError("give at least one rule, e.g. 'stdp,asp'")
+    return rules
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``run`` to the ``xbar`` parser."""
+    p = subparsers.add_parser(
+        "run", help="run an experiment config (SNN training and continual-learning metrics)",
+        description="Train the spiking network of CONFIG task after task with each rule and "
+                    "seed; write DIR/metrics.csv (a row per rule, seed and task, as each task "
+                    "finishes), DIR/weights_<rule>_task<k>.png and DIR/config.toml.")
+    p.add_argument("config", type=Path, metavar="CONFIG", help="experiment TOML, e.g. "
+                   "examples/sequential_digits.toml")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
+    p.add_argument("--data", metavar="SPEC",
+                   help="data set: 'digits' (embedded) or 'mnist:DIR' (IDX files); "
+                        "overrides [data].source")
+    p.add_argument("--seed", type=_seed, metavar="S", help="run this one seed only")
+    p.add_argument("--rules", type=_rules, metavar="R1,R2",
+                   help=f"comma-separated rules ({', '.join(RULE_NAMES)}); overrides "
+                        "[experiment].rules")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the (rule, seed) runs already complete in DIR/metrics.csv")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Handler of ``xbar run``."""
+    from xbar.experiments.config import load_config
+    from xbar.experiments.sequential import run_experiment
+
+    cfg = load_config(args.config)
+    if args.rules:
+        for r in args.rules:
+            if r not in RULE_NAMES:
+                raise ConfigError(f"unknown rule {r!r}; choose from {', '.join(RULE_NAMES)}",
+                                  source="--rules", value=r)
+    cfg = cfg.with_overrides(data=args.data, seed=args.seed, rules=args.rules)
+    print(f"{cfg.name}: rules {','.join(cfg.rules)}, seeds {' '.join(map(str, cfg.seeds))}, "
+          f"{len(cfg.tasks)} tasks, data {cfg.data} -> {args.out}", flush=True)
+    t0 = time.perf_counter()
+    rows = run_experiment(cfg, args.out, resume=args.resume,
+                          progress=not args.no_progress and sys.stderr.isatty())
+    last = len(cfg.tasks) - 1
+    print(f"{'rule':<9}{'seed':>5}  {'acc_seen':>8}  {'acc_latest':>10}  {'forgetting':>10}  "
+          "per class")
+    for r in rows:
+        if r["task"] == last:
+            per = " ".join(f"{c}:{r[f'acc_{c}']:.2f}" for c in sorted(cfg.classes))
+            print(f"{r['rule']:<9}{r['seed']:>5}  {r['acc_seen']:>8.3f}  {r['acc_latest']:>10.3f}"
+                  f"  {r['forgetting']:>10.3f}  {per}")
+    for rule in cfg.rules:
+        vals = [r["acc_seen"] for r in rows if r["rule"] == rule and r["task"] == last]
+        if vals:
+            print(f"mean acc_seen after the last task: {rule} {np.mean(vals):.3f} "
+                  f"(min {np.min(vals):.3f}, {len(vals)} seeds)")
+    print(f"wrote {args.out / 'metrics.csv'} ({time.perf_counter() - t0:.1f} s)")
+    return 0
