@@ -322,7 +322,7 @@ class LineSolver:
     def transfer_matrix(self) -> np.ndarray:
         """Exact ``(rows, cols)`` transfer matrix ``T`` with ``I = V @ T`` (driven-end voltages)."""
         R, C = self.params.shape
-        if R * C**3 <= 2.0e10:
+        if C <= 2048:
             return self._transfer_direct()
         out = np.empty((R, C))
         chunk = max(1, _BATCH_DOUBLES // (8 * R * C))
