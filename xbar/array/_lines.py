@@ -40,7 +40,10 @@ def parallel_enabled() -> bool:
     on a loaded machine (other processes on the cores) OpenMP threads waiting
     at a barrier make a parallel kernel many times slower than a serial one.
     """
-    return os.environ.get("XBAR_PARALLEL", "0") == "1"
+    return _PARALLEL_ON
+
+
+_PARALLEL_ON = os.environ.get("XBAR_PARALLEL", "0") == "1"
 
 
 def get(name: str):
@@ -166,14 +169,30 @@ def schur_matvec(winv, we, g, db, gb, p, q, tmp, pq):  # pragma: no cover
             xw = tmp[b, i, j] + we[i, j] * xw
             tmp[b, i, j] = xw
         acc = 0.0
-        for j in range(c):
-            v = (db[i, j] + g[i, j]) * p[b, i, j] - g[i, j] * tmp[b, i, j]
-            if i > 0:
-                v -= gb * p[b, i - 1, j]
-            if i < r - 1:
-                v -= gb * p[b, i + 1, j]
-            q[b, i, j] = v
-            acc += v * p[b, i, j]
+        if r == 1:
+            for j in range(c):
+                v = (db[i, j] + g[i, j]) * p[b, i, j] - g[i, j] * tmp[b, i, j]
+                q[b, i, j] = v
+                acc += v * p[b, i, j]
+        elif i == 0:
+            for j in range(c):
+                v = (db[i, j] + g[i, j]) * p[b, i, j] - g[i, j] * tmp[b, i, j] - gb * p[b, i + 1, j]
+                q[b, i, j] = v
+                acc += v * p[b, i, j]
+        elif i == r - 1:
+            for j in range(c):
+                v = (db[i, j] + g[i, j]) * p[b, i, j] - g[i, j] * tmp[b, i, j] - gb * p[b, i - 1, j]
+                q[b, i, j] = v
+                acc += v * p[b, i, j]
+        else:
+            for j in range(c):
+                v = (
+                    (db[i, j] + g[i, j]) * p[b, i, j]
+                    - g[i, j] * tmp[b, i, j]
+                    - gb * (p[b, i - 1, j] + p[b, i + 1, j])
+                )
+                q[b, i, j] = v
+                acc += v * p[b, i, j]
         pq[b, i] = acc
 
 
@@ -192,15 +211,17 @@ def update_precondition(x, rr, p, q, alpha, pinv, pe, z, rz, rn):  # pragma: no 
         j0 = k * step
         j1 = min(c, j0 + step)
         a = alpha[b]
-        for i in range(r):
+        for j in range(j0, j1):
+            x[b, 0, j] += a * p[b, 0, j]
+            v = rr[b, 0, j] - a * q[b, 0, j]
+            rr[b, 0, j] = v
+            z[b, 0, j] = v * pinv[0, j]
+        for i in range(1, r):
             for j in range(j0, j1):
                 x[b, i, j] += a * p[b, i, j]
                 v = rr[b, i, j] - a * q[b, i, j]
                 rr[b, i, j] = v
-                if i == 0:
-                    z[b, i, j] = v * pinv[i, j]
-                else:
-                    z[b, i, j] = v * pinv[i, j] + pe[i, j] * z[b, i - 1, j]
+                z[b, i, j] = v * pinv[i, j] + pe[i, j] * z[b, i - 1, j]
         s_rz = 0.0
         s_rn = 0.0
         for j in range(j0, j1):
