@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import difflib
 import sys
 import time
 from pathlib import Path
@@ -62,7 +63,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.rules:
         for r in args.rules:
             if r not in RULE_NAMES:
-                raise ConfigError(f"unknown rule {r!r}; choose from {', '.join(RULE_NAMES)}",
+                hint = difflib.get_close_matches(r, RULE_NAMES, n=1)
+                raise ConfigError(f"unknown rule {r!r}; choose from {', '.join(RULE_NAMES)}"
+                                  + (f" (did you mean {hint[0]!r}?)" if hint else ""),
                                   source="--rules", value=r)
     cfg = cfg.with_overrides(data=args.data, seed=args.seed, rules=args.rules)
     print(f"{cfg.name}: rules {','.join(cfg.rules)}, seeds {' '.join(map(str, cfg.seeds))}, "
