@@ -289,3 +289,29 @@ def test_property_linearity_and_determinism(rows, cols, seed):
     )
     again = CrossbarSolver(_params(rows, cols, "1T1R"), g).read(v1)
     np.testing.assert_array_equal(again, s.read(v1))
+
+
+@pytest.mark.slow
+def test_parallel_kernels_agree(tmp_path):
+    # XBAR_PARALLEL=1 is read at import: run the parallel build in a fresh interpreter
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np\n"
+        "from xbar.array import CrossbarParams, CrossbarSolver\n"
+        "rng = np.random.default_rng(0)\n"
+        "p = CrossbarParams(70, 73, '1R', 2.5, 2.5, 1.0, 1.0)\n"
+        "g = rng.uniform(1e-6, 1e-4, (70, 73)); v = rng.uniform(0, .2, (3, 70))\n"
+        "s = CrossbarSolver(p, g)\n"
+        "ref = CrossbarSolver(p, g, method='sparse').read(v)\n"
+        "e1 = np.max(np.abs(s.read(v) - ref) / np.abs(ref))\n"
+        "e2 = np.max(np.abs(v @ s.transfer_matrix() - ref) / np.abs(ref))\n"
+        "print(e1, e2)\n"
+        "assert e1 < 1e-11 and e2 < 1e-11\n"
+    )
+    env = dict(os.environ, XBAR_PARALLEL="1")
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert proc.returncode == 0, proc.stderr[-2000:]
