@@ -67,24 +67,28 @@ def _sizes(text: str) -> list[int]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", default="64,128", help="sizes compared with ngspice (default 64,128)")
+    ap.add_argument(
+        "--sizes", default="64,128", help="sizes compared with ngspice (default 64,128)"
+    )
     ap.add_argument("--big", default="256,1024", help="nodal-only sizes (default 256,1024)")
     ap.add_argument("--transfer", default="256", help="size of the transfer-matrix timing")
     ap.add_argument("--spsolve", default="256", help="size of the plain spsolve baseline")
     ap.add_argument("--repeat", type=int, default=5, help="nodal runs per size, best taken")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--tol", type=float, default=1e-9, help="max relative column-current difference")
+    ap.add_argument(
+        "--tol", type=float, default=1e-9, help="max relative column-current difference"
+    )
     ap.add_argument("--ngspice-backend", default="auto", choices=("auto", "shared", "subprocess"))
     args = ap.parse_args(argv)
 
     import numba
 
-    from xbar.array import CrossbarSolver
+    from xbar.array import CrossbarSolver, _lines
     from xbar.spice import crossbar_netlist, run_netlist
 
     print(
         f"# numpy {np.__version__}, numba {numba.__version__}, threads {numba.get_num_threads()}, "
-        f"XBAR_PARALLEL={'1' if __import__('xbar.array._lines', fromlist=['x']).parallel_enabled() else '0'}"
+        f"XBAR_PARALLEL={'1' if _lines.parallel_enabled() else '0'}"
     )
     ok = True
     for n in _sizes(args.sizes):
@@ -142,8 +146,10 @@ def main(argv=None) -> int:
             gg = np.concatenate([net.lin_g, g[m]])
             n_all = net.n_free + net.rows + net.cols
             k = sp.coo_matrix(
-                (np.concatenate([gg, gg, -gg, -gg]),
-                 (np.concatenate([a, b, a, b]), np.concatenate([a, b, b, a]))),
+                (
+                    np.concatenate([gg, gg, -gg, -gg]),
+                    (np.concatenate([a, b, a, b]), np.concatenate([a, b, b, a])),
+                ),
                 shape=(n_all, n_all),
             ).tocsr()
             kff = k[: net.n_free, : net.n_free].tocsc()

@@ -27,8 +27,9 @@ def test_benchmark_prints_the_documented_lines(capsys):
         if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
             pytest.fail("XBAR_REQUIRE_NGSPICE=1 but ngspice is not available")
         pytest.skip("ngspice is not available")
-    rc = _load().main(["--sizes", "6,10", "--big", "24", "--transfer", "12", "--spsolve", "16",
-                       "--repeat", "1"])
+    rc = _load().main(
+        ["--sizes", "6,10", "--big", "24", "--transfer", "12", "--spsolve", "16", "--repeat", "1"]
+    )
     out = capsys.readouterr().out
     assert rc == 0, out
     lines = re.findall(

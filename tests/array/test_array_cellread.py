@@ -52,7 +52,9 @@ def test_1t1r_has_no_sneak_current(scheme):
 def test_sneak_currents_with_parasitics_rank_the_schemes():
     g = _g(2, (16, 16))
     p = CrossbarParams(16, 16, "1R", 2.5, 2.5, 1.0, 1.0)
-    err = {s: abs(read_cell(p, g, 0, 15, 0.2, scheme=s).sneak_A) for s in ("floating", "v/2", "v/3")}
+    err = {
+        s: abs(read_cell(p, g, 0, 15, 0.2, scheme=s).sneak_A) for s in ("floating", "v/2", "v/3")
+    }
     assert err["v/3"] < err["v/2"] and err["v/3"] < err["floating"]
 
 

@@ -65,12 +65,15 @@ def test_solve_nodal_and_ideal(cfg, tmp_path, capsys, monkeypatch):
     assert main(["array", "solve", str(path), "--out", "out_nodal"]) == 0
     assert " s; wrote " in capsys.readouterr().out
     p = CrossbarParams(3, 2, "1R", 2.5, 2.5, 1.0, 1.0)
-    np.testing.assert_allclose(_currents(tmp_path / "out_nodal" / "currents.csv"),
-                               CrossbarSolver(p, g).read(v), rtol=1e-15)
+    np.testing.assert_allclose(
+        _currents(tmp_path / "out_nodal" / "currents.csv"), CrossbarSolver(p, g).read(v), rtol=1e-15
+    )
     resolved = (tmp_path / "out_nodal" / "config.resolved.toml").read_text()
     assert "xbar_version" in resolved and str(path.parent / "g.csv") in resolved
     assert main(["array", "solve", str(path), "--backend", "ideal", "--out", "out_ideal"]) == 0
-    np.testing.assert_allclose(_currents(tmp_path / "out_ideal" / "currents.csv"), v @ g, rtol=1e-15)
+    np.testing.assert_allclose(
+        _currents(tmp_path / "out_ideal" / "currents.csv"), v @ g, rtol=1e-15
+    )
 
 
 @pytest.mark.ngspice
@@ -80,7 +83,10 @@ def test_solve_ngspice_backend(cfg, tmp_path):
             pytest.fail("XBAR_REQUIRE_NGSPICE=1 but ngspice is not available")
         pytest.skip("ngspice is not available")
     path, g, v = cfg
-    assert main(["array", "solve", str(path), "--backend", "ngspice", "--out", str(tmp_path / "o")]) == 0
+    assert (
+        main(["array", "solve", str(path), "--backend", "ngspice", "--out", str(tmp_path / "o")])
+        == 0
+    )
     p = CrossbarParams(3, 2, "1R", 2.5, 2.5, 1.0, 1.0)
     got = _currents(tmp_path / "o" / "currents.csv")
     assert np.max(np.abs(got - CrossbarSolver(p, g).read(v)) / np.abs(got)) <= 1e-9
@@ -113,17 +119,27 @@ def test_netlist_command(cfg, tmp_path):
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda s: s.replace('conductance_file = "g.csv"', 'conductance_file = "nope.csv"'),
-         "cells.conductance_file file not found"),
-        (lambda s: s.replace("rows = 3", "rows = 4"), "cells.conductance_file must be rows x cols = 4 x 2"),
+        (
+            lambda s: s.replace('conductance_file = "g.csv"', 'conductance_file = "nope.csv"'),
+            "cells.conductance_file file not found",
+        ),
+        (
+            lambda s: s.replace("rows = 3", "rows = 4"),
+            "cells.conductance_file must be rows x cols = 4 x 2",
+        ),
         (lambda s: s.replace("r_sense = 1.0", "r_sense = -1.0"), "array.r_sense must be >= 0 ohm"),
         (lambda s: s.replace("r_driver = 1.0", "r_driver = nan"), "array.r_driver must be finite"),
-        (lambda s: s.replace("r_wire_col", "r_wire_coll"), "array.r_wire_coll unknown key; did you mean 'r_wire_col'?"),
+        (
+            lambda s: s.replace("r_wire_col", "r_wire_coll"),
+            "array.r_wire_coll unknown key; did you mean 'r_wire_col'?",
+        ),
         (lambda s: s.replace("[read]", "[reed]"), "reed unknown key; did you mean 'read'?"),
         (lambda s: s.replace('"1R"', '"2R"'), "array.topology must be one of"),
         (lambda s: s.replace("rows = 3", "rows = 0"), "array.rows must be an integer >= 1"),
-        (lambda s: s.replace('voltages_file = "v.csv"', 'voltages_file = "g.csv"'),
-         "read.voltages_file must be reads x rows with rows = 3"),
+        (
+            lambda s: s.replace('voltages_file = "v.csv"', 'voltages_file = "g.csv"'),
+            "read.voltages_file must be reads x rows with rows = 3",
+        ),
         (lambda s: s.replace("[array]", "[array"), "is not valid TOML"),
     ],
 )

@@ -12,8 +12,9 @@ from xbar.array.mapping import ADC, DAC, DifferentialMapping, ReferenceMapping, 
 from xbar.errors import ConfigError
 
 G_MIN, G_MAX = 1e-6, 1e-4
-weights = arrays(np.float64, st.tuples(st.integers(1, 6), st.integers(1, 6)),
-                 elements=st.floats(-1.0, 1.0))
+weights = arrays(
+    np.float64, st.tuples(st.integers(1, 6), st.integers(1, 6)), elements=st.floats(-1.0, 1.0)
+)
 
 
 @settings(max_examples=50, deadline=None)
@@ -83,7 +84,9 @@ def test_adc_range_clipping_and_noise():
 
 
 def test_quantize_continuous_only_clips():
-    np.testing.assert_array_equal(quantize(np.array([0.0, 5e-5, 1.0]), G_MIN, G_MAX, 0), [G_MIN, 5e-5, G_MAX])
+    np.testing.assert_array_equal(
+        quantize(np.array([0.0, 5e-5, 1.0]), G_MIN, G_MAX, 0), [G_MIN, 5e-5, G_MAX]
+    )
 
 
 def test_mapping_from_a_device_array():

@@ -312,6 +312,12 @@ def test_parallel_kernels_agree(tmp_path):
         "assert e1 < 1e-11 and e2 < 1e-11\n"
     )
     env = dict(os.environ, XBAR_PARALLEL="1")
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                          timeout=300, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]

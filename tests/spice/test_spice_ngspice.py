@@ -13,7 +13,14 @@ import numpy as np
 import pytest
 
 from xbar.array import CrossbarParams, CrossbarSolver, SinhIV
-from xbar.spice import INSTALL_HINT, available, crossbar_netlist, find_program, read_raw, solve_ngspice
+from xbar.spice import (
+    INSTALL_HINT,
+    available,
+    crossbar_netlist,
+    find_program,
+    read_raw,
+    solve_ngspice,
+)
 
 pytestmark = pytest.mark.ngspice
 
@@ -84,8 +91,12 @@ def test_exported_file_runs_unmodified_in_batch_mode(tmp_path):
     v = rng.uniform(0.0, 0.3, 5)
     cir = tmp_path / "FILE.cir"
     cir.write_text(crossbar_netlist(p, g, v).render())
-    subprocess.run(["ngspice", "-b", "-r", "out.raw", "FILE.cir"], cwd=tmp_path, check=True,
-                   capture_output=True)
+    subprocess.run(
+        ["ngspice", "-b", "-r", "out.raw", "FILE.cir"],
+        cwd=tmp_path,
+        check=True,
+        capture_output=True,
+    )
     plot = read_raw(tmp_path / "out.raw")[0]
     got = np.array([plot.vector(f"i(vsense_{j})")[0] for j in range(4)])
     assert _rel(CrossbarSolver(p, g).read(v), got) <= 1e-9

@@ -47,7 +47,7 @@ _PARALLEL_ON = os.environ.get("XBAR_PARALLEL", "0") == "1"
 
 
 def get(name: str):
-    """The kernel ``name``, parallel (compiled on first use) or serial per :func:`parallel_enabled`."""
+    """The kernel ``name``, parallel or serial as :func:`parallel_enabled` says."""
     serial = globals()[name]
     if not parallel_enabled():
         return serial
@@ -62,7 +62,9 @@ def get(name: str):
 
 
 @njit(cache=True)
-def factor_rows(diag: np.ndarray, g_seg: float) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+def factor_rows(
+    diag: np.ndarray, g_seg: float
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
     """Factor one tridiagonal system per row (recursion along axis 1)."""
     r, c = diag.shape
     inv = np.empty((r, c))
@@ -80,7 +82,9 @@ def factor_rows(diag: np.ndarray, g_seg: float) -> tuple[np.ndarray, np.ndarray]
 
 
 @njit(cache=True)
-def factor_cols(diag: np.ndarray, g_seg: float) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+def factor_cols(
+    diag: np.ndarray, g_seg: float
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
     """Factor one tridiagonal system per column (recursion along axis 0)."""
     r, c = diag.shape
     inv = np.empty((r, c))
@@ -104,7 +108,9 @@ def factor_cols(diag: np.ndarray, g_seg: float) -> tuple[np.ndarray, np.ndarray]
 
 
 @_kernel
-def solve_rows(inv: np.ndarray, e: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+def solve_rows(
+    inv: np.ndarray, e: np.ndarray, rhs: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover
     """Solve every row's tridiagonal system for every batch member (in place into ``out``)."""
     nb, r, c = rhs.shape
     for t in prange(nb * r):
@@ -122,7 +128,9 @@ def solve_rows(inv: np.ndarray, e: np.ndarray, rhs: np.ndarray, out: np.ndarray)
 
 
 @_kernel
-def solve_cols(inv: np.ndarray, e: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+def solve_cols(
+    inv: np.ndarray, e: np.ndarray, rhs: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover
     """Solve every column's tridiagonal system for every batch member (in place into ``out``)."""
     nb, r, c = rhs.shape
     # Split the columns into chunks so that both cores get work even for one rhs.

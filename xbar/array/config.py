@@ -102,7 +102,9 @@ def _unknown(source: str, table: str, key: str, allowed) -> ConfigError:
 
 def _number(source: str, table: str, key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"must be a number (got {value!r})", source=source, field=f"{table}.{key}")
+        raise ConfigError(
+            f"must be a number (got {value!r})", source=source, field=f"{table}.{key}"
+        )
     if not math.isfinite(value):
         raise ConfigError(f"must be finite (got {value!r})", source=source, field=f"{table}.{key}")
     return float(value)
@@ -129,7 +131,9 @@ def load_matrix(path: Path, *, source: str, field: str) -> np.ndarray:
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2:
-        raise ConfigError(f"must hold a 2-D array (got shape {arr.shape})", source=source, field=field)
+        raise ConfigError(
+            f"must hold a 2-D array (got shape {arr.shape})", source=source, field=field
+        )
     bad = ~np.isfinite(arr)
     if bad.any():
         i, j = np.argwhere(bad)[0]
@@ -185,7 +189,9 @@ def load_array_config(path: str | Path) -> ArrayConfig:
             raise ConfigError("is required", source=source, field=f"array.{key}")
         v = arr[key]
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise ConfigError(f"must be an integer >= 1 (got {v!r})", source=source, field=f"array.{key}")
+            raise ConfigError(
+                f"must be an integer >= 1 (got {v!r})", source=source, field=f"array.{key}"
+            )
     topology = arr.get("topology", "1R")
     if topology not in TOPOLOGIES:
         raise ConfigError(
@@ -197,7 +203,9 @@ def load_array_config(path: str | Path) -> ArrayConfig:
     for key in _RESISTANCES:
         val = _number(source, "array", key, arr.get(key, 0.0))
         if val < 0:
-            raise ConfigError(f"must be >= 0 ohm (got {val!r})", source=source, field=f"array.{key}")
+            raise ConfigError(
+                f"must be >= 0 ohm (got {val!r})", source=source, field=f"array.{key}"
+            )
         res[key] = val
     params = CrossbarParams(
         rows=arr["rows"],
@@ -209,7 +217,9 @@ def load_array_config(path: str | Path) -> ArrayConfig:
         r_sense_ohm=res["r_sense"],
         r_access_on_ohm=res["r_access_on"],
     )
-    resolved: dict[str, Any] = {"array": {"rows": params.rows, "cols": params.cols, "topology": topology, **res}}
+    resolved: dict[str, Any] = {
+        "array": {"rows": params.rows, "cols": params.cols, "topology": topology, **res}
+    }
 
     cells = data.get("cells")
     if cells is None:
@@ -227,7 +237,8 @@ def load_array_config(path: str | Path) -> ArrayConfig:
         g = load_matrix(gpath, source=source, field="cells.conductance_file")
         if g.shape != params.shape:
             raise ConfigError(
-                f"must be rows x cols = {params.rows} x {params.cols} (got {g.shape[0]} x {g.shape[1]} "
+                f"must be rows x cols = {params.rows} x {params.cols} "
+                f"(got {g.shape[0]} x {g.shape[1]} "
                 f"in {gpath.name})",
                 source=source,
                 field="cells.conductance_file",
@@ -265,9 +276,7 @@ def load_array_config(path: str | Path) -> ArrayConfig:
             field="read.voltages_file",
         )
     resolved["read"] = {"voltages_file": str(vpath)}
-    return ArrayConfig(
-        path=path, params=params, g_S=g, v_V=v, iv=iv, seed=seed, resolved=resolved
-    )
+    return ArrayConfig(path=path, params=params, g_S=g, v_V=v, iv=iv, seed=seed, resolved=resolved)
 
 
 def _cells_from_card(cells: dict, params: CrossbarParams, folder: Path, source: str):
@@ -281,8 +290,10 @@ def _cells_from_card(cells: dict, params: CrossbarParams, folder: Path, source: 
         )
     seed = cells.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"must be an integer >= 0 (got {seed!r})", source=source, field="cells.seed")
-    candidate = (folder / ref)
+        raise ConfigError(
+            f"must be an integer >= 0 (got {seed!r})", source=source, field="cells.seed"
+        )
+    candidate = folder / ref
     card_ref = str(candidate.resolve()) if ("/" in ref or ref.endswith(".toml")) else ref
     from xbar.devices import CellArray, load_card  # the device layer, below this one
 

@@ -28,17 +28,27 @@ from xbar.errors import ConfigError, DataError
 def _check_window(g_min_S: float, g_max_S: float, levels: int) -> None:
     if not (np.isfinite(g_min_S) and np.isfinite(g_max_S)) or g_min_S < 0 or g_max_S <= g_min_S:
         raise ConfigError(
-            f"conductance window must satisfy 0 <= g_min_S < g_max_S (got {g_min_S!r}, {g_max_S!r})",
+            "conductance window must satisfy 0 <= g_min_S < g_max_S "
+            f"(got {g_min_S!r}, {g_max_S!r})",
             field="g_min_S",
         )
-    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 0 or levels == 1:
-        raise ConfigError(f"must be 0 (continuous) or an integer >= 2 (got {levels!r})", field="levels")
+    if (
+        isinstance(levels, bool)
+        or not isinstance(levels, (int, np.integer))
+        or levels < 0
+        or levels == 1
+    ):
+        raise ConfigError(
+            f"must be 0 (continuous) or an integer >= 2 (got {levels!r})", field="levels"
+        )
 
 
 def _check_weights(w: np.ndarray) -> np.ndarray:
     w = np.asarray(w, dtype=float)
     if w.ndim != 2:
-        raise DataError(f"weights must be a 2-D (inputs, outputs) array (got shape {w.shape})", field="w")
+        raise DataError(
+            f"weights must be a 2-D (inputs, outputs) array (got shape {w.shape})", field="w"
+        )
     if not np.isfinite(w).all():
         raise DataError("weights must be finite", field="w")
     return w
@@ -85,7 +95,9 @@ class DifferentialMapping:
     def from_cells(cls, cells, *, w_max: float = 1.0) -> DifferentialMapping:
         """The mapping for a device array (``xbar.devices.CellArray``) or anything with
         ``g_min_S``, ``g_max_S`` and ``levels``: the card's window and levels."""
-        return cls(float(cells.g_min_S), float(cells.g_max_S), w_max=w_max, levels=int(cells.levels or 0))
+        return cls(
+            float(cells.g_min_S), float(cells.g_max_S), w_max=w_max, levels=int(cells.levels or 0)
+        )
 
     @property
     def scale_S(self) -> float:
@@ -104,12 +116,14 @@ class DifferentialMapping:
         """``(rows, 2·cols)`` conductances -> ``(rows, cols)`` weights."""
         g = np.asarray(g_S, float)
         if g.ndim != 2 or g.shape[1] % 2:
-            raise DataError(f"expected (rows, 2*cols) conductances (got shape {g.shape})", field="g_S")
+            raise DataError(
+                f"expected (rows, 2*cols) conductances (got shape {g.shape})", field="g_S"
+            )
         c = g.shape[1] // 2
         return (g[:, :c] - g[:, c:]) / self.scale_S
 
     def output_weighted(self, i_A: np.ndarray) -> np.ndarray:
-        """Column currents ``(..., 2·cols)`` -> weighted sums ``(..., cols)`` in V·(weight units)."""
+        """Column currents ``(..., 2·cols)`` -> weighted sums ``(..., cols)``, V·weight."""
         i = np.asarray(i_A, float)
         c = i.shape[-1] // 2
         return (i[..., :c] - i[..., c:]) / self.scale_S
@@ -143,7 +157,9 @@ class ReferenceMapping:
     def from_cells(cls, cells, *, w_max: float = 1.0) -> ReferenceMapping:
         """The mapping for a device array (``xbar.devices.CellArray``) or anything with
         ``g_min_S``, ``g_max_S`` and ``levels``: the card's window and levels."""
-        return cls(float(cells.g_min_S), float(cells.g_max_S), w_max=w_max, levels=int(cells.levels or 0))
+        return cls(
+            float(cells.g_min_S), float(cells.g_max_S), w_max=w_max, levels=int(cells.levels or 0)
+        )
 
     @property
     def scale_S(self) -> float:
@@ -168,7 +184,9 @@ class ReferenceMapping:
         """``(rows, cols + 1)`` conductances -> ``(rows, cols)`` weights."""
         g = np.asarray(g_S, float)
         if g.ndim != 2 or g.shape[1] < 2:
-            raise DataError(f"expected (rows, cols + 1) conductances (got shape {g.shape})", field="g_S")
+            raise DataError(
+                f"expected (rows, cols + 1) conductances (got shape {g.shape})", field="g_S"
+            )
         return (g[:, :-1] - g[:, -1:]) / self.scale_S
 
     def output_weighted(self, i_A: np.ndarray) -> np.ndarray:
@@ -197,11 +215,19 @@ class DAC:
     v_max_V: float = 0.2
 
     def __post_init__(self) -> None:
-        if isinstance(self.bits, bool) or not isinstance(self.bits, (int, np.integer)) or not 1 <= self.bits <= 32:
+        if (
+            isinstance(self.bits, bool)
+            or not isinstance(self.bits, (int, np.integer))
+            or not 1 <= self.bits <= 32
+        ):
             raise ConfigError(f"must be an integer in 1..32 (got {self.bits!r})", field="dac.bits")
-        if not (np.isfinite(self.v_min_V) and np.isfinite(self.v_max_V)) or self.v_max_V <= self.v_min_V:
+        if (
+            not (np.isfinite(self.v_min_V) and np.isfinite(self.v_max_V))
+            or self.v_max_V <= self.v_min_V
+        ):
             raise ConfigError(
-                f"needs v_min_V < v_max_V (got {self.v_min_V!r}, {self.v_max_V!r})", field="dac.v_max_V"
+                f"needs v_min_V < v_max_V (got {self.v_min_V!r}, {self.v_max_V!r})",
+                field="dac.v_max_V",
             )
 
     @property
@@ -251,11 +277,19 @@ class ADC:
     noise_A: float = 0.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.bits, bool) or not isinstance(self.bits, (int, np.integer)) or not 1 <= self.bits <= 32:
+        if (
+            isinstance(self.bits, bool)
+            or not isinstance(self.bits, (int, np.integer))
+            or not 1 <= self.bits <= 32
+        ):
             raise ConfigError(f"must be an integer in 1..32 (got {self.bits!r})", field="adc.bits")
-        if not (np.isfinite(self.i_min_A) and np.isfinite(self.i_max_A)) or self.i_max_A <= self.i_min_A:
+        if (
+            not (np.isfinite(self.i_min_A) and np.isfinite(self.i_max_A))
+            or self.i_max_A <= self.i_min_A
+        ):
             raise ConfigError(
-                f"needs i_min_A < i_max_A (got {self.i_min_A!r}, {self.i_max_A!r})", field="adc.i_max_A"
+                f"needs i_min_A < i_max_A (got {self.i_min_A!r}, {self.i_max_A!r})",
+                field="adc.i_max_A",
             )
         if not np.isfinite(self.noise_A) or self.noise_A < 0:
             raise ConfigError(f"must be >= 0 A (got {self.noise_A!r})", field="adc.noise_A")

@@ -389,7 +389,10 @@ def solve_nonlinear(
                     break
                 step *= 0.5
             x, f, scale = xn, fn, scale_n
-            if np.max(np.abs(step * dx)) <= vtol_V and np.max(np.abs(f)) <= abstol_A + 1e-12 * scale:
+            if (
+                np.max(np.abs(step * dx)) <= vtol_V
+                and np.max(np.abs(f)) <= abstol_A + 1e-12 * scale
+            ):
                 worst = max(worst, it)
                 break
         else:

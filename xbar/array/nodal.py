@@ -63,7 +63,7 @@ from scipy.linalg import lapack as _lapack
 from xbar.array import _lines
 from xbar.array import network as _net
 from xbar.array.errors import ConvergenceError
-from xbar.array.iv import OhmicIV, SeriesIV, SinhIV
+from xbar.array.iv import OhmicIV, SeriesIV
 from xbar.array.params import CrossbarParams
 from xbar.errors import DataError
 
@@ -72,11 +72,13 @@ _BATCH_DOUBLES = 24_000_000
 
 
 def check_conductances(params: CrossbarParams, g_S: np.ndarray, *, name: str = "g_S") -> np.ndarray:
-    """Validate a ``(rows, cols)`` array of cell conductances (finite, >= 0) and return it as float."""
+    """Validate ``(rows, cols)`` cell conductances (finite, >= 0); return them as float."""
     g = np.asarray(g_S, dtype=float)
     if g.shape != params.shape:
         raise DataError(
-            f"must have shape (rows, cols) = {params.shape} (got {g.shape})", field=name, value=g.shape
+            f"must have shape (rows, cols) = {params.shape} (got {g.shape})",
+            field=name,
+            value=g.shape,
         )
     bad = ~np.isfinite(g)
     if bad.any():
@@ -84,9 +86,7 @@ def check_conductances(params: CrossbarParams, g_S: np.ndarray, *, name: str = "
         raise DataError(f"must be finite (got {g[i, j]} at [{i}, {j}])", field=name, value=g[i, j])
     if (g < 0).any():
         i, j = np.argwhere(g < 0)[0]
-        raise DataError(
-            f"must be >= 0 S (got {g[i, j]} at [{i}, {j}])", field=name, value=g[i, j]
-        )
+        raise DataError(f"must be >= 0 S (got {g[i, j]} at [{i}, {j}])", field=name, value=g[i, j])
     return g
 
 
@@ -146,7 +146,9 @@ def ideal_read(g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
     return np.asarray(v_V, float) @ np.asarray(g_S, float)
 
 
-def ideal_element_read(params: CrossbarParams, g_S: np.ndarray, v_V: np.ndarray, iv=None) -> np.ndarray:
+def ideal_element_read(
+    params: CrossbarParams, g_S: np.ndarray, v_V: np.ndarray, iv=None
+) -> np.ndarray:
     """Column currents without wire, driver or sense parasitics (each cell sees its full V_i).
 
     For ohmic 1R cells this is ``Gᵀ·V``; a 1T1R cell keeps its access
@@ -253,7 +255,6 @@ class LineSolver:
             Node voltages, V.
         """
         R, C = self.params.shape
-        nb = b_w.shape[0]
         g = self.g
         t = self._word_solve(np.ascontiguousarray(b_w))
         rhs = np.ascontiguousarray(b_b + g * t)
@@ -303,8 +304,10 @@ class LineSolver:
         tmp = np.empty_like(x)
         pq_p = np.empty((nb, R))
         active = np.ones(nb, bool)
-        for it in range(1, max_iter + 1):
-            _lines.get("schur_matvec")(self.winv, self.we, self.g, self.db, self.g_b, p, q, tmp, pq_p)
+        for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
+            _lines.get("schur_matvec")(
+                self.winv, self.we, self.g, self.db, self.g_b, p, q, tmp, pq_p
+            )
             pq = pq_p.sum(axis=1)
             alpha = np.where(active & (pq > 0), rz / np.where(pq > 0, pq, 1.0), 0.0)
             _lines.get("update_precondition")(dx, r, p, q, alpha, self.pinv, self.pe, z, rz_p, rn_p)
@@ -387,7 +390,7 @@ class LineSolver:
 
 
 def _blas_threads():
-    """Single-threaded BLAS unless ``XBAR_PARALLEL=1`` (see :func:`xbar.array._lines.parallel_enabled`).
+    """Single-threaded BLAS unless ``XBAR_PARALLEL=1`` (:func:`xbar.array._lines.parallel_enabled`).
 
     Many small dense factorisations in a row are where multi-threaded OpenBLAS
     loses most on a shared machine (threads spinning at barriers).
@@ -500,7 +503,9 @@ class CrossbarSolver:
         if method == "auto":
             method = "ideal" if params.is_ideal else ("lines" if params.all_resistive else "sparse")
         if method not in ("lines", "sparse", "ideal"):
-            raise ValueError(f"method must be 'auto', 'lines', 'sparse' or 'ideal' (got {method!r})")
+            raise ValueError(
+                f"method must be 'auto', 'lines', 'sparse' or 'ideal' (got {method!r})"
+            )
         if method == "lines" and not params.all_resistive:
             raise ValueError("method='lines' needs every wire, driver and sense resistance > 0")
         if method == "ideal" and not params.is_ideal:
@@ -674,8 +679,9 @@ def _cell_voltage(law, g_S: np.ndarray, v_elem: np.ndarray) -> np.ndarray:
     return v_elem
 
 
-def kcl_residual(params: CrossbarParams, g_S: np.ndarray, v_V: np.ndarray, result: NodalResult,
-                 *, iv=None) -> np.ndarray:
+def kcl_residual(
+    params: CrossbarParams, g_S: np.ndarray, v_V: np.ndarray, result: NodalResult, *, iv=None
+) -> np.ndarray:
     """Net current leaving every node, computed element by element from a solution.
 
     An independent check of a solve: every wire segment, driver, sense resistor

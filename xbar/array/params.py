@@ -57,7 +57,9 @@ class CrossbarParams:
         for name in ("rows", "cols"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ConfigError(f"must be an integer >= 1 (got {value!r})", field=name, value=value)
+                raise ConfigError(
+                    f"must be an integer >= 1 (got {value!r})", field=name, value=value
+                )
         if self.topology not in TOPOLOGIES:
             raise ConfigError(
                 f"must be one of {', '.join(TOPOLOGIES)} (got {self.topology!r})",
@@ -73,7 +75,9 @@ class CrossbarParams:
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"must be a number of ohms (got {value!r})", field=name, value=value)
+                raise ConfigError(
+                    f"must be a number of ohms (got {value!r})", field=name, value=value
+                )
             if not math.isfinite(value) or value < 0:
                 raise ConfigError(
                     f"must be a finite resistance >= 0 ohm (got {value!r})", field=name, value=value

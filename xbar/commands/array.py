@@ -30,7 +30,9 @@ def register(subparsers) -> None:
     solve.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     solve.set_defaults(func=cmd_solve)
 
-    ir = sub.add_parser("irdrop", help="IR-drop heatmaps and per-column error against the ideal read")
+    ir = sub.add_parser(
+        "irdrop", help="IR-drop heatmaps and per-column error against the ideal read"
+    )
     ir.add_argument("config", type=Path, help="array config (TOML)")
     ir.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     ir.add_argument("--read", type=int, default=0, metavar="K", help="read to analyse (default 0)")
@@ -135,7 +137,9 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
     ideal = ideal_element_read(cfg.params, cfg.g_S, cfg.v_V, cfg.iv)
     actual = res.currents_A
     with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(ideal != 0, (actual - ideal) / np.abs(ideal), np.where(actual == 0, 0.0, np.inf))
+        rel = np.where(
+            ideal != 0, (actual - ideal) / np.abs(ideal), np.where(actual == 0, 0.0, np.inf)
+        )
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     k = args.read

@@ -124,7 +124,9 @@ def crossbar_netlist(
             top = word[i, j]
             if one_t:
                 mid = f"m_{i}_{j}"
-                net.add(f"xa_{i}_{j}", (top, mid), "xbar_access", (("ron", params.r_access_on_ohm),))
+                net.add(
+                    f"xa_{i}_{j}", (top, mid), "xbar_access", (("ron", params.r_access_on_ohm),)
+                )
                 top = mid
             if nonlinear:
                 net.add(

@@ -45,7 +45,9 @@ def format_value(value: float, *, what: str = "value") -> str:
         raise DataError(f"{what} must be a number (got {value!r})", field=what, value=value)
     x = float(value)
     if not math.isfinite(x):
-        raise DataError(f"{what} must be finite to be written to a netlist (got {x!r})", field=what, value=x)
+        raise DataError(
+            f"{what} must be finite to be written to a netlist (got {x!r})", field=what, value=x
+        )
     if x == 0:
         return "0"
     if x == int(x) and abs(x) < 1e15:
@@ -79,7 +81,9 @@ class Element:
         parts = [self.name, *self.nodes]
         if self.value is not None:
             parts.append(
-                self.value if isinstance(self.value, str) else format_value(self.value, what=self.name)
+                self.value
+                if isinstance(self.value, str)
+                else format_value(self.value, what=self.name)
             )
         for key, val in self.params:
             parts.append(f"{key}={format_value(val, what=f'{self.name}.{key}')}")

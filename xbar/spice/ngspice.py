@@ -116,7 +116,9 @@ def _shared():
     return _SHARED
 
 
-def run_netlist(text: str, *, backend: str = "auto", timeout_s: float | None = None) -> dict[str, np.ndarray]:
+def run_netlist(
+    text: str, *, backend: str = "auto", timeout_s: float | None = None
+) -> dict[str, np.ndarray]:
     """Run a netlist and return its vectors.
 
     Parameters
@@ -165,7 +167,9 @@ def _run_shared(ng, text: str) -> dict[str, np.ndarray]:
         ng.load_circuit(text)
         ng.run()
     except Exception as exc:  # noqa: BLE001
-        raise NgspiceError(f"ngspice (shared library) failed: {exc}; output: {ng.stdout[-500:]}") from exc
+        raise NgspiceError(
+            f"ngspice (shared library) failed: {exc}; output: {ng.stdout[-500:]}"
+        ) from exc
     plot = ng.last_plot
     lib = ng._ngspice_shared
     vecs = lib.ngSpice_AllVecs(plot.encode())
@@ -187,7 +191,9 @@ def _run_shared(ng, text: str) -> dict[str, np.ndarray]:
             key = f"v({low})"
         out[key] = arr
     if not out:
-        raise NgspiceError(f"ngspice (shared library) produced no vectors; output: {ng.stdout[-500:]}")
+        raise NgspiceError(
+            f"ngspice (shared library) produced no vectors; output: {ng.stdout[-500:]}"
+        )
     return out
 
 

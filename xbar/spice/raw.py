@@ -82,7 +82,9 @@ def read_raw(path: str | Path) -> list[RawPlot]:
         nvar = len(names)
         if kind == "Binary":
             nbytes = 8 * npts * nvar
-            data = np.frombuffer(blob, dtype="<f8", count=npts * nvar, offset=pos).reshape(npts, nvar)
+            data = np.frombuffer(blob, dtype="<f8", count=npts * nvar, offset=pos).reshape(
+                npts, nvar
+            )
             pos += nbytes
         else:
             values: list[float] = []
