@@ -177,3 +177,64 @@ def test_examples_run(example, tmp_path):
     assert main(["array", "solve", str(work / example), "--out", str(tmp_path / "s")]) == 0
     assert main(["array", "irdrop", str(work / example), "--out", str(tmp_path / "i")]) == 0
     assert main(["netlist", str(work / example), "--out", str(tmp_path / "e.cir")]) == 0
+
+
+def _card_config(tmp_path, *, iv: str) -> Path:
+    repo = Path(__file__).resolve().parents[2]
+    cards = tmp_path / "cards"
+    cards.mkdir()
+    text = (repo / "device_models" / "rram.toml").read_text()
+    text = text.replace('iv = "ohmic"', f'iv = "{iv}"')
+    (cards / "my_rram.toml").write_text(text)
+    conf = tmp_path / "conf"
+    conf.mkdir()
+    np.savetxt(conf / "v.csv", np.full((2, 6), 0.5), delimiter=",")
+    path = conf / "array.toml"
+    path.write_text(
+        BASE.replace("rows = 3", "rows = 6")
+        .replace("cols = 2", "cols = 5")
+        .replace(
+            'conductance_file = "g.csv"',
+            'card = "../cards/my_rram.toml"\nstate = "random"\nseed = 3',
+        )
+    )
+    return path
+
+
+def test_card_state_is_seeded_and_relative_to_the_config(tmp_path):
+    path = _card_config(tmp_path, iv="ohmic")
+    from xbar.array.config import load_array_config
+
+    a, b = load_array_config(path), load_array_config(path)
+    np.testing.assert_array_equal(a.g_S, b.g_S)
+    assert a.g_S.shape == (6, 5) and a.g_S.min() >= 1e-6 and a.g_S.max() <= 1e-4
+    assert a.seed == 3 and a.resolved["cells"]["card"].endswith("cards/my_rram.toml")
+
+
+@pytest.mark.ngspice
+def test_nonlinear_card_solves_with_newton_and_agrees_with_ngspice(tmp_path):
+    if not available():
+        if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
+            pytest.fail("XBAR_REQUIRE_NGSPICE=1 but ngspice is not available")
+        pytest.skip("ngspice is not available")
+    path = _card_config(tmp_path, iv="sinh")
+    assert main(["array", "solve", str(path), "--out", str(tmp_path / "n")]) == 0
+    assert (
+        main(["array", "solve", str(path), "--backend", "ngspice", "--out", str(tmp_path / "s")])
+        == 0
+    )
+    assert (
+        main(["array", "solve", str(path), "--backend", "ideal", "--out", str(tmp_path / "i")]) == 0
+    )
+    nodal = _currents(tmp_path / "n" / "currents.csv")
+    spice = _currents(tmp_path / "s" / "currents.csv")
+    ideal = _currents(tmp_path / "i" / "currents.csv")
+    assert np.max(np.abs(nodal - spice) / np.abs(spice)) <= 1e-9
+    assert np.all(nodal < ideal)
+
+
+def test_bad_card_exits_2(tmp_path, capsys):
+    path = _card_config(tmp_path, iv="quadratic")
+    assert main(["array", "solve", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "read.iv" in err
