@@ -80,7 +80,7 @@ def test_powerlaw_update():
 
 
 def test_asp_recovery_phase_eq4_on_hand_built_traces():
-    rule = ASPParams(tau_rec_s=0.02, eta0=0.01, offset=0.4, k_const=1e-3)
+    rule = ASPParams(tau_rec_s=0.02, eta0=0.01, offset=0.4, k_const=1e-3, alpha=0.0)
     # three probes: one spiking often (significant), one once long ago, one never
     h = Hand([[W_DRIVE], [0.01], [0.01], [0.01]], NetworkParams(n_exc=1, theta_plus_V=0.0),
              rule=rule, learn=True, gain=GAIN)
@@ -153,3 +153,27 @@ def test_rule_config_errors_name_the_field():
         rule_from_dict("stdp", {"eta_pots": 0.1})
     with pytest.raises(ConfigError, match="did you mean 'asp'"):
         rule_from_dict("aps")
+
+
+def test_asp_decay_phase_over_a_presentation_only_for_silent_synapses():
+    # neuron 0 silent all presentation, neuron 1 spikes; input 0 spikes, input 1 does not
+    rule = ASPParams(tau_rec_s=0.05, tau_leak_s=2.0, post_eps=0.05, w_base=0.0, eta0=0.0,
+                     k_const=0.0)
+    p = NetworkParams(n_exc=2, w_ie=0.0)
+    w = np.array([[0.001, 1.0], [0.4, 0.4]])
+    h = Hand(w, p, rule=rule, learn=True, gain=GAIN)
+    n = 100
+    from snn_harness import events
+
+    ptr, inp = events(n, [(10, 0)])
+    s = h.s
+    s.post1[:] = [0.5, 0.5]
+    counts = np.zeros(2, dtype=np.int64)
+    K.run_image(h.w, ptr, inp, n, 0, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e,
+                s.theta, s.last_e, s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2,
+                s.pre_last, s.pre_acc, s.pre_acc_s, counts)
+    assert counts.tolist()[0] == 0 and counts[1] > 0
+    f = math.exp(-leak_exponent(0.5, n * DT, rule.tau_post_s, 2.0, 1.0, 0.05, 1.0))
+    assert h.w[1, 0] == pytest.approx(0.4 * f, rel=1e-9)   # silent pre, silent post: leaks
+    assert h.w[0, 0] == 0.001                               # active pre: recovery phase
+    assert h.w[1, 1] == 0.4                                 # active post: recovery phase

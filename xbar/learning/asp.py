@@ -44,17 +44,17 @@ from xbar.errors import ConfigError
 class ASPParams:
     """Parameters of ASP.  The paper gives none of these values; see docs/network.md."""
 
-    tau_rec_s: float = 0.020
+    tau_rec_s: float = 0.050
     """Recent pre trace time constant (s), > 0; ``tau_acc = 10 tau_rec``, ``tau_post = 2 tau_acc``."""
-    eta0: float = 0.01
+    eta0: float = 0.02
     """Recovery learning rate at ``Post = 1`` (``eta = eta0 / Post``), >= 0."""
-    offset: float = 0.4
+    offset: float = 0.55
     """Offset subtracted from ``Pre_rec`` in eq. 4, in [0, 1]."""
-    k_const: float = 1e-3
+    k_const: float = 1e-4
     """Significance-dependent depression ``k / 2**Pre_acc`` of eq. 4, >= 0."""
     alpha: float = 1.0
     """Decay constant of eq. 5, >= 0 (0 switches the decay phase off)."""
-    tau_leak_s: float = 5.0
+    tau_leak_s: float = 1e5
     """Leak time constant of a neuron with ``Post = 1`` and ``theta = 0`` (s), > 0."""
     post_eps: float = 0.05
     """Regularisation added to ``Post`` in ``tau_leak`` (bounds a silent neuron's leak), > 0."""

@@ -1,0 +1,76 @@
+"""Does ASP beat STDP on acc_seen after the last task, seed by seed?
+
+    python benchmarks/asp_vs_stdp.py [--config examples/sequential_digits.toml]
+        [--data digits] [--data mnist:../shared/data/mnist] [--seeds 0 1 2 3 4]
+        [--set asp.tau_leak_s=1000 ...]
+
+Runs the config (figures off) for each data set and seed with both rules and
+prints acc_seen after the last task per seed, the margin ASP - STDP, and a
+final verdict line per data set.  Exit status 0 if ASP wins on every seed of
+every data set, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from xbar.experiments.config import load_config  # noqa: E402
+from xbar.experiments.sequential import run_experiment  # noqa: E402
+
+
+def _apply(cfg, sets):
+    rp = dict(cfg.rule_params)
+    net = cfg.network
+    for s in sets:
+        key, _, val = s.partition("=")
+        table, _, field = key.partition(".")
+        v = None if val == "none" else float(val)
+        if table == "network":
+            net = dataclasses.replace(net, **{field: int(v) if field == "n_exc" else v})
+        else:
+            rp[table] = dataclasses.replace(rp[table], **{field: v})
+    return dataclasses.replace(cfg, rule_params=rp, network=net)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--config", type=Path, default=REPO / "examples" / "sequential_digits.toml")
+    ap.add_argument("--data", action="append", default=None)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    ap.add_argument("--set", action="append", default=[], metavar="TABLE.FIELD=VALUE")
+    a = ap.parse_args(argv)
+    datas = a.data or ["digits", "mnist:" + str(REPO.parent / "shared" / "data" / "mnist")]
+    base = _apply(load_config(a.config), a.set)
+    all_ok = True
+    for data in datas:
+        cfg = dataclasses.replace(base.with_overrides(data=data, rules=("stdp", "asp")),
+                                  seeds=tuple(a.seeds), figures=False)
+        with tempfile.TemporaryDirectory() as tmp:
+            rows = run_experiment(cfg, tmp, progress=False)
+        last = len(cfg.tasks) - 1
+        acc = {(r["rule"], r["seed"]): r["acc_seen"] for r in rows if r["task"] == last}
+        wins = 0
+        print(f"{cfg.name} on {data}: acc_seen after task {last}")
+        print("seed   stdp    asp   asp-stdp")
+        for s in a.seeds:
+            d = acc[("asp", s)] - acc[("stdp", s)]
+            wins += d > 0
+            print(f"{s:>4}  {acc[('stdp', s)]:.3f}  {acc[('asp', s)]:.3f}  {d:+.3f}")
+        ms = sum(acc[("stdp", s)] for s in a.seeds) / len(a.seeds)
+        ma = sum(acc[("asp", s)] for s in a.seeds) / len(a.seeds)
+        ok = wins == len(a.seeds)
+        all_ok &= ok
+        print(f"{'PASS' if ok else 'FAIL'}: ASP beats STDP on {wins}/{len(a.seeds)} seeds "
+              f"(mean stdp {ms:.3f}, asp {ma:.3f}) on {data}")
+    return 0 if all_ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
