@@ -268,10 +268,11 @@ def test_property_bounds_and_kcl(rows, cols, seed, r_wire, r_end):
     p = _params(rows, cols, rw=r_wire, rc=r_wire * 0.7, rd=r_end, rs=r_end * 1.3)
     res = CrossbarSolver(p, g).solve(v)
     ideal = v @ g
-    # IR drop only lowers the output; every cell voltage lies within [0, V_i]
+    # positivity (K^-1 >= 0) and the maximum principle: every node within [0, max V]
+    vmax = v.max(axis=1)[:, None, None] * (1 + 1e-12) + 1e-15
     assert np.all(res.currents_A >= -1e-18)
-    assert np.all(res.currents_A <= ideal * (1 + 1e-12) + 1e-18)
-    assert np.all(res.cell_v_V <= v[:, :, None] * (1 + 1e-12) + 1e-15)
+    assert np.all((res.w_V >= -1e-15) & (res.w_V <= vmax))
+    assert np.all((res.b_V >= -1e-15) & (res.b_V <= vmax))
     k = kcl_residual(p, g, v, res)
     assert np.abs(k).max() <= 1e-10 * max(np.abs(ideal).max(), 1e-12)
 
@@ -321,3 +322,21 @@ def test_parallel_kernels_agree(tmp_path):
         check=False,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+def test_1t1r_rows_off_are_isolated():
+    rng = np.random.default_rng(9)
+    g, v = _rand(rng, 8, 6)
+    p = _params(8, 6, "1T1R")
+    on = np.ones(8, bool)
+    on[[1, 4]] = False
+    gated = CrossbarSolver(p, g, rows_on=on)
+    masked = g.copy()
+    masked[~on] = 0.0
+    np.testing.assert_allclose(gated.read(v), CrossbarSolver(p, masked).read(v), rtol=1e-13)
+    # an off row's input no longer reaches any column
+    v2 = v.copy()
+    v2[:, 1] += 0.5
+    np.testing.assert_allclose(gated.read(v2), gated.read(v), rtol=1e-12)
+    with pytest.raises(DataError, match="topology 1T1R"):
+        CrossbarSolver(_params(8, 6), g, rows_on=on)

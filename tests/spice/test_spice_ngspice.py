@@ -100,3 +100,13 @@ def test_exported_file_runs_unmodified_in_batch_mode(tmp_path):
     plot = read_raw(tmp_path / "out.raw")[0]
     got = np.array([plot.vector(f"i(vsense_{j})")[0] for j in range(4)])
     assert _rel(CrossbarSolver(p, g).read(v), got) <= 1e-9
+
+
+def test_1t1r_rows_off_agree():
+    rng = np.random.default_rng(9)
+    p = CrossbarParams(7, 5, "1T1R", 2.5, 2.5, 1.0, 1.0, 800.0)
+    g = rng.uniform(1e-6, 1e-4, (7, 5))
+    v = rng.uniform(0.0, 0.3, 7)
+    on = np.array([True, False, True, True, False, True, True])
+    nodal = CrossbarSolver(p, g, rows_on=on).read(v)
+    assert _rel(nodal, solve_ngspice(p, g, v, rows_on=on).currents_A[0]) <= 1e-9

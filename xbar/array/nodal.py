@@ -473,6 +473,9 @@ class CrossbarSolver:
         Absolute KCL tolerance of Newton's method, A.
     max_newton
         Newton iteration limit; beyond it :class:`~xbar.array.errors.ConvergenceError`.
+    rows_on
+        ``(rows,)`` bool, 1T1R only: the word lines whose access transistors are on
+        (default all).  The cells of an off row are isolated (open).
 
     Examples
     --------
@@ -495,9 +498,12 @@ class CrossbarSolver:
         newton_vtol_V: float = 1e-12,
         newton_abstol_A: float = 1e-15,
         max_newton: int = 100,
+        rows_on: np.ndarray | None = None,
     ) -> None:
         self.params = params
+        self.rows_on = _check_rows_on(params, rows_on)
         self.g_S = check_conductances(params, g_S).copy()
+        self.g_S[~self.rows_on] = 0.0
         self.iv = OhmicIV() if iv is None else iv
         self.law = element_law(params, self.iv)
         if method == "auto":
@@ -546,6 +552,7 @@ class CrossbarSolver:
         g_new = self.g_S.copy()
         g_new[:, cols] = g_cols_S
         self.g_S = check_conductances(self.params, g_new)
+        self.g_S[~self.rows_on] = 0.0
         self._transfer = None
         if self._lines is not None:
             g_eff = effective_conductance(self.params, self.g_S)
@@ -671,6 +678,22 @@ class CrossbarSolver:
                 )
             W[k], B[k] = w[0], b[0]
         return W, B, ls0.g_s * B[:, R - 1, :], worst
+
+
+def _check_rows_on(params: CrossbarParams, rows_on) -> np.ndarray:
+    if rows_on is None:
+        return np.ones(params.rows, bool)
+    mask = np.asarray(rows_on)
+    if mask.shape != (params.rows,) or mask.dtype != bool:
+        raise DataError(
+            f"must be a boolean array of shape ({params.rows},) (got {mask.dtype} {mask.shape})",
+            field="rows_on",
+        )
+    if params.topology != "1T1R" and not mask.all():
+        raise DataError(
+            "switching rows off needs access transistors (topology 1T1R)", field="rows_on"
+        )
+    return mask
 
 
 def _cell_voltage(law, g_S: np.ndarray, v_elem: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from xbar.array.errors import SolverError
-from xbar.array.nodal import NodalResult, check_conductances, check_voltages
+from xbar.array.nodal import NodalResult, _check_rows_on, check_conductances, check_voltages
 from xbar.array.params import CrossbarParams
 from xbar.spice.crossbar import crossbar_netlist, node_names
 from xbar.spice.raw import read_raw
@@ -231,6 +231,7 @@ def solve_ngspice(
     iv=None,
     backend: str = "auto",
     timeout_s: float | None = None,
+    rows_on: np.ndarray | None = None,
 ) -> NodalResult:
     """Solve reads with ngspice, one netlist per read; the arrays of the nodal backend.
 
@@ -240,13 +241,17 @@ def solve_ngspice(
         As :class:`~xbar.array.nodal.CrossbarSolver` and its ``solve``.
     backend
         See :func:`run_netlist`.
+    rows_on
+        1T1R only: rows whose access transistors are on; an off row's cells are
+        left out of the netlist (open).
 
     Returns
     -------
     NodalResult
         ``currents_A`` from ``i(vsense_<j>)``, node voltages from ``v(wl_…)``, ``v(bl_…)``.
     """
-    g = check_conductances(params, g_S)
+    g = check_conductances(params, g_S).copy()
+    g[~_check_rows_on(params, rows_on)] = 0.0
     v = check_voltages(params, v_V)
     R, C = params.shape
     word, bit = node_names(params)
