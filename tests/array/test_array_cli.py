@@ -238,3 +238,19 @@ def test_bad_card_exits_2(tmp_path, capsys):
     assert main(["array", "solve", str(path), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "read.iv" in err
+
+
+def test_missing_ngspice_exits_1_naming_the_package(cfg, tmp_path, capsys, monkeypatch):
+    from xbar.spice import ngspice
+
+    monkeypatch.setattr(ngspice, "find_program", lambda: None)
+    monkeypatch.setattr(ngspice, "_shared", lambda: None)
+    path, _, _ = cfg
+    assert main(["array", "solve", str(path), "--backend", "ngspice", "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "apt-get install ngspice" in err
+
+
+def test_array_without_subcommand_shows_help(capsys):
+    assert main(["array"]) == 2
+    assert "solve" in capsys.readouterr().out
