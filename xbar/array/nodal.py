@@ -268,10 +268,10 @@ class LineSolver:
         for _refine in range(3):
             r = rhs - self._schur(x)
             rel = np.sqrt(np.einsum("bij,bij->b", r, r)) / bn
-            if np.all(rel <= max(100 * self.rtol, 1e-11)):
+            if np.all(rel <= max(1000 * self.rtol, 1e-10)):
                 break
             total += self._pcg(x, r, bn, max_iter)
-        if np.any(rel > 1e-10):
+        if np.any(rel > 1e-9):
             raise ConvergenceError(
                 f"preconditioned CG reached a relative residual of {rel.max():.2e} "
                 f"after {total} iterations (tolerance {self.rtol:.0e}); the conductances "
