@@ -27,6 +27,7 @@ def main() -> None:
     ap.add_argument("--out", required=True)
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--profile", action="store_true", help="print Brian2's profiling summary")
+    ap.add_argument("--save-weights", help="write the final weights (n_in, n_exc) to this .npy")
     a = ap.parse_args()
 
     import brian2 as b2
@@ -82,8 +83,6 @@ def main() -> None:
     Ge.v = ns["v_rest_e"]
     Gi.v = ns["v_rest_i"]
     inp = b2.SpikeGeneratorGroup(n_in, z["spike_i"], z["spike_t"] * second)
-    # the input synapses run their (summed-variable and normalisation) updates once per
-    # image period; spikes still propagate every step on the source's clock
     S = b2.Synapses(inp, Ge, model="""
         w : 1
         dpre/dt = -pre/tau_pre : 1 (event-driven)
@@ -96,18 +95,23 @@ def main() -> None:
         on_post="""w = clip(w + eta_post*pre*post2, 0, wmax)
         post1 = 1.
         post2 = 1.""",
-        dt=period, namespace=ns)
+        namespace=ns)
     ii, jj = np.meshgrid(np.arange(n_in), np.arange(n_e), indexing="ij")
     S.connect(i=ii.ravel(), j=jj.ravel())
     S.w = W0.ravel()
     if P["normalise"]:
-        S.run_regularly("w = w * total / sum_w_post", when="groups", order=10)
+        # Brian2 updates a summed variable on its target's clock, i.e. every step
+        # (78,400 additions per step); no cheaper way to take column sums exists in
+        # cpp_standalone (synaptic variables cannot be linked).  The normalisation
+        # itself runs once per image, at its first step, before any synaptic event.
+        S.run_regularly("w = w * total / sum_w_post", dt=period, when="groups", order=10)
+    extra = []
     S_ei = b2.Synapses(Ge, Gi, on_pre="ge_post += %r" % P["w_ei"])
     S_ei.connect(j="i")
     S_ie = b2.Synapses(Gi, Ge, on_pre="gi_post += %r" % P["w_ie"])
     S_ie.connect(condition="i != j")
     mon = b2.SpikeMonitor(Ge)
-    net = b2.Network(Ge, Gi, inp, S, S_ei, S_ie, mon)
+    net = b2.Network(Ge, Gi, inp, S, S_ei, S_ie, mon, *extra)
     t0 = time.perf_counter()
     net.run(n_img * period, profile=a.profile)
     t_setup = time.perf_counter() - t0
@@ -123,6 +127,10 @@ def main() -> None:
         t_run = t_setup
     if a.profile:
         print(b2.profiling_summary(net, show=8))
+    if a.save_weights:
+        wf = np.zeros((n_in, n_e))
+        wf[np.asarray(S.i[:]), np.asarray(S.j[:])] = np.asarray(S.w[:])
+        np.save(a.save_weights, wf)
     st = np.asarray(mon.t / second)
     img = np.minimum((st / float(period / second)).astype(int), n_img - 1)
     counts = np.bincount(img, minlength=n_img)

@@ -12,7 +12,10 @@ Timings: xbar's rate is its full training path (Poisson encoding included,
 numba compilation excluded by a warm-up); Brian2 standalone's is the run of
 the compiled binary (code generation and C++ compilation excluded, reported
 separately); Brian2 runtime's is ``Network.run`` (Cython code generation
-included; it is cached between runs).  The boosted repetition of images with
+included; it is cached between runs).  Brian2 takes the per-image column sums
+for the normalisation from a summed variable, which it updates every time step
+(its only way in cpp_standalone); ``--no-normalise`` switches normalisation off
+in both simulators to compare the rest of the model alone.  The boosted repetition of images with
 fewer than 5 spikes is off in both (inputs are fixed in advance).  Brian2 runs
 in its own virtual environment, created on first use under
 benchmarks/.venv-brian2 (Brian2 2.9 needs numpy < 2.4; it is not a dependency

@@ -13,7 +13,7 @@ from xbar.errors import DataError
 from xbar.learning import ASPParams, STDPParams
 from xbar.snn import Network, NetworkParams
 from xbar.snn import kernels as K
-from xbar.snn.encoding import poisson_events, rates_Hz
+from xbar.snn.encoding import poisson_events, poisson_events_batch, rates_Hz
 
 
 def test_poisson_counts_match_rates_and_seed():
@@ -29,6 +29,18 @@ def test_poisson_counts_match_rates_and_seed():
     assert np.array_equal(again[1], inp)
     with pytest.raises(DataError):
         poisson_events(np.array([5000.0]), 10, 0.5e-3, rng=np.random.default_rng(0))
+
+
+def test_parallel_batch_encoder_matches_rates_and_is_seeded():
+    rates = np.tile(np.array([0.0, 10.0, 63.75]), (400, 1))
+    ptr, inp = poisson_events_batch(rates, 700, 0.5e-3, rng=np.random.default_rng(2))
+    counts = np.bincount(inp, minlength=3) / 400
+    assert counts[0] == 0
+    assert counts[1] == pytest.approx(10 * 0.35, rel=0.05)
+    assert counts[2] == pytest.approx(63.75 * 0.35, rel=0.03)
+    assert ptr.shape == (400 * 700 + 1,) and ptr[-1] == inp.size and np.all(np.diff(ptr) >= 0)
+    again = poisson_events_batch(rates, 700, 0.5e-3, rng=np.random.default_rng(2))
+    assert np.array_equal(again[0], ptr) and np.array_equal(again[1], inp)
 
 
 def test_rates_scale_with_intensity_range():

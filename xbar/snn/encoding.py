@@ -87,3 +87,65 @@ def poisson_events(rates: np.ndarray, n_steps: int, dt_s: float, *,
     steps = rng.integers(0, n_steps, size=int(counts.sum()))
     return _bucket(cells.astype(np.int64), counts.astype(np.int64), steps.astype(np.int64),
                    n_in, n_steps, n_img * n_steps)
+
+
+@numba.njit(cache=True, parallel=True)
+def _events_parallel(p, n_steps, seeds):
+    n_img, n_in = p.shape
+    counts = np.zeros(n_img, dtype=np.int64)
+    for b in numba.prange(n_img):
+        np.random.seed(seeds[b])
+        c = 0
+        for i in range(n_in):
+            if p[b, i] > 0.0:
+                c += np.random.binomial(n_steps, p[b, i])
+        counts[b] = c
+    start = np.zeros(n_img + 1, dtype=np.int64)
+    for b in range(n_img):
+        start[b + 1] = start[b] + counts[b]
+    ptr = np.zeros(n_img * n_steps + 1, dtype=np.int64)
+    inputs = np.empty(start[n_img], dtype=np.int64)
+    for b in numba.prange(n_img):
+        # the same stream again: the same counts, then the steps
+        np.random.seed(seeds[b])
+        k_in = np.empty(counts[b], dtype=np.int64)
+        q = 0
+        for i in range(n_in):
+            if p[b, i] > 0.0:
+                k = np.random.binomial(n_steps, p[b, i])
+                for _ in range(k):
+                    k_in[q] = i
+                    q += 1
+        steps = np.empty(counts[b], dtype=np.int64)
+        hist = np.zeros(n_steps + 1, dtype=np.int64)
+        for q in range(counts[b]):
+            st = np.random.randint(0, n_steps)
+            steps[q] = st
+            hist[st + 1] += 1
+        for n in range(n_steps):
+            hist[n + 1] += hist[n]
+        base = b * n_steps
+        for n in range(n_steps):
+            ptr[base + n + 1] = start[b] + hist[n + 1]
+        fill = hist[:-1].copy()
+        for q in range(counts[b]):
+            st = steps[q]
+            inputs[start[b] + fill[st]] = k_in[q]
+            fill[st] += 1
+    return ptr, inputs
+
+
+def poisson_events_batch(rates: np.ndarray, n_steps: int, dt_s: float, *,
+                         rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`poisson_events` for many images, drawn in parallel (compiled).
+
+    Each image gets its own stream, seeded from ``rng``, so the events do not
+    depend on the number of threads.  Same layout and distribution as
+    :func:`poisson_events` (not the same draws).
+    """
+    rates = np.atleast_2d(np.asarray(rates, dtype=np.float64))
+    p = rates * dt_s
+    if np.any(p < 0) or np.any(p > 1) or not np.all(np.isfinite(p)):
+        raise DataError("rate * dt must lie in [0, 1]", field="rates")
+    seeds = rng.integers(0, 2**31 - 1, size=p.shape[0])
+    return _events_parallel(np.ascontiguousarray(p), n_steps, seeds)

@@ -17,7 +17,7 @@ from xbar.learning.powerlaw import PowerLawParams
 from xbar.learning.rules import RULE_ASP, RULE_NONE, RULE_POWERLAW, RULE_STDP, RuleParams
 from xbar.learning.stdp import STDPParams
 from xbar.snn import kernels as K
-from xbar.snn.encoding import poisson_events, rates_Hz
+from xbar.snn.encoding import poisson_events, poisson_events_batch, rates_Hz
 from xbar.snn.params import NetworkParams
 from xbar.snn.synapses import IdealWeights, WeightStore
 
@@ -288,7 +288,7 @@ def respond(w: np.ndarray, theta: np.ndarray, images: np.ndarray, params: Networ
         for lo in range(0, todo.size, batch_size):
             idx = todo[lo:lo + batch_size]
             rates = rates_Hz(images[idx], max_intensity, rate_max)
-            ptr, inp = poisson_events(rates, p.n_steps, p.dt_s, rng=rng)
+            ptr, inp = poisson_events_batch(rates, p.n_steps, p.dt_s, rng=rng)
             counts = np.zeros((idx.size, p.n_exc), dtype=np.int64)
             K.infer_batch(w, ptr, inp, idx.size, p.n_steps, nc, theta, counts)
             out[idx] = counts
