@@ -156,47 +156,51 @@ def solve_cols(
 
 
 @_kernel
-def schur_matvec(winv, we, g, db, gb, p, q, tmp, pq):  # pragma: no cover
+def schur_matvec(winv, we, g, db, gb, p, q, pq):  # pragma: no cover
     """``q = S p`` with ``S = A_b + D - D (T_w + D)^-1 D``, and ``pq[b, i] = p[b, i]·q[b, i]``.
 
-    ``db`` is the diagonal of the bit-line wire matrix ``A_b`` (without the cells),
-    ``gb`` its segment conductance; ``winv, we`` the factors of ``T_w + D``.
+    ``db`` is the diagonal of the bit-line wire matrix ``A_b`` (without the cells;
+    constant along a row, so only ``db[i, 0]`` is read), ``gb`` its segment
+    conductance; ``winv, we`` the factors of ``T_w + D``.  The word-line solve of
+    a row stays in a row-sized buffer.
     """
     nb, r, c = p.shape
     for t in prange(nb * r):
         b = t // r
         i = t % r
-        # word-line solve of (g * p) along row i into tmp[b, i]
+        dbi = db[i, 0]
+        tmp = np.empty(c)
+        # word-line solve of (g * p) along row i into tmp
         y = g[i, 0] * p[b, i, 0] * winv[i, 0]
-        tmp[b, i, 0] = y
+        tmp[0] = y
         for j in range(1, c):
             y = g[i, j] * p[b, i, j] * winv[i, j] + we[i, j] * y
-            tmp[b, i, j] = y
-        xw = tmp[b, i, c - 1]
+            tmp[j] = y
+        xw = tmp[c - 1]
         for j in range(c - 2, -1, -1):
-            xw = tmp[b, i, j] + we[i, j] * xw
-            tmp[b, i, j] = xw
+            xw = tmp[j] + we[i, j] * xw
+            tmp[j] = xw
         acc = 0.0
         if r == 1:
             for j in range(c):
-                v = (db[i, j] + g[i, j]) * p[b, i, j] - g[i, j] * tmp[b, i, j]
+                v = (dbi + g[i, j]) * p[b, i, j] - g[i, j] * tmp[j]
                 q[b, i, j] = v
                 acc += v * p[b, i, j]
         elif i == 0:
             for j in range(c):
-                v = (db[i, j] + g[i, j]) * p[b, i, j] - g[i, j] * tmp[b, i, j] - gb * p[b, i + 1, j]
+                v = (dbi + g[i, j]) * p[b, i, j] - g[i, j] * tmp[j] - gb * p[b, i + 1, j]
                 q[b, i, j] = v
                 acc += v * p[b, i, j]
         elif i == r - 1:
             for j in range(c):
-                v = (db[i, j] + g[i, j]) * p[b, i, j] - g[i, j] * tmp[b, i, j] - gb * p[b, i - 1, j]
+                v = (dbi + g[i, j]) * p[b, i, j] - g[i, j] * tmp[j] - gb * p[b, i - 1, j]
                 q[b, i, j] = v
                 acc += v * p[b, i, j]
         else:
             for j in range(c):
                 v = (
-                    (db[i, j] + g[i, j]) * p[b, i, j]
-                    - g[i, j] * tmp[b, i, j]
+                    (dbi + g[i, j]) * p[b, i, j]
+                    - g[i, j] * tmp[j]
                     - gb * (p[b, i - 1, j] + p[b, i + 1, j])
                 )
                 q[b, i, j] = v

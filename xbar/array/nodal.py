@@ -234,9 +234,8 @@ class LineSolver:
 
     def _schur(self, p: np.ndarray) -> np.ndarray:
         q = np.empty_like(p)
-        tmp = np.empty_like(p)
         pq = np.empty(p.shape[:2])
-        _lines.get("schur_matvec")(self.winv, self.we, self.g, self.db, self.g_b, p, q, tmp, pq)
+        _lines.get("schur_matvec")(self.winv, self.we, self.g, self.db, self.g_b, p, q, pq)
         return q
 
     def solve(
@@ -301,13 +300,10 @@ class LineSolver:
             return 0
         p = z.copy()
         q = np.empty_like(x)
-        tmp = np.empty_like(x)
         pq_p = np.empty((nb, R))
         active = np.ones(nb, bool)
         for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
-            _lines.get("schur_matvec")(
-                self.winv, self.we, self.g, self.db, self.g_b, p, q, tmp, pq_p
-            )
+            _lines.get("schur_matvec")(self.winv, self.we, self.g, self.db, self.g_b, p, q, pq_p)
             pq = pq_p.sum(axis=1)
             alpha = np.where(active & (pq > 0), rz / np.where(pq > 0, pq, 1.0), 0.0)
             _lines.get("update_precondition")(dx, r, p, q, alpha, self.pinv, self.pe, z, rz_p, rn_p)
