@@ -46,6 +46,19 @@ def parallel_enabled() -> bool:
 _PARALLEL_ON = os.environ.get("XBAR_PARALLEL", "0") == "1"
 
 
+def column_chunks(c: int) -> int:
+    """How many column blocks a bit-line sweep is split into.
+
+    One (whole rows, fully contiguous memory streams: fastest on one core) unless
+    the kernels run in parallel, then one block per thread for wide arrays.
+    """
+    if not parallel_enabled():
+        return 1
+    import numba
+
+    return max(1, min(numba.get_num_threads(), c // 64))
+
+
 def get(name: str):
     """The kernel ``name``, parallel or serial as :func:`parallel_enabled` says."""
     serial = globals()[name]
@@ -278,12 +291,11 @@ def factor_rows_par(diag, g_seg, inv, e, j_start):  # pragma: no cover
 
 
 @_kernel
-def factor_cols_par(diag, g_seg, inv, e, cols):  # pragma: no cover
-    """Refactor the columns listed in ``cols``, in place (parallel over chunks of them)."""
+def factor_cols_par(diag, g_seg, inv, e, cols, nchunk):  # pragma: no cover
+    """Refactor the columns listed in ``cols``, in place (parallel over ``nchunk`` blocks)."""
     r = diag.shape[0]
     n = cols.shape[0]
     g2 = g_seg * g_seg
-    nchunk = max(1, min(16, n // 64))
     step = (n + nchunk - 1) // nchunk
     for k in prange(nchunk):
         k0 = k * step

@@ -208,7 +208,9 @@ class LineSolver:
         self.pinv = np.empty((R, C))
         self.pe = np.empty((R, C))
         _lines.get("factor_rows_par")(dw + self.g, self.g_w, self.winv, self.we, 0)
-        _lines.get("factor_cols_par")(db + self.g, self.g_b, self.pinv, self.pe, np.arange(C))
+        _lines.get("factor_cols_par")(
+            db + self.g, self.g_b, self.pinv, self.pe, np.arange(C), _lines.column_chunks(C)
+        )
         self.last_iterations = 0
 
     def update_columns(self, cols: np.ndarray, g_cols_S: np.ndarray) -> None:
@@ -223,7 +225,9 @@ class LineSolver:
         self.g[:, cols] = g_cols_S
         j0 = int(cols.min())
         _lines.get("factor_rows_par")(self._dw_wire + self.g, self.g_w, self.winv, self.we, j0)
-        _lines.get("factor_cols_par")(self.db + self.g, self.g_b, self.pinv, self.pe, cols)
+        _lines.get("factor_cols_par")(
+            self.db + self.g, self.g_b, self.pinv, self.pe, cols, _lines.column_chunks(cols.size)
+        )
 
     # -- elementary operators ------------------------------------------------
 
@@ -284,7 +288,7 @@ class LineSolver:
     def _pcg(self, x: np.ndarray, r: np.ndarray, bn: np.ndarray, max_iter: int) -> int:
         """CG on ``S dx = r`` started from ``dx = 0``; adds ``dx`` to ``x`` in place."""
         nb, R, C = x.shape
-        nchunk = max(1, min(16, C // 64))
+        nchunk = _lines.column_chunks(C)
         dx = np.zeros_like(x)
         z = np.empty_like(x)
         rz_p = np.empty((nb, nchunk))
