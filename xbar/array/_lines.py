@@ -90,7 +90,7 @@ def factor_rows(
         for j in range(1, c):
             d = diag[i, j] - g2 * inv[i, j - 1]
             inv[i, j] = 1.0 / d
-            e[i, j] = g_seg / d
+            e[i, j] = g_seg * inv[i, j]
     return inv, e
 
 
@@ -111,7 +111,7 @@ def factor_cols(
         for j in range(c):
             d = diag[i, j] - g2 * inv[i - 1, j]
             inv[i, j] = 1.0 / d
-            e[i, j] = g_seg / d
+            e[i, j] = g_seg * inv[i, j]
     return inv, e
 
 
@@ -287,7 +287,7 @@ def factor_rows_par(diag, g_seg, inv, e, j_start):  # pragma: no cover
             else:
                 d = diag[i, j] - g2 * inv[i, j - 1]
             inv[i, j] = 1.0 / d
-            e[i, j] = g_seg / d
+            e[i, j] = g_seg * inv[i, j]
 
 
 @_kernel
@@ -310,4 +310,4 @@ def factor_cols_par(diag, g_seg, inv, e, cols, nchunk):  # pragma: no cover
                 j = cols[kk]
                 d = diag[i, j] - g2 * inv[i - 1, j]
                 inv[i, j] = 1.0 / d
-                e[i, j] = g_seg / d
+                e[i, j] = g_seg * inv[i, j]
