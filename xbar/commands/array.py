@@ -77,6 +77,15 @@ def _write_resolved(cfg, out: Path, extra: dict | None = None) -> None:
     )
 
 
+def _warm_up() -> None:
+    """Load the compiled solver kernels (numba cache) so the printed time is the solve's."""
+    from xbar.array import CrossbarParams, CrossbarSolver
+
+    CrossbarSolver(CrossbarParams(2, 2, "1R", 1.0, 1.0, 1.0, 1.0), np.full((2, 2), 1e-5)).read(
+        np.ones(2)
+    )
+
+
 def _fail(msg: str) -> int:
     print(f"xbar: error: {msg}", file=sys.stderr)
     return 1
@@ -88,6 +97,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from xbar.array.nodal import ideal_element_read
 
     cfg = _load(args)
+    if args.backend == "nodal":
+        _warm_up()
     t0 = time.perf_counter()
     try:
         if args.backend == "ideal":
