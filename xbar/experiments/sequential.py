@@ -195,8 +195,8 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path, *, resume: bool =
                     from xbar.experiments.plots import save_weight_map
 
                     save_weight_map(net.weights(), data.shape, out / f"weights_{rule_name}_task{k}.png",
-                                    title=f"{cfg.name}: {rule_name}, seed {seed}, after task {k} "
-                                          f"(classes {' '.join(map(str, task.classes))})",
+                                    title=f"{rule_name}, seed {seed}, after task {k} "
+                                          f"(class {' '.join(map(str, task.classes))})",
                                     labels=assignments)
                     np.save(out / f"weights_{rule_name}_task{k}.npy", net.weights())
     finally:
