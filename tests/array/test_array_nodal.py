@@ -340,3 +340,21 @@ def test_1t1r_rows_off_are_isolated():
     np.testing.assert_allclose(gated.read(v2), gated.read(v), rtol=1e-12)
     with pytest.raises(DataError, match="topology 1T1R"):
         CrossbarSolver(_params(8, 6), g, rows_on=on)
+
+
+@pytest.mark.parametrize(("rd", "rs"), [(0.0, 1.0), (1.0, 0.0), (0.0, 0.0)])
+@pytest.mark.parametrize("topo", ["1R", "1T1R"])
+def test_zero_driver_or_sense_on_the_fast_solver(rd, rs, topo):
+    rng = np.random.default_rng(10)
+    g, v = _rand(rng, 20, 13)
+    p = _params(20, 13, topo, rd=rd, rs=rs)
+    fast = CrossbarSolver(p, g)
+    assert fast.method == "lines"
+    ref = CrossbarSolver(p, g, method="sparse")
+    np.testing.assert_allclose(fast.read(v), ref.read(v), rtol=1e-11)
+    np.testing.assert_allclose(v @ fast.transfer_matrix(), ref.read(v), rtol=1e-11)
+    iv = SinhIV(0.25)
+    nl = CrossbarSolver(p, g, iv=iv).read(3 * np.abs(v))
+    np.testing.assert_allclose(
+        nl, CrossbarSolver(p, g, iv=iv, method="sparse").read(3 * np.abs(v)), rtol=1e-10
+    )

@@ -46,14 +46,17 @@ computed directly (no iteration) by a block elimination along the bit lines
 with dense ``cols×cols`` Schur complements (O(rows·cols³) in BLAS-3), or for
 very wide arrays by batched CG with unit inputs.
 
-When a wire, driver or sense resistance is zero, or for single-cell reads
-with floating or biased lines, the general network of :mod:`xbar.array.network`
-(sparse LU) is used instead; when all four are zero the read is ``Gᵀ·V``.
+A zero driver or sense resistance is given to the line solver as
+``ZERO_END_FRACTION`` (1e-12) of a wire segment, which moves the currents by
+~1e-13 relative.  When a wire resistance is zero, or for single-cell reads with
+floating or biased lines, the general network of :mod:`xbar.array.network`
+(sparse LU, exact node merging) is used instead; when all four are zero the read
+is ``Gᵀ·V``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -66,6 +69,11 @@ from xbar.array.errors import ConvergenceError
 from xbar.array.iv import OhmicIV, SeriesIV
 from xbar.array.params import CrossbarParams
 from xbar.errors import DataError
+
+#: A zero driver or sense resistance is given to the line solver as this fraction of the
+#: smaller wire segment: the currents then differ from the exact zero-resistance network
+#: (sparse LU) by ~1e-13 relative, below the solver's own tolerance (tested).
+ZERO_END_FRACTION = 1e-12
 
 #: Batch elements of rows×cols doubles held at once by the batched solves.
 _BATCH_DOUBLES = 24_000_000
@@ -507,13 +515,14 @@ class CrossbarSolver:
         self.iv = OhmicIV() if iv is None else iv
         self.law = element_law(params, self.iv)
         if method == "auto":
-            method = "ideal" if params.is_ideal else ("lines" if params.all_resistive else "sparse")
+            wires = params.r_wire_row_ohm > 0 and params.r_wire_col_ohm > 0
+            method = "ideal" if params.is_ideal else ("lines" if wires else "sparse")
         if method not in ("lines", "sparse", "ideal"):
             raise ValueError(
                 f"method must be 'auto', 'lines', 'sparse' or 'ideal' (got {method!r})"
             )
-        if method == "lines" and not params.all_resistive:
-            raise ValueError("method='lines' needs every wire, driver and sense resistance > 0")
+        if method == "lines" and not (params.r_wire_row_ohm > 0 and params.r_wire_col_ohm > 0):
+            raise ValueError("method='lines' needs word- and bit-line segment resistances > 0")
         if method == "ideal" and not params.is_ideal:
             raise ValueError("method='ideal' needs zero wire, driver and sense resistances")
         self.method = method
@@ -521,6 +530,13 @@ class CrossbarSolver:
         self.newton = dict(vtol_V=newton_vtol_V, abstol_A=newton_abstol_A, max_iter=max_newton)
         self._transfer = None
         self._factor()
+
+    def _line_params(self) -> CrossbarParams:
+        """The array as the line solver sees it: a zero driver or sense resistance becomes
+        ``ZERO_END_FRACTION`` of the smaller wire segment (see the module notes)."""
+        p = self.params
+        eps = ZERO_END_FRACTION * min(p.r_wire_row_ohm, p.r_wire_col_ohm)
+        return replace(p, r_driver_ohm=p.r_driver_ohm or eps, r_sense_ohm=p.r_sense_ohm or eps)
 
     @property
     def linear(self) -> bool:
@@ -532,7 +548,7 @@ class CrossbarSolver:
         self._g_eff = g_eff
         self._lines = self._sparse = self._net = None
         if self.method == "lines" and self.linear:
-            self._lines = LineSolver(self.params, g_eff, rtol=self.rtol)
+            self._lines = LineSolver(self._line_params(), g_eff, rtol=self.rtol)
         elif self.method == "sparse":
             self._net = _net.build_network(self.params)
             if self.linear:
@@ -640,12 +656,14 @@ class CrossbarSolver:
 
     def _newton_lines(self, v: np.ndarray):
         """Newton per read; each Jacobian is the line system with the cells' dI/dV."""
-        p = self.params
+        p = self._line_params()
         R, C = p.shape
         law, g = self.law, self.g_S
         ls0 = LineSolver(p, law.didv(g, np.zeros_like(g)), rtol=self.rtol)
-        no_cells = np.zeros_like(g)
         tol = self.newton
+        floor_w = 64 * np.finfo(float).eps * ls0._dw_wire
+        floor_b = 64 * np.finfo(float).eps * ls0.db
+        vmax = np.max(np.abs(v), axis=1)
         n = v.shape[0]
         W = np.empty((n, R, C))
         B = np.empty((n, R, C))
@@ -655,29 +673,53 @@ class CrossbarSolver:
             bw[0, :, 0] = ls0.g_d * v[k]
             w, b = ls0.solve(bw, np.zeros_like(bw))  # small-signal start
             for it in range(1, tol["max_iter"] + 1):
-                i_cell = law.current(g, w - b)
-                fw, fb = _apply_k(ls0, w, b, no_cells)
-                fw += i_cell - bw
-                fb -= i_cell
-                res = float(max(np.max(np.abs(fw)), np.max(np.abs(fb))))
-                scale = float(np.max(np.abs(i_cell), initial=0.0))
+                fw, fb = _kcl_terms(p, law, g, v[k : k + 1], w, b)
+                scale = float(np.max(np.abs(law.current(g, w - b)), initial=0.0))
+                # KCL residual beyond what rounding allows at each node (a node held by a
+                # huge conductance, a zero driver or sense resistance, has a large floor)
+                tol_a = tol["abstol_A"] + 1e-12 * scale
+                res = float(
+                    max(
+                        np.max(np.abs(fw) - floor_w * vmax[k]),
+                        np.max(np.abs(fb) - floor_b * vmax[k]),
+                    )
+                )
                 jac = LineSolver(p, law.didv(g, (w - b)[0]), rtol=self.rtol)
                 dw, db = jac.solve(-fw, -fb)
                 w = w + dw
                 b = b + db
                 step_max = float(max(np.max(np.abs(dw)), np.max(np.abs(db))))
-                if step_max <= tol["vtol_V"] and res <= tol["abstol_A"] + 1e-12 * max(scale, 1.0):
+                if step_max <= tol["vtol_V"] and res <= tol_a:
                     worst = max(worst, it)
                     break
             else:
                 raise ConvergenceError(
                     f"Newton iterations did not converge in {tol['max_iter']} steps for read "
                     f"{k}: last update {step_max:.3e} V (tolerance {tol['vtol_V']:.1e} V), "
-                    f"KCL residual {res:.3e} A; lower the read voltage or raise max_newton",
+                    f"KCL residual {res:.3e} A above its rounding floor; lower the read voltage or "
+                    "raise max_newton",
                     iterations=tol["max_iter"],
                 )
             W[k], B[k] = w[0], b[0]
         return W, B, ls0.g_s * B[:, R - 1, :], worst
+
+
+def _kcl_terms(params: CrossbarParams, law, g_S, v, w, b):
+    """Net current leaving each word and bit node, each element in difference form."""
+    gw, gb = 1 / params.r_wire_row_ohm, 1 / params.r_wire_col_ohm
+    gd, gs = 1 / params.r_driver_ohm, 1 / params.r_sense_ohm
+    i_cell = law.current(g_S, w - b)
+    fw = i_cell.copy()
+    seg = gw * (w[..., 1:] - w[..., :-1])  # current from j+1 to j
+    fw[..., 1:] += seg
+    fw[..., :-1] -= seg
+    fw[..., 0] += gd * (w[..., 0] - v)
+    fb = -i_cell
+    segb = gb * (b[..., 1:, :] - b[..., :-1, :])
+    fb[..., 1:, :] += segb
+    fb[..., :-1, :] -= segb
+    fb[..., -1, :] += gs * b[..., -1, :]
+    return fw, fb
 
 
 def _check_rows_on(params: CrossbarParams, rows_on) -> np.ndarray:
@@ -716,20 +758,9 @@ def kcl_residual(
     ndarray, shape (reads, 2, rows, cols)
         ``[:, 0]`` at word nodes, ``[:, 1]`` at bit nodes, A.
     """
+    if not params.all_resistive:
+        raise ValueError("kcl_residual needs every wire, driver and sense resistance > 0")
     law = element_law(params, iv)
     v = check_voltages(params, v_V)
-    w, b = result.w_V, result.b_V
-    gw, gb = 1 / params.r_wire_row_ohm, 1 / params.r_wire_col_ohm
-    gd, gs = 1 / params.r_driver_ohm, 1 / params.r_sense_ohm
-    i_cell = law.current(np.asarray(g_S, float), w - b)
-    fw = i_cell.copy()
-    seg = gw * (w[..., 1:] - w[..., :-1])  # current from j+1 to j
-    fw[..., 1:] += seg
-    fw[..., :-1] -= seg
-    fw[..., 0] += gd * (w[..., 0] - v)
-    fb = -i_cell
-    segb = gb * (b[..., 1:, :] - b[..., :-1, :])
-    fb[..., 1:, :] += segb
-    fb[..., :-1, :] -= segb
-    fb[..., -1, :] += gs * b[..., -1, :]
+    fw, fb = _kcl_terms(params, law, np.asarray(g_S, float), v, result.w_V, result.b_V)
     return np.stack([fw, fb], axis=1)
