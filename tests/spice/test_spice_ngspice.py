@@ -62,9 +62,10 @@ def test_rectangular_array_subprocess_backend():
     assert _rel(CrossbarSolver(p, g).read(v), spice.currents_A) <= 1e-9
 
 
-def test_zero_resistances_agree():
+@pytest.mark.parametrize("r", [(2.0, 0.0, 0.0, 1.0), (2.0, 3.0, 0.0, 0.0)])
+def test_zero_resistances_agree(r):
     rng = np.random.default_rng(6)
-    p = CrossbarParams(6, 5, "1R", 2.0, 0.0, 0.0, 1.0)
+    p = CrossbarParams(6, 5, "1R", *r)
     g = rng.uniform(1e-6, 1e-4, (6, 5))
     v = rng.uniform(0.0, 0.3, 6)
     assert _rel(CrossbarSolver(p, g).read(v), solve_ngspice(p, g, v).currents_A[0]) <= 1e-9
