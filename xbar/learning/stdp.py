@@ -55,10 +55,11 @@ class STDPParams:
 def stdp_window(delta_t_s: np.ndarray, params: STDPParams = STDPParams()) -> np.ndarray:
     """Weight change of one pre/post spike pair as a function of ``t_post - t_pre``.
 
-    For an isolated pair far from the bounds: ``+eta_post * exp(-dt/tau_pre)``
-    when the post spike follows (``dt >= 0``) -- the post2 trace before the
-    first post spike is 0, so this is the pure pre trace term -- and
-    ``-eta_pre * exp(dt/tau_post1)`` when the pre spike follows (``dt < 0``).
+    The pair terms far from the bounds: ``+eta_post * exp(-dt/tau_pre)`` when
+    the post spike follows (``dt >= 0``; the rule multiplies it by the post2
+    trace just before that post spike, so an isolated pair after a long silence
+    does not potentiate) and ``-eta_pre * exp(dt/tau_post1)`` when the pre spike
+    follows (``dt < 0``).
     """
     dt = np.asarray(delta_t_s, dtype=np.float64)
     return np.where(

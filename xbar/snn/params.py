@@ -45,25 +45,40 @@ class NetworkParams:
     """At most this many boosted repetitions of one image."""
     # excitatory neurons
     tau_exc_s: float = 0.100
+    """Excitatory membrane time constant (s)."""
     e_rest_exc_V: float = -0.065
+    """Excitatory resting potential (V)."""
     e_exc_V: float = 0.0
+    """Reversal potential of excitatory synapses, both layers (V)."""
     e_inh_exc_V: float = -0.100
+    """Reversal potential of inhibitory synapses onto excitatory neurons (V)."""
     v_thresh_exc_V: float = -0.052
+    """Excitatory threshold before adaptation (V)."""
     v_reset_exc_V: float = -0.065
+    """Excitatory reset potential (V)."""
     t_ref_exc_s: float = 0.005
+    """Excitatory refractory period (s); the membrane is clamped at reset."""
     tau_ge_s: float = 0.001
+    """Excitatory conductance time constant, both layers (s)."""
     tau_gi_s: float = 0.002
+    """Inhibitory conductance time constant, both layers (s)."""
     theta_plus_V: float = 0.05e-3
     """Adaptive threshold increment per spike (V)."""
     tau_theta_s: float = 1e4
     """Adaptive threshold decay time constant (s) (1e7 ms)."""
     # inhibitory neurons
     tau_inh_s: float = 0.010
+    """Inhibitory membrane time constant (s)."""
     e_rest_inh_V: float = -0.060
+    """Inhibitory resting potential (V)."""
     e_inh_inh_V: float = -0.085
+    """Reversal potential of inhibitory synapses onto inhibitory neurons (V) (none are connected)."""
     v_thresh_inh_V: float = -0.040
+    """Inhibitory threshold (V)."""
     v_reset_inh_V: float = -0.045
+    """Inhibitory reset potential (V)."""
     t_ref_inh_s: float = 0.002
+    """Inhibitory refractory period (s)."""
     # connections
     w_ei: float = 10.4
     """Excitatory -> inhibitory weight (one-to-one), in units of the leak conductance."""
@@ -72,6 +87,7 @@ class NetworkParams:
     w_init_scale: float = 0.3
     """Initial input weights are ``(U[0,1) + w_init_offset) * w_init_scale``."""
     w_init_offset: float = 0.01
+    """See ``w_init_scale``."""
     column_total: float | None = None
     """Sum each excitatory neuron's input weights are normalised to before each
     training image; ``None``: ``78 * n_inputs / 784`` (0.1 per input)."""
