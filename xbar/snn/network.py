@@ -137,9 +137,10 @@ class Network:
             store = IdealWeights.random(n_inputs, self.params.n_exc,
                                         scale=self.params.w_init_scale,
                                         offset=self.params.w_init_offset, w_max=w_max, rng=rng)
-        if not isinstance(store, IdealWeights):
-            raise ConfigError("the compiled loop of this version drives IdealWeights stores only; "
-                              "device crossbar stores come with device-level learning")
+        if not isinstance(store, WeightStore):
+            raise ConfigError(f"store {type(store).__name__} does not implement WeightStore "
+                              "(n_inputs, n_outputs, read, apply, leak, weights)")
+        self._compiled = isinstance(store, IdealWeights)
         if (store.n_inputs, store.n_outputs) != (n_inputs, self.params.n_exc):
             raise ConfigError(f"store is {store.n_inputs}x{store.n_outputs}, network needs "
                               f"{n_inputs}x{self.params.n_exc}")
@@ -163,6 +164,32 @@ class Network:
         return rates_Hz(images, self.max_intensity, p.max_rate_Hz + boost * p.boost_rate_Hz)
 
     # -- training -----------------------------------------------------------------------------
+    def _present(self, ptr, inp, counts, learn, rest_steps) -> None:
+        """One presentation (columns normalised first when learning) and the rest after it."""
+        p = self.params
+        s = self.state
+        if self._compiled:
+            w = self.store.compiled_array()
+            if learn and p.normalise:
+                K.normalise_columns(w, p.column_total)
+            K.run_image(w, ptr, inp, p.n_steps, s.step, self._nc, self._rule_code, self._rc,
+                        learn, True, s.v_e, s.ge_e, s.gi_e, s.theta, s.last_e, s.v_i,
+                        s.ge_i, s.gi_i, s.last_i, s.post1, s.post2, s.pre_last, s.pre_acc,
+                        s.pre_acc_s, counts)
+            s.step += p.n_steps
+            K.rest(w, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True,
+                   s.v_e, s.ge_e, s.gi_e, s.theta, s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+        else:
+            from xbar.snn import reference as R
+
+            if learn and p.normalise:
+                R.normalise(self.store, p.column_total)
+            R.run_image(self.store, ptr, inp, p.n_steps, s.step, self._nc, self._rule_code,
+                        self._rc, learn, True, s, counts)
+            s.step += p.n_steps
+            R.rest(self.store, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True, s)
+        s.step += rest_steps
+
     def train(self, images: np.ndarray, *, rng: np.random.Generator,
               progress: Callable[[int], None] | None = None) -> np.ndarray:
         """Present ``images`` one after another with learning on.
@@ -180,7 +207,6 @@ class Network:
         images = self._check_images(images)
         p = self.params
         s = self.state
-        w = self.store.compiled_array()
         n_steps = p.n_steps
         rest_steps = int(round(p.t_rest_s / p.dt_s))
         learn = self.rule is not None
@@ -190,16 +216,7 @@ class Network:
             boost = 0
             while True:
                 ptr, inp = poisson_events(self._rates(images[b], boost), n_steps, p.dt_s, rng=rng)
-                if learn and p.normalise:
-                    K.normalise_columns(w, p.column_total)
-                K.run_image(w, ptr, inp, n_steps, s.step, self._nc, self._rule_code, self._rc,
-                            learn, True, s.v_e, s.ge_e, s.gi_e, s.theta, s.last_e, s.v_i,
-                            s.ge_i, s.gi_i, s.last_i, s.post1, s.post2, s.pre_last, s.pre_acc,
-                            s.pre_acc_s, counts)
-                s.step += n_steps
-                K.rest(w, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True,
-                       s.v_e, s.ge_e, s.gi_e, s.theta, s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
-                s.step += rest_steps
+                self._present(ptr, inp, counts, learn, rest_steps)
                 if counts.sum() >= p.min_spikes or boost >= p.max_boosts:
                     break
                 boost += 1
@@ -220,8 +237,6 @@ class Network:
             ``(n_images, n_exc)`` spike counts.
         """
         p = self.params
-        s = self.state
-        w = self.store.compiled_array()
         n_steps = p.n_steps
         rest_steps = int(round(p.t_rest_s / p.dt_s))
         learn = self.rule is not None
@@ -234,16 +249,7 @@ class Network:
                                                              or inp.max() >= self.n_inputs)):
                 raise DataError(f"events of image {b} do not fit {n_steps} steps and "
                                 f"{self.n_inputs} inputs", field="events")
-            if learn and p.normalise:
-                K.normalise_columns(w, p.column_total)
-            K.run_image(w, ptr, inp, n_steps, s.step, self._nc, self._rule_code, self._rc,
-                        learn, True, s.v_e, s.ge_e, s.gi_e, s.theta, s.last_e, s.v_i,
-                        s.ge_i, s.gi_i, s.last_i, s.post1, s.post2, s.pre_last, s.pre_acc,
-                        s.pre_acc_s, counts)
-            s.step += n_steps
-            K.rest(w, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True,
-                   s.v_e, s.ge_e, s.gi_e, s.theta, s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
-            s.step += rest_steps
+            self._present(ptr, inp, counts, learn, rest_steps)
             out[b] = counts
         return out
 

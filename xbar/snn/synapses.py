@@ -10,7 +10,9 @@ conductances, programming pulses and relaxation.
 For speed, the network's compiled time-step loop works directly on an ideal
 store's array (:meth:`IdealWeights.compiled_array`); the operations it applies
 there are exactly ``read`` (row sums at input spikes), ``apply`` (rule
-updates, clipped to ``[0, w_max]``) and ``leak`` (ASP's decay phase).
+updates, clipped to ``[0, w_max]``) and ``leak`` (ASP's decay phase).  Any
+other store runs through :mod:`xbar.snn.reference`, the same loop in NumPy
+that calls only this interface.
 """
 
 from __future__ import annotations
@@ -37,8 +39,11 @@ class WeightStore(Protocol):
         """Add the weight change ``dw`` (``(n_inputs, n_outputs)``), keeping weights in bounds."""
         ...
 
-    def leak(self, retain: np.ndarray, w_base: float) -> None:
-        """Leak each column toward ``w_base``: ``w <- w_base + (w - w_base) * retain[j]``."""
+    def leak(self, retain: np.ndarray, w_base: float, rows: np.ndarray | None = None) -> None:
+        """Leak each column toward ``w_base``: ``w <- w_base + (w - w_base) * retain[j]``.
+
+        ``rows``, a boolean ``(n_inputs,)`` mask, restricts the leak to those inputs.
+        """
         ...
 
     def weights(self) -> np.ndarray:
@@ -86,9 +91,13 @@ class IdealWeights:
             raise InputError(f"dw has shape {dw.shape}, store has {self._w.shape}", field="dw")
         np.clip(self._w + dw, 0.0, self.w_max, out=self._w)
 
-    def leak(self, retain: np.ndarray, w_base: float) -> None:
+    def leak(self, retain: np.ndarray, w_base: float, rows: np.ndarray | None = None) -> None:
         retain = np.broadcast_to(np.asarray(retain, dtype=np.float64), (self.n_outputs,))
-        self._w[...] = w_base + (self._w - w_base) * retain[None, :]
+        if rows is None:
+            self._w[...] = w_base + (self._w - w_base) * retain[None, :]
+        else:
+            rows = np.asarray(rows, dtype=bool)
+            self._w[rows] = w_base + (self._w[rows] - w_base) * retain[None, :]
 
     def weights(self) -> np.ndarray:
         return self._w.copy()

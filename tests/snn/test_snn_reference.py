@@ -1,0 +1,77 @@
+"""The NumPy loop behind the WeightStore interface reproduces the compiled loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from xbar.errors import ConfigError
+from xbar.learning import ASPParams, PowerLawParams, STDPParams
+from xbar.snn import IdealWeights, Network, NetworkParams
+from xbar.snn.encoding import poisson_events, rates_Hz
+
+
+class Proxy:
+    """A store that is not an IdealWeights (as a crossbar will not be) and counts calls."""
+
+    def __init__(self, inner: IdealWeights):
+        self.inner = inner
+        self.n_inputs, self.n_outputs = inner.n_inputs, inner.n_outputs
+        self.calls = {"read": 0, "apply": 0, "leak": 0, "weights": 0}
+
+    def read(self, spikes):
+        self.calls["read"] += 1
+        return self.inner.read(spikes)
+
+    def apply(self, dw):
+        self.calls["apply"] += 1
+        self.inner.apply(dw)
+
+    def leak(self, retain, w_base, rows=None):
+        self.calls["leak"] += 1
+        self.inner.leak(retain, w_base, rows)
+
+    def weights(self):
+        self.calls["weights"] += 1
+        return self.inner.weights()
+
+
+def _events(images, p, seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    for img in images:
+        ptr, inp = poisson_events(rates_Hz(img, 16.0, p.max_rate_Hz), p.n_steps, p.dt_s, rng=rng)
+        steps = np.repeat(np.arange(p.n_steps), np.diff(ptr))
+        key = np.unique(steps * img.size + inp)  # one spike per input and step
+        ptr2 = np.zeros(p.n_steps + 1, dtype=np.int64)
+        np.add.at(ptr2, key // img.size + 1, 1)
+        out.append((np.cumsum(ptr2), key % img.size))
+    return out
+
+
+@pytest.mark.parametrize("rule", [STDPParams(), PowerLawParams(),
+                                  ASPParams(tau_leak_s=5.0, w_base=0.05)],
+                         ids=["stdp", "powerlaw", "asp"])
+def test_reference_loop_matches_compiled(rule):
+    images = np.random.default_rng(0).integers(0, 17, size=(4, 64)).astype(float)
+    params = NetworkParams(n_exc=6)
+    w0 = IdealWeights.random(64, 6, rng=np.random.default_rng(1))
+    nets = []
+    for store in (IdealWeights(w0.weights()), Proxy(IdealWeights(w0.weights()))):
+        net = Network(params, 64, 16.0, rule, rng=np.random.default_rng(2), store=store,
+                      mean_fill=0.3)
+        counts = net.train_events(_events(images, net.params, 3))
+        nets.append((net, counts))
+    (a, ca), (b, cb) = nets
+    assert np.array_equal(ca, cb) and ca.sum() > 0
+    np.testing.assert_allclose(b.weights(), a.weights(), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(b.state.theta, a.state.theta, rtol=1e-9)
+    assert b.store.calls["read"] > 0 and b.store.calls["apply"] > 0
+    if isinstance(rule, ASPParams):
+        assert b.store.calls["leak"] > 0
+
+
+def test_a_non_store_is_refused():
+    with pytest.raises(ConfigError, match="does not implement WeightStore"):
+        Network(NetworkParams(n_exc=2), 4, 16.0, None, rng=np.random.default_rng(0),
+                store=np.zeros((4, 2)))

@@ -1,0 +1,148 @@
+"""The network's time-step loop in plain NumPy, through the :class:`WeightStore` interface.
+
+This is the path for weight stores that are not :class:`IdealWeights` (a device
+crossbar in the next issue): every access to the input -> excitatory synapses
+goes through ``read`` (conductance increments of this step's input spikes),
+``apply`` (a rule's weight change), ``leak`` (ASP's decay phase) and
+``weights`` (for the normalisation and the weight-dependent rules).  It is
+vectorised over neurons and synapses and steps in Python once per time step,
+so it is slower than the compiled loop of :mod:`xbar.snn.kernels`, which it
+reproduces for an ideal store (tested).  One difference: two spikes of one
+input in the same step count once for the rule's pre-spike update.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xbar.learning.asp import leak_exponent
+from xbar.learning.rules import RULE_ASP, RULE_POWERLAW, RULE_STDP
+from xbar.snn import kernels as K
+from xbar.snn.synapses import WeightStore
+
+
+def _v(v, ge, gi, e_rest, e_exc, e_inh, dt_over_tau):
+    g = 1.0 + ge + gi
+    v_inf = (e_rest + ge * e_exc + gi * e_inh) / g
+    return v_inf + (v - v_inf) * np.exp(-dt_over_tau * g)
+
+
+def normalise(store: WeightStore, total: float) -> None:
+    """Scale each column of the store to sum to ``total`` (as a weight change)."""
+    w = store.weights()
+    sums = w.sum(axis=0)
+    factor = np.where(sums > 0, total / np.where(sums > 0, sums, 1.0), 1.0)
+    store.apply(w * (factor[None, :] - 1.0))
+
+
+def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
+              st, counts) -> None:
+    """Same contract as :func:`xbar.snn.kernels.run_image`, with a :class:`WeightStore`.
+
+    ``st`` is a :class:`xbar.snn.network.NetworkState` (updated in place).
+    """
+    n_in, n_exc = store.n_inputs, store.n_outputs
+    dt = nc[K.DT]
+    dge, dgi = np.exp(-dt / nc[K.TAU_GE]), np.exp(-dt / nc[K.TAU_GI])
+    dth = np.exp(-dt / nc[K.TAU_THETA])
+    ref_e, ref_i = int(nc[K.REF_E]), int(nc[K.REF_I])
+    if rule == RULE_STDP:
+        dp1, dp2 = np.exp(-dt / rc[1]), np.exp(-dt / rc[2])
+    elif rule == RULE_ASP:
+        dp1, dp2 = np.exp(-dt / rc[2]), 1.0
+    else:
+        dp1 = dp2 = 1.0
+    counts[:] = 0
+    asp_decay = learn and rule == RULE_ASP and rc[7] > 0.0
+    if asp_decay:
+        post_start = st.post1.copy()
+        pre_active = np.zeros(n_in, dtype=bool)
+        pre_active[ev_inp[ev_ptr[0]:ev_ptr[n_steps]]] = True
+    spikes = np.zeros(n_in)
+    for n in range(n_steps):
+        s = s0 + n
+        free_e = s - st.last_e >= ref_e
+        free_i = s - st.last_i >= ref_i
+        st.v_e[free_e] = _v(st.v_e, st.ge_e, st.gi_e, nc[K.EREST_E], nc[K.EEXC_E],
+                            nc[K.EINH_E], dt / nc[K.TAU_E])[free_e]
+        st.v_i[free_i] = _v(st.v_i, st.ge_i, st.gi_i, nc[K.EREST_I], nc[K.EEXC_I],
+                            nc[K.EINH_I], dt / nc[K.TAU_I])[free_i]
+        for g, f in ((st.ge_e, dge), (st.gi_e, dgi), (st.ge_i, dge), (st.gi_i, dgi)):
+            g *= f
+            g[g <= 1e-12 * f] = 0.0
+        if adapt:
+            st.theta *= dth
+        if learn:
+            st.post1 *= dp1
+            st.post2 *= dp2
+        fire_e = np.flatnonzero(free_e & (st.v_e > nc[K.VTH_E] + st.theta))
+        fire_i = np.flatnonzero(free_i & (st.v_i > nc[K.VTH_I]))
+        idx = ev_inp[ev_ptr[n]:ev_ptr[n + 1]]
+        if idx.size:
+            spikes[:] = 0.0
+            np.add.at(spikes, idx, 1.0)
+            st.ge_e += nc[K.GAIN] * store.read(spikes)
+            if learn:
+                rows = np.unique(idx)
+                if rule == RULE_STDP:
+                    dw = np.zeros((n_in, n_exc))
+                    dw[rows] = -rc[3] * st.post1[None, :]
+                    store.apply(dw)
+                elif rule == RULE_ASP:
+                    st.pre_acc[rows] = st.pre_acc[rows] * np.exp(
+                        -(s - st.pre_acc_s[rows]) * dt / rc[1]) + 1.0
+                    st.pre_acc_s[rows] = s
+                st.pre_last[rows] = s
+        if fire_e.size:
+            st.ge_i[fire_e] += nc[K.W_EI]
+            counts[fire_e] += 1
+            if learn and rule in (RULE_STDP, RULE_POWERLAW, RULE_ASP):
+                dw = np.zeros((n_in, n_exc))
+                if rule == RULE_STDP:
+                    pre = np.exp(-(s - st.pre_last) * dt / rc[0])
+                    dw[:, fire_e] = rc[4] * pre[:, None] * st.post2[fire_e][None, :]
+                    st.post1[fire_e] = 1.0
+                    st.post2[fire_e] = 1.0
+                elif rule == RULE_POWERLAW:
+                    pre = np.exp(-(s - st.pre_last) * dt / rc[0])
+                    w = store.weights()[:, fire_e]
+                    dw[:, fire_e] = rc[1] * (pre[:, None] - rc[2]) * (rc[4] - w) ** rc[3]
+                else:
+                    st.post1[fire_e] += 1.0
+                    pre_rec = np.exp(-(s - st.pre_last) * dt / rc[0])
+                    acc = st.pre_acc * np.exp(-(s - st.pre_acc_s) * dt / rc[1])
+                    dw[:, fire_e] = (rc[3] / st.post1[fire_e][None, :] * (pre_rec[:, None] - rc[4])
+                                     - rc[5] / 2.0 ** acc[:, None])
+                store.apply(dw)
+        if fire_i.size:
+            inh = np.zeros(n_exc)
+            inh[fire_i] = nc[K.W_IE]
+            st.gi_e += inh.sum() - inh  # every other excitatory neuron
+        st.v_e[fire_e] = nc[K.VRESET_E]
+        st.last_e[fire_e] = s
+        if adapt:
+            st.theta[fire_e] += nc[K.THETA_PLUS]
+        st.v_i[fire_i] = nc[K.VRESET_I]
+        st.last_i[fire_i] = s
+    if asp_decay:
+        retain = np.ones(n_exc)
+        for j in np.flatnonzero(counts == 0):
+            scale = (rc[11] + st.theta[j]) / rc[11]
+            retain[j] = np.exp(-leak_exponent(post_start[j], n_steps * dt, rc[2], rc[8], rc[7],
+                                              rc[9], scale))
+        store.leak(retain, rc[10], rows=~pre_active)
+
+
+def rest(store: WeightStore, duration_s, nc, rule, rc, learn, adapt, st) -> None:
+    """Same contract as :func:`xbar.snn.kernels.rest`, with a :class:`WeightStore`."""
+    if learn and rule == RULE_ASP and rc[7] > 0.0:
+        scale = (rc[11] + st.theta) / rc[11]
+        retain = np.array([np.exp(-leak_exponent(st.post1[j], duration_s, rc[2], rc[8], rc[7],
+                                                 rc[9], scale[j]))
+                           for j in range(store.n_outputs)])
+        store.leak(retain, rc[10])
+    dummy = np.zeros((0, store.n_outputs))
+    post1, post2 = st.post1.copy(), st.post2.copy()
+    K.rest(dummy, duration_s, nc, rule, rc, learn, adapt, st.v_e, st.ge_e, st.gi_e, st.theta,
+           st.v_i, st.ge_i, st.gi_i, post1, post2)
+    st.post1[:], st.post2[:] = post1, post2
