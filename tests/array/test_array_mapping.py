@@ -34,6 +34,8 @@ def test_continuous_mapping_is_invertible_and_in_window(cls, w):
 @given(w=weights, levels=st.integers(2, 64))
 @pytest.mark.parametrize("cls", [DifferentialMapping, ReferenceMapping])
 def test_levelled_mapping_uses_only_levels(cls, w, levels):
+    if cls is ReferenceMapping and levels == 2:
+        levels = 3  # refused (see test_reference_mapping_refuses_two_levels)
     m = cls(G_MIN, G_MAX, levels=levels)
     g = m.to_conductance(w)
     step = (G_MAX - G_MIN) / (levels - 1)
@@ -97,3 +99,22 @@ def test_mapping_from_a_device_array():
     assert (m.g_min_S, m.g_max_S, m.levels) == (cells.g_min_S, cells.g_max_S, cells.levels or 0)
     g = m.to_conductance(np.array([[1.0, -2.0, 0.0]] * 4))
     assert g.min() >= cells.g_min_S and g.max() <= cells.g_max_S
+
+
+@pytest.mark.parametrize("levels", range(3, 10))
+def test_reference_mapping_round_trips_w_max_for_every_level_count(levels):
+    m = ReferenceMapping(G_MIN, G_MAX, w_max=1.0, levels=levels)
+    w = np.array([[-1.0, -0.6, 0.0, 0.6, 1.0]])
+    g = m.to_conductance(w)
+    step = (G_MAX - G_MIN) / (levels - 1)
+    k = (g - G_MIN) / step
+    np.testing.assert_allclose(k, np.round(k), atol=1e-9)  # every cell, reference included, on a level
+    back = m.to_weight(g)
+    np.testing.assert_allclose(back[0, [0, 2, 4]], [-1.0, 0.0, 1.0], atol=1e-12)
+    assert np.all(np.abs(back) <= 1.0 + 1e-12)
+    assert np.all(np.sign(back[0, [1, 3]]) == [-1.0, 1.0])  # +-0.6 keep their sign
+
+
+def test_reference_mapping_refuses_two_levels():
+    with pytest.raises(ConfigError, match="levels"):
+        ReferenceMapping(G_MIN, G_MAX, levels=2)

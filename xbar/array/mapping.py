@@ -8,7 +8,8 @@ spaced values.  Two schemes:
   ``w ∝ G+ − G−``; the array has ``2·cols`` columns (``G+`` columns first, then
   ``G−``), and the output of column j is ``I+_j − I−_j``.
 * :class:`ReferenceMapping` — one cell per weight plus one reference column at
-  the window's midpoint; the output of column j is ``I_j − I_ref``.
+  the window's midpoint (with levels: the level nearest it); the output of
+  column j is ``I_j − I_ref``.
 
 Both are linear: ``to_conductance`` then ``to_weight`` returns the weights
 (clipped to ``[-w_max, w_max]``, and rounded to the levels when there are levels),
@@ -133,9 +134,15 @@ class DifferentialMapping:
 class ReferenceMapping:
     """Weight ``w`` as one cell against a reference column at the window midpoint.
 
-    ``G = g_mid + w·(g_max − g_min)/(2·w_max)``; the array has ``cols + 1``
-    columns, the last one the reference (every cell at ``g_mid``), and the
-    output is ``I_j − I_ref``.
+    ``G = g_ref + w·scale``; the array has ``cols + 1`` columns, the last one
+    the reference (every cell at ``g_ref``), and the output is ``I_j − I_ref``.
+    Continuous cells: ``g_ref`` is the window midpoint and
+    ``scale = (g_max − g_min)/(2·w_max)``.  With ``levels``, ``g_ref`` is the
+    level nearest the midpoint (the lower of the two middle levels when
+    ``levels`` is even) and ``scale = min(g_max − g_ref, g_ref − g_min)/w_max``,
+    so ``±w_max`` map onto levels and round-trip; an even count then leaves the
+    top level unused.  ``levels = 2`` cannot hold a signed weight against a
+    level reference and is refused.
 
     Attributes
     ----------
@@ -152,6 +159,13 @@ class ReferenceMapping:
         _check_window(self.g_min_S, self.g_max_S, self.levels)
         if not np.isfinite(self.w_max) or self.w_max <= 0:
             raise ConfigError(f"must be > 0 (got {self.w_max!r})", field="w_max")
+        if self.levels == 2:
+            raise ConfigError(
+                "a reference mapping needs levels = 0 or >= 3: with 2 levels the reference "
+                "sits on g_min or g_max and no signed weight fits (got 2); "
+                "use DifferentialMapping",
+                field="levels",
+            )
 
     @classmethod
     def from_cells(cls, cells, *, w_max: float = 1.0) -> ReferenceMapping:
@@ -164,13 +178,17 @@ class ReferenceMapping:
     @property
     def scale_S(self) -> float:
         """Conductance per unit weight, S."""
-        return (self.g_max_S - self.g_min_S) / (2 * self.w_max)
+        g_ref = self.g_ref_S
+        return min(self.g_max_S - g_ref, g_ref - self.g_min_S) / self.w_max
 
     @property
     def g_ref_S(self) -> float:
-        """Conductance of the reference cells (the levelled window midpoint), S."""
-        mid = 0.5 * (self.g_min_S + self.g_max_S)
-        return float(quantize(np.array(mid), self.g_min_S, self.g_max_S, self.levels))
+        """Conductance of the reference cells, S: the window midpoint, or with levels the
+        level nearest it (the lower middle level for an even count)."""
+        if not self.levels:
+            return 0.5 * (self.g_min_S + self.g_max_S)
+        step = (self.g_max_S - self.g_min_S) / (self.levels - 1)
+        return self.g_min_S + ((self.levels - 1) // 2) * step
 
     def to_conductance(self, w: np.ndarray) -> np.ndarray:
         """``(rows, cols)`` weights -> ``(rows, cols + 1)`` conductances, reference last, S."""
