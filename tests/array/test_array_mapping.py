@@ -85,6 +85,14 @@ def test_adc_range_clipping_and_noise():
         ADC(noise_A=-1.0)
 
 
+def test_noisy_adc_requires_an_explicit_rng():
+    noisy = ADC(bits=8, i_min_A=0.0, i_max_A=255e-6, noise_A=2e-6)
+    with pytest.raises(ConfigError, match="rng"):
+        noisy.convert(np.full(3, 100e-6))
+    # without noise no rng is needed
+    assert ADC(bits=8, i_min_A=0.0, i_max_A=255e-6).convert(np.array([1e-6])).tolist() == [1]
+
+
 def test_quantize_continuous_only_clips():
     np.testing.assert_array_equal(
         quantize(np.array([0.0, 5e-5, 1.0]), G_MIN, G_MAX, 0), [G_MIN, 5e-5, G_MAX]

@@ -318,9 +318,30 @@ class ADC:
         return (self.i_max_A - self.i_min_A) / (2**self.bits - 1)
 
     def convert(self, i_A: np.ndarray, *, rng=None) -> np.ndarray:
-        """Currents -> integer codes (noise drawn from ``rng`` when ``noise_A > 0``)."""
+        """Currents -> integer codes.
+
+        Parameters
+        ----------
+        i_A
+            Currents, A, any shape.
+        rng
+            Seed or ``numpy.random.Generator`` of the noise; required (keyword-only)
+            when ``noise_A > 0``, ignored otherwise.
+
+        Raises
+        ------
+        ConfigError
+            When ``noise_A > 0`` and no ``rng`` is given (a hidden global or fresh
+            stream would make reads irreproducible).
+        """
         i = np.asarray(i_A, float)
         if self.noise_A > 0:
+            if rng is None:
+                raise ConfigError(
+                    f"ADC.convert needs an explicit rng= (seed or Generator) when noise_A > 0 "
+                    f"(noise_A={self.noise_A!r})",
+                    field="adc.noise_A",
+                )
             i = i + np.random.default_rng(rng).normal(0.0, self.noise_A, i.shape)
         k = np.round((i - self.i_min_A) / self.lsb_A)
         return np.clip(k, 0, 2**self.bits - 1).astype(np.int64)
