@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import os
 import shutil
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -105,6 +106,20 @@ def test_irdrop_writes_csv_and_heatmaps(cfg, tmp_path):
         assert -0.2 < float(r["rel_error"]) < 0
     for png in ("cell_voltage.png", "column_error.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_irdrop_solves_only_read_k(cfg, tmp_path, monkeypatch):
+    path, _, _ = cfg
+    seen = []
+    solve = CrossbarSolver.solve
+
+    def spy(self, v_V, *a, **kw):
+        seen.append(np.shape(v_V))
+        return solve(self, v_V, *a, **kw)
+
+    monkeypatch.setattr(CrossbarSolver, "solve", spy)
+    assert main(["array", "irdrop", str(path), "--out", str(tmp_path / "ir"), "--read", "1"]) == 0
+    assert seen == [(1, 3)]
 
 
 def test_netlist_command(cfg, tmp_path):
@@ -254,3 +269,65 @@ def test_missing_ngspice_exits_1_naming_the_package(cfg, tmp_path, capsys, monke
 def test_array_without_subcommand_shows_help(capsys):
     assert main(["array"]) == 2
     assert "solve" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        (np.array(["a", "b"]), "must hold real numbers (got dtype <U1"),
+        (np.array([[1e-5 + 1e-6j, 1e-5], [1e-5, 1e-5], [1e-5, 1e-5]]), "must hold real numbers"),
+        (np.zeros((0, 2)), "holds no numbers"),
+    ],
+)
+def test_bad_npy_exits_2_with_one_line(cfg, capsys, tmp_path, data, message):
+    path, _, _ = cfg
+    np.save(path.parent / "bad.npy", data)
+    path.write_text(BASE.replace('"g.csv"', '"bad.npy"'))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning or other warning on the way
+        assert main(["array", "solve", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cells.conductance_file" in err and message in err
+
+
+def test_empty_csv_exits_2_without_a_numpy_warning(cfg, capsys, tmp_path):
+    path, _, _ = cfg
+    (path.parent / "g.csv").write_text("")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["array", "solve", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cells.conductance_file holds no numbers" in err
+
+
+def test_missing_card_is_reported_against_the_array_config(tmp_path, capsys):
+    path = _card_config(tmp_path, iv="ohmic")
+    for ref in ("../cards/nope.toml", "no_such_card"):
+        text = path.read_text().replace("../cards/my_rram.toml", ref)
+        path.write_text(text)
+        assert main(["array", "solve", str(path), "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("xbar: error: array.toml: cells.card ")
+        path = _reset_card(path, ref)
+
+
+def _reset_card(path: Path, ref: str) -> Path:
+    path.write_text(path.read_text().replace(ref, "../cards/my_rram.toml"))
+    return path
+
+
+def test_random_card_state_uses_its_own_stream(tmp_path):
+    from xbar.array.config import load_array_config
+
+    a = load_array_config(_card_config(tmp_path, iv="ohmic"))
+    # the uniform state is not drawn from the stream that seeded the device spread
+    reused = np.random.default_rng(3).uniform(1e-6, 1e-4, (6, 5))
+    assert not np.allclose(a.g_S, reused, rtol=1e-3)
+
+
+def test_r_access_on_with_1r_warns_naming_the_field(cfg, capsys, tmp_path):
+    path, _, _ = cfg
+    path.write_text(BASE.replace("r_sense = 1.0", "r_sense = 1.0\nr_access_on = 1000.0"))
+    assert main(["array", "solve", str(path), "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err
+    assert "xbar: warning: array.toml: array.r_access_on = 1000.0 is ignored" in err

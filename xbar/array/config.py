@@ -26,6 +26,7 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -82,6 +83,9 @@ class ArrayConfig:
         The seed of a random state, or None.
     resolved
         The configuration with every path made absolute (written beside results).
+    notes
+        Warnings about the config that do not stop it (e.g. a field the topology ignores),
+        one line each; the commands print them on stderr.
     """
 
     path: Path
@@ -91,6 +95,7 @@ class ArrayConfig:
     iv: OhmicIV | SinhIV = field(default_factory=OhmicIV)
     seed: int | None = None
     resolved: dict[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
 
 def _unknown(source: str, table: str, key: str, allowed) -> ConfigError:
@@ -115,19 +120,37 @@ def load_matrix(path: Path, *, source: str, field: str) -> np.ndarray:
     if not path.is_file():
         raise ConfigError(f"file not found: {path}", source=source, field=field, value=str(path))
     try:
-        if path.suffix.lower() == ".npy":
-            arr = np.load(path, allow_pickle=False)
-        elif path.suffix.lower() == ".csv":
-            arr = np.loadtxt(path, delimiter=",", ndmin=2, dtype=float)
-        else:
-            raise ConfigError(
-                f"must be a .npy or .csv file (got {path.name})", source=source, field=field
-            )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # e.g. loadtxt's "input contained no data"
+            if path.suffix.lower() == ".npy":
+                raw = np.load(path, allow_pickle=False)
+                if not isinstance(raw, np.ndarray):
+                    raise ConfigError(
+                        f"must hold one array, not an archive ({path.name})",
+                        source=source,
+                        field=field,
+                    )
+                if raw.dtype.kind not in "biuf":
+                    raise ConfigError(
+                        f"must hold real numbers (got dtype {raw.dtype} in {path.name})",
+                        source=source,
+                        field=field,
+                    )
+                arr = np.asarray(raw, dtype=float)
+            elif path.suffix.lower() == ".csv":
+                arr = np.loadtxt(path, delimiter=",", ndmin=2, dtype=float)
+            else:
+                raise ConfigError(
+                    f"must be a .npy or .csv file (got {path.name})", source=source, field=field
+                )
     except InputError:
         raise
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, TypeError) as exc:
         raise ConfigError(f"cannot read {path.name}: {exc}", source=source, field=field) from None
-    arr = np.asarray(arr, dtype=float)
+    if arr.size == 0:
+        raise ConfigError(
+            f"holds no numbers (got shape {arr.shape} in {path.name})", source=source, field=field
+        )
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2:
@@ -220,6 +243,12 @@ def load_array_config(path: str | Path) -> ArrayConfig:
     resolved: dict[str, Any] = {
         "array": {"rows": params.rows, "cols": params.cols, "topology": topology, **res}
     }
+    notes: list[str] = []
+    if topology == "1R" and res["r_access_on"] != 0:
+        notes.append(
+            f"{path.name}: array.r_access_on = {res['r_access_on']!r} is ignored: "
+            "topology '1R' has no access transistors"
+        )
 
     cells = data.get("cells")
     if cells is None:
@@ -276,7 +305,16 @@ def load_array_config(path: str | Path) -> ArrayConfig:
             field="read.voltages_file",
         )
     resolved["read"] = {"voltages_file": str(vpath)}
-    return ArrayConfig(path=path, params=params, g_S=g, v_V=v, iv=iv, seed=seed, resolved=resolved)
+    return ArrayConfig(
+        path=path,
+        params=params,
+        g_S=g,
+        v_V=v,
+        iv=iv,
+        seed=seed,
+        resolved=resolved,
+        notes=tuple(notes),
+    )
 
 
 def _cells_from_card(cells: dict, params: CrossbarParams, folder: Path, source: str):
@@ -294,18 +332,31 @@ def _cells_from_card(cells: dict, params: CrossbarParams, folder: Path, source: 
             f"must be an integer >= 0 (got {seed!r})", source=source, field="cells.seed"
         )
     candidate = folder / ref
-    card_ref = str(candidate.resolve()) if ("/" in ref or ref.endswith(".toml")) else ref
+    is_path = "/" in ref or ref.endswith(".toml")
+    card_ref = str(candidate.resolve()) if is_path else ref
+    from xbar.array.mapping import quantize
     from xbar.devices import CellArray, load_card  # the device layer, below this one
 
-    card = load_card(card_ref)
-    cells_arr = CellArray.create(card, shape=params.shape, rng=np.random.default_rng(seed))
+    if is_path and not candidate.is_file():
+        raise ConfigError(
+            f"card file not found: {candidate.resolve()}",
+            source=source,
+            field="cells.card",
+            value=ref,
+        )
+    try:
+        card = load_card(card_ref)
+    except InputError as exc:
+        if exc.source == card_ref and exc.field is None:  # the name itself is unknown
+            raise ConfigError(exc.message, source=source, field="cells.card", value=ref) from None
+        raise
+    # two independent streams: device-to-device spread, and the random state
+    spread_ss, state_ss = np.random.SeedSequence(seed).spawn(2)
+    cells_arr = CellArray.create(card, shape=params.shape, rng=np.random.default_rng(spread_ss))
     if state == "initial":
         g = np.asarray(cells_arr.conductance(), dtype=float)
     else:
         lo, hi = float(cells_arr.g_min_S), float(cells_arr.g_max_S)
-        g = np.random.default_rng(seed).uniform(lo, hi, params.shape)
-        levels = int(cells_arr.levels or 0)
-        if levels >= 2:
-            step = (hi - lo) / (levels - 1)
-            g = lo + np.round((g - lo) / step) * step
+        g = np.random.default_rng(state_ss).uniform(lo, hi, params.shape)
+        g = quantize(g, lo, hi, int(cells_arr.levels or 0))
     return g, iv_from_card(card), seed, card_ref

@@ -112,7 +112,12 @@ class SeriesIV:
 
 
 def iv_from_card(card) -> OhmicIV | SinhIV:
-    """The read law of a device card (``card.read.iv`` is ``"ohmic"`` or ``"sinh"``)."""
+    """The read law of a device card (``card.read.iv`` is ``"ohmic"`` or ``"sinh"``).
+
+    The array layer uses the card's nominal ``read.v_nl_V`` for every cell; a
+    device-to-device spread of ``read.v_nl_V`` in a ``CellArray`` is not carried
+    into array reads or netlists (the cells' conductances are).
+    """
     read = getattr(card, "read", None)
     kind = getattr(read, "iv", "ohmic") if read is not None else "ohmic"
     if kind == "ohmic":

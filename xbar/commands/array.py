@@ -50,7 +50,10 @@ def register(subparsers) -> None:
 def _load(args):
     from xbar.array.config import load_array_config
 
-    return load_array_config(args.config)
+    cfg = load_array_config(args.config)
+    for note in cfg.notes:
+        print(f"xbar: warning: {note}", file=sys.stderr)
+    return cfg
 
 
 def _check_read(cfg, k: int) -> None:
@@ -141,11 +144,13 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
 
     cfg = _load(args)
     _check_read(cfg, args.read)
+    k = args.read
+    v_k = cfg.v_V[k : k + 1]
     try:
-        res = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv).solve(cfg.v_V)
+        res = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv).solve(v_k)  # read K only
     except SolverError as exc:
         return _fail(str(exc))
-    ideal = ideal_element_read(cfg.params, cfg.g_S, cfg.v_V, cfg.iv)
+    ideal = ideal_element_read(cfg.params, cfg.g_S, v_k, cfg.iv)
     actual = res.currents_A
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(
@@ -153,30 +158,32 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
         )
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
-    k = args.read
     with open(out / "irdrop.csv", "w", encoding="utf-8", newline="\n") as fh:
         fh.write("col,ideal_A,actual_A,rel_error\n")
         for j in range(cfg.params.cols):
-            fh.write(f"{j},{float(ideal[k, j])!r},{float(actual[k, j])!r},{float(rel[k, j])!r}\n")
+            fh.write(f"{j},{float(ideal[0, j])!r},{float(actual[0, j])!r},{float(rel[0, j])!r}\n")
 
     fig, ax = plt.subplots(figsize=(6, 5))
-    im = ax.imshow(res.cell_v_V[k], aspect="auto", cmap="viridis", interpolation="nearest")
+    im = ax.imshow(res.cell_v_V[0], aspect="auto", cmap="viridis", interpolation="nearest")
     ax.set(xlabel="column (bit line)", ylabel="row (word line)", title=f"cell voltage, read {k}")
     fig.colorbar(im, ax=ax, label="V")
     fig.tight_layout()
     fig.savefig(out / "cell_voltage.png", dpi=100)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(6, 3 + 0.02 * actual.shape[0]))
-    shown = np.where(np.isfinite(rel), rel, np.nan)
-    im = ax.imshow(100 * shown, aspect="auto", cmap="magma", interpolation="nearest")
-    ax.set(xlabel="column (bit line)", ylabel="read", title="column current error vs ideal read")
-    fig.colorbar(im, ax=ax, label="%")
+    fig, ax = plt.subplots(figsize=(6, 3))
+    shown = np.where(np.isfinite(rel[0]), rel[0], np.nan)
+    ax.bar(np.arange(cfg.params.cols), 100 * shown, color="tab:red")
+    ax.set(
+        xlabel="column (bit line)",
+        ylabel="error, %",
+        title=f"column current error vs ideal read, read {k}",
+    )
     fig.tight_layout()
     fig.savefig(out / "column_error.png", dpi=100)
     plt.close(fig)
     _write_resolved(cfg, out, {"read": k})
-    worst = float(np.nanmax(np.abs(rel[k][np.isfinite(rel[k])]), initial=0.0))
+    worst = float(np.nanmax(np.abs(rel[0][np.isfinite(rel[0])]), initial=0.0))
     print(
         f"read {k}: worst column error {100 * worst:.3f} % against the ideal read; wrote "
         f"{out / 'irdrop.csv'}, cell_voltage.png, column_error.png"
