@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from pathlib import Path
 
 import numpy as np
@@ -101,5 +103,8 @@ def test_library_is_found_without_an_unversioned_name():
     from xbar.spice import find_library
 
     lib = find_library()
-    if lib is not None:
-        assert lib.is_file() and "ngspice" in lib.name
+    if lib is None:
+        if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
+            pytest.fail("XBAR_REQUIRE_NGSPICE=1 but libngspice.so.0 was not found")
+        pytest.skip("the ngspice shared library is not installed")
+    assert lib.is_file() and "ngspice" in lib.name

@@ -33,6 +33,15 @@ def _ngspice():
         pytest.skip(f"ngspice is not available: {INSTALL_HINT}")
 
 
+def _require_program():
+    """The ``ngspice`` program: a failure under XBAR_REQUIRE_NGSPICE=1, else a skip."""
+    if find_program() is None:
+        msg = f"the ngspice program is not on PATH (only the shared library is): {INSTALL_HINT}"
+        if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
+            pytest.fail(f"XBAR_REQUIRE_NGSPICE=1 but {msg}")
+        pytest.skip(msg)
+
+
 def _rel(a, b):
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-30)))
 
@@ -52,8 +61,7 @@ def test_nodal_agrees_with_ngspice(topology, n):
 
 
 def test_rectangular_array_subprocess_backend():
-    if find_program() is None:
-        pytest.skip("the ngspice program is not on PATH (only the shared library is)")
+    _require_program()
     rng = np.random.default_rng(5)
     p = CrossbarParams(9, 23, "1R", 1.0, 4.0, 2.0, 0.5)
     g = rng.uniform(1e-6, 1e-4, (9, 23))
@@ -84,8 +92,7 @@ def test_nonlinear_cells_agree(topology):
 
 
 def test_exported_file_runs_unmodified_in_batch_mode(tmp_path):
-    if find_program() is None:
-        pytest.skip("the ngspice program is not on PATH")
+    _require_program()
     rng = np.random.default_rng(8)
     p = CrossbarParams(5, 4, "1T1R", 2.5, 2.5, 1.0, 1.0, 500.0)
     g = rng.uniform(1e-6, 1e-4, (5, 4))
@@ -111,3 +118,37 @@ def test_1t1r_rows_off_agree():
     on = np.array([True, False, True, True, False, True, True])
     nodal = CrossbarSolver(p, g, rows_on=on).read(v)
     assert _rel(nodal, solve_ngspice(p, g, v, rows_on=on).currents_A[0]) <= 1e-9
+
+
+def test_auto_backend_falls_back_to_the_subprocess_without_the_library(monkeypatch):
+    _require_program()
+    from xbar.spice import ngspice
+
+    calls = []
+    run = ngspice._run_subprocess
+    monkeypatch.setattr(ngspice, "_shared", lambda: None)  # the library search finds nothing
+    monkeypatch.setattr(
+        ngspice, "_run_subprocess", lambda *a, **kw: calls.append(1) or run(*a, **kw)
+    )
+    rng = np.random.default_rng(10)
+    p = CrossbarParams(4, 3, "1T1R", 2.5, 2.5, 1.0, 1.0, 700.0)
+    g = rng.uniform(1e-6, 1e-4, (4, 3))
+    v = rng.uniform(0.0, 0.3, 4)
+    spice = solve_ngspice(p, g, v)
+    assert calls, "the subprocess backend was not used"
+    assert _rel(CrossbarSolver(p, g).read(v), spice.currents_A[0]) <= 1e-9
+
+
+@pytest.mark.parametrize("backend", ["auto", "subprocess"])
+@pytest.mark.parametrize("n", [5, 32])
+def test_1t1r_with_ideal_switches_agrees(n, backend):
+    """r_access_on = 0 is an ideal switch in both backends (no xa_ element in the netlist)."""
+    if backend == "subprocess":
+        _require_program()
+    rng = np.random.default_rng(11 + n)
+    p = CrossbarParams(n, n, "1T1R", 2.5, 2.5, 1.0, 1.0, 0.0)
+    g = rng.uniform(1e-6, 1e-4, (n, n))
+    v = rng.uniform(0.0, 0.3, n)
+    assert "xa_" not in crossbar_netlist(p, g, v).render()
+    nodal = CrossbarSolver(p, g).read(v)
+    assert _rel(nodal, solve_ngspice(p, g, v, backend=backend).currents_A[0]) <= 1e-9

@@ -5,7 +5,9 @@ internal 1T1R node ``m_<i>_<j>``, driver source node ``drv_<i>``, sense node
 ``sa_<j>``, TIA input ``tin_<j>`` and output ``out_<j>``.  Column j's output
 current flows through the zero-volt source ``vsense_<j>`` (from ``sa_<j>``
 into the TIA), so ``i(vsense_<j>)`` is that current in A.  A zero wire,
-driver or sense resistance merges the nodes it would join.
+driver, sense or access on-resistance merges the nodes it would join (a
+1T1R array with ``r_access_on_ohm = 0`` has ideal switches and no ``xa_``
+elements, as in the nodal solver).
 """
 
 from __future__ import annotations
@@ -122,7 +124,7 @@ def crossbar_netlist(
             if g[i, j] == 0:
                 continue
             top = word[i, j]
-            if one_t:
+            if one_t and params.r_access_on_ohm > 0:
                 mid = f"m_{i}_{j}"
                 net.add(
                     f"xa_{i}_{j}", (top, mid), "xbar_access", (("ron", params.r_access_on_ohm),)
