@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -34,10 +36,18 @@ def test_zero_wire_resistance_gives_gt_v(shape):
     rng = np.random.default_rng(0)
     g, v = _rand(rng, *shape)
     p = CrossbarParams(*shape, "1R")
+    # an independent reference: each column current summed cell by cell, exactly rounded
+    exact = np.array(
+        [
+            [math.fsum(v[k, i] * g[i, j] for i in range(shape[0])) for j in range(shape[1])]
+            for k in range(v.shape[0])
+        ]
+    )
+    assert CrossbarSolver(p, g).method == "ideal"
     for method in ("auto", "sparse"):
         i = CrossbarSolver(p, g, method=method).read(v)
-        np.testing.assert_allclose(i, v @ g, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(ideal_read(g, v), v @ g, rtol=1e-15)
+        np.testing.assert_allclose(i, exact, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(ideal_read(g, v), exact, rtol=1e-14)
 
 
 def test_small_wire_resistance_tends_to_ideal():
@@ -358,3 +368,153 @@ def test_zero_driver_or_sense_on_the_fast_solver(rd, rs, topo):
     np.testing.assert_allclose(
         nl, CrossbarSolver(p, g, iv=iv, method="sparse").read(3 * np.abs(v)), rtol=1e-10
     )
+
+
+# --------------------------------------------------------------------- stiff wires, CG fallback
+
+
+def _extended_precision_currents(p, g, v):
+    """Column currents from sparse LU refined with branch-by-branch residuals in long double."""
+    from xbar.array import network as net_mod
+
+    net = net_mod.build_network(p)
+    s = net_mod.SparseSystem(net, g)
+    vt = net.terminal_voltages(v, np.zeros((v.shape[0], p.cols)))
+    a, b, gb = s.br_a, s.br_b, s.br_g.astype(np.longdouble)
+    nf, free = net.n_free, np.flatnonzero(np.isin(np.arange(net.n_free), s.keep))
+    out = []
+    for k in range(vt.shape[0]):
+        x = np.zeros(nf + p.rows + p.cols, np.longdouble)
+        x[nf:] = vt[k]
+        for _ in range(8):
+            i = gb * (x[a] - x[b])
+            f = np.zeros_like(x)
+            np.add.at(f, a, i)
+            np.subtract.at(f, b, i)
+            x[free] += s.lu.solve(-f[free].astype(float)).astype(np.longdouble)
+        i = (gb * (x[a] - x[b]))[None].astype(float)
+        out.append(net_mod.terminal_currents(net, x[None].astype(float), a, b, i)[0, p.rows :])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("r_wire", [1e-5, 1e-4])
+def test_stiff_wires_converge_on_the_line_solver(r_wire):
+    """Wires 1e9-1e10 times the cells: the CG test is a normwise backward error, so rounding
+    in S·x (above any relative residual there) does not fail the solve."""
+    rng = np.random.default_rng(0)
+    g = rng.uniform(1e-6, 1e-4, (64, 64))
+    v = rng.uniform(0.0, 0.3, (3, 64))
+    p = _params(64, 64, rw=r_wire, rc=r_wire, rd=1.0, rs=1.0)
+    s = CrossbarSolver(p, g, method="lines")
+    fast = s.read(v)
+    assert s.fallback is None and s._lines.last_backward_error <= 1e-13
+    ref = CrossbarSolver(p, g, method="sparse").read(v)
+    truth = _extended_precision_currents(p, g, v)
+    rel = lambda a, b: float(np.max(np.abs(a - b) / np.abs(b)))  # noqa: E731
+    assert rel(fast, truth) <= 1e-9
+    assert rel(ref, truth) <= 1e-9
+    # both direct and iterative paths sit ~5e-10 off the long-double answer at 1e-5 ohm
+    # (node voltages of a line agree to 1e-10 of themselves), so they agree to 2e-9 there
+    assert rel(fast, ref) <= (1e-9 if r_wire >= 1e-4 else 2e-9)
+
+
+def test_cg_failure_falls_back_to_sparse_lu_and_says_so(monkeypatch, caplog):
+    from xbar.array import nodal
+
+    rng = np.random.default_rng(3)
+    g, v = _rand(rng, 12, 9)
+    p = _params(12, 9)
+    ref = CrossbarSolver(p, g, method="sparse").read(v)
+
+    def fail(self, b_w, b_b, *, max_iter=None):
+        raise ConvergenceError("forced for the test", iterations=7)
+
+    monkeypatch.setattr(nodal.LineSolver, "solve", fail)
+    s = CrossbarSolver(p, g)
+    with caplog.at_level("WARNING", logger="xbar.array.nodal"):
+        np.testing.assert_allclose(s.read(v), ref, rtol=1e-12)
+    assert s.method == "sparse" and "forced for the test" in s.fallback
+    assert "fell back to the sparse LU path" in caplog.text
+    res = s.solve(v)
+    assert res.method.startswith("sparse (fallback:")
+
+
+def test_cli_reports_the_fallback(monkeypatch, tmp_path, capsys):
+    from xbar.array import nodal
+    from xbar.cli import main
+
+    def fail(self, b_w, b_b, *, max_iter=None):
+        raise ConvergenceError("forced for the test")
+
+    monkeypatch.setattr(nodal.LineSolver, "solve", fail)
+    rng = np.random.default_rng(4)
+    np.save(tmp_path / "g.npy", rng.uniform(1e-6, 1e-4, (4, 3)))
+    np.save(tmp_path / "v.npy", rng.uniform(0, 0.2, (2, 4)))
+    cfg = tmp_path / "a.toml"
+    cfg.write_text(
+        "[array]\nrows = 4\ncols = 3\nr_wire_row = 2.5\nr_wire_col = 2.5\nr_driver = 1.0\n"
+        'r_sense = 1.0\n[cells]\nconductance_file = "g.npy"\n[read]\nvoltages_file = "v.npy"\n'
+    )
+    assert main(["array", "solve", str(cfg), "--out", str(tmp_path / "o")]) == 0
+    assert "xbar: warning: the line solver failed (forced for the test)" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------- damped Newton
+
+
+def test_newton_on_lines_is_damped_and_agrees_with_sparse():
+    rng = np.random.default_rng(0)
+    g = rng.uniform(1e-6, 1e-4, (32, 32))
+    v = rng.uniform(0.0, 1.0, (2, 32))
+    p = _params(32, 32)
+    iv = SinhIV(0.05)
+    lines = CrossbarSolver(p, g, iv=iv, method="lines").solve(v)
+    sparse = CrossbarSolver(p, g, iv=iv, method="sparse").solve(v)
+    assert lines.method == "lines"
+    np.testing.assert_allclose(lines.currents_A, sparse.currents_A, rtol=1e-10)
+
+
+def test_strongly_nonlinear_read_converges_without_overflow(recwarn):
+    """v_nl = 0.02 V with reads to 2 V: sinh(V/v_nl) of the small-signal start overflowed and
+    SuperLU's bare RuntimeError escaped; now both paths converge (the line path may hand a
+    Jacobian it cannot solve to sparse LU, and says so)."""
+    rng = np.random.default_rng(0)
+    g = rng.uniform(1e-6, 1e-4, (32, 32))
+    rng.uniform(0.0, 1.0, (2, 32))  # the milder test's draw, so v is the read measured
+    v = rng.uniform(0.0, 2.0, (1, 32))
+    p = _params(32, 32)
+    iv = SinhIV(0.02)
+    sparse = CrossbarSolver(p, g, iv=iv, method="sparse").solve(v)
+    lines = CrossbarSolver(p, g, iv=iv, method="lines").solve(v)
+    np.testing.assert_allclose(lines.currents_A, sparse.currents_A, rtol=1e-10)
+    assert np.all(np.isfinite(sparse.currents_A))
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+def test_sinh_law_does_not_overflow():
+    from xbar.array.iv import SINH_ARG_MAX
+
+    iv = SinhIV(0.01)
+    v = np.array([0.1, 100.0, -1e6])
+    with np.errstate(over="raise"):
+        i = iv.current(1e-4, v)
+        d = iv.didv(1e-4, v)
+    assert np.all(np.isfinite(i)) and np.all(np.isfinite(d))
+    assert i[0] == pytest.approx(1e-4 * 0.01 * np.sinh(10.0), rel=1e-15)  # exact below the clamp
+    assert d[1] == pytest.approx(1e-4 * np.cosh(SINH_ARG_MAX), rel=1e-15)
+    assert i[2] < 0 < i[1]
+
+
+def test_singular_sparse_factor_is_a_solver_error(monkeypatch):
+    import scipy.sparse.linalg as spl
+
+    from xbar.array import SolverError
+    from xbar.array import network as net_mod
+
+    def singular(*a, **kw):
+        raise RuntimeError("Factor is exactly singular")
+
+    monkeypatch.setattr(spl, "splu", singular)
+    p = _params(3, 2, rw=0.0)
+    with pytest.raises(SolverError, match="sparse LU factorisation failed"):
+        net_mod.SparseSystem(net_mod.build_network(p), np.full((3, 2), 1e-5))

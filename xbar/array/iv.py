@@ -29,9 +29,21 @@ class OhmicIV:
         return np.broadcast_to(g_S, np.broadcast_shapes(np.shape(g_S), np.shape(v_V))).copy()
 
 
+#: Beyond ``|V| = SINH_ARG_MAX·v_nl`` the sinh law continues as its tangent line, so
+#: Newton's trial points far outside any physical read neither overflow nor swamp the
+#: wires in the Jacobian (``sinh(40)`` is 1.2e17: a cell of 1e-4 S would pass 1e11 A at
+#: v_nl = 0.05 V; below it the law is exact).
+SINH_ARG_MAX = 40.0
+
+
 @dataclass(frozen=True)
 class SinhIV:
     """A selector-like nonlinear cell: ``I = G·v_nl·sinh(V / v_nl)``.
+
+    For ``|V| > SINH_ARG_MAX·v_nl`` (40·v_nl) the law is continued linearly with
+    the slope it has there (``C¹``, monotone), so that Newton iterations never
+    overflow; currents of that size (``sinh(40) ≈ 1.2e17`` times ``G·v_nl``) are
+    not physical, and the netlist's B-source keeps the plain sinh.
 
     Attributes
     ----------
@@ -49,11 +61,14 @@ class SinhIV:
 
     def current(self, g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
         """Cell current in A, elementwise."""
-        return g_S * self.v_nl_V * np.sinh(v_V / self.v_nl_V)
+        x = np.asarray(v_V, float) / self.v_nl_V
+        xc = np.clip(x, -SINH_ARG_MAX, SINH_ARG_MAX)
+        return g_S * self.v_nl_V * (np.sinh(xc) + np.cosh(xc) * (x - xc))
 
     def didv(self, g_S: np.ndarray, v_V: np.ndarray) -> np.ndarray:
         """Differential conductance in S, elementwise."""
-        return g_S * np.cosh(v_V / self.v_nl_V)
+        x = np.clip(np.asarray(v_V, float) / self.v_nl_V, -SINH_ARG_MAX, SINH_ARG_MAX)
+        return g_S * np.cosh(x)
 
 
 @dataclass(frozen=True)

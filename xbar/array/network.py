@@ -255,7 +255,15 @@ class SparseSystem:
         free = full[: net.n_free, : net.n_free]
         self.k_ff = free[self.keep][:, self.keep].tocsc()
         self.k_ft = full[: net.n_free, net.n_free :][self.keep]
-        self.lu = spl.splu(self.k_ff, permc_spec="COLAMD") if self.keep.size else None
+        self.lu = None
+        if self.keep.size:
+            try:
+                self.lu = spl.splu(self.k_ff, permc_spec="COLAMD")
+            except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
+                raise ConvergenceError(
+                    f"the sparse LU factorisation failed ({exc}); the conductances "
+                    f"(largest {np.nanmax(np.abs(g), initial=0.0):.3e} S) are not a solvable system"
+                ) from None
 
     def solve(self, v_term_V: np.ndarray) -> np.ndarray:
         """Node voltages ``(n, n_free + rows + cols)`` (terminals appended) for terminal voltages.
@@ -316,6 +324,14 @@ def solve_linear(
     i_br = system.br_g * (np.nan_to_num(x[:, system.br_a]) - np.nan_to_num(x[:, system.br_b]))
     w, bv = grid_voltages(net, x)
     return w, bv, terminal_currents(net, x, system.br_a, system.br_b, i_br)
+
+
+def _norm(f: np.ndarray) -> float:
+    """2-norm that does not overflow for huge residuals (Newton's far trial points)."""
+    m = float(np.max(np.abs(f), initial=0.0))
+    if m == 0 or not np.isfinite(m):
+        return m
+    return m * float(np.sqrt(np.sum((f / m) ** 2)))
 
 
 def solve_nonlinear(
@@ -385,7 +401,7 @@ def solve_nonlinear(
                 xn = x.copy()
                 xn[keep] += step * dx
                 fn, scale_n = residual(xn)
-                if np.linalg.norm(fn) <= np.linalg.norm(f) or np.max(np.abs(step * dx)) <= vtol_V:
+                if _norm(fn) <= _norm(f) or np.max(np.abs(step * dx)) <= vtol_V:
                     break
                 step *= 0.5
             x, f, scale = xn, fn, scale_n

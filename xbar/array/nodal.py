@@ -39,7 +39,11 @@ preconditioned spectrum lies in ``(0, 1]`` with a small condition number
 Thomas factorisation of every line, also O(rows·cols); it is done once and
 reused by every read and batch of reads.  CG runs to a relative residual of
 ``rtol`` (1e-13) on the recursively updated residual, then the true residual
-is recomputed and a refinement pass corrects what rounding left.
+is recomputed and refinement passes correct what rounding left, until the
+normwise backward error ``||r|| / (||S||·||x|| + ||b||)`` is below ``rtol``
+(scale-aware: with wires far stiffer than the cells, rounding in ``S·x`` alone
+exceeds any relative residual).  Should CG still miss it, :class:`CrossbarSolver`
+falls back to the sparse LU path and says so (``fallback``).
 
 The transfer matrix ``T`` (``I = V @ T``) is exact by superposition; it is
 computed directly (no iteration) by a block elimination along the bit lines
@@ -56,6 +60,7 @@ is ``Gᵀ·V``.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -70,12 +75,14 @@ from xbar.array.iv import OhmicIV, SeriesIV
 from xbar.array.params import CrossbarParams
 from xbar.errors import DataError
 
+_log = logging.getLogger(__name__)
+
 #: A zero driver or sense resistance is given to the line solver as this fraction of the
 #: smaller wire segment: the currents then differ from the exact zero-resistance network
 #: (sparse LU) by ~1e-13 relative, below the solver's own tolerance (tested).
 ZERO_END_FRACTION = 1e-12
 
-#: Batch elements of rows×cols doubles held at once by the batched solves.
+#: Doubles of rows×cols batch arrays held at once by the batched solves (24 M: 192 MB each).
 _BATCH_DOUBLES = 24_000_000
 
 
@@ -185,7 +192,14 @@ class LineSolver:
         ``(rows, cols)`` element conductances, S (already combined with the
         access transistor for 1T1R).
     rtol
-        Relative residual at which CG stops.
+        Tolerance of the solve: CG stops at a relative residual of ``rtol``, and
+        refinement passes run until the normwise backward error
+        (:meth:`backward_error`) is below it.
+
+    Raises
+    ------
+    ConvergenceError
+        From :meth:`solve`, when the backward error stays above ``100·rtol``.
     """
 
     def __init__(self, params: CrossbarParams, g_S: np.ndarray, *, rtol: float = 1e-13) -> None:
@@ -220,6 +234,7 @@ class LineSolver:
             db + self.g, self.g_b, self.pinv, self.pe, np.arange(C), _lines.column_chunks(C)
         )
         self.last_iterations = 0
+        self.last_backward_error = 0.0
 
     def update_columns(self, cols: np.ndarray, g_cols_S: np.ndarray) -> None:
         """Replace the element conductances of some columns and refactor only what they touch.
@@ -250,6 +265,30 @@ class LineSolver:
         _lines.get("schur_matvec")(self.winv, self.we, self.g, self.db, self.g_b, p, q, pq)
         return q
 
+    def _schur_difference(self, x: np.ndarray) -> np.ndarray:
+        """``S·x`` with every wire term in difference form, for the refinement residuals.
+
+        ``S = A_b + D − D (T_w+D)⁻¹ D = A_b + D (T_w+D)⁻¹ T_w`` (an identity), and
+        ``A_b·x``, ``T_w·x`` are summed branch by branch (``g·(x_i − x_k)``): along a
+        stiff line the node voltages nearly coincide and the plain product
+        ``diag·x − g·(x_up + x_down)`` would lose their differences to cancellation.
+        """
+        p = self.params
+        g_d, g_s = self.g_d, self.g_s
+        seg = self.g_b * (x[:, 1:, :] - x[:, :-1, :])
+        ab = np.zeros_like(x)
+        ab[:, :-1, :] -= seg
+        ab[:, 1:, :] += seg
+        ab[:, -1, :] += g_s * x[:, -1, :]
+        if p.rows == 1:
+            ab = g_s * x
+        segw = self.g_w * (x[:, :, 1:] - x[:, :, :-1])
+        tw = np.zeros_like(x)
+        tw[:, :, :-1] -= segw
+        tw[:, :, 1:] += segw
+        tw[:, :, 0] += g_d * x[:, :, 0]
+        return ab + self.g * self._word_solve(np.ascontiguousarray(tw))
+
     def solve(
         self, b_w: np.ndarray, b_b: np.ndarray, *, max_iter: int | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -275,23 +314,51 @@ class LineSolver:
         bn = np.where(bn > 0, bn, 1.0)
         r = rhs.copy()
         total = self._pcg(x, r, bn, max_iter)
-        # iterative refinement: recompute the true residual, correct while it helps
-        for _refine in range(3):
-            r = rhs - self._schur(x)
-            rel = np.sqrt(np.einsum("bij,bij->b", r, r)) / bn
-            if np.all(rel <= max(1000 * self.rtol, 1e-10)):
+        # iterative refinement: recompute the true residual (in difference form), correct
+        # while it helps; the test is the normwise backward error, which rounding in S·x
+        # cannot defeat.  A stiff system (||S||·||x|| > 1e6·||b||: wires some 1e6 times the
+        # cells) always gets one correction, which the difference-form residual makes
+        # worth it (measured: 1e-4 ohm wires, 4e-11 -> 5e-12 from an extended-precision
+        # reference); ordinary arrays skip it.
+        stiff = False
+        for refine in range(4):
+            r = rhs - self._schur_difference(x)
+            err = self.backward_error(r, x, bn)
+            if refine == 0:
+                xn = np.sqrt(np.einsum("bij,bij->b", x, x))
+                stiff = bool(np.any(self.schur_norm_bound * xn > 1e6 * bn))
+            if (np.all(err <= self.rtol) and not (stiff and refine == 0)) or refine == 3:
                 break
             total += self._pcg(x, r, bn, max_iter)
-        if np.any(rel > 1e-9):
+        self.last_iterations = total
+        self.last_backward_error = float(err.max())
+        if np.any(err > max(100 * self.rtol, 1e-12)):
             raise ConvergenceError(
-                f"preconditioned CG reached a relative residual of {rel.max():.2e} "
+                f"preconditioned CG reached a normwise backward error of {err.max():.2e} "
                 f"after {total} iterations (tolerance {self.rtol:.0e}); the conductances "
-                "may span too many decades for the line preconditioner; use method='sparse'",
+                "may span too many decades for the line preconditioner",
                 iterations=total,
             )
-        self.last_iterations = total
         w = self._word_solve(np.ascontiguousarray(b_w + g * x))
         return w, x
+
+    @property
+    def schur_norm_bound(self) -> float:
+        """An upper bound of ``||S||`` (the infinity norm, which bounds the 2-norm of the
+        symmetric ``S``): bit-line diagonal and neighbours plus twice the largest cell."""
+        return float(np.max(self.db) + 2 * self.g_b + 2 * np.max(self.g, initial=0.0))
+
+    def backward_error(self, r: np.ndarray, x: np.ndarray, bn: np.ndarray) -> np.ndarray:
+        """Normwise backward error ``||r|| / (||S||·||x|| + ||b||)`` of each batch element.
+
+        Scale-aware where a relative residual ``||r||/||b||`` is not: with wires far
+        stiffer than the cells, ``||S||·||x||`` dwarfs ``||b||`` and rounding in ``S·x``
+        alone exceeds any relative-residual tolerance, while the backward error
+        stays at a few ``eps``.
+        """
+        rn = np.sqrt(np.einsum("bij,bij->b", r, r))
+        xn = np.sqrt(np.einsum("bij,bij->b", x, x))
+        return rn / (self.schur_norm_bound * xn + bn)
 
     def _pcg(self, x: np.ndarray, r: np.ndarray, bn: np.ndarray, max_iter: int) -> int:
         """CG on ``S dx = r`` started from ``dx = 0``; adds ``dx`` to ``x`` in place."""
@@ -336,7 +403,7 @@ class LineSolver:
         if C <= 2048:
             return self._transfer_direct()
         out = np.empty((R, C))
-        chunk = max(1, _BATCH_DOUBLES // (8 * R * C))
+        chunk = max(1, _BATCH_DOUBLES // (R * C))
         for k0 in range(0, R, chunk):
             k1 = min(R, k0 + chunk)
             v = np.zeros((k1 - k0, R))
@@ -386,7 +453,7 @@ class LineSolver:
         """Word and bit node voltages ``(n, rows, cols)`` and currents ``(n, cols)``."""
         R, C = self.params.shape
         n = v_V.shape[0]
-        chunk = max(1, _BATCH_DOUBLES // (8 * R * C))
+        chunk = max(1, _BATCH_DOUBLES // (R * C))
         W = np.empty((n, R, C))
         B = np.empty((n, R, C))
         for k0 in range(0, n, chunk):
@@ -414,18 +481,6 @@ def _blas_threads():
     return threadpool_limits(limits=1, user_api="blas")
 
 
-def _apply_k(ls: LineSolver, w: np.ndarray, b: np.ndarray, g: np.ndarray):
-    """Apply the full conductance matrix to grid voltages (used for residuals)."""
-    gw, gb = ls.g_w, ls.g_b
-    fw = (ls._dw_wire + g) * w - g * b
-    fw[..., 1:] -= gw * w[..., :-1]
-    fw[..., :-1] -= gw * w[..., 1:]
-    fb = (ls.db + g) * b - g * w
-    fb[..., 1:, :] -= gb * b[..., :-1, :]
-    fb[..., :-1, :] -= gb * b[..., 1:, :]
-    return fw, fb
-
-
 # ---------------------------------------------------------------------------
 # Public solver
 # ---------------------------------------------------------------------------
@@ -447,6 +502,9 @@ class NodalResult:
     iterations
         CG iterations (ohmic, fast path) or Newton iterations (nonlinear) of the
         last solve; 0 for direct solves.
+    method
+        The path that produced it: ``"lines"``, ``"sparse"`` or ``"ideal"``; after an
+        automatic fallback, ``"sparse (fallback: <why>)"``.
     """
 
     currents_A: np.ndarray
@@ -454,6 +512,7 @@ class NodalResult:
     b_V: np.ndarray
     cell_v_V: np.ndarray
     iterations: int = 0
+    method: str = ""
 
 
 class CrossbarSolver:
@@ -526,10 +585,29 @@ class CrossbarSolver:
         if method == "ideal" and not params.is_ideal:
             raise ValueError("method='ideal' needs zero wire, driver and sense resistances")
         self.method = method
+        #: Why this solver left the line solver for sparse LU, or None (see ``method_used``).
+        self.fallback: str | None = None
         self.rtol = rtol
         self.newton = dict(vtol_V=newton_vtol_V, abstol_A=newton_abstol_A, max_iter=max_newton)
         self._transfer = None
         self._factor()
+
+    def _fall_back_to_sparse(self, exc: ConvergenceError) -> None:
+        """Switch this state to the sparse LU path after the line solver failed, and say so."""
+        self.fallback = (
+            f"the line solver failed ({exc}); fell back to the sparse LU path (method='sparse')"
+        )
+        _log.warning("xbar.array: %s", self.fallback)
+        self.method = "sparse"
+        self._transfer = None
+        self._factor()
+
+    @property
+    def method_used(self) -> str:
+        """``self.method``, with the reason when it is the result of a fallback."""
+        if self.fallback is None:
+            return self.method
+        return f"{self.method} (fallback: {self.fallback})"
 
     def _line_params(self) -> CrossbarParams:
         """The array as the line solver sees it: a zero driver or sense resistance becomes
@@ -588,7 +666,11 @@ class CrossbarSolver:
         elif self.method == "ideal" and self.linear:
             out = v @ self._g_eff
         elif self._lines is not None:
-            out = self._lines.read(v)
+            try:
+                out = self._lines.read(v)
+            except ConvergenceError as exc:
+                self._fall_back_to_sparse(exc)
+                out = self.solve(v).currents_A
         else:
             out = self.solve(v).currents_A
         return out[0] if single else out
@@ -609,10 +691,18 @@ class CrossbarSolver:
             b = np.zeros_like(w)
             i_out = np.einsum("kij->kj", self.law.current(self.g_S, w - b))
         elif self._lines is not None:
-            w, b, i_out = self._lines.solve_reads(v)
-            its = self._lines.last_iterations
+            try:
+                w, b, i_out = self._lines.solve_reads(v)
+                its = self._lines.last_iterations
+            except ConvergenceError as exc:
+                self._fall_back_to_sparse(exc)
+                return self.solve(v)
         elif self.method == "lines":
-            w, b, i_out, its = self._newton_lines(v)
+            try:
+                w, b, i_out, its = self._newton_lines(v)
+            except _LineJacobianError as exc:
+                self._fall_back_to_sparse(exc.cause)
+                return self.solve(v)
         else:
             zeros = np.zeros((v.shape[0], C))
             if self.linear:
@@ -627,7 +717,14 @@ class CrossbarSolver:
                 )
             i_out = i_term[:, R:]
         cell_v = _cell_voltage(self.law, self.g_S, w - b)
-        return NodalResult(currents_A=i_out, w_V=w, b_V=b, cell_v_V=cell_v, iterations=its)
+        return NodalResult(
+            currents_A=i_out,
+            w_V=w,
+            b_V=b,
+            cell_v_V=cell_v,
+            iterations=its,
+            method=self.method_used,
+        )
 
     def transfer_matrix(self) -> np.ndarray:
         """The exact ``(rows, cols)`` transfer matrix ``T`` (``I = V @ T``), cached.
@@ -646,7 +743,11 @@ class CrossbarSolver:
             if self.method == "ideal":
                 t = self._g_eff.copy()
             elif self._lines is not None:
-                t = self._lines.transfer_matrix()
+                try:
+                    t = self._lines.transfer_matrix()
+                except ConvergenceError as exc:
+                    self._fall_back_to_sparse(exc)
+                    return self.transfer_matrix()
             else:
                 t = self.solve(np.eye(R)).currents_A
             self._transfer = t
@@ -655,12 +756,31 @@ class CrossbarSolver:
     # -- Newton on the line solver --------------------------------------------
 
     def _newton_lines(self, v: np.ndarray):
-        """Newton per read; each Jacobian is the line system with the cells' dI/dV."""
+        """Damped Newton per read; each Jacobian is the line system with the cells' dI/dV.
+
+        The step is halved until the KCL residual's 2-norm does not grow (as in
+        :func:`xbar.array.network.solve_nonlinear`).  A Jacobian the line solver
+        cannot solve raises :class:`_LineJacobianError`, on which
+        :class:`CrossbarSolver` falls back to sparse LU.
+        """
         p = self._line_params()
         R, C = p.shape
         law, g = self.law, self.g_S
-        ls0 = LineSolver(p, law.didv(g, np.zeros_like(g)), rtol=self.rtol)
         tol = self.newton
+
+        def line_solver(gd):
+            try:
+                return LineSolver(p, gd, rtol=self.rtol)
+            except ConvergenceError as exc:  # pragma: no cover - factorisation is direct
+                raise _LineJacobianError(exc) from None
+
+        def line_solve(ls, bw, bb):
+            try:
+                return ls.solve(bw, bb)
+            except ConvergenceError as exc:
+                raise _LineJacobianError(exc) from None
+
+        ls0 = line_solver(law.didv(g, np.zeros_like(g)))
         floor_w = 64 * np.finfo(float).eps * ls0._dw_wire
         floor_b = 64 * np.finfo(float).eps * ls0.db
         vmax = np.max(np.abs(v), axis=1)
@@ -668,12 +788,39 @@ class CrossbarSolver:
         W = np.empty((n, R, C))
         B = np.empty((n, R, C))
         worst = 0
+
+        def excess(fw, fb, vm):
+            """KCL residual beyond each node's rounding floor, 2-norm (the line search's
+            objective: a node held by a huge conductance has residual noise far above
+            the others' tolerance, which must not veto a step)."""
+            ew = np.maximum(np.abs(fw) - floor_w * vm, 0.0)
+            eb = np.maximum(np.abs(fb) - floor_b * vm, 0.0)
+            return _net._norm(np.concatenate([ew.ravel(), eb.ravel()]))
+
         for k in range(n):
+            vk = v[k : k + 1]
             bw = np.zeros((1, R, C))
             bw[0, :, 0] = ls0.g_d * v[k]
-            w, b = ls0.solve(bw, np.zeros_like(bw))  # small-signal start
+            w, b = line_solve(ls0, bw, np.zeros_like(bw))  # small-signal start
+            fw, fb = _kcl_terms(p, law, g, vk, w, b)
             for it in range(1, tol["max_iter"] + 1):
-                fw, fb = _kcl_terms(p, law, g, v[k : k + 1], w, b)
+                jac = line_solver(law.didv(g, (w - b)[0]))
+                dw, db = line_solve(jac, -fw, -fb)
+                f0 = excess(fw, fb, vmax[k])
+                tol_f = tol["abstol_A"] + 1e-12 * float(
+                    np.max(np.abs(law.current(g, w - b)), initial=0.0)
+                )
+                step = 1.0
+                for _ in range(40):
+                    wn, bn = w + step * dw, b + step * db
+                    fwn, fbn = _kcl_terms(p, law, g, vk, wn, bn)
+                    small = step * max(np.max(np.abs(dw)), np.max(np.abs(db))) <= tol["vtol_V"]
+                    fn = excess(fwn, fbn, vmax[k])
+                    if fn <= f0 or fn <= tol_f or small:
+                        break
+                    step *= 0.5
+                w, b, fw, fb = wn, bn, fwn, fbn
+                step_max = step * float(max(np.max(np.abs(dw)), np.max(np.abs(db))))
                 scale = float(np.max(np.abs(law.current(g, w - b)), initial=0.0))
                 # KCL residual beyond what rounding allows at each node (a node held by a
                 # huge conductance, a zero driver or sense resistance, has a large floor)
@@ -684,11 +831,6 @@ class CrossbarSolver:
                         np.max(np.abs(fb) - floor_b * vmax[k]),
                     )
                 )
-                jac = LineSolver(p, law.didv(g, (w - b)[0]), rtol=self.rtol)
-                dw, db = jac.solve(-fw, -fb)
-                w = w + dw
-                b = b + db
-                step_max = float(max(np.max(np.abs(dw)), np.max(np.abs(db))))
                 if step_max <= tol["vtol_V"] and res <= tol_a:
                     worst = max(worst, it)
                     break
@@ -702,6 +844,14 @@ class CrossbarSolver:
                 )
             W[k], B[k] = w[0], b[0]
         return W, B, ls0.g_s * B[:, R - 1, :], worst
+
+
+class _LineJacobianError(Exception):
+    """A Newton Jacobian the line solver could not solve (internal: triggers the fallback)."""
+
+    def __init__(self, cause: ConvergenceError) -> None:
+        super().__init__(str(cause))
+        self.cause = cause
 
 
 def _kcl_terms(params: CrossbarParams, law, g_S, v, w, b):

@@ -89,6 +89,11 @@ def _warm_up() -> None:
     )
 
 
+def _note_fallback(solver) -> None:
+    if solver.fallback is not None:
+        print(f"xbar: warning: {solver.fallback}", file=sys.stderr)
+
+
 def _fail(msg: str) -> int:
     print(f"xbar: error: {msg}", file=sys.stderr)
     return 1
@@ -107,7 +112,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
         if args.backend == "ideal":
             currents = ideal_element_read(cfg.params, cfg.g_S, cfg.v_V, cfg.iv)
         elif args.backend == "nodal":
-            currents = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv).read(cfg.v_V)
+            solver = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv)
+            currents = solver.read(cfg.v_V)
+            _note_fallback(solver)
         else:
             from xbar.spice import solve_ngspice
 
@@ -147,7 +154,9 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
     k = args.read
     v_k = cfg.v_V[k : k + 1]
     try:
-        res = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv).solve(v_k)  # read K only
+        solver = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv)
+        res = solver.solve(v_k)  # read K only
+        _note_fallback(solver)
     except SolverError as exc:
         return _fail(str(exc))
     ideal = ideal_element_read(cfg.params, cfg.g_S, v_k, cfg.iv)
