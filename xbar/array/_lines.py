@@ -70,52 +70,6 @@ def get(name: str):
 
 
 # ---------------------------------------------------------------------------
-# Factorisation
-# ---------------------------------------------------------------------------
-
-
-@njit(cache=True)
-def factor_rows(
-    diag: np.ndarray, g_seg: float
-) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
-    """Factor one tridiagonal system per row (recursion along axis 1)."""
-    r, c = diag.shape
-    inv = np.empty((r, c))
-    e = np.empty((r, c))
-    g2 = g_seg * g_seg
-    for i in range(r):
-        d = diag[i, 0]
-        inv[i, 0] = 1.0 / d
-        e[i, 0] = g_seg / d
-        for j in range(1, c):
-            d = diag[i, j] - g2 * inv[i, j - 1]
-            inv[i, j] = 1.0 / d
-            e[i, j] = g_seg * inv[i, j]
-    return inv, e
-
-
-@njit(cache=True)
-def factor_cols(
-    diag: np.ndarray, g_seg: float
-) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
-    """Factor one tridiagonal system per column (recursion along axis 0)."""
-    r, c = diag.shape
-    inv = np.empty((r, c))
-    e = np.empty((r, c))
-    g2 = g_seg * g_seg
-    for j in range(c):
-        d = diag[0, j]
-        inv[0, j] = 1.0 / d
-        e[0, j] = g_seg / d
-    for i in range(1, r):
-        for j in range(c):
-            d = diag[i, j] - g2 * inv[i - 1, j]
-            inv[i, j] = 1.0 / d
-            e[i, j] = g_seg * inv[i, j]
-    return inv, e
-
-
-# ---------------------------------------------------------------------------
 # Solves, batched over a leading axis: rhs and out have shape (n, rows, cols)
 # ---------------------------------------------------------------------------
 
@@ -138,29 +92,6 @@ def solve_rows(
         for j in range(c - 2, -1, -1):
             x = out[b, i, j] + e[i, j] * x
             out[b, i, j] = x
-
-
-@_kernel
-def solve_cols(
-    inv: np.ndarray, e: np.ndarray, rhs: np.ndarray, out: np.ndarray
-) -> None:  # pragma: no cover
-    """Solve every column's tridiagonal system for every batch member (in place into ``out``)."""
-    nb, r, c = rhs.shape
-    # Split the columns into chunks so that both cores get work even for one rhs.
-    nchunk = max(1, min(16, c // 64))
-    step = (c + nchunk - 1) // nchunk
-    for t in prange(nb * nchunk):
-        b = t // nchunk
-        j0 = (t % nchunk) * step
-        j1 = min(c, j0 + step)
-        for j in range(j0, j1):
-            out[b, 0, j] = rhs[b, 0, j] * inv[0, j]
-        for i in range(1, r):
-            for j in range(j0, j1):
-                out[b, i, j] = rhs[b, i, j] * inv[i, j] + e[i, j] * out[b, i - 1, j]
-        for i in range(r - 2, -1, -1):
-            for j in range(j0, j1):
-                out[b, i, j] = out[b, i, j] + e[i, j] * out[b, i + 1, j]
 
 
 # ---------------------------------------------------------------------------
