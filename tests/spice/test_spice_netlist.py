@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-
 from pathlib import Path
 
 import numpy as np
@@ -79,6 +78,18 @@ def test_names_are_sanitised_and_unique():
     assert n.elements[0].render() == "r1 a_b 0 1"
     with pytest.raises(ValueError, match="duplicate element name 'r1'"):
         n.add("r1", ("x", "0"), 2.0)
+
+
+def test_names_that_sanitise_alike_are_refused():
+    n = Netlist("t")
+    n.add("r1", ("n-1", "0"), 1.0)
+    n.add("r2", ("n-1", "m"), 1.0)  # the same node again is fine
+    with pytest.raises(DataError, match="'n-1' and 'n_1' both sanitise to 'n_1'"):
+        n.add("r3", ("n_1", "0"), 2.0)
+    with pytest.raises(DataError, match=r"duplicate element name 'r_a' \('r-a' and 'r\.a'"):
+        n.add("r-a", ("m", "0"), 1.0)
+        n.add("r.a", ("m", "0"), 1.0)
+    assert [e.name for e in n.elements] == ["r1", "r2", "r_a"]
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False))

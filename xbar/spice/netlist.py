@@ -103,15 +103,44 @@ class Netlist:
     options: dict[str, float] = field(default_factory=dict)
     elements: list[Element] = field(default_factory=list)
     analyses: list[str] = field(default_factory=list)
-    _names: set[str] = field(default_factory=set, repr=False)
+    _names: dict[str, str] = field(default_factory=dict, repr=False)
+    _nodes: dict[str, str] = field(default_factory=dict, repr=False)
 
     def add(self, name: str, nodes, value=None, params=()) -> Element:
-        """Add an element with a sanitised name; a duplicate name is refused."""
+        """Add an element with sanitised element and node names.
+
+        Raises
+        ------
+        DataError
+            For a duplicate element name, or two different element or node names
+            that sanitise to the same one (``"n-1"`` and ``"n_1"``), which would
+            silently merge them.
+        """
         clean = sanitize_name(name)
         if clean in self._names:
-            raise ValueError(f"duplicate element name {clean!r} in netlist {self.title!r}")
-        self._names.add(clean)
-        el = Element(clean, tuple(sanitize_name(n) for n in nodes), value, tuple(params))
+            first = self._names[clean]
+            why = (
+                "" if first == str(name) else f" ({first!r} and {str(name)!r} both sanitise to it)"
+            )
+            raise DataError(
+                f"duplicate element name {clean!r}{why} in netlist {self.title!r}",
+                field="element",
+                value=str(name),
+            )
+        clean_nodes = []
+        for n in nodes:
+            c = sanitize_name(n)
+            first = self._nodes.setdefault(c, str(n))
+            if first != str(n):
+                raise DataError(
+                    f"node names {first!r} and {str(n)!r} both sanitise to {c!r} in netlist "
+                    f"{self.title!r}; they would be merged into one node",
+                    field="node",
+                    value=str(n),
+                )
+            clean_nodes.append(c)
+        self._names[clean] = str(name)
+        el = Element(clean, tuple(clean_nodes), value, tuple(params))
         self.elements.append(el)
         return el
 
