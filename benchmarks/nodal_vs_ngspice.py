@@ -8,17 +8,23 @@ For each size in ``--sizes`` the same random 1R array (conductances uniform
 in 1–100 µS, 2.5 Ω wire segments, 1 Ω driver and sense resistances, read
 voltages uniform in 0–0.2 V) is solved by ngspice (the netlist the exporter
 writes, run through the shared library or ``ngspice -b``; parsing and the
-operating point are timed, writing the text is not) and by the nodal solver
-(set-up, factorisation and the solve, all timed), and one line is printed::
+operating point are timed, writing the text is not; the shared library is
+loaded by a tiny warm-up netlist before any timing, so its load time is not in
+the first size's number) and by the nodal solver (set-up, factorisation and
+the solve, all timed), and one line is printed::
 
     size=N ngspice_s=… nodal_s=… speedup=… max_rel_diff=…
 
 Then nodal-only timings of the ``--big`` sizes (with peak resident memory),
 the transfer matrix of the ``--transfer`` size, and the plain
-``scipy.sparse.linalg.spsolve`` route (vectorised assembly + SuperLU) of the
-``--spsolve`` size.  Nodal timings are the best of ``--repeat`` runs after one
-warm-up (numba kernels are compiled and cached on first use).  The process
-exits 1 if any comparison exceeds ``--tol``.
+``scipy.sparse.linalg.spsolve`` route of the ``--spsolve`` size.  Both sides
+of that comparison start from the same ``(params, g, v)`` and are timed the
+same way: the best of ``--repeat`` runs after one warm-up run.  The nodal time
+includes building the solver (line factorisation) and the read; the spsolve
+time includes building the network, the vectorised assembly and one
+``spsolve`` (SuperLU).  Every nodal timing is the best of ``--repeat`` runs
+after one warm-up (numba kernels are compiled and cached on first use).  The
+process exits 1 if any comparison exceeds ``--tol``.
 """
 
 from __future__ import annotations
@@ -91,6 +97,10 @@ def main(argv=None) -> int:
         f"XBAR_PARALLEL={'1' if _lines.parallel_enabled() else '0'}"
     )
     ok = True
+    if _sizes(args.sizes):
+        # load the ngspice library (or start the program once) before timing anything
+        p, g, v = _array(2, args.seed)
+        run_netlist(crossbar_netlist(p, g, v).render(), backend=args.ngspice_backend)
     for n in _sizes(args.sizes):
         p, g, v = _array(n, args.seed)
         text = crossbar_netlist(p, g, v).render()
@@ -158,9 +168,7 @@ def main(argv=None) -> int:
             x = spl.spsolve(kff, rhs)
             return x[net.bit_id[-1]] / p.r_sense_ohm
 
-        t0 = time.perf_counter()
-        i_sp = plain()
-        t_sp = time.perf_counter() - t0
+        t_sp, i_sp = _best(plain, args.repeat)
         t_nodal, i_nodal = _best(lambda p=p, g=g, v=v: _nodal(p, g, v), args.repeat)
         diff = _rel(i_nodal, i_sp)
         ok &= diff <= args.tol

@@ -40,3 +40,35 @@ def test_benchmark_prints_the_documented_lines(capsys):
     assert re.search(r"^nodal size=24 unknowns=1152 nodal_s=", out, re.M)
     assert re.search(r"^transfer size=12 transfer_s=\S+ max_rel_diff=", out, re.M)
     assert re.search(r"^spsolve size=16 spsolve_s=\S+ nodal_s=\S+ speedup=", out, re.M)
+
+
+@pytest.mark.ngspice
+def test_baselines_are_timed_fairly(capsys, monkeypatch):
+    """spsolve is timed like the nodal solve (warm-up + best of --repeat), and the ngspice
+    library is loaded by a warm-up netlist before the first timed ngspice run."""
+    if not available():
+        if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
+            pytest.fail("XBAR_REQUIRE_NGSPICE=1 but ngspice is not available")
+        pytest.skip("ngspice is not available")
+    import scipy.sparse.linalg as spl
+
+    import xbar.spice as spice
+
+    calls = {"spsolve": 0, "ngspice": []}
+    spsolve, run = spl.spsolve, spice.run_netlist
+
+    def count_spsolve(*a, **kw):
+        calls["spsolve"] += 1
+        return spsolve(*a, **kw)
+
+    def count_run(text, **kw):
+        calls["ngspice"].append(text.splitlines()[0])
+        return run(text, **kw)
+
+    monkeypatch.setattr(spl, "spsolve", count_spsolve)
+    monkeypatch.setattr(spice, "run_netlist", count_run)
+    args = ["--sizes", "5", "--big", "", "--transfer", "", "--spsolve", "8", "--repeat", "2"]
+    assert _load().main(args) == 0
+    assert calls["spsolve"] == 3  # one warm-up, then best of 2
+    assert calls["ngspice"] == ["xbar crossbar 2x2 1R read", "xbar crossbar 5x5 1R read"]
+    capsys.readouterr()
