@@ -116,7 +116,8 @@ def test_reference_mapping_round_trips_w_max_for_every_level_count(levels):
     g = m.to_conductance(w)
     step = (G_MAX - G_MIN) / (levels - 1)
     k = (g - G_MIN) / step
-    np.testing.assert_allclose(k, np.round(k), atol=1e-9)  # every cell, reference included, on a level
+    # every cell, the reference included, sits on a level
+    np.testing.assert_allclose(k, np.round(k), atol=1e-9)
     back = m.to_weight(g)
     np.testing.assert_allclose(back[0, [0, 2, 4]], [-1.0, 0.0, 1.0], atol=1e-12)
     assert np.all(np.abs(back) <= 1.0 + 1e-12)
