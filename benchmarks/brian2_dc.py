@@ -131,6 +131,7 @@ def main() -> None:
         wf = np.zeros((n_in, n_e))
         wf[np.asarray(S.i[:]), np.asarray(S.j[:])] = np.asarray(S.w[:])
         np.save(a.save_weights, wf)
+        np.save(a.save_weights.replace(".npy", "_theta.npy"), np.asarray(Ge.theta[:] / b2.volt))
     st = np.asarray(mon.t / second)
     img = np.minimum((st / float(period / second)).astype(int), n_img - 1)
     counts = np.bincount(img, minlength=n_img)
