@@ -23,7 +23,8 @@ from xbar.errors import InputError
 COMMAND_MODULES: tuple[str, ...] = (
     "xbar.commands.device",
     "xbar.commands.array",
-    "xbar.commands.run", "xbar.commands.data",
+    "xbar.commands.run",
+    "xbar.commands.data",
 )
 
 

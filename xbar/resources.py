@@ -29,8 +29,7 @@ def data_dir(name: str) -> Path:
         if candidate.is_dir():
             return candidate
     raise FileNotFoundError(
-        f"xbar's {name}/ folder was not found next to the package ({_PACKAGE_DIR}); "
-        "reinstall xbar"
+        f"xbar's {name}/ folder was not found next to the package ({_PACKAGE_DIR}); reinstall xbar"
     )
 
 

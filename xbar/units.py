@@ -70,6 +70,7 @@ def parse_duration_s(text: str, *, source: str | None = None, field: str | None 
     # decimal arithmetic so that '350ms' is exactly 0.35, not 0.35000000000000003
     value = float(Decimal(number) * Decimal(repr(TIME_UNITS_S[unit])))
     if not math.isfinite(value):
-        raise InputError(f"bad duration {text!r}: too large", source=source, field=field,
-                         value=text)
+        raise InputError(
+            f"bad duration {text!r}: too large", source=source, field=field, value=text
+        )
     return value

@@ -24,7 +24,7 @@ def _script():
 def test_asp_vs_stdp_script_small(tmp_path, capsys):
     import tomllib
 
-    from xbar.experiments.tomlw import dumps
+    from xbar.tomlwrite import dumps
 
     doc = tomllib.loads((REPO / "examples" / "sequential_digits.toml").read_text())
     for t in doc["tasks"]:

@@ -11,7 +11,7 @@ import pytest
 from xbar.cli import main
 from xbar.errors import ConfigError
 from xbar.experiments.config import config_from_dict, load_config
-from xbar.experiments.tomlw import dumps
+from xbar.tomlwrite import dumps
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((REPO / "examples").glob("*.toml"))

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from xbar import __version__
+from xbar.commands.argtypes import non_negative_int, positive_int
 from xbar.devices.cards import Card, Variability, load_card, shipped_cards
 from xbar.devices.cells import CellArray
 from xbar.devices.protocol import parse_protocol
@@ -18,26 +19,6 @@ from xbar.errors import CardError
 from xbar.tomlwrite import dumps
 
 FLOAT_FORMAT = "%.15g"
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -51,33 +32,55 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     sim = sub.add_parser("simulate", help="run a condition protocol on cells of a card")
     sim.add_argument("card", metavar="CARD", help="shipped card name (see `xbar devices`) or path")
-    sim.add_argument("--protocol", required=True, metavar="SPEC",
-                     help="comma-separated CONDITION:DURATION items (ms, s, min, h) and N*(...), "
-                          "e.g. '15*(h2:30min,air:10min)'")
+    sim.add_argument(
+        "--protocol",
+        required=True,
+        metavar="SPEC",
+        help="comma-separated CONDITION:DURATION items (ms, s, min, h) and N*(...), "
+        "e.g. '15*(h2:30min,air:10min)'",
+    )
     sim.add_argument("--out", required=True, type=Path, metavar="DIR")
-    sim.add_argument("--cells", type=_positive_int, metavar="N",
-                     help="simulate N cells sampled with the card's variability "
-                          "(default: one nominal cell)")
-    sim.add_argument("--seed", type=_count, default=0, metavar="S", help="random seed (default 0)")
-    sim.add_argument("--points", type=_positive_int, default=60, metavar="K",
-                     help="linear samples per phase in trace.csv (default 60)")
+    sim.add_argument(
+        "--cells",
+        type=positive_int,
+        metavar="N",
+        help="simulate N cells sampled with the card's variability (default: one nominal cell)",
+    )
+    sim.add_argument(
+        "--seed", type=non_negative_int, default=0, metavar="S", help="random seed (default 0)"
+    )
+    sim.add_argument(
+        "--points",
+        type=positive_int,
+        default=60,
+        metavar="K",
+        help="linear samples per phase in trace.csv (default 60)",
+    )
     sim.set_defaults(func=cmd_simulate)
 
     pul = sub.add_parser("pulses", help="apply P potentiating then D depressing pulses")
     pul.add_argument("card", metavar="CARD")
-    pul.add_argument("--potentiate", required=True, type=_count, metavar="P")
-    pul.add_argument("--depress", required=True, type=_count, metavar="D")
+    pul.add_argument("--potentiate", required=True, type=non_negative_int, metavar="P")
+    pul.add_argument("--depress", required=True, type=non_negative_int, metavar="D")
     pul.add_argument("--out", required=True, type=Path, metavar="DIR")
-    pul.add_argument("--cells", type=_positive_int, metavar="N")
-    pul.add_argument("--seed", type=_count, default=0, metavar="S")
+    pul.add_argument("--cells", type=positive_int, metavar="N")
+    pul.add_argument("--seed", type=non_negative_int, default=0, metavar="S")
     pul.set_defaults(func=cmd_pulses)
 
     fit = sub.add_parser("fit", help="fit relaxation data to the SNO kinetics and write a card")
-    fit.add_argument("data", type=Path, metavar="DATA.csv",
-                     help="CSV with columns time_s,condition,conductance_S in time order")
+    fit.add_argument(
+        "data",
+        type=Path,
+        metavar="DATA.csv",
+        help="CSV with columns time_s,condition,conductance_S in time order",
+    )
     fit.add_argument("--out", required=True, type=Path, metavar="CARD.toml")
-    fit.add_argument("--template", default="sno_gas", metavar="CARD",
-                     help="card whose conditions and targets to keep (default sno_gas)")
+    fit.add_argument(
+        "--template",
+        default="sno_gas",
+        metavar="CARD",
+        help="card whose conditions and targets to keep (default sno_gas)",
+    )
     fit.set_defaults(func=cmd_fit)
 
 
@@ -105,8 +108,10 @@ def _cells_for(card: Card, n: int | None, seed: int) -> CellArray:
 
 
 def _write_run_info(out: Path, card: Card, argv: list[str], **fields) -> None:
-    info = {"xbar": {"version": __version__, "command": shlex.join(["xbar", *argv])},
-            "run": {"card": card.source, **{k: v for k, v in fields.items() if v is not None}}}
+    info = {
+        "xbar": {"version": __version__, "command": shlex.join(["xbar", *argv])},
+        "run": {"card": card.source, **{k: v for k, v in fields.items() if v is not None}},
+    }
     (out / "run.toml").write_text(dumps(info, header="How these results were made."), "utf-8")
     (out / "card.toml").write_text(Path(card.source).read_text("utf-8"), "utf-8")
 
@@ -128,12 +133,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     trace.to_csv(args.out / "trace.csv", index=False, float_format=FLOAT_FORMAT)
     cycles.to_csv(args.out / "cycles.csv", index=False, float_format=FLOAT_FORMAT)
     stimulus = card.sno.stimulus if card.model == "sno" else None
-    plot_trace(trace.assign(cell=trace.get("cell", 0)), phases, stimulus,
-               args.out / "trace.png", title=f"{card.name}: {args.protocol}")
-    _write_run_info(args.out, card, args.argv, protocol=args.protocol, cells=args.cells, seed=args.seed)
+    plot_trace(
+        trace.assign(cell=trace.get("cell", 0)),
+        phases,
+        stimulus,
+        args.out / "trace.png",
+        title=f"{card.name}: {args.protocol}",
+    )
+    _write_run_info(
+        args.out, card, args.argv, protocol=args.protocol, cells=args.cells, seed=args.seed
+    )
     n_cells = args.cells or 1
-    print(f"{card.name}: {len(phases)} phases, {sum(p.duration_s for p in phases):g} s, "
-          f"{n_cells} cell(s) in {time.perf_counter() - t0:.2f} s -> {args.out}")
+    print(
+        f"{card.name}: {len(phases)} phases, {sum(p.duration_s for p in phases):g} s, "
+        f"{n_cells} cell(s) in {time.perf_counter() - t0:.2f} s -> {args.out}"
+    )
     if len(cycles):
         first = cycles[cycles.get("cell", 0) == 0] if "cell" in cycles else cycles
         deltas = np.round(first["delta"].to_numpy(), 4)
@@ -155,11 +169,20 @@ def cmd_pulses(args: argparse.Namespace) -> int:
     if args.cells is None:
         table = table.drop(columns="cell")
     table.to_csv(args.out / "pulses.csv", index=False, float_format=FLOAT_FORMAT)
-    _write_run_info(args.out, card, args.argv, potentiate=args.potentiate, depress=args.depress,
-                    cells=args.cells, seed=args.seed)
+    _write_run_info(
+        args.out,
+        card,
+        args.argv,
+        potentiate=args.potentiate,
+        depress=args.depress,
+        cells=args.cells,
+        seed=args.seed,
+    )
     g = table["conductance_S"].to_numpy()
-    print(f"{card.name}: {args.potentiate} + {args.depress} pulses, conductance "
-          f"{g.min():.4g} .. {g.max():.4g} S -> {args.out}")
+    print(
+        f"{card.name}: {args.potentiate} + {args.depress} pulses, conductance "
+        f"{g.min():.4g} .. {g.max():.4g} S -> {args.out}"
+    )
     return 0
 
 
@@ -170,11 +193,15 @@ def cmd_fit(args: argparse.Namespace) -> int:
     template = load_card(args.template)
     result = fit_relaxation(args.data, template=template, name=args.out.stem)
     card_path, fit_csv = write_fit(result, args.out, data_name=args.data.name)
-    print(f"fitted {len(result.phases)} phases, RMS response residual "
-          f"{result.rms_residual:.3g} -> {card_path}, {fit_csv}")
+    print(
+        f"fitted {len(result.phases)} phases, RMS response residual "
+        f"{result.rms_residual:.3g} -> {card_path}, {fit_csv}"
+    )
     for cond, c in result.card.sno.conditions.items():
         print(f"  {cond}: k_fast = {c.k_fast_per_s:.4g} /s, k_slow = {c.k_slow_per_s:.4g} /s")
     for key, err in result.poorly_determined.items():
-        print(f"  note: {key} is poorly determined by these data (relative standard error "
-              f"{100 * err:.3g}%); longer phases of that condition would pin it down")
+        print(
+            f"  note: {key} is poorly determined by these data (relative standard error "
+            f"{100 * err:.3g}%); longer phases of that condition would pin it down"
+        )
     return 0

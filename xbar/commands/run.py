@@ -10,18 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from xbar.commands.argtypes import non_negative_int
 from xbar.errors import ConfigError
 from xbar.learning.rules import RULE_NAMES
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
 
 
 def _rules(text: str) -> tuple[str, ...]:
@@ -44,7 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--data", metavar="SPEC",
                    help="data set: 'digits' (embedded) or 'mnist:DIR' (IDX files); "
                         "overrides [data].source")
-    p.add_argument("--seed", type=_seed, metavar="S", help="run this one seed only")
+    p.add_argument("--seed", type=non_negative_int, metavar="S", help="run this one seed only")
     p.add_argument("--rules", type=_rules, metavar="R1,R2",
                    help=f"comma-separated rules ({', '.join(RULE_NAMES)}); overrides "
                         "[experiment].rules")

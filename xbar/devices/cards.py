@@ -81,9 +81,7 @@ class SnoGate:
     k0_slow_per_s: float = field(
         metadata=spec("Slow-reservoir rate at |V| = v_ref_V.", unit="1/s", lo=0, lo_open=True)
     )
-    v_ref_V: float = field(
-        metadata=spec("Reference gate amplitude.", unit="V", lo=0, lo_open=True)
-    )
+    v_ref_V: float = field(metadata=spec("Reference gate amplitude.", unit="V", lo=0, lo_open=True))
     v_slope_V: float = field(
         metadata=spec("Voltage for an e-fold change of the rates.", unit="V", lo=0, lo_open=True)
     )
@@ -146,7 +144,9 @@ class RramParams:
     """
 
     g_min_S: float = field(metadata=spec("Lowest conductance (HRS).", unit="S", lo=0, lo_open=True))
-    g_max_S: float = field(metadata=spec("Highest conductance (LRS).", unit="S", lo=0, lo_open=True))
+    g_max_S: float = field(
+        metadata=spec("Highest conductance (LRS).", unit="S", lo=0, lo_open=True)
+    )
     dg_pot_S: float = field(
         metadata=spec("Potentiation step at G = g_min_S, reference pulse.", unit="S", lo=0)
     )
@@ -174,8 +174,9 @@ class RramParams:
     )
     retention_tau_s: float = field(
         default=math.inf,
-        metadata=spec("Retention time constant (inf = none).", unit="s", lo=0, lo_open=True,
-                      allow_inf=True),
+        metadata=spec(
+            "Retention time constant (inf = none).", unit="s", lo=0, lo_open=True, allow_inf=True
+        ),
     )
 
 
@@ -199,8 +200,9 @@ class SpinParams:
     g_ap_S: float = field(
         metadata=spec("Antiparallel-state conductance.", unit="S", lo=0, lo_open=True)
     )
-    mode: str = field(default="domain_wall", metadata=spec("Device kind.",
-                                                          choices=("domain_wall", "binary")))
+    mode: str = field(
+        default="domain_wall", metadata=spec("Device kind.", choices=("domain_wall", "binary"))
+    )
     positions: int = field(default=16, metadata=spec("Wall positions (binary: 2).", lo=2))
     initial_position: int = field(default=0, metadata=spec("Initial wall position.", lo=0))
     tau0_s: float = field(
@@ -223,11 +225,13 @@ class ReadSpec:
     ohmic for ``|V| << v_nl_V`` and super-linear above (sneak-path studies).
     """
 
-    v_read_V: float = field(default=0.1, metadata=spec("Read voltage.", unit="V", lo=0, lo_open=True))
+    v_read_V: float = field(
+        default=0.1, metadata=spec("Read voltage.", unit="V", lo=0, lo_open=True)
+    )
     iv: str = field(default="ohmic", metadata=spec("I-V law.", choices=("ohmic", "sinh")))
     v_nl_V: float = field(
-        default=0.25, metadata=spec("Nonlinearity voltage of the sinh law.", unit="V", lo=0,
-                                    lo_open=True)
+        default=0.25,
+        metadata=spec("Nonlinearity voltage of the sinh law.", unit="V", lo=0, lo_open=True),
     )
 
 
@@ -275,7 +279,8 @@ class Variability:
         default=0, metadata=spec("Distinguishable conductance levels (0 = continuous).", lo=0)
     )
     stuck_on_fraction: float = field(
-        default=0.0, metadata=spec("Fraction of cells stuck at the highest conductance.", lo=0, hi=1)
+        default=0.0,
+        metadata=spec("Fraction of cells stuck at the highest conductance.", lo=0, hi=1),
     )
     stuck_off_fraction: float = field(
         default=0.0, metadata=spec("Fraction of cells stuck at the lowest conductance.", lo=0, hi=1)
@@ -398,7 +403,8 @@ def _hint_unquoted_spread_paths(data: dict[str, Any], source: str) -> None:
             raise CardError(
                 "looks like an unquoted parameter path: write the table header as "
                 f'[variability.spread."{key}.<parameter>"], the path in quotes',
-                source=source, field=f"variability.spread.{key}",
+                source=source,
+                field=f"variability.spread.{key}",
             )
 
 
@@ -416,20 +422,23 @@ def _check_cross_fields(card: Card, source: str) -> None:
             )
     v = card.variability
     if v.levels == 1:
-        raise CardError("must be 0 (continuous) or >= 2 (got 1)", source=source,
-                        field="variability.levels")
+        raise CardError(
+            "must be 0 (continuous) or >= 2 (got 1)", source=source, field="variability.levels"
+        )
     if v.stuck_on_fraction + v.stuck_off_fraction > 1:
         raise CardError(
             "stuck_on_fraction + stuck_off_fraction must be <= 1 "
             f"(got {v.stuck_on_fraction} + {v.stuck_off_fraction})",
-            source=source, field="variability",
+            source=source,
+            field="variability",
         )
     paths = parameter_table(card)
     for key in v.spread:
         if key in paths and not math.isfinite(paths[key]):
             raise CardError(
                 f"cannot spread a parameter whose nominal value is {paths[key]}",
-                source=source, field=f"variability.spread.{key}",
+                source=source,
+                field=f"variability.spread.{key}",
             )
         if key not in paths:
             import difflib
@@ -438,7 +447,8 @@ def _check_cross_fields(card: Card, source: str) -> None:
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise CardError(
                 f"names no numeric parameter of this card{hint}",
-                source=source, field=f"variability.spread.{key}",
+                source=source,
+                field=f"variability.spread.{key}",
             )
     if model == "sno":
         _check_sno(card.sno, source)
@@ -452,29 +462,35 @@ def _check_sno(p: SnoParams, source: str) -> None:
     from xbar.devices.protocol import CONDITION_NAME
 
     if not p.conditions:
-        raise CardError("must define at least one condition", source=source,
-                        field="sno.conditions")
+        raise CardError("must define at least one condition", source=source, field="sno.conditions")
     for name in p.conditions:
         if not CONDITION_NAME.match(name):
             raise CardError(
                 "is not a usable condition name: letters, digits, '_' and '-', starting with a "
                 "letter or '_' (protocols must be able to name it)",
-                source=source, field=f"sno.conditions.{name}",
+                source=source,
+                field=f"sno.conditions.{name}",
             )
     if p.amp_fast + p.amp_slow >= 1:
         raise CardError(
             f"amp_fast + amp_slow must be < 1 so the conductance stays positive "
-            f"(got {p.amp_fast} + {p.amp_slow})", source=source, field="sno",
+            f"(got {p.amp_fast} + {p.amp_slow})",
+            source=source,
+            field="sno",
         )
     if p.stimulus not in p.conditions:
         raise CardError(
             f"must name a condition of sno.conditions ({', '.join(p.conditions)}); "
-            f"got {p.stimulus!r}", source=source, field="sno.stimulus",
+            f"got {p.stimulus!r}",
+            source=source,
+            field="sno.stimulus",
         )
     if p.rest_condition and p.rest_condition not in p.conditions:
         raise CardError(
             f"must be '' or a condition of sno.conditions ({', '.join(p.conditions)}); "
-            f"got {p.rest_condition!r}", source=source, field="sno.rest_condition",
+            f"got {p.rest_condition!r}",
+            source=source,
+            field="sno.rest_condition",
         )
 
 
@@ -482,12 +498,15 @@ def _check_rram(p: RramParams, source: str) -> None:
     if p.g_min_S >= p.g_max_S:
         raise CardError(
             f"g_min_S must be < g_max_S (got {p.g_min_S:g} >= {p.g_max_S:g})",
-            source=source, field="rram.g_min_S",
+            source=source,
+            field="rram.g_min_S",
         )
     if p.g_initial_S and not (p.g_min_S <= p.g_initial_S <= p.g_max_S):
         raise CardError(
             f"must be 0 or in [g_min_S, g_max_S] = [{p.g_min_S:g}, {p.g_max_S:g}] "
-            f"(got {p.g_initial_S:g})", source=source, field="rram.g_initial_S",
+            f"(got {p.g_initial_S:g})",
+            source=source,
+            field="rram.g_initial_S",
         )
 
 
@@ -495,17 +514,20 @@ def _check_spin(p: SpinParams, source: str) -> None:
     if p.g_ap_S >= p.g_p_S:
         raise CardError(
             f"g_ap_S must be < g_p_S (got {p.g_ap_S:g} >= {p.g_p_S:g})",
-            source=source, field="spin.g_ap_S",
+            source=source,
+            field="spin.g_ap_S",
         )
     if p.mode == "binary" and p.positions != 2:
         raise CardError(
             f"must be 2 for mode = 'binary' (got {p.positions})",
-            source=source, field="spin.positions",
+            source=source,
+            field="spin.positions",
         )
     if p.initial_position >= p.positions:
         raise CardError(
             f"must be in [0, positions - 1] = [0, {p.positions - 1}] (got {p.initial_position})",
-            source=source, field="spin.initial_position",
+            source=source,
+            field="spin.initial_position",
         )
 
 

@@ -159,7 +159,8 @@ class CellArray:
             if not self.card.sno.rest_condition:
                 raise CardError(
                     "names no rest condition: pass a condition or set sno.rest_condition",
-                    source=self.card.source or self.card.name, field="sno.rest_condition",
+                    source=self.card.source or self.card.name,
+                    field="sno.rest_condition",
                 )
             return self.card.sno.rest_condition
         return "rest"
@@ -206,9 +207,15 @@ class CellArray:
             active = (count > k) & (polarity != 0) & ~frozen
             noise = variability.pulse_noise(self.card, self.shape, rng=self.streams.cycle)
             self.state = self._kernel.pulse(
-                self.card, self.params, self.state,
-                active=active, polarity=polarity, amplitude_V=amplitude_V, width_s=width_s,
-                noise=noise, rng=self.streams.switching,
+                self.card,
+                self.params,
+                self.state,
+                active=active,
+                polarity=polarity,
+                amplitude_V=amplitude_V,
+                width_s=width_s,
+                noise=noise,
+                rng=self.streams.switching,
             )
         self.t_since_pulse_s = np.where(pulsed, 0.0, self.t_since_pulse_s)
 
@@ -221,7 +228,8 @@ class CellArray:
             if self.card.pulse is None:
                 raise CardError(
                     f"has no [pulse] table: pass {name} explicitly or add pulse.{name}",
-                    source=self.card.source or self.card.name, field="pulse",
+                    source=self.card.source or self.card.name,
+                    field="pulse",
                 )
             value = getattr(self.card.pulse, name)
         arr = _as_cells(value, self.shape, name)
@@ -236,9 +244,13 @@ class CellArray:
         g_min, g_max = self.window_S
         g = self._kernel.conductance(self.card, self.params, self.state)
         return variability.present(
-            self.card, g, g_min_S=g_min, g_max_S=g_max,
+            self.card,
+            g,
+            g_min_S=g_min,
+            g_max_S=g_max,
             t_since_pulse_s=self.t_since_pulse_s,
-            stuck_on=self.stuck_on, stuck_off=self.stuck_off,
+            stuck_on=self.stuck_on,
+            stuck_off=self.stuck_off,
         )
 
     def read_conductance(self) -> np.ndarray:
@@ -282,9 +294,13 @@ class CellArray:
     def copy(self) -> CellArray:
         """An independent copy (state, parameters, faults; the random streams are shared)."""
         out = CellArray(
-            self.card, self.shape, dict(self.params),
+            self.card,
+            self.shape,
+            dict(self.params),
             {k: v.copy() for k, v in self.state.items()},
-            self.stuck_on.copy(), self.stuck_off.copy(), self.streams,
+            self.stuck_on.copy(),
+            self.stuck_off.copy(),
+            self.streams,
         )
         out.t_since_pulse_s = self.t_since_pulse_s.copy()
         return out
@@ -314,5 +330,6 @@ def _check_sampled_window(card: Card, params: dict) -> None:
         raise CardError(
             f"device-to-device spread is too large: {int(bad.sum())} cell(s) get an empty or "
             "non-positive conductance window (need 0 < g_min < g_max); reduce the sigma",
-            source=card.source or card.name, field="variability.spread",
+            source=card.source or card.name,
+            field="variability.spread",
         )

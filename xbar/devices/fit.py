@@ -87,8 +87,7 @@ def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.
         df = pd.read_csv(path, index_col=False, dtype={"condition": str})
     except OSError as exc:
         raise DataError(f"cannot be read ({exc.strerror or exc})", source=source) from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
-            ValueError) as exc:
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
         raise DataError(f"is not a readable CSV ({exc})", source=source) from None
     return check_relaxation_frame(df, conditions=conditions, source=source)
 
@@ -101,7 +100,8 @@ def check_relaxation_frame(
     if missing:
         raise DataError(
             f"lacks column(s) {', '.join(missing)}; need {', '.join(REQUIRED_COLUMNS)} "
-            f"(found {', '.join(map(str, df.columns))})", source=source,
+            f"(found {', '.join(map(str, df.columns))})",
+            source=source,
         )
     df = df.copy()
     for col in ("time_s", "conductance_S"):
@@ -111,7 +111,8 @@ def check_relaxation_frame(
             row = int(np.flatnonzero(bad)[0])
             raise DataError(
                 f"must be finite numbers (row {row + 2} has {df[col].iloc[row]!r})",
-                source=source, field=col,
+                source=source,
+                field=col,
             )
         df[col] = values.astype(float)
     if len(df) < MIN_POINTS_PER_PHASE:
@@ -123,21 +124,26 @@ def check_relaxation_frame(
         row = int(np.flatnonzero(dt <= 0)[0]) + 1
         raise DataError(
             f"must increase strictly (row {row + 2}: {df['time_s'].iloc[row]!r} after "
-            f"{df['time_s'].iloc[row - 1]!r})", source=source, field="time_s",
+            f"{df['time_s'].iloc[row - 1]!r})",
+            source=source,
+            field="time_s",
         )
     if np.any(df["conductance_S"].to_numpy() <= 0):
         raise DataError("must be > 0", source=source, field="conductance_S")
     cond = df["condition"]
     empty = cond.isna() | (cond.astype(str).str.strip() == "")
     if empty.any():
-        raise DataError(f"is empty in row {int(np.flatnonzero(empty)[0]) + 2}", source=source,
-                        field="condition")
+        raise DataError(
+            f"is empty in row {int(np.flatnonzero(empty)[0]) + 2}", source=source, field="condition"
+        )
     df["condition"] = cond.astype(str).str.strip()
     unknown = sorted(set(df["condition"]) - set(conditions))
     if unknown:
         raise DataError(
             f"has condition(s) {', '.join(map(repr, unknown))} that the template card does not "
-            f"define (defined: {', '.join(conditions)})", source=source, field="condition",
+            f"define (defined: {', '.join(conditions)})",
+            source=source,
+            field="condition",
         )
     return df
 
@@ -185,7 +191,12 @@ def fit_double_exponential(t_s: np.ndarray, r: np.ndarray) -> tuple[float, ...]:
     x0 = np.clip(np.log(best[1]), bounds[0] + 1e-9, bounds[1] - 1e-9)
     sol = least_squares(
         lambda lk: linear(np.exp(lk[0]), np.exp(lk[1]))[1],
-        x0=x0, bounds=bounds, method="trf", x_scale="jac", xtol=1e-10, ftol=1e-10,
+        x0=x0,
+        bounds=bounds,
+        method="trf",
+        x_scale="jac",
+        xtol=1e-10,
+        ftol=1e-10,
         max_nfev=10000,
     )
     k1, k2 = np.exp(sol.x)
@@ -222,8 +233,10 @@ def fit_relaxation(
     """
     tmpl = template if isinstance(template, Card) else load_card(template)
     if tmpl.model != "sno":
-        raise DataError(f"template card {tmpl.name!r} is a {tmpl.model!r} card; fitting needs an "
-                        "'sno' card", source=tmpl.source)
+        raise DataError(
+            f"template card {tmpl.name!r} is a {tmpl.model!r} card; fitting needs an 'sno' card",
+            source=tmpl.source,
+        )
     conditions = tuple(tmpl.sno.conditions)
     if isinstance(data, pd.DataFrame):
         source = "<data>"
@@ -236,15 +249,19 @@ def fit_relaxation(
     g0 = g[0]
     r = (g0 - g) / g0
     if np.ptp(r) < 1e-9:
-        raise DataError("shows no conductance change: there is no relaxation to fit",
-                        source=source, field="conductance_S")
+        raise DataError(
+            "shows no conductance change: there is no relaxation to fit",
+            source=source,
+            field="conductance_S",
+        )
     runs = split_phases(df)
     phase_fits: list[PhaseFit] = []
     for i, (cond, idx) in enumerate(runs):
         if idx.size < MIN_POINTS_PER_PHASE:
             raise DataError(
                 f"phase {i} ({cond!r}, rows {idx[0] + 2}-{idx[-1] + 2}) has {idx.size} points; "
-                f"need at least {MIN_POINTS_PER_PHASE}", source=source,
+                f"need at least {MIN_POINTS_PER_PHASE}",
+                source=source,
             )
         t_start = t[idx[0] - 1] if idx[0] > 0 else t[idx[0]]
         try:
@@ -270,7 +287,8 @@ def _swapped(x: np.ndarray) -> np.ndarray:
 def _reservoirs_symmetric(p) -> bool:
     """Whether exchanging the reservoirs' labels leaves the model unchanged."""
     return p.initial_fast == p.initial_slow and all(
-        c.target_fast == c.target_slow for c in p.conditions.values())
+        c.target_fast == c.target_slow for c in p.conditions.values()
+    )
 
 
 def _relative_rate_errors(sol, used: list[str]) -> dict[str, float]:
@@ -290,8 +308,10 @@ def _fit_card(tmpl, t, g, runs, phase_fits, *, name, source):
     used = list(dict.fromkeys(cond for cond, _ in runs))
     init_k = []
     for cond in used:
-        init_k += [np.log(np.median([f.k1_per_s for f in phase_fits if f.condition == cond])),
-                   np.log(np.median([f.k2_per_s for f in phase_fits if f.condition == cond]))]
+        init_k += [
+            np.log(np.median([f.k1_per_s for f in phase_fits if f.condition == cond])),
+            np.log(np.median([f.k2_per_s for f in phase_fits if f.condition == cond])),
+        ]
     first = phase_fits[0]
     tgt = p.conditions[first.condition]
     a_f0 = abs(first.A1) / max(abs(tgt.target_fast - p.initial_fast), 1e-3)
@@ -324,16 +344,26 @@ def _fit_card(tmpl, t, g, runs, phase_fits, *, name, source):
     lo = np.r_[0.0, 0.0, log_gp0 - 1.0, np.full(len(init_k), k_lo)]
     hi = np.r_[1.0, 1.0, log_gp0 + 1.0, np.full(len(init_k), k_hi)]
     x0 = np.r_[amps0, log_gp0, init_k]
-    tmpl_k = [np.log(getattr(p.conditions[c], f"k_{r}_per_s")) for c in used
-              for r in ("fast", "slow")]
+    tmpl_k = [
+        np.log(getattr(p.conditions[c], f"k_{r}_per_s")) for c in used for r in ("fast", "slow")
+    ]
     starts = [x0, _swapped(x0), np.r_[p.amp_fast, p.amp_slow, log_gp0, tmpl_k]]
     sol, trial = None, None
     for start in starts:
-        trial = least_squares(residual, x0=np.clip(start, lo + 1e-9, hi - 1e-9),
-                              bounds=(lo, hi), x_scale="jac", xtol=1e-12, ftol=1e-12,
-                              max_nfev=5000)
-        if trial.status >= 1 and np.all(np.isfinite(trial.x)) and (
-                sol is None or trial.cost < sol.cost):
+        trial = least_squares(
+            residual,
+            x0=np.clip(start, lo + 1e-9, hi - 1e-9),
+            bounds=(lo, hi),
+            x_scale="jac",
+            xtol=1e-12,
+            ftol=1e-12,
+            max_nfev=5000,
+        )
+        if (
+            trial.status >= 1
+            and np.all(np.isfinite(trial.x))
+            and (sol is None or trial.cost < sol.cost)
+        ):
             sol = trial
     if sol is None:
         raise DataError(f"the whole-trace fit did not converge ({trial.message})", source=source)
@@ -341,37 +371,50 @@ def _fit_card(tmpl, t, g, runs, phase_fits, *, name, source):
     stim = used.index(p.stimulus) if p.stimulus in used else 0
     if sol.x[_RATES + 2 * stim] < sol.x[_RATES + 2 * stim + 1] and _reservoirs_symmetric(p):
         sol.x = _swapped(sol.x)  # the same fit with the labels swapped: "fast" is the faster
-        rate_err = {f"{c}.k_{r}_per_s": rate_err[f"{c}.k_{o}_per_s"]
-                    for c in used for r, o in (("fast", "slow"), ("slow", "fast"))}
+        rate_err = {
+            f"{c}.k_{r}_per_s": rate_err[f"{c}.k_{o}_per_s"]
+            for c in used
+            for r, o in (("fast", "slow"), ("slow", "fast"))
+        }
     rel = g / g[0]
     r2 = 1.0 - float(np.sum((predict(sol.x) / g[0] - rel) ** 2)) / float(
-        np.sum((rel - rel.mean()) ** 2))
+        np.sum((rel - rel.mean()) ** 2)
+    )
     if r2 < MIN_WHOLE_TRACE_R2:
         raise DataError(
             f"the data do not follow the template's two-reservoir kinetics (whole-trace "
             f"R^2 = {r2:.3f} < {MIN_WHOLE_TRACE_R2}); check the conditions and their targets "
-            f"in the template card", source=source,
+            f"in the template card",
+            source=source,
         )
     a_f, a_s = (float(v) for v in sol.x[:2])
     if a_f + a_s >= 1:
-        raise DataError("the whole-trace fit gives amp_fast + amp_slow >= 1 (conductance would "
-                        "reach zero); the data do not fit the two-reservoir model", source=source)
+        raise DataError(
+            "the whole-trace fit gives amp_fast + amp_slow >= 1 (conductance would "
+            "reach zero); the data do not fit the two-reservoir model",
+            source=source,
+        )
     k = np.exp(sol.x[_RATES:]).reshape(-1, 2)
     conditions = dict(p.conditions)
     for ci, cond in enumerate(used):
-        conditions[cond] = SnoCondition(float(k[ci, 0]), float(k[ci, 1]),
-                                        p.conditions[cond].target_fast,
-                                        p.conditions[cond].target_slow)
-    sno = dataclasses.replace(p, g_pristine_S=float(np.exp(sol.x[2])), amp_fast=a_f,
-                              amp_slow=a_s, conditions=conditions)
-    info = dataclasses.replace(
-        tmpl.card, name=name,
-        description=f"fitted by `xbar device fit` from {Path(source).name} "
-                    f"(template {tmpl.name})",
+        conditions[cond] = SnoCondition(
+            float(k[ci, 0]),
+            float(k[ci, 1]),
+            p.conditions[cond].target_fast,
+            p.conditions[cond].target_slow,
+        )
+    sno = dataclasses.replace(
+        p, g_pristine_S=float(np.exp(sol.x[2])), amp_fast=a_f, amp_slow=a_s, conditions=conditions
     )
-    card = card_from_mapping(to_mapping(dataclasses.replace(tmpl, card=info, sno=sno)),
-                             source=f"{name}.toml")
-    rms = float(np.sqrt(np.mean(sol.fun ** 2)))
+    info = dataclasses.replace(
+        tmpl.card,
+        name=name,
+        description=f"fitted by `xbar device fit` from {Path(source).name} (template {tmpl.name})",
+    )
+    card = card_from_mapping(
+        to_mapping(dataclasses.replace(tmpl, card=info, sno=sno)), source=f"{name}.toml"
+    )
+    rms = float(np.sqrt(np.mean(sol.fun**2)))
     return card, rms, rate_err
 
 

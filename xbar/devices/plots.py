@@ -34,15 +34,21 @@ def plot_trace(
     start = 0.0
     for ph in phases:
         if ph.condition == stimulus:
-            ax.axvspan(start / scale, (start + ph.duration_s) / scale, color="tab:orange",
-                       alpha=0.18, lw=0)
+            ax.axvspan(
+                start / scale, (start + ph.duration_s) / scale, color="tab:orange", alpha=0.18, lw=0
+            )
         start += ph.duration_s
     cells = trace["cell"].unique()
     many = len(cells) > 1
     for c in cells[:MAX_CELLS_DRAWN]:
         d = trace[trace["cell"] == c]
-        ax.plot(d["time_s"] / scale, d["conductance_S"] * 1e6, lw=0.8 if many else 1.4,
-                alpha=0.5 if many else 1.0, color="tab:blue")
+        ax.plot(
+            d["time_s"] / scale,
+            d["conductance_S"] * 1e6,
+            lw=0.8 if many else 1.4,
+            alpha=0.5 if many else 1.0,
+            color="tab:blue",
+        )
     if many:
         mean = trace.groupby("time_s")["conductance_S"].mean()
         ax.plot(mean.index / scale, mean.values * 1e6, color="k", lw=1.4, label="mean")
@@ -68,8 +74,15 @@ def plot_pulses(table: pd.DataFrame, path: Path, *, title: str) -> None:
     many = len(cells) > 1
     for c in cells[:MAX_CELLS_DRAWN]:
         d = table[table["cell"] == c]
-        ax.plot(d["pulse"], d["conductance_S"] * 1e6, lw=0.8, alpha=0.5 if many else 1.0,
-                color="tab:blue", marker=None if many else ".", ms=3)
+        ax.plot(
+            d["pulse"],
+            d["conductance_S"] * 1e6,
+            lw=0.8,
+            alpha=0.5 if many else 1.0,
+            color="tab:blue",
+            marker=None if many else ".",
+            ms=3,
+        )
     first_dep = table.loc[table["polarity"] < 0, "pulse"]
     if len(first_dep):
         ax.axvline(first_dep.min() - 0.5, color="0.5", ls="--", lw=0.8)

@@ -24,8 +24,10 @@ MAX_PHASES = 100_000
 #: What a condition name may look like (cards are checked against it too).
 CONDITION_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 
-_TOKEN = re.compile(r"\s*(?:(?P<num>\d+)\s*\*|(?P<open>\()|(?P<close>\))|(?P<comma>,)|"
-                    r"(?P<step>[A-Za-z_][A-Za-z0-9_\-]*\s*:\s*[0-9.eE+\-]+\s*[A-Za-z]+))")
+_TOKEN = re.compile(
+    r"\s*(?:(?P<num>\d+)\s*\*|(?P<open>\()|(?P<close>\))|(?P<comma>,)|"
+    r"(?P<step>[A-Za-z_][A-Za-z0-9_\-]*\s*:\s*[0-9.eE+\-]+\s*[A-Za-z]+))"
+)
 
 
 @dataclass(frozen=True)
@@ -64,8 +66,12 @@ def parse_protocol(
     tokens = _tokenize(text, source)
     phases, pos = _parse_items(tokens, 0, text, source)
     if pos != len(tokens):
-        _fail(text, tokens[pos][1], "unexpected ')'" if tokens[pos][0] == "close" else
-              "expected ',' between items", source)
+        _fail(
+            text,
+            tokens[pos][1],
+            "unexpected ')'" if tokens[pos][0] == "close" else "expected ',' between items",
+            source,
+        )
     if not phases:
         raise ProtocolError("is empty: give items like 'h2:30min'", source=source)
     if conditions is not None:
@@ -75,7 +81,8 @@ def parse_protocol(
                 raise ProtocolError(
                     f"uses condition {ph.condition!r}, which the card does not define "
                     f"(defined: {', '.join(allowed)})",
-                    source=source, value=ph.condition,
+                    source=source,
+                    value=ph.condition,
                 )
     return phases
 
@@ -141,5 +148,6 @@ def _parse_items(tokens, i, text, source) -> tuple[list[Phase], int]:
 
 
 def _fail(text: str, pos: int, why: str, source: str):
-    raise ProtocolError(f"is malformed at character {pos + 1} of {text!r}: {why}", source=source,
-                        value=text)
+    raise ProtocolError(
+        f"is malformed at character {pos + 1} of {text!r}: {why}", source=source, value=text
+    )

@@ -67,13 +67,15 @@ def simulate_protocol(
         t0 += ph.duration_s
     t = np.concatenate(times)
     g = np.concatenate(g_rows, axis=0)
-    trace = pd.DataFrame({
-        "time_s": np.repeat(t, n),
-        "condition": np.repeat(np.array(conds, dtype=object), n),
-        "conductance_S": g.reshape(-1),
-        "response": ((g0[None, :] - g) / g0[None, :]).reshape(-1),
-        "cell": np.tile(np.arange(n), t.size),
-    })
+    trace = pd.DataFrame(
+        {
+            "time_s": np.repeat(t, n),
+            "condition": np.repeat(np.array(conds, dtype=object), n),
+            "conductance_S": g.reshape(-1),
+            "response": ((g0[None, :] - g) / g0[None, :]).reshape(-1),
+            "cell": np.tile(np.arange(n), t.size),
+        }
+    )
     stimulus = cells.card.sno.stimulus if cells.card.model == "sno" else None
     rows = []
     for i, cond, start, gs, ge in bounds:
@@ -111,9 +113,11 @@ def pulse_train(
         cells.apply_pulses(1, pol, amplitude_V, width_s)
         g[k] = cells.conductance().reshape(n)
     pulse = np.arange(pols.size + 1)
-    return pd.DataFrame({
-        "pulse": np.repeat(pulse, n),
-        "polarity": np.repeat(np.concatenate([[0], pols]), n),
-        "conductance_S": g.reshape(-1),
-        "cell": np.tile(np.arange(n), pulse.size),
-    })
+    return pd.DataFrame(
+        {
+            "pulse": np.repeat(pulse, n),
+            "polarity": np.repeat(np.concatenate([[0], pols]), n),
+            "conductance_S": g.reshape(-1),
+            "cell": np.tile(np.arange(n), pulse.size),
+        }
+    )

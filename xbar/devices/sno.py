@@ -73,8 +73,10 @@ def check_pulses(card: Card) -> None:
     """Raise if the card has no pulse-driven operation."""
     if card.sno.gate is None:
         raise CardError(
-            "is missing: this card has no pulse-driven operation (add an [sno.gate] table, see sno_gated.toml)",
-            source=card.source or card.name, field="sno.gate",
+            "is missing: this card has no pulse-driven operation "
+            "(add an [sno.gate] table, see sno_gated.toml)",
+            source=card.source or card.name,
+            field="sno.gate",
         )
 
 

@@ -24,6 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xbar.devices.cards import Card, parameter_rule, parameter_table
+from xbar.errors import CardError
+
 #: Draws outside a parameter's allowed range are redrawn at most this many times.
 MAX_REDRAWS = 100
 
@@ -52,8 +55,6 @@ class Streams:
         """The stream of one parameter's device-to-device draws."""
         return np.random.default_rng([self.parameters_seed, zlib.crc32(path.encode())])
 
-from xbar.devices.cards import Card, parameter_rule, parameter_table
-from xbar.errors import CardError
 
 Params = dict[str, "float | np.ndarray"]
 
@@ -98,7 +99,8 @@ def sample_parameters(card: Card, shape: tuple[int, ...], *, streams: Streams) -
             raise CardError(
                 f"sigma = {spread.sigma:g} puts too many draws outside the allowed range "
                 f"({rule.describe()}); reduce it",
-                source=card.source or card.name, field=f"variability.spread.{path}",
+                source=card.source or card.name,
+                field=f"variability.spread.{path}",
             )
         params[path] = value
     return params

@@ -20,7 +20,7 @@ from xbar import __version__
 from xbar.data import Dataset, load_dataset
 from xbar.errors import DataError
 from xbar.experiments.config import ExperimentConfig, TaskSpec
-from xbar.experiments.tomlw import dumps
+from xbar.tomlwrite import dumps
 from xbar.snn.evaluation import assign_labels, class_accuracies, forgetting, predict
 from xbar.snn.network import Network
 
