@@ -233,20 +233,7 @@ class DAC:
     v_max_V: float = 0.2
 
     def __post_init__(self) -> None:
-        if (
-            isinstance(self.bits, bool)
-            or not isinstance(self.bits, (int, np.integer))
-            or not 1 <= self.bits <= 32
-        ):
-            raise ConfigError(f"must be an integer in 1..32 (got {self.bits!r})", field="dac.bits")
-        if (
-            not (np.isfinite(self.v_min_V) and np.isfinite(self.v_max_V))
-            or self.v_max_V <= self.v_min_V
-        ):
-            raise ConfigError(
-                f"needs v_min_V < v_max_V (got {self.v_min_V!r}, {self.v_max_V!r})",
-                field="dac.v_max_V",
-            )
+        _check_converter("dac", self.bits, "v_min_V", self.v_min_V, "v_max_V", self.v_max_V)
 
     @property
     def lsb_V(self) -> float:
@@ -269,6 +256,16 @@ class DAC:
     def to_input(self, v_V: np.ndarray) -> np.ndarray:
         """Voltages -> inputs in ``[0, 1]`` (inverse of :meth:`to_voltage` on codes)."""
         return (np.asarray(v_V, float) - self.v_min_V) / (self.v_max_V - self.v_min_V)
+
+
+def _check_converter(kind: str, bits, lo_name: str, lo, hi_name: str, hi) -> None:
+    """Validate a converter's resolution and range (shared by :class:`DAC` and :class:`ADC`)."""
+    if isinstance(bits, bool) or not isinstance(bits, (int, np.integer)) or not 1 <= bits <= 32:
+        raise ConfigError(f"must be an integer in 1..32 (got {bits!r})", field=f"{kind}.bits")
+    if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo:
+        raise ConfigError(
+            f"needs {lo_name} < {hi_name} (got {lo!r}, {hi!r})", field=f"{kind}.{hi_name}"
+        )
 
 
 @dataclass(frozen=True)
@@ -295,20 +292,7 @@ class ADC:
     noise_A: float = 0.0
 
     def __post_init__(self) -> None:
-        if (
-            isinstance(self.bits, bool)
-            or not isinstance(self.bits, (int, np.integer))
-            or not 1 <= self.bits <= 32
-        ):
-            raise ConfigError(f"must be an integer in 1..32 (got {self.bits!r})", field="adc.bits")
-        if (
-            not (np.isfinite(self.i_min_A) and np.isfinite(self.i_max_A))
-            or self.i_max_A <= self.i_min_A
-        ):
-            raise ConfigError(
-                f"needs i_min_A < i_max_A (got {self.i_min_A!r}, {self.i_max_A!r})",
-                field="adc.i_max_A",
-            )
+        _check_converter("adc", self.bits, "i_min_A", self.i_min_A, "i_max_A", self.i_max_A)
         if not np.isfinite(self.noise_A) or self.noise_A < 0:
             raise ConfigError(f"must be >= 0 A (got {self.noise_A!r})", field="adc.noise_A")
 
