@@ -55,6 +55,16 @@ def _v_step(v, ge, gi, e_rest, e_exc, e_inh, dt_over_tau):
     return v_inf + (v - v_inf) * _expm(dt_over_tau * g)
 
 
+@numba.njit(cache=True, inline="always")
+def _post_trace_decay(rule, rc, t):
+    """Decay factors over time ``t`` of the two post-synaptic traces a rule keeps."""
+    if rule == RULE_STDP:
+        return math.exp(-t / rc[1]), math.exp(-t / rc[2])
+    if rule == RULE_ASP:
+        return math.exp(-t / rc[2]), 1.0
+    return 1.0, 1.0
+
+
 @numba.njit(cache=True)
 def normalise_columns(w, total):
     """Scale each column (post neuron) of ``w`` to sum to ``total`` (zero columns untouched)."""
@@ -92,15 +102,7 @@ def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
     gain = nc[GAIN]
     w_ei = nc[W_EI]
     w_ie = nc[W_IE]
-    if rule == RULE_STDP:
-        dp1 = math.exp(-dt / rc[1])
-        dp2 = math.exp(-dt / rc[2])
-    elif rule == RULE_ASP:
-        dp1 = math.exp(-dt / rc[2])
-        dp2 = 1.0
-    else:
-        dp1 = 1.0
-        dp2 = 1.0
+    dp1, dp2 = _post_trace_decay(rule, rc, dt)
     spk_e = np.empty(n_exc, dtype=np.int64)
     spk_i = np.empty(n_exc, dtype=np.int64)
     for j in range(n_exc):
@@ -279,15 +281,7 @@ def rest(w, duration_s, nc, rule, rc, learn, adapt,
         for j in range(n_exc):
             theta[j] *= ft
     if learn:
-        if rule == RULE_STDP:
-            f1 = math.exp(-T / rc[1])
-            f2 = math.exp(-T / rc[2])
-        elif rule == RULE_ASP:
-            f1 = math.exp(-T / rc[2])
-            f2 = 1.0
-        else:
-            f1 = 1.0
-            f2 = 1.0
+        f1, f2 = _post_trace_decay(rule, rc, T)
         for j in range(n_exc):
             post1[j] *= f1
             post2[j] *= f2
