@@ -65,8 +65,20 @@ def quantize(g_S: np.ndarray, g_min_S: float, g_max_S: float, levels: int) -> np
     return g
 
 
+class _FromCells:
+    """``from_cells`` for the weight mappings (one definition for both)."""
+
+    @classmethod
+    def from_cells(cls, cells, *, w_max: float = 1.0):
+        """The mapping for a device array (``xbar.devices.CellArray``) or anything with
+        ``g_min_S``, ``g_max_S`` and ``levels``: the card's window and levels."""
+        return cls(
+            float(cells.g_min_S), float(cells.g_max_S), w_max=w_max, levels=int(cells.levels or 0)
+        )
+
+
 @dataclass(frozen=True)
-class DifferentialMapping:
+class DifferentialMapping(_FromCells):
     """Weight ``w`` as a differential pair ``G+ − G−`` within a window.
 
     ``G± = g_min + max(±w, 0)·(g_max − g_min)/w_max`` so that
@@ -92,13 +104,6 @@ class DifferentialMapping:
         if not np.isfinite(self.w_max) or self.w_max <= 0:
             raise ConfigError(f"must be > 0 (got {self.w_max!r})", field="w_max")
 
-    @classmethod
-    def from_cells(cls, cells, *, w_max: float = 1.0) -> DifferentialMapping:
-        """The mapping for a device array (``xbar.devices.CellArray``) or anything with
-        ``g_min_S``, ``g_max_S`` and ``levels``: the card's window and levels."""
-        return cls(
-            float(cells.g_min_S), float(cells.g_max_S), w_max=w_max, levels=int(cells.levels or 0)
-        )
 
     @property
     def scale_S(self) -> float:
@@ -131,7 +136,7 @@ class DifferentialMapping:
 
 
 @dataclass(frozen=True)
-class ReferenceMapping:
+class ReferenceMapping(_FromCells):
     """Weight ``w`` as one cell against a reference column at the window midpoint.
 
     ``G = g_ref + w·scale``; the array has ``cols + 1`` columns, the last one
@@ -167,13 +172,6 @@ class ReferenceMapping:
                 field="levels",
             )
 
-    @classmethod
-    def from_cells(cls, cells, *, w_max: float = 1.0) -> ReferenceMapping:
-        """The mapping for a device array (``xbar.devices.CellArray``) or anything with
-        ``g_min_S``, ``g_max_S`` and ``levels``: the card's window and levels."""
-        return cls(
-            float(cells.g_min_S), float(cells.g_max_S), w_max=w_max, levels=int(cells.levels or 0)
-        )
 
     @property
     def scale_S(self) -> float:
