@@ -22,7 +22,7 @@ from types import ModuleType
 import numpy as np
 
 from xbar.devices import rram, sno, spin, variability
-from xbar.devices.cards import Card, load_card
+from xbar.devices.cards import Card, load_card, parameter_table
 from xbar.errors import CardError, InputError
 
 KERNELS: dict[str, ModuleType] = {"sno": sno, "rram": rram, "spin": spin}
@@ -54,6 +54,8 @@ class CellArray:
         self.t_since_pulse_s = np.zeros(shape)
         self.streams = streams
         self._kernel = KERNELS[card.model]
+        g_lo, g_hi = self._kernel.window(card, parameter_table(card))
+        self._nominal_window_S = (float(g_lo), float(g_hi))
 
     @classmethod
     def create(
@@ -106,12 +108,12 @@ class CellArray:
     @property
     def g_min_S(self) -> float:
         """The card's nominal lowest conductance."""
-        return float(np.min(self._kernel.window(self.card, _nominal(self.card))[0]))
+        return self._nominal_window_S[0]
 
     @property
     def g_max_S(self) -> float:
         """The card's nominal highest conductance."""
-        return float(np.max(self._kernel.window(self.card, _nominal(self.card))[1]))
+        return self._nominal_window_S[1]
 
     @property
     def levels(self) -> int:
@@ -304,12 +306,6 @@ class CellArray:
         )
         out.t_since_pulse_s = self.t_since_pulse_s.copy()
         return out
-
-
-def _nominal(card: Card) -> dict:
-    from xbar.devices.cards import parameter_table
-
-    return parameter_table(card)
 
 
 def _as_cells(value, shape: tuple[int, ...], name: str) -> np.ndarray:
