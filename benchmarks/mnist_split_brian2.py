@@ -98,7 +98,7 @@ def main(argv=None) -> int:
         ca = respond(w, theta, data.images[train_idx], p_eval, 255.0, rng=r)
         assign = assign_labels(ca, data.labels[train_idx], classes)
         ct = respond(w, theta, data.images[test_idx], p_eval, 255.0, rng=r)
-        acc = float(np.mean(predict(ct, assign, classes) == data.labels[test_idx]))
+        acc = float(np.mean(predict(ct, assign, classes, rng=r) == data.labels[test_idx]))
         print(f"{name}: accuracy on the last 2000 images {acc:.3f} "
               f"(trained on the first {a.n_train}, N={a.n_exc})")
     return 0

@@ -28,10 +28,34 @@ def test_prediction_by_mean_count_per_class():
     assignments = np.array([0, 1, 1, -1])
     counts = np.array([[4, 1, 1, 9],   # class 0 mean 4, class 1 mean 1
                        [2, 6, 0, 0],   # 2 vs 3
-                       [0, 0, 0, 0]])  # tie -> first class
-    assert predict(counts, assignments, np.array([0, 1])).tolist() == [0, 1, 0]
+                       [0, 0, 0, 9]])  # only the unassigned neuron answered: no prediction
+    assert predict(counts, assignments, np.array([0, 1])).tolist() == [0, 1, -1]
     # a class with no neuron scores 0
-    assert predict(counts, assignments, np.array([2, 0, 1])).tolist() == [0, 1, 2]
+    assert predict(counts, assignments, np.array([2, 0, 1])).tolist() == [0, 1, -1]
+
+
+def test_silence_is_no_evidence_for_any_class():
+    """An image nobody answered is wrong whichever class is listed first or last."""
+    assignments = np.array([0, 1, 2])
+    silent = np.zeros((5, 3), dtype=np.int64)
+    for order in ([0, 1, 2], [2, 1, 0]):
+        pred = predict(silent, assignments, np.array(order), rng=np.random.default_rng(0))
+        assert (pred == -1).all()
+    # and a class without neurons never wins by default
+    assert predict(np.array([[0, 0, 3]]), np.array([2, 2, 2]), np.array([0, 1, 2])).tolist() == [2]
+
+
+def test_ties_are_broken_uniformly_at_random():
+    assignments = np.array([0, 1, 1, 2])
+    counts = np.tile([1, 2, 0, 0], (20000, 1))     # class 0 mean 1, class 1 mean 1, class 2 0
+    assert (predict(counts, assignments, np.array([0, 1, 2])) == -1).all()
+    pred = predict(counts, assignments, np.array([0, 1, 2]), rng=np.random.default_rng(3))
+    assert set(np.unique(pred)) == {0, 1}
+    assert abs(np.mean(pred == 0) - 0.5) < 0.02      # 20,000 fair coin flips: sd 0.0035
+    three = predict(np.tile([1, 1, 0, 1], (30000, 1)), np.array([0, 1, 1, 2]),
+                    np.array([0, 1, 2]), rng=np.random.default_rng(4))
+    for c in (0, 1, 2):                              # class 1 mean 0.5: never
+        assert abs(np.mean(three == c) - (0.5 if c != 1 else 0.0)) < 0.02
 
 
 def test_class_accuracies_and_forgetting():

@@ -71,7 +71,7 @@ def evaluate(net: Network, train: Dataset, test: Dataset, seen: list[int], *,
     counts_a = net.respond(train.images[a_idx], rng=rng)
     assignments = assign_labels(counts_a, train.labels[a_idx], np.asarray(seen))
     counts_t = net.respond(test.images[t_idx], rng=rng)
-    pred = predict(counts_t, assignments, np.asarray(seen))
+    pred = predict(counts_t, assignments, np.asarray(seen), rng=rng)
     acc = class_accuracies(pred, test.labels[t_idx], np.asarray(seen))
     return acc, assignments, test.labels[t_idx], pred
 

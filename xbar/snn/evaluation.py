@@ -3,7 +3,7 @@
 Diehl & Cook's evaluation: each excitatory neuron is assigned the class for
 which its mean response over labelled images is highest (``-1`` if it never
 responds); an image is predicted as the class whose assigned neurons have the
-highest mean spike count.
+highest mean spike count (no response: no prediction; ties broken at random).
 """
 
 from __future__ import annotations
@@ -61,15 +61,37 @@ def assign_labels(counts: np.ndarray, labels: np.ndarray, classes: np.ndarray) -
     return out
 
 
-def predict(counts: np.ndarray, assignments: np.ndarray, classes: np.ndarray) -> np.ndarray:
+def predict(counts: np.ndarray, assignments: np.ndarray, classes: np.ndarray, *,
+            rng: np.random.Generator | None = None) -> np.ndarray:
     """Predict each image's class by the mean spike count of each class's neurons.
 
-    A class with no assigned neuron scores 0; ties go to the first class listed.
+    A class with no assigned neuron scores 0.  An image that no assigned neuron
+    responded to (every score 0) gets no class, ``-1``, and so counts as wrong:
+    silence is not evidence for any class (taking the first or last class
+    instead would credit whichever class is listed there).  Exact ties between
+    the best scores are broken uniformly at random with ``rng``; without one
+    they are left unclassified (``-1``) too.
+
+    Parameters
+    ----------
+    counts
+        ``(n_images, n_neurons)`` spike counts.
+    assignments
+        ``(n_neurons,)`` class of each neuron (``-1``: none).
+    classes
+        The classes that may be predicted.
+    rng
+        Random generator for breaking ties (keyword-only).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_images,)`` predicted class, ``-1`` where there is no prediction.
 
     Examples
     --------
-    >>> predict(np.array([[1, 4], [5, 0]]), np.array([0, 1]), np.array([0, 1])).tolist()
-    [1, 0]
+    >>> predict(np.array([[1, 4], [5, 0], [0, 0]]), np.array([0, 1]), np.array([0, 1])).tolist()
+    [1, 0, -1]
     """
     counts = _check(counts)
     assignments = np.asarray(assignments)
@@ -82,7 +104,22 @@ def predict(counts: np.ndarray, assignments: np.ndarray, classes: np.ndarray) ->
         sel = assignments == c
         if sel.any():
             scores[:, k] = counts[:, sel].mean(axis=1)
-    return classes[np.argmax(scores, axis=1)]
+    out = np.full(counts.shape[0], -1, dtype=np.int64)
+    if classes.size == 0:
+        return out
+    best = scores.max(axis=1)
+    top = scores == best[:, None]
+    n_top = top.sum(axis=1)
+    clear = (best > 0) & (n_top == 1)
+    out[clear] = classes[np.argmax(scores[clear], axis=1)]
+    tied = np.flatnonzero((best > 0) & (n_top > 1))
+    if rng is not None and tied.size:
+        # the r-th of each tied image's top classes, r uniform in [0, n_top)
+        pick = np.floor(rng.random(tied.size) * n_top[tied]).astype(np.int64)
+        rank = np.cumsum(top[tied], axis=1) - 1
+        k = np.argmax(top[tied] & (rank == pick[:, None]), axis=1)
+        out[tied] = classes[k]
+    return out
 
 
 def class_accuracies(predicted: np.ndarray, labels: np.ndarray,
