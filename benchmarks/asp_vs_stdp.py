@@ -2,11 +2,12 @@
 
     python benchmarks/asp_vs_stdp.py [--config examples/sequential_digits.toml]
         [--data digits] [--data mnist:../shared/data/mnist] [--seeds 0 1 2 3 4]
-        [--set asp.tau_leak_s=1000 ...]
+        [--set asp.tau_leak_s=1000 ...] [--baseline stdp|powerlaw]
 
 Runs the config (figures off) for each data set and seed with both rules and
-prints acc_seen after the last task per seed, the margin ASP - STDP, and a
-final verdict line per data set.  Exit status 0 if ASP wins on every seed of
+prints acc_seen after the last task per seed, the margin ASP - STDP, the mean
+margin with its 95% confidence interval (paired t over the seeds) and the
+two-sided sign-test p-value of the wins, and a final verdict line per data set.  Exit status 0 if ASP wins on every seed of
 every data set, 1 otherwise.
 """
 
@@ -39,36 +40,57 @@ def _apply(cfg, sets):
     return dataclasses.replace(cfg, rule_params=rp, network=net)
 
 
+def _paired_summary(margins: list[float], baseline: str = "stdp") -> str:
+    """Mean margin, its 95% paired-t interval and the sign test of the wins (ties dropped)."""
+    import numpy as np
+    from scipy import stats
+
+    d = np.asarray(margins, dtype=float)
+    n = d.size
+    mean = float(d.mean())
+    if n > 1 and d.std(ddof=1) > 0:
+        half = float(stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / np.sqrt(n))
+    else:
+        half = float("nan")
+    won, lost = int((d > 0).sum()), int((d < 0).sum())
+    p = stats.binomtest(won, won + lost).pvalue if won + lost else float("nan")
+    return (f"mean margin asp-{baseline} {mean:+.3f}, 95% CI [{mean - half:+.3f}, {mean + half:+.3f}] "
+            f"over {n} seeds; wins {won}, losses {lost}, sign test p = {p:.3g}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--config", type=Path, default=REPO / "examples" / "sequential_digits.toml")
     ap.add_argument("--data", action="append", default=None)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--set", action="append", default=[], metavar="TABLE.FIELD=VALUE")
+    ap.add_argument("--baseline", choices=("stdp", "powerlaw"), default="stdp",
+                    help="rule ASP is compared with (the paper's Methods name the power-law rule)")
     a = ap.parse_args(argv)
+    b = a.baseline
     datas = a.data or ["digits", "mnist:" + str(REPO.parent / "shared" / "data" / "mnist")]
     base = _apply(load_config(a.config), a.set)
     all_ok = True
     for data in datas:
-        cfg = dataclasses.replace(base.with_overrides(data=data, rules=("stdp", "asp")),
+        cfg = dataclasses.replace(base.with_overrides(data=data, rules=(b, "asp")),
                                   seeds=tuple(a.seeds), figures=False)
         with tempfile.TemporaryDirectory() as tmp:
             rows = run_experiment(cfg, tmp, progress=False)
         last = len(cfg.tasks) - 1
         acc = {(r["rule"], r["seed"]): r["acc_seen"] for r in rows if r["task"] == last}
-        wins = 0
+        margins = [acc[("asp", s)] - acc[(b, s)] for s in a.seeds]
+        wins = sum(d > 0 for d in margins)
         print(f"{cfg.name} on {data}: acc_seen after task {last}")
-        print("seed   stdp    asp   asp-stdp")
-        for s in a.seeds:
-            d = acc[("asp", s)] - acc[("stdp", s)]
-            wins += d > 0
-            print(f"{s:>4}  {acc[('stdp', s)]:.3f}  {acc[('asp', s)]:.3f}  {d:+.3f}")
-        ms = sum(acc[("stdp", s)] for s in a.seeds) / len(a.seeds)
+        print(f"seed {b:>8}    asp   asp-{b}")
+        for s, d in zip(a.seeds, margins):
+            print(f"{s:>4} {acc[(b, s)]:8.3f}  {acc[('asp', s)]:.3f}  {d:+.3f}")
+        mb = sum(acc[(b, s)] for s in a.seeds) / len(a.seeds)
         ma = sum(acc[("asp", s)] for s in a.seeds) / len(a.seeds)
+        print(_paired_summary(margins, b))
         ok = wins == len(a.seeds)
         all_ok &= ok
-        print(f"{'PASS' if ok else 'FAIL'}: ASP beats STDP on {wins}/{len(a.seeds)} seeds "
-              f"(mean stdp {ms:.3f}, asp {ma:.3f}) on {data}")
+        print(f"{'PASS' if ok else 'FAIL'}: ASP beats {b} on {wins}/{len(a.seeds)} seeds "
+              f"(mean {b} {mb:.3f}, asp {ma:.3f}) on {data}")
     return 0 if all_ok else 1
 
 

@@ -79,6 +79,17 @@ def test_powerlaw_update():
                                                   rule.mu, rule.w_max))
 
 
+def test_powerlaw_pre_trace_accumulates():
+    """x_pre += 1 at each pre spike (Diehl & Cook): three recent spikes count three times."""
+    rule = PowerLawParams()
+    h = Hand([[W_DRIVE], [W_PROBE]], NetworkParams(n_exc=1), rule=rule, learn=True, gain=GAIN)
+    h.run(100, spikes=[(30, 1), (34, 1), (40, 1), (48, 0)])
+    pre = sum(math.exp(-(50 - s) * DT / rule.tau_pre_s) for s in (30, 34, 40))
+    assert pre > 1.0   # more than a set-to-1 trace could ever be
+    assert h.w[1, 0] == pytest.approx(powerlaw_dw(W_PROBE, pre, rule.eta_post, rule.x_tar,
+                                                  rule.mu, rule.w_max))
+
+
 def test_asp_recovery_phase_eq4_on_hand_built_traces():
     rule = ASPParams(tau_rec_s=0.02, eta0=0.01, offset=0.4, k_const=1e-3, alpha=0.0)
     # three probes: one spiking often (significant), one once long ago, one never

@@ -1,10 +1,17 @@
 """Power-law weight-dependent STDP (Diehl & Cook 2015, after Querlioz et al.).
 
 Only post spikes change weights: ``w <- clip(w + eta_post * (pre - x_tar) *
-(w_max - w)**mu, 0, w_max)``, with the pre trace set to 1 at each pre spike
-(time constant ``tau_pre_s``).  ``x_tar`` is the target trace: inputs whose
-trace is below it at a post spike are depressed, which disconnects pixels
-that rarely precede a post spike.
+(w_max - w)**mu, 0, w_max)``.  The pre trace ``x_pre`` is *increased by 1* at
+each pre spike and otherwise decays with ``tau_pre_s`` (Diehl & Cook 2015:
+"every time a presynaptic spike arrives at the synapse, the trace is increased
+by 1"; their code's ``pre += 1``), so it counts the recent spikes of an input
+and a pixel at 63.75 Hz averages 1.275 against the target 0.4.  ``x_tar`` is
+the target trace: inputs whose trace is below it at a post spike are
+depressed, which disconnects pixels that rarely precede a post spike.
+
+(Setting the trace to 1 instead, as the trace-STDP rule does, caps it at 1 and
+averages 0.56 for the same pixel: so little above ``x_tar`` that the rule
+learned MNIST to 42% at N = 100 instead of STDP's 79%.)
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ class PowerLawParams:
     eta_post: float = 1e-2
     """Learning rate at a post spike, >= 0."""
     x_tar: float = 0.4
-    """Target pre trace (the offset of Diehl & Cook's code, ``STDP_offset``), in [0, 1]."""
+    """Target pre trace (the offset of Diehl & Cook's code, ``STDP_offset``), >= 0."""
     mu: float = 0.2
     """Weight-dependence exponent (``exp_ee_post`` of the reference code), >= 0."""
     w_max: float = 1.0
@@ -38,7 +45,7 @@ class PowerLawParams:
         checks = [
             ("tau_pre_s", self.tau_pre_s > 0, "> 0"),
             ("eta_post", self.eta_post >= 0, ">= 0"),
-            ("x_tar", 0 <= self.x_tar <= 1, "in [0, 1]"),
+            ("x_tar", self.x_tar >= 0, ">= 0"),
             ("mu", self.mu >= 0, ">= 0"),
             ("w_max", self.w_max > 0, "> 0"),
         ]

@@ -159,6 +159,9 @@ def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
                 elif rule == RULE_ASP:
                     pre_acc[i] = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[1]) + 1.0
                     pre_acc_s[i] = s
+                elif rule == RULE_POWERLAW:
+                    pre_acc[i] = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[0]) + 1.0
+                    pre_acc_s[i] = s
                 pre_last[i] = s
         # exc -> inh one-to-one; post-spike part of the rule
         for q in range(ne):
@@ -179,7 +182,7 @@ def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
                     post2[j] = 1.0
                 elif rule == RULE_POWERLAW:
                     for i in range(n_in):
-                        pre = math.exp(-(s - pre_last[i]) * dt / rc[0])
+                        pre = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[0])
                         w[i, j] = powerlaw_dw(w[i, j], pre, rc[1], rc[2], rc[3], rc[4])
                 elif rule == RULE_ASP:
                     post1[j] += 1.0

@@ -88,9 +88,11 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
                     dw = np.zeros((n_in, n_exc))
                     dw[rows] = -rc[3] * st.post1[None, :]
                     store.apply(dw)
-                elif rule == RULE_ASP:
+                elif rule in (RULE_ASP, RULE_POWERLAW):
+                    # accumulating pre trace: ASP's Pre_acc, the power-law rule's x_pre
+                    tau_acc = rc[1] if rule == RULE_ASP else rc[0]
                     st.pre_acc[rows] = st.pre_acc[rows] * np.exp(
-                        -(s - st.pre_acc_s[rows]) * dt / rc[1]) + 1.0
+                        -(s - st.pre_acc_s[rows]) * dt / tau_acc) + 1.0
                     st.pre_acc_s[rows] = s
                 st.pre_last[rows] = s
         if fire_e.size:
@@ -104,7 +106,7 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
                     st.post1[fire_e] = 1.0
                     st.post2[fire_e] = 1.0
                 elif rule == RULE_POWERLAW:
-                    pre = np.exp(-(s - st.pre_last) * dt / rc[0])
+                    pre = st.pre_acc * np.exp(-(s - st.pre_acc_s) * dt / rc[0])
                     w = store.weights()[:, fire_e]
                     dw[:, fire_e] = rc[1] * (pre[:, None] - rc[2]) * (rc[4] - w) ** rc[3]
                 else:
