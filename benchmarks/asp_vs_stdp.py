@@ -2,13 +2,15 @@
 
     python benchmarks/asp_vs_stdp.py [--config examples/sequential_digits.toml]
         [--data digits] [--data mnist:../shared/data/mnist] [--seeds 0 1 2 3 4]
-        [--set asp.tau_leak_s=1000 ...] [--baseline stdp|powerlaw]
+        [--set asp.tau_leak_s=1000 ...] [--baseline powerlaw] [--baseline stdp]
 
-Runs the config (figures off) for each data set and seed with both rules and
-prints acc_seen after the last task per seed, the margin ASP - STDP, the mean
-margin with its 95% confidence interval (paired t over the seeds) and the
-two-sided sign-test p-value of the wins, and a final verdict line per data set.  Exit status 0 if ASP wins on every seed of
-every data set, 1 otherwise.
+Runs the config (figures off) for each data set and seed with ASP and each
+baseline rule (default: the power-law STDP that the paper's Methods name as
+its STDP, and Diehl & Cook's trace STDP) and prints acc_seen after the last
+task per seed, the margins, the mean margin with its 95% confidence interval
+(paired t over the seeds), the two-sided sign-test p-value of the wins, and a
+verdict line per data set and baseline.  Exit status 0 if ASP wins on every
+seed of every data set against every baseline, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -64,33 +66,40 @@ def main(argv=None) -> int:
     ap.add_argument("--data", action="append", default=None)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--set", action="append", default=[], metavar="TABLE.FIELD=VALUE")
-    ap.add_argument("--baseline", choices=("stdp", "powerlaw"), default="stdp",
-                    help="rule ASP is compared with (the paper's Methods name the power-law rule)")
+    ap.add_argument("--baseline", action="append", choices=("stdp", "powerlaw"), default=None,
+                    help="rule(s) ASP is compared with (default both; the paper's Methods name "
+                         "the power-law rule as its STDP)")
     a = ap.parse_args(argv)
-    b = a.baseline
+    baselines = tuple(dict.fromkeys(a.baseline or ["powerlaw", "stdp"]))
     datas = a.data or ["digits", "mnist:" + str(REPO.parent / "shared" / "data" / "mnist")]
     base = _apply(load_config(a.config), a.set)
     all_ok = True
+    verdicts = []
     for data in datas:
-        cfg = dataclasses.replace(base.with_overrides(data=data, rules=(b, "asp")),
+        cfg = dataclasses.replace(base.with_overrides(data=data, rules=baselines + ("asp",)),
                                   seeds=tuple(a.seeds), figures=False)
         with tempfile.TemporaryDirectory() as tmp:
             rows = run_experiment(cfg, tmp, progress=False)
         last = len(cfg.tasks) - 1
         acc = {(r["rule"], r["seed"]): r["acc_seen"] for r in rows if r["task"] == last}
-        margins = [acc[("asp", s)] - acc[(b, s)] for s in a.seeds]
-        wins = sum(d > 0 for d in margins)
         print(f"{cfg.name} on {data}: acc_seen after task {last}")
-        print(f"seed {b:>8}    asp   asp-{b}")
-        for s, d in zip(a.seeds, margins):
-            print(f"{s:>4} {acc[(b, s)]:8.3f}  {acc[('asp', s)]:.3f}  {d:+.3f}")
-        mb = sum(acc[(b, s)] for s in a.seeds) / len(a.seeds)
+        print("seed " + " ".join(f"{r:>8}" for r in baselines + ("asp",))
+              + " " + " ".join(f"asp-{b:<8}" for b in baselines))
+        for s in a.seeds:
+            print(f"{s:>4} " + " ".join(f"{acc[(r, s)]:8.3f}" for r in baselines + ("asp",)) + " "
+                  + " ".join(f"{acc[('asp', s)] - acc[(b, s)]:+12.3f}" for b in baselines))
         ma = sum(acc[("asp", s)] for s in a.seeds) / len(a.seeds)
-        print(_paired_summary(margins, b))
-        ok = wins == len(a.seeds)
-        all_ok &= ok
-        print(f"{'PASS' if ok else 'FAIL'}: ASP beats {b} on {wins}/{len(a.seeds)} seeds "
-              f"(mean {b} {mb:.3f}, asp {ma:.3f}) on {data}")
+        for b in baselines:
+            margins = [acc[("asp", s)] - acc[(b, s)] for s in a.seeds]
+            wins = sum(d > 0 for d in margins)
+            mb = sum(acc[(b, s)] for s in a.seeds) / len(a.seeds)
+            print(_paired_summary(margins, b))
+            ok = wins == len(a.seeds)
+            all_ok &= ok
+            verdicts.append(f"{'PASS' if ok else 'FAIL'}: ASP beats {b} on {wins}/{len(a.seeds)} "
+                            f"seeds (mean {b} {mb:.3f}, asp {ma:.3f}) on {data}")
+        print()
+    print("\n".join(verdicts))
     return 0 if all_ok else 1
 
 

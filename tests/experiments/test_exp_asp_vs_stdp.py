@@ -10,6 +10,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -31,8 +33,30 @@ def test_asp_vs_stdp_script_small(tmp_path, capsys):
         t["count"] = 30
     cfg = tmp_path / "small.toml"
     cfg.write_text(dumps(doc))
-    rc = _script().main(["--config", str(cfg), "--data", "digits", "--seeds", "0"])
+    rc = _script().main(["--config", str(cfg), "--data", "digits", "--seeds", "0", "1"])
     out = capsys.readouterr().out
-    assert "seed   stdp    asp   asp-stdp" in out
-    line = [ln for ln in out.splitlines() if "ASP beats STDP on" in ln][0]
-    assert line.startswith("PASS" if rc == 0 else "FAIL")
+    lines = out.splitlines()
+    assert lines[1].split() == ["seed", "powerlaw", "stdp", "asp", "asp-powerlaw", "asp-stdp"]
+    # one row per seed whose margins are the differences of its accuracies
+    for k in (0, 1):
+        seed, pl, st, asp, d_pl, d_st = lines[2 + k].split()
+        assert int(seed) == k
+        assert float(d_pl) == pytest.approx(float(asp) - float(pl), abs=1.5e-3)
+        assert float(d_st) == pytest.approx(float(asp) - float(st), abs=1.5e-3)
+    # a paired summary and a verdict per baseline; the exit status agrees with the verdicts
+    assert sum("mean margin asp-" in ln and "95% CI" in ln for ln in lines) == 2
+    verdicts = [ln for ln in lines if " ASP beats " in ln]
+    assert [v.split()[3] for v in verdicts] == ["powerlaw", "stdp"]
+    assert rc == (0 if all(v.startswith("PASS") for v in verdicts) else 1)
+
+
+def test_paired_summary_matches_a_hand_computed_interval():
+    from scipy import stats
+
+    margins = [0.1, 0.2, -0.05, 0.15]
+    text = _script()._paired_summary(margins, "stdp")
+    mean = sum(margins) / 4
+    sd = (sum((m - mean) ** 2 for m in margins) / 3) ** 0.5
+    half = stats.t.ppf(0.975, 3) * sd / 2
+    assert f"{mean:+.3f}, 95% CI [{mean - half:+.3f}, {mean + half:+.3f}]" in text
+    assert "wins 3, losses 1" in text and "p = 0.625" in text   # two-sided sign test, 3 of 4
