@@ -50,14 +50,15 @@ def _paired_summary(margins: list[float], baseline: str = "stdp") -> str:
     d = np.asarray(margins, dtype=float)
     n = d.size
     mean = float(d.mean())
-    if n > 1 and d.std(ddof=1) > 0:
-        half = float(stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / np.sqrt(n))
+    if n > 1:
+        half = float(stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / np.sqrt(n))  # 0 if all equal
     else:
-        half = float("nan")
+        half = float("nan")                                                  # one seed: none
     won, lost = int((d > 0).sum()), int((d < 0).sum())
     p = stats.binomtest(won, won + lost).pvalue if won + lost else float("nan")
-    return (f"mean margin asp-{baseline} {mean:+.3f}, 95% CI [{mean - half:+.3f}, {mean + half:+.3f}] "
-            f"over {n} seeds; wins {won}, losses {lost}, sign test p = {p:.3g}")
+    return (f"mean margin asp-{baseline} {mean:+.3f}, "
+            f"95% CI [{mean - half:+.3f}, {mean + half:+.3f}] over {n} seeds; "
+            f"wins {won}, losses {lost}, sign test p = {p:.3g}")
 
 
 def main(argv=None) -> int:

@@ -96,7 +96,7 @@ def main(argv=None) -> int:
     for name, (w, theta) in trained.items():
         r = np.random.default_rng(eval_ss)
         ca = respond(w, theta, data.images[train_idx], p_eval, 255.0, rng=r)
-        assign = assign_labels(ca, data.labels[train_idx], classes)
+        assign = assign_labels(ca, data.labels[train_idx], classes, rng=r)
         ct = respond(w, theta, data.images[test_idx], p_eval, 255.0, rng=r)
         acc = float(np.mean(predict(ct, assign, classes, rng=r) == data.labels[test_idx]))
         print(f"{name}: accuracy on the last 2000 images {acc:.3f} "

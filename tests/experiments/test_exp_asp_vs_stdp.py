@@ -60,3 +60,9 @@ def test_paired_summary_matches_a_hand_computed_interval():
     half = stats.t.ppf(0.975, 3) * sd / 2
     assert f"{mean:+.3f}, 95% CI [{mean - half:+.3f}, {mean + half:+.3f}]" in text
     assert "wins 3, losses 1" in text and "p = 0.625" in text   # two-sided sign test, 3 of 4
+
+
+def test_paired_summary_of_identical_margins_is_a_zero_width_interval():
+    text = _script()._paired_summary([0.05, 0.05, 0.05], "powerlaw")
+    assert "+0.050, 95% CI [+0.050, +0.050] over 3 seeds" in text
+    assert "wins 3, losses 0" in text

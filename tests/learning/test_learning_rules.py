@@ -90,6 +90,52 @@ def test_powerlaw_pre_trace_accumulates():
                                                   rule.mu, rule.w_max))
 
 
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "reference"])
+def test_powerlaw_pre_trace_decays_across_the_rest(compiled):
+    """x_pre carries over to the next image only as far as it decays through the rest."""
+    from snn_harness import events
+
+    from xbar.snn.network import Network
+    from xbar.snn.synapses import IdealWeights, WeightStore
+
+    class Plain(WeightStore):   # a non-ideal store type: the NumPy reference loop runs it
+        def __init__(self, w):
+            self.inner = IdealWeights(w)
+            self.n_inputs, self.n_outputs = self.inner.n_inputs, self.inner.n_outputs
+
+        def read(self, spikes):
+            return self.inner.read(spikes)
+
+        def apply(self, dw):
+            self.inner.apply(dw)
+
+        def leak(self, factor, w_base, rows=None):
+            self.inner.leak(factor, w_base, rows)
+
+        def weights(self):
+            return self.inner.weights()
+
+    rule = PowerLawParams()
+    p = NetworkParams(n_exc=1, theta_plus_V=0.0, normalise=False, input_gain=GAIN)
+    w = np.array([[W_DRIVE], [W_PROBE]])
+    store = IdealWeights(w.copy()) if compiled else Plain(w.copy())
+    net = Network(p, 2, 1.0, rule, rng=np.random.default_rng(0), store=store)
+    n = p.n_steps
+    gap = n - 680 + int(round(p.t_rest_s / p.dt_s))   # steps from 680 to the next image's start
+    # image 1: the probe fires at steps 670, 675, 680 and no post spike follows (no drive);
+    # image 2: the drive fires at step 8 and makes the one post spike
+    net.train_events([events(n, [(670, 1), (675, 1), (680, 1)]), events(n, [(8, 0)])])
+    w_probe = net.weights()[1, 0]
+    t_post = None
+    for step in range(9, 13):      # the post spike follows the drive within a few steps
+        pre = sum(math.exp(-(gap + step + 680 - s) * DT / rule.tau_pre_s) for s in (680, 675, 670))
+        cand = powerlaw_dw(W_PROBE, pre, rule.eta_post, rule.x_tar, rule.mu, rule.w_max)
+        if abs(cand - w_probe) < 1e-12:
+            t_post = step
+    assert t_post is not None, w_probe
+    assert w_probe < W_PROBE        # decayed below x_tar over the 150 ms rest: depressed
+
+
 def test_asp_recovery_phase_eq4_on_hand_built_traces():
     rule = ASPParams(tau_rec_s=0.02, eta0=0.01, offset=0.4, k_const=1e-3, alpha=0.0)
     # three probes: one spiking often (significant), one once long ago, one never

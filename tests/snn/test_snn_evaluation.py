@@ -24,6 +24,18 @@ def test_assignment_by_highest_mean_response():
     assert assign_labels(counts, labels, np.array([0])).tolist() == [0, 0, 0, -1]
 
 
+def test_assignment_ties_favour_no_class():
+    """A neuron answering two classes equally is not given the one listed first."""
+    counts = np.array([[2, 1], [2, 0]])            # neuron 0: 2 for class 0 and for class 1
+    labels = np.array([0, 1])
+    assert assign_labels(counts, labels, np.array([0, 1])).tolist() == [-1, 0]
+    many = np.tile(counts, (1, 4000))               # 4000 copies of the tied neuron
+    a = assign_labels(many, labels, np.array([1, 0]), rng=np.random.default_rng(1))
+    tied = a[0::2]
+    assert set(np.unique(tied)) == {0, 1} and abs(np.mean(tied == 0) - 0.5) < 0.03
+    assert (a[1::2] == 0).all()
+
+
 def test_prediction_by_mean_count_per_class():
     assignments = np.array([0, 1, 1, -1])
     counts = np.array([[4, 1, 1, 9],   # class 0 mean 4, class 1 mean 1

@@ -69,7 +69,7 @@ def evaluate(net: Network, train: Dataset, test: Dataset, seen: list[int], *,
     a_idx = _per_class(train, seen, assign_per_class)
     t_idx = _per_class(test, seen, test_per_class)
     counts_a = net.respond(train.images[a_idx], rng=rng)
-    assignments = assign_labels(counts_a, train.labels[a_idx], np.asarray(seen))
+    assignments = assign_labels(counts_a, train.labels[a_idx], np.asarray(seen), rng=rng)
     counts_t = net.respond(test.images[t_idx], rng=rng)
     pred = predict(counts_t, assignments, np.asarray(seen), rng=rng)
     acc = class_accuracies(pred, test.labels[t_idx], np.asarray(seen))

@@ -11,7 +11,7 @@ depressed, which disconnects pixels that rarely precede a post spike.
 
 (Setting the trace to 1 instead, as the trace-STDP rule does, caps it at 1 and
 averages 0.56 for the same pixel: so little above ``x_tar`` that the rule
-learned MNIST to 42% at N = 100 instead of STDP's 79%.)
+learned MNIST to 41.6% at N = 100 (examples/mnist.toml) instead of 50.5%.)
 """
 
 from __future__ import annotations

@@ -24,7 +24,34 @@ def _check(counts: np.ndarray, labels: np.ndarray | None = None) -> np.ndarray:
     return counts
 
 
-def assign_labels(counts: np.ndarray, labels: np.ndarray, classes: np.ndarray) -> np.ndarray:
+def _best_class(scores: np.ndarray, classes: np.ndarray,
+                rng: np.random.Generator | None) -> np.ndarray:
+    """The class (``classes[column]``) of each row's highest score; ``-1`` where none is positive.
+
+    Exact ties between the highest scores are broken uniformly at random with
+    ``rng`` (numbers are drawn only for tied rows); without ``rng`` a tied row
+    gets ``-1`` as well, so that no class is favoured by its place in the list.
+    """
+    out = np.full(scores.shape[0], -1, dtype=np.int64)
+    if scores.shape[1] == 0:
+        return out
+    classes = np.asarray(classes, dtype=np.int64)
+    best = scores.max(axis=1)
+    top = scores == best[:, None]
+    n_top = top.sum(axis=1)
+    clear = (best > 0) & (n_top == 1)
+    out[clear] = classes[np.argmax(scores[clear], axis=1)]
+    tied = np.flatnonzero((best > 0) & (n_top > 1))
+    if rng is not None and tied.size:
+        # the r-th of each tied row's top columns, r uniform in [0, n_top)
+        pick = np.floor(rng.random(tied.size) * n_top[tied]).astype(np.int64)
+        rank = np.cumsum(top[tied], axis=1) - 1
+        out[tied] = classes[np.argmax(top[tied] & (rank == pick[:, None]), axis=1)]
+    return out
+
+
+def assign_labels(counts: np.ndarray, labels: np.ndarray, classes: np.ndarray, *,
+                  rng: np.random.Generator | None = None) -> np.ndarray:
     """Assign each neuron the class of its highest mean response.
 
     Parameters
@@ -35,12 +62,15 @@ def assign_labels(counts: np.ndarray, labels: np.ndarray, classes: np.ndarray) -
         ``(n_images,)`` their classes.
     classes
         The classes that may be assigned (e.g. the classes seen so far).
+    rng
+        Random generator for breaking exact ties between classes (keyword-only);
+        without one a tied neuron is left unassigned.
 
     Returns
     -------
     numpy.ndarray
         ``(n_neurons,)`` int64 class per neuron, ``-1`` for a neuron that did not
-        respond to any image of ``classes`` (ties go to the first class listed).
+        respond to any image of ``classes`` (or is tied and no ``rng`` was given).
 
     Examples
     --------
@@ -55,10 +85,7 @@ def assign_labels(counts: np.ndarray, labels: np.ndarray, classes: np.ndarray) -
         sel = labels == c
         if sel.any():
             means[k] = counts[sel].mean(axis=0)
-    best = np.argmax(means, axis=0)
-    out = classes[best].astype(np.int64)
-    out[means.max(axis=0) <= 0] = -1
-    return out
+    return _best_class(means.T, classes, rng)
 
 
 def predict(counts: np.ndarray, assignments: np.ndarray, classes: np.ndarray, *,
@@ -104,22 +131,7 @@ def predict(counts: np.ndarray, assignments: np.ndarray, classes: np.ndarray, *,
         sel = assignments == c
         if sel.any():
             scores[:, k] = counts[:, sel].mean(axis=1)
-    out = np.full(counts.shape[0], -1, dtype=np.int64)
-    if classes.size == 0:
-        return out
-    best = scores.max(axis=1)
-    top = scores == best[:, None]
-    n_top = top.sum(axis=1)
-    clear = (best > 0) & (n_top == 1)
-    out[clear] = classes[np.argmax(scores[clear], axis=1)]
-    tied = np.flatnonzero((best > 0) & (n_top > 1))
-    if rng is not None and tied.size:
-        # the r-th of each tied image's top classes, r uniform in [0, n_top)
-        pick = np.floor(rng.random(tied.size) * n_top[tied]).astype(np.int64)
-        rank = np.cumsum(top[tied], axis=1) - 1
-        k = np.argmax(top[tied] & (rank == pick[:, None]), axis=1)
-        out[tied] = classes[k]
-    return out
+    return _best_class(scores, classes, rng)
 
 
 def class_accuracies(predicted: np.ndarray, labels: np.ndarray,

@@ -66,7 +66,15 @@ def rule_constants(rule: RuleParams | None, p: NetworkParams,
 
 @dataclass
 class NetworkState:
-    """Mutable state of the neurons and traces (arrays of the excitatory/input size)."""
+    """Mutable state of the neurons and traces (arrays of the excitatory/input size).
+
+    ``post1``/``post2`` are the rule's post traces (trace STDP: its two; ASP:
+    ``post1`` is ``Post``).  ``pre_last`` is each input's last spike step (the
+    set-to-1 pre traces follow from it); ``pre_acc`` with its update step
+    ``pre_acc_s`` is the accumulating pre trace: ASP's ``Pre_acc`` or the
+    power-law rule's ``x_pre``, whichever the network's one rule uses.  Steps
+    count presentations and rests alike.
+    """
 
     v_e: np.ndarray
     ge_e: np.ndarray
