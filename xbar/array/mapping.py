@@ -26,7 +26,8 @@ import numpy as np
 from xbar.errors import ConfigError, DataError
 
 
-def _check_window(g_min_S: float, g_max_S: float, levels: int) -> None:
+def _check_window(g_min_S: float, g_max_S: float, levels: int, w_max: float) -> None:
+    """Validate a mapping's conductance window, level count and weight range."""
     if not (np.isfinite(g_min_S) and np.isfinite(g_max_S)) or g_min_S < 0 or g_max_S <= g_min_S:
         raise ConfigError(
             "conductance window must satisfy 0 <= g_min_S < g_max_S "
@@ -42,6 +43,8 @@ def _check_window(g_min_S: float, g_max_S: float, levels: int) -> None:
         raise ConfigError(
             f"must be 0 (continuous) or an integer >= 2 (got {levels!r})", field="levels"
         )
+    if not np.isfinite(w_max) or w_max <= 0:
+        raise ConfigError(f"must be > 0 (got {w_max!r})", field="w_max")
 
 
 def _check_weights(w: np.ndarray) -> np.ndarray:
@@ -100,9 +103,7 @@ class DifferentialMapping(_FromCells):
     levels: int = 0
 
     def __post_init__(self) -> None:
-        _check_window(self.g_min_S, self.g_max_S, self.levels)
-        if not np.isfinite(self.w_max) or self.w_max <= 0:
-            raise ConfigError(f"must be > 0 (got {self.w_max!r})", field="w_max")
+        _check_window(self.g_min_S, self.g_max_S, self.levels, self.w_max)
 
 
     @property
@@ -161,9 +162,7 @@ class ReferenceMapping(_FromCells):
     levels: int = 0
 
     def __post_init__(self) -> None:
-        _check_window(self.g_min_S, self.g_max_S, self.levels)
-        if not np.isfinite(self.w_max) or self.w_max <= 0:
-            raise ConfigError(f"must be > 0 (got {self.w_max!r})", field="w_max")
+        _check_window(self.g_min_S, self.g_max_S, self.levels, self.w_max)
         if self.levels == 2:
             raise ConfigError(
                 "a reference mapping needs levels = 0 or >= 3: with 2 levels the reference "
