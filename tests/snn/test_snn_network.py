@@ -43,6 +43,24 @@ def test_parallel_batch_encoder_matches_rates_and_is_seeded():
     assert np.array_equal(again[0], ptr) and np.array_equal(again[1], inp)
 
 
+@pytest.mark.parametrize("batch", [False, True], ids=["serial", "parallel"])
+def test_an_input_spikes_at_most_once_per_step_as_a_bernoulli_process(batch):
+    """Brian2's PoissonGroup: per step a spike with probability rate*dt, never two."""
+    n_img, n_steps, p_step = 1500, 50, 0.3                # 15 spikes in 50 steps: repeats likely
+    rates = np.full((n_img, 4), p_step / 0.5e-3)
+    draw = poisson_events_batch if batch else poisson_events
+    ptr, inp = draw(rates, n_steps, 0.5e-3, rng=np.random.default_rng(5))
+    occ = np.zeros((n_img * n_steps, 4), dtype=np.int64)
+    np.add.at(occ, (np.repeat(np.arange(n_img * n_steps), np.diff(ptr)), inp), 1)
+    assert occ.max() == 1                                  # never two in one step
+    per_step = occ.reshape(n_img, n_steps, 4).mean(axis=(0, 2))
+    # every step equally likely (6000 Bernoulli(0.3) trials per step: sd 0.006)
+    assert np.all(np.abs(per_step - p_step) < 0.03)
+    counts = occ.reshape(n_img, n_steps, 4).sum(axis=1).ravel()
+    assert counts.mean() == pytest.approx(n_steps * p_step, rel=0.02)
+    assert counts.var() == pytest.approx(n_steps * p_step * (1 - p_step), rel=0.12)
+
+
 def test_rates_scale_with_intensity_range():
     assert rates_Hz(np.array([255.0]), 255.0, 63.75)[0] == 63.75
     assert rates_Hz(np.array([16.0, 8.0]), 16.0, 63.75).tolist() == [63.75, 31.875]

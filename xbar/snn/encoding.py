@@ -2,10 +2,11 @@
 
 Each pixel drives one input neuron firing as a Bernoulli process per time step
 with probability ``rate * dt``, ``rate = intensity / max_intensity * max_rate``
-(Brian2's ``PoissonGroup``).  It is drawn as a binomial spike count per input
-and uniformly random steps for the spikes, then sorted by step into a
-compressed row layout (``ptr``, ``inputs``); two spikes of one input may
-share a step (probability ``< rate*dt/2`` per spike), which adds the weight twice.
+(Brian2's ``PoissonGroup``).  It is drawn exactly as that process: a binomial
+spike count ``k`` per input, then ``k`` *distinct* steps chosen uniformly (a
+step drawn twice for one input is drawn again until it is new), then sorted by
+step into a compressed row layout (``ptr``, ``inputs``).  So an input spikes at
+most once per step, as in Brian2.
 """
 
 from __future__ import annotations
@@ -42,6 +43,38 @@ def _bucket(cells, counts, steps, n_in, n_steps, n_keys):
             fill[k] += 1
             q += 1
     return ptr, inputs
+
+
+@numba.njit(cache=True)
+def _repeats(counts, steps, n_steps):
+    """Mask of the spikes whose step an earlier spike of the same input already has."""
+    owner = np.full(n_steps, -1, dtype=np.int64)
+    rep = np.zeros(steps.size, dtype=np.bool_)
+    q = 0
+    for c in range(counts.size):
+        for _ in range(counts[c]):
+            st = steps[q]
+            if owner[st] == c:
+                rep[q] = True
+            else:
+                owner[st] = c
+            q += 1
+    return rep
+
+
+def _distinct_steps(counts: np.ndarray, n_steps: int, rng: np.random.Generator) -> np.ndarray:
+    """For each group of ``counts[c]`` spikes, distinct uniform steps in ``[0, n_steps)``.
+
+    Every step is drawn uniformly and a repeat within its group drawn again;
+    the procedure commutes with any relabelling of the steps, so each group's
+    set of steps is a uniformly random ``counts[c]``-subset.
+    """
+    steps = rng.integers(0, n_steps, size=int(counts.sum()))
+    rep = _repeats(counts, steps, n_steps)
+    while rep.any():
+        steps[rep] = rng.integers(0, n_steps, size=int(rep.sum()))
+        rep = _repeats(counts, steps, n_steps)
+    return steps
 
 
 def rates_Hz(images: np.ndarray, max_intensity: float, max_rate_Hz: float) -> np.ndarray:
@@ -83,9 +116,9 @@ def poisson_events(rates: np.ndarray, n_steps: int, dt_s: float, *,
     n_img, n_in = p.shape
     flat = p.ravel()
     cells = np.flatnonzero(flat > 0)  # only active pixels draw (most MNIST pixels are 0)
-    counts = rng.binomial(n_steps, flat[cells])
-    steps = rng.integers(0, n_steps, size=int(counts.sum()))
-    return _bucket(cells.astype(np.int64), counts.astype(np.int64), steps.astype(np.int64),
+    counts = rng.binomial(n_steps, flat[cells]).astype(np.int64)
+    steps = _distinct_steps(counts, n_steps, rng)
+    return _bucket(cells.astype(np.int64), counts, steps.astype(np.int64),
                    n_in, n_steps, n_img * n_steps)
 
 
@@ -118,8 +151,12 @@ def _events_parallel(p, n_steps, seeds):
                     q += 1
         steps = np.empty(counts[b], dtype=np.int64)
         hist = np.zeros(n_steps + 1, dtype=np.int64)
+        owner = np.full(n_steps, -1, dtype=np.int64)  # input that last took each step
         for q in range(counts[b]):
             st = np.random.randint(0, n_steps)
+            while owner[st] == k_in[q]:                # one spike per input and step
+                st = np.random.randint(0, n_steps)
+            owner[st] = k_in[q]
             steps[q] = st
             hist[st + 1] += 1
         for n in range(n_steps):
