@@ -4,14 +4,13 @@ Only post spikes change weights: ``w <- clip(w + eta_post * (pre - x_tar) *
 (w_max - w)**mu, 0, w_max)``.  The pre trace ``x_pre`` is *increased by 1* at
 each pre spike and otherwise decays with ``tau_pre_s`` (Diehl & Cook 2015:
 "every time a presynaptic spike arrives at the synapse, the trace is increased
-by 1"; their code's ``pre += 1``), so it counts the recent spikes of an input
+by 1"), so it counts the recent spikes of an input
 and a pixel at 63.75 Hz averages 1.275 against the target 0.4.  ``x_tar`` is
 the target trace: inputs whose trace is below it at a post spike are
 depressed, which disconnects pixels that rarely precede a post spike.
 
-(Setting the trace to 1 instead, as the trace-STDP rule does, caps it at 1 and
-averages 0.56 for the same pixel: so little above ``x_tar`` that the rule
-learned MNIST to 41.6% at N = 100 (examples/mnist.toml) instead of 50.5%.)
+(The trace-STDP rule *sets* its pre trace to 1 instead, which caps it at 1:
+0.56 on average for the same pixel, barely above ``x_tar``.)
 """
 
 from __future__ import annotations
