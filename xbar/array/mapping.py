@@ -68,8 +68,17 @@ def quantize(g_S: np.ndarray, g_min_S: float, g_max_S: float, levels: int) -> np
     return g
 
 
-class _FromCells:
-    """``from_cells`` for the weight mappings (one definition for both)."""
+@dataclass(frozen=True)
+class _WeightWindow:
+    """The fields, checks and ``from_cells`` both weight mappings share."""
+
+    g_min_S: float
+    g_max_S: float
+    w_max: float = 1.0
+    levels: int = 0
+
+    def __post_init__(self) -> None:
+        _check_window(self.g_min_S, self.g_max_S, self.levels, self.w_max)
 
     @classmethod
     def from_cells(cls, cells, *, w_max: float = 1.0):
@@ -81,7 +90,7 @@ class _FromCells:
 
 
 @dataclass(frozen=True)
-class DifferentialMapping(_FromCells):
+class DifferentialMapping(_WeightWindow):
     """Weight ``w`` as a differential pair ``G+ − G−`` within a window.
 
     ``G± = g_min + max(±w, 0)·(g_max − g_min)/w_max`` so that
@@ -96,15 +105,6 @@ class DifferentialMapping(_FromCells):
     levels
         Conductance levels of a cell, 0 for continuous.
     """
-
-    g_min_S: float
-    g_max_S: float
-    w_max: float = 1.0
-    levels: int = 0
-
-    def __post_init__(self) -> None:
-        _check_window(self.g_min_S, self.g_max_S, self.levels, self.w_max)
-
 
     @property
     def scale_S(self) -> float:
@@ -137,7 +137,7 @@ class DifferentialMapping(_FromCells):
 
 
 @dataclass(frozen=True)
-class ReferenceMapping(_FromCells):
+class ReferenceMapping(_WeightWindow):
     """Weight ``w`` as one cell against a reference column at the window midpoint.
 
     ``G = g_ref + w·scale``; the array has ``cols + 1`` columns, the last one
@@ -156,13 +156,8 @@ class ReferenceMapping(_FromCells):
         As :class:`DifferentialMapping`.
     """
 
-    g_min_S: float
-    g_max_S: float
-    w_max: float = 1.0
-    levels: int = 0
-
     def __post_init__(self) -> None:
-        _check_window(self.g_min_S, self.g_max_S, self.levels, self.w_max)
+        super().__post_init__()
         if self.levels == 2:
             raise ConfigError(
                 "a reference mapping needs levels = 0 or >= 3: with 2 levels the reference "
@@ -170,7 +165,6 @@ class ReferenceMapping(_FromCells):
                 "use DifferentialMapping",
                 field="levels",
             )
-
 
     @property
     def scale_S(self) -> float:
