@@ -93,32 +93,15 @@ def test_powerlaw_pre_trace_accumulates():
 @pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "reference"])
 def test_powerlaw_pre_trace_decays_across_the_rest(compiled):
     """x_pre carries over to the next image only as far as it decays through the rest."""
-    from snn_harness import events
+    from snn_harness import Proxy, events
 
     from xbar.snn.network import Network
-    from xbar.snn.synapses import IdealWeights, WeightStore
-
-    class Plain(WeightStore):   # a non-ideal store type: the NumPy reference loop runs it
-        def __init__(self, w):
-            self.inner = IdealWeights(w)
-            self.n_inputs, self.n_outputs = self.inner.n_inputs, self.inner.n_outputs
-
-        def read(self, spikes):
-            return self.inner.read(spikes)
-
-        def apply(self, dw):
-            self.inner.apply(dw)
-
-        def leak(self, factor, w_base, rows=None):
-            self.inner.leak(factor, w_base, rows)
-
-        def weights(self):
-            return self.inner.weights()
+    from xbar.snn.synapses import IdealWeights
 
     rule = PowerLawParams()
     p = NetworkParams(n_exc=1, theta_plus_V=0.0, normalise=False, input_gain=GAIN)
     w = np.array([[W_DRIVE], [W_PROBE]])
-    store = IdealWeights(w.copy()) if compiled else Plain(w.copy())
+    store = IdealWeights(w.copy()) if compiled else Proxy(IdealWeights(w.copy()))
     net = Network(p, 2, 1.0, rule, rng=np.random.default_rng(0), store=store)
     n = p.n_steps
     gap = n - 680 + int(round(p.t_rest_s / p.dt_s))   # steps from 680 to the next image's start

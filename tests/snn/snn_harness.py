@@ -7,6 +7,7 @@ import numpy as np
 from xbar.snn import kernels as K
 from xbar.snn.network import NetworkState, neuron_constants, rule_constants
 from xbar.snn.params import NetworkParams
+from xbar.snn.synapses import IdealWeights
 
 
 def events(n_steps: int, spikes: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
@@ -18,6 +19,31 @@ def events(n_steps: int, spikes: list[tuple[int, int]]) -> tuple[np.ndarray, np.
     ptr = np.cumsum(ptr)
     inp = np.array([i for _, i in spikes], dtype=np.int64)
     return ptr, inp
+
+
+class Proxy:
+    """A store that is not an IdealWeights (as a crossbar will not be) and counts calls."""
+
+    def __init__(self, inner: IdealWeights):
+        self.inner = inner
+        self.n_inputs, self.n_outputs = inner.n_inputs, inner.n_outputs
+        self.calls = {"read": 0, "apply": 0, "leak": 0, "weights": 0}
+
+    def read(self, spikes):
+        self.calls["read"] += 1
+        return self.inner.read(spikes)
+
+    def apply(self, dw):
+        self.calls["apply"] += 1
+        self.inner.apply(dw)
+
+    def leak(self, retain, w_base, rows=None):
+        self.calls["leak"] += 1
+        self.inner.leak(retain, w_base, rows)
+
+    def weights(self):
+        self.calls["weights"] += 1
+        return self.inner.weights()
 
 
 class Hand:

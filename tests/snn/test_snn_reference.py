@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -10,43 +13,14 @@ from xbar.learning import ASPParams, PowerLawParams, STDPParams
 from xbar.snn import IdealWeights, Network, NetworkParams
 from xbar.snn.encoding import poisson_events, rates_Hz
 
-
-class Proxy:
-    """A store that is not an IdealWeights (as a crossbar will not be) and counts calls."""
-
-    def __init__(self, inner: IdealWeights):
-        self.inner = inner
-        self.n_inputs, self.n_outputs = inner.n_inputs, inner.n_outputs
-        self.calls = {"read": 0, "apply": 0, "leak": 0, "weights": 0}
-
-    def read(self, spikes):
-        self.calls["read"] += 1
-        return self.inner.read(spikes)
-
-    def apply(self, dw):
-        self.calls["apply"] += 1
-        self.inner.apply(dw)
-
-    def leak(self, retain, w_base, rows=None):
-        self.calls["leak"] += 1
-        self.inner.leak(retain, w_base, rows)
-
-    def weights(self):
-        self.calls["weights"] += 1
-        return self.inner.weights()
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from snn_harness import Proxy  # noqa: E402
 
 
 def _events(images, p, seed):
     rng = np.random.default_rng(seed)
-    out = []
-    for img in images:
-        ptr, inp = poisson_events(rates_Hz(img, 16.0, p.max_rate_Hz), p.n_steps, p.dt_s, rng=rng)
-        steps = np.repeat(np.arange(p.n_steps), np.diff(ptr))
-        key = np.unique(steps * img.size + inp)  # one spike per input and step
-        ptr2 = np.zeros(p.n_steps + 1, dtype=np.int64)
-        np.add.at(ptr2, key // img.size + 1, 1)
-        out.append((np.cumsum(ptr2), key % img.size))
-    return out
+    return [poisson_events(rates_Hz(img, 16.0, p.max_rate_Hz), p.n_steps, p.dt_s, rng=rng)
+            for img in images]
 
 
 @pytest.mark.parametrize("rule", [STDPParams(), PowerLawParams(),
