@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from helpers_devices import run_cli
 
-from xbar.devices import CellArray, load_card
+from xbar.devices import CellArray, load_card, shipped_cards
 from xbar.devices.fit import fit_relaxation
 from xbar.devices.protocol import parse_protocol
 from xbar.devices.simulate import simulate_protocol
@@ -92,7 +92,7 @@ def test_pulses_writes_ltp_ltd_table(tmp_path):
 def test_devices_lists_one_line_per_card(capsys):
     assert run_cli("devices") == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) == 4 and lines[0].split()[0] == "rram"
+    assert len(lines) == len(shipped_cards()) and lines[0].split()[0] == "rram"
 
 
 def test_console_script_runs():

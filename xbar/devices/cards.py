@@ -73,6 +73,11 @@ class SnoGate:
     toward 0 (polarity +1: protons pulled out, conductance up, potentiation) or
     toward 1 (polarity -1: protons driven in, conductance down, depression)
     at the field-dependent rates ``k = k0 * exp((|V| - v_ref_V) / v_slope_V)``.
+
+    Leak regime (optional, ``k_leak_per_s > 0``): with the gate held at a small bias
+    ``V`` against the equilibrium of a baseline doping, both reservoirs relax
+    toward that baseline at ``k_leak sinh(V / v_slope_V) / sinh(v_ref_V / v_slope_V)``
+    (zero at zero bias; the exponential law above at high bias).
     """
 
     k0_fast_per_s: float = field(
@@ -84,6 +89,16 @@ class SnoGate:
     v_ref_V: float = field(metadata=spec("Reference gate amplitude.", unit="V", lo=0, lo_open=True))
     v_slope_V: float = field(
         metadata=spec("Voltage for an e-fold change of the rates.", unit="V", lo=0, lo_open=True)
+    )
+    k_leak_per_s: float = field(
+        default=0.0,
+        metadata=spec(
+            "Leak regime: rate at which both reservoirs relax toward a baseline doping with the "
+            "gate biased at |V| = v_ref_V, k_leak sinh(V/v_slope_V)/sinh(v_ref_V/v_slope_V) at "
+            "bias V (0: no leak regime; a synapse then forgets with leak pulses).",
+            unit="1/s",
+            lo=0,
+        ),
     )
 
 

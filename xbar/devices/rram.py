@@ -17,10 +17,69 @@ after every pulse, so a step smaller than half a level is lost.  Retention: betw
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 from xbar.devices.cards import Card
-from xbar.devices.variability import quantize
+
+# --------------------------------------------------------------------------- scalar physics
+
+
+@numba.njit(cache=True, inline="always")
+def quantize_cell(g_S, g_min_S, g_max_S, levels):
+    """``g_S`` rounded to ``levels`` evenly spaced values in the window (0: unchanged)."""
+    if levels == 0:
+        return g_S
+    step = (g_max_S - g_min_S) / (levels - 1)
+    k = np.rint((g_S - g_min_S) / step)
+    k = 0.0 if k < 0.0 else (levels - 1.0 if k > levels - 1.0 else k)
+    return g_min_S + k * step
+
+
+@numba.njit(cache=True, inline="always")
+def pulse_cell(g, polarity, amplitude_V, width_s, noise, g_min_S, g_max_S, dg_pot_S, dg_dep_S,
+               nl_pot, nl_dep, v_ref_V, v_slope_V, width_ref_s, v_set_V, abrupt_set, levels):
+    """Conductance after one programming pulse (state-dependent step, bounds, abrupt set,
+    levels); ``noise`` multiplies the gradual step."""
+    x = (g - g_min_S) / (g_max_S - g_min_S)
+    strength = (width_s / width_ref_s) * math.exp((amplitude_V - v_ref_V) / v_slope_V)
+    if polarity > 0:
+        step = strength * dg_pot_S * math.exp(-nl_pot * x)
+    else:
+        step = -strength * dg_dep_S * math.exp(-nl_dep * (1.0 - x))
+    g_new = g + step * noise
+    g_new = g_min_S if g_new < g_min_S else (g_max_S if g_new > g_max_S else g_new)
+    if abrupt_set and polarity > 0 and amplitude_V >= v_set_V:
+        g_new = g_max_S
+    # finite levels: the programmed state itself is discrete, sub-level steps are lost
+    return quantize_cell(g_new, g_min_S, g_max_S, levels)
+
+
+@numba.njit(cache=True, inline="always")
+def relax_cell(g, g_min_S, retention_tau_s, dt_s):
+    """Retention loss over ``dt_s`` toward ``g_min_S``."""
+    return g_min_S + (g - g_min_S) * math.exp(-dt_s / retention_tau_s)
+
+
+@numba.vectorize(
+    ["f8(f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, b1, i8)"], cache=True
+)
+def _pulse_u(g, polarity, amplitude_V, width_s, noise, g_min_S, g_max_S, dg_pot_S, dg_dep_S,
+             nl_pot, nl_dep, v_ref_V, v_slope_V, width_ref_s, v_set_V, abrupt_set,
+             levels):  # pragma: no cover - compiled
+    return pulse_cell(g, polarity, amplitude_V, width_s, noise, g_min_S, g_max_S, dg_pot_S,
+                      dg_dep_S, nl_pot, nl_dep, v_ref_V, v_slope_V, width_ref_s, v_set_V,
+                      abrupt_set, levels)
+
+
+@numba.vectorize(["f8(f8, f8, f8, f8)"], cache=True)
+def _relax_u(g, g_min_S, retention_tau_s, dt_s):  # pragma: no cover - compiled
+    return relax_cell(g, g_min_S, retention_tau_s, dt_s)
+
+
+# --------------------------------------------------------------------------- array interface
 
 
 def conditions(card: Card) -> tuple[str, ...]:
@@ -47,8 +106,7 @@ def conductance(card: Card, p: dict, s: dict[str, np.ndarray]) -> np.ndarray:
 
 def relax(card: Card, p: dict, s: dict, dt_s: float, condition: str) -> dict[str, np.ndarray]:
     """Retention loss over ``dt_s`` (no change with an infinite retention time)."""
-    g_min = p["rram.g_min_S"]
-    return {"g": g_min + (s["g"] - g_min) * np.exp(-dt_s / p["rram.retention_tau_s"])}
+    return {"g": _relax_u(s["g"], p["rram.g_min_S"], p["rram.retention_tau_s"], dt_s)}
 
 
 def check_pulses(card: Card) -> None:
@@ -68,18 +126,12 @@ def pulse(
     rng: np.random.Generator,
 ) -> dict[str, np.ndarray]:
     """Apply one programming pulse to the ``active`` cells."""
-    g_min, g_max = p["rram.g_min_S"], p["rram.g_max_S"]
     g = s["g"]
-    x = (g - g_min) / (g_max - g_min)
-    strength = (width_s / p["rram.width_ref_s"]) * np.exp(
-        (amplitude_V - p["rram.v_ref_V"]) / p["rram.v_slope_V"]
+    q = card.rram
+    g_new = _pulse_u(
+        g, polarity, amplitude_V, width_s, noise, p["rram.g_min_S"], p["rram.g_max_S"],
+        p["rram.dg_pot_S"], p["rram.dg_dep_S"], p["rram.nl_pot"], p["rram.nl_dep"],
+        p["rram.v_ref_V"], p["rram.v_slope_V"], p["rram.width_ref_s"], p["rram.v_set_V"],
+        bool(q.abrupt_set), int(card.variability.levels),
     )
-    up = strength * p["rram.dg_pot_S"] * np.exp(-p["rram.nl_pot"] * x)
-    down = -strength * p["rram.dg_dep_S"] * np.exp(-p["rram.nl_dep"] * (1.0 - x))
-    g_new = np.clip(g + np.where(polarity > 0, up, down) * noise, g_min, g_max)
-    if card.rram.abrupt_set:
-        set_now = (polarity > 0) & (amplitude_V >= p["rram.v_set_V"])
-        g_new = np.where(set_now, g_max, g_new)
-    # finite levels: the programmed state itself is discrete, sub-level steps are lost
-    g_new = quantize(g_new, g_min, g_max, card.variability.levels)
     return {"g": np.where(active, g_new, g)}

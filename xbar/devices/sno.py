@@ -19,17 +19,97 @@ in air much more slowly than it fills in H2) and from saturation at full doping.
 
 Gated operation (Supp. I): a pulse drives both reservoirs toward 0 (polarity
 +1, conductance up) or 1 (polarity -1) at ``k0 exp((|V| - v_ref)/v_slope)``
-for the pulse width.  All functions are pure and vectorised over the cells.
+for the pulse width.
+
+Leak regime (a synapse's forgetting, :func:`leak_rate_per_s`): the gate held at
+a small bias ``V`` against the equilibrium of a baseline doping lets both
+reservoirs relax toward that baseline at one rate
+``k_leak sinh(V / v_slope) / sinh(v_ref / v_slope)`` -- the Butler-Volmer form,
+zero at zero bias and the gate's exponential law at high bias.
+
+The physics is written once, as scalar numba functions (``*_cell``), used by the
+compiled synapse kernels directly and, through numba ufuncs, by the vectorised
+functions below that :class:`xbar.devices.CellArray` calls.
 """
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 from xbar.devices.cards import Card
 from xbar.errors import CardError
 
 RESERVOIRS = ("fast", "slow")
+
+# --------------------------------------------------------------------------- scalar physics
+
+
+@numba.njit(cache=True, inline="always")
+def conductance_cell(g0_S, amp_fast, amp_slow, x_fast, x_slow):
+    """Conductance of one cell, S."""
+    return g0_S * (1.0 - amp_fast * x_fast - amp_slow * x_slow)
+
+
+@numba.njit(cache=True, inline="always")
+def relax_cell(x, target, k_per_s, dt_s):
+    """One reservoir after ``dt_s`` of first-order relaxation toward ``target`` (exact)."""
+    return target + (x - target) * math.exp(-k_per_s * dt_s)
+
+
+@numba.njit(cache=True, inline="always")
+def gate_field(amplitude_V, v_ref_V, v_slope_V):
+    """Rate factor ``exp((|V| - v_ref) / v_slope)`` of a gate pulse."""
+    return math.exp((amplitude_V - v_ref_V) / v_slope_V)
+
+
+@numba.njit(cache=True, inline="always")
+def pulse_cell(x, polarity, k_per_s, width_s, noise):
+    """One reservoir after one gate pulse: toward 0 (polarity > 0) or 1, clipped to [0, 1].
+
+    ``k_per_s`` is the reservoir's rate at this pulse's amplitude, ``noise`` the
+    cycle-to-cycle factor multiplying the step.
+    """
+    target = 0.0 if polarity > 0 else 1.0
+    x2 = x + (target - x) * (1.0 - math.exp(-k_per_s * width_s)) * noise
+    return 0.0 if x2 < 0.0 else (1.0 if x2 > 1.0 else x2)
+
+
+@numba.njit(cache=True, inline="always")
+def leak_rate_per_s(bias_V, k_leak_per_s, v_ref_V, v_slope_V):
+    """Relaxation rate toward the baseline at gate bias ``bias_V`` (>= 0), 1/s."""
+    return k_leak_per_s * math.sinh(bias_V / v_slope_V) / math.sinh(v_ref_V / v_slope_V)
+
+
+@numba.njit(cache=True, inline="always")
+def leak_bias_V(rate_per_s, k_leak_per_s, v_ref_V, v_slope_V):
+    """The gate bias whose leak rate is ``rate_per_s`` (inverse of :func:`leak_rate_per_s`)."""
+    return v_slope_V * math.asinh(rate_per_s / k_leak_per_s * math.sinh(v_ref_V / v_slope_V))
+
+
+@numba.vectorize(["f8(f8, f8, f8, f8)"], cache=True)
+def _relax_u(x, target, k_per_s, dt_s):  # pragma: no cover - compiled
+    return relax_cell(x, target, k_per_s, dt_s)
+
+
+@numba.vectorize(["f8(f8, f8, f8, f8, f8)"], cache=True)
+def _pulse_u(x, polarity, k_per_s, width_s, noise):  # pragma: no cover - compiled
+    return pulse_cell(x, polarity, k_per_s, width_s, noise)
+
+
+@numba.vectorize(["f8(f8, f8, f8, f8, f8)"], cache=True)
+def _conductance_u(g0_S, amp_fast, amp_slow, x_fast, x_slow):  # pragma: no cover - compiled
+    return conductance_cell(g0_S, amp_fast, amp_slow, x_fast, x_slow)
+
+
+@numba.vectorize(["f8(f8, f8, f8)"], cache=True)
+def _field_u(amplitude_V, v_ref_V, v_slope_V):  # pragma: no cover - compiled
+    return gate_field(amplitude_V, v_ref_V, v_slope_V)
+
+
+# --------------------------------------------------------------------------- array interface
 
 
 def conditions(card: Card) -> tuple[str, ...]:
@@ -53,20 +133,18 @@ def window(card: Card, p: dict):
 
 def conductance(card: Card, p: dict, s: dict[str, np.ndarray]) -> np.ndarray:
     """Conductance of every cell, S."""
-    return p["sno.g_pristine_S"] * (
-        1.0 - p["sno.amp_fast"] * s["x_fast"] - p["sno.amp_slow"] * s["x_slow"]
+    return _conductance_u(
+        p["sno.g_pristine_S"], p["sno.amp_fast"], p["sno.amp_slow"], s["x_fast"], s["x_slow"]
     )
 
 
 def relax(card: Card, p: dict, s: dict, dt_s: float, condition: str) -> dict[str, np.ndarray]:
     """Advance every cell by ``dt_s`` under ``condition`` (exact, closed form)."""
     c = f"sno.conditions.{condition}."
-    out = {}
-    for r in RESERVOIRS:
-        target = p[c + f"target_{r}"]
-        decay = np.exp(-p[c + f"k_{r}_per_s"] * dt_s)
-        out[f"x_{r}"] = target + (s[f"x_{r}"] - target) * decay
-    return out
+    return {
+        f"x_{r}": _relax_u(s[f"x_{r}"], p[c + f"target_{r}"], p[c + f"k_{r}_per_s"], dt_s)
+        for r in RESERVOIRS
+    }
 
 
 def check_pulses(card: Card) -> None:
@@ -93,12 +171,10 @@ def pulse(
     rng: np.random.Generator,
 ) -> dict[str, np.ndarray]:
     """Apply one gate pulse to the ``active`` cells."""
-    target = np.where(polarity > 0, 0.0, 1.0)
-    field = np.exp((amplitude_V - p["sno.gate.v_ref_V"]) / p["sno.gate.v_slope_V"])
+    field = _field_u(amplitude_V, p["sno.gate.v_ref_V"], p["sno.gate.v_slope_V"])
     out = {}
     for r in RESERVOIRS:
         x = s[f"x_{r}"]
         k = p[f"sno.gate.k0_{r}_per_s"] * field
-        step = (target - x) * (1.0 - np.exp(-k * width_s)) * noise
-        out[f"x_{r}"] = np.where(active, np.clip(x + step, 0.0, 1.0), x)
+        out[f"x_{r}"] = np.where(active, _pulse_u(x, polarity, k, width_s, noise), x)
     return out

@@ -11,9 +11,53 @@ the two-position case.  The state is non-volatile.
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 from xbar.devices.cards import Card
+
+# --------------------------------------------------------------------------- scalar physics
+
+
+@numba.njit(cache=True, inline="always")
+def switching_probability_cell(amplitude_V, width_s, tau0_s, delta, v_c_V):
+    """Probability that one pulse moves the wall by one position."""
+    tau = tau0_s * math.exp(delta * (1.0 - amplitude_V / v_c_V))
+    return -math.expm1(-width_s / tau)
+
+
+@numba.njit(cache=True, inline="always")
+def pulse_cell(pos, polarity, prob, u, positions):
+    """Wall position after one pulse that moves it with probability ``prob`` (``u`` uniform)."""
+    if u < prob:
+        pos = pos + (1.0 if polarity > 0 else -1.0)
+    return 0.0 if pos < 0.0 else (positions - 1.0 if pos > positions - 1.0 else pos)
+
+
+@numba.njit(cache=True, inline="always")
+def conductance_cell(g_ap_S, g_p_S, pos, positions):
+    """Conductance of one cell at wall position ``pos``, S."""
+    return g_ap_S + (g_p_S - g_ap_S) * pos / (positions - 1)
+
+
+@numba.vectorize(["f8(f8, f8, f8, f8, f8)"], cache=True)
+def _probability_u(amplitude_V, width_s, tau0_s, delta, v_c_V):  # pragma: no cover - compiled
+    return switching_probability_cell(amplitude_V, width_s, tau0_s, delta, v_c_V)
+
+
+@numba.vectorize(["f8(f8, f8, f8, f8, i8)"], cache=True)
+def _pulse_u(pos, polarity, prob, u, positions):  # pragma: no cover - compiled
+    return pulse_cell(pos, polarity, prob, u, positions)
+
+
+@numba.vectorize(["f8(f8, f8, f8, i8)"], cache=True)
+def _conductance_u(g_ap_S, g_p_S, pos, positions):  # pragma: no cover - compiled
+    return conductance_cell(g_ap_S, g_p_S, pos, positions)
+
+
+# --------------------------------------------------------------------------- array interface
 
 
 def conditions(card: Card) -> tuple[str, ...]:
@@ -33,8 +77,7 @@ def window(card: Card, p: dict):
 
 def conductance(card: Card, p: dict, s: dict[str, np.ndarray]) -> np.ndarray:
     """Conductance of every cell, S."""
-    g_ap, g_p = p["spin.g_ap_S"], p["spin.g_p_S"]
-    return g_ap + (g_p - g_ap) * s["pos"] / (card.spin.positions - 1)
+    return _conductance_u(p["spin.g_ap_S"], p["spin.g_p_S"], s["pos"], card.spin.positions)
 
 
 def relax(card: Card, p: dict, s: dict, dt_s: float, condition: str) -> dict[str, np.ndarray]:
@@ -48,8 +91,7 @@ def check_pulses(card: Card) -> None:
 
 def switching_probability(p: dict, amplitude_V, width_s) -> np.ndarray:
     """Probability that one pulse moves the wall by one position."""
-    tau = p["spin.tau0_s"] * np.exp(p["spin.delta"] * (1.0 - amplitude_V / p["spin.v_c_V"]))
-    return -np.expm1(-width_s / tau)
+    return _probability_u(amplitude_V, width_s, p["spin.tau0_s"], p["spin.delta"], p["spin.v_c_V"])
 
 
 def pulse(
@@ -66,6 +108,6 @@ def pulse(
 ) -> dict[str, np.ndarray]:
     """Apply one pulse; each active cell steps with its switching probability."""
     prob = np.clip(switching_probability(p, amplitude_V, width_s) * noise, 0.0, 1.0)
-    moved = rng.random(s["pos"].shape) < prob
-    step = np.where(active & moved, np.sign(polarity), 0.0)
-    return {"pos": np.clip(s["pos"] + step, 0, card.spin.positions - 1)}
+    u = rng.random(s["pos"].shape)
+    pos = s["pos"]
+    return {"pos": np.where(active, _pulse_u(pos, polarity, prob, u, card.spin.positions), pos)}
