@@ -18,7 +18,7 @@ from xbar.learning import ASPParams, PowerLawParams, STDPParams, rule_from_dict 
 from xbar.learning.asp import leak_exponent, recovery_dw  # noqa: E402
 from xbar.learning.powerlaw import powerlaw_dw  # noqa: E402
 from xbar.learning.stdp import stdp_window  # noqa: E402
-from xbar.snn import NetworkParams  # noqa: E402
+from xbar.snn import IdealWeights, NetworkParams  # noqa: E402
 from xbar.snn import kernels as K  # noqa: E402
 
 DT = 0.5e-3
@@ -209,9 +209,11 @@ def test_asp_decay_phase_over_a_presentation_only_for_silent_synapses():
     s = h.s
     s.post1[:] = [0.5, 0.5]
     counts = np.zeros(2, dtype=np.int64)
-    K.run_image(h.w, ptr, inp, n, 0, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e,
+    ks = IdealWeights(h.w).kernel_state()
+    K.run_image(h.w, ptr, inp, 0, n, 0, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e,
                 s.theta, s.last_e, s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2,
-                s.pre_last, s.pre_acc, s.pre_acc_s, counts)
+                s.pre_last, s.pre_acc, s.pre_acc_s, counts, np.zeros(2), np.zeros(2, bool),
+                False, ks.syn)
     assert counts.tolist()[0] == 0 and counts[1] > 0
     f = math.exp(-leak_exponent(0.5, n * DT, rule.tau_post_s, 2.0, 1.0, 0.05, 1.0))
     assert h.w[1, 0] == pytest.approx(0.4 * f, rel=1e-9)   # silent pre, silent post: leaks

@@ -22,24 +22,28 @@ def events(n_steps: int, spikes: list[tuple[int, int]]) -> tuple[np.ndarray, np.
 
 
 class Proxy:
-    """A store that is not an IdealWeights (as a crossbar will not be) and counts calls."""
+    """A store without the compiled capability (as a custom store may be) that counts calls."""
 
     def __init__(self, inner: IdealWeights):
         self.inner = inner
         self.n_inputs, self.n_outputs = inner.n_inputs, inner.n_outputs
-        self.calls = {"read": 0, "apply": 0, "leak": 0, "weights": 0}
+        self.calls = {"forward": 0, "update": 0, "decay": 0, "normalise": 0, "weights": 0}
 
-    def read(self, spikes):
-        self.calls["read"] += 1
-        return self.inner.read(spikes)
+    def forward(self, spikes):
+        self.calls["forward"] += 1
+        return self.inner.forward(spikes)
 
-    def apply(self, dw):
-        self.calls["apply"] += 1
-        self.inner.apply(dw)
+    def update(self, dw, *, t_s=0.0):
+        self.calls["update"] += 1
+        self.inner.update(dw, t_s=t_s)
 
-    def leak(self, retain, w_base, rows=None):
-        self.calls["leak"] += 1
-        self.inner.leak(retain, w_base, rows)
+    def decay(self, duration_s, leak, *, w_base, rows=None, t_s=0.0):
+        self.calls["decay"] += 1
+        self.inner.decay(duration_s, leak, w_base=w_base, rows=rows, t_s=t_s)
+
+    def normalise(self, total, *, t_s=0.0):
+        self.calls["normalise"] += 1
+        self.inner.normalise(total, t_s=t_s)
 
     def weights(self):
         self.calls["weights"] += 1
@@ -76,14 +80,17 @@ class Hand:
         s = self.s
         raster = np.zeros((n_steps, self.w.shape[1]), dtype=np.int64)
         counts = np.zeros(self.w.shape[1], dtype=np.int64)
+        post_start = np.zeros(self.w.shape[1])
+        pre_active = np.zeros(self.w.shape[0], dtype=np.bool_)
+        ks = IdealWeights(np.zeros((1, 1))).kernel_state()
         # one step at a time so the test sees the raster
         for n in range(n_steps):
             sub_ptr = np.array([0, ptr[n + 1] - ptr[n]], dtype=np.int64)
             sub_inp = inp[ptr[n]:ptr[n + 1]]
-            K.run_image(self.w, sub_ptr, sub_inp, 1, s.step, self.nc, self.code, self.rc,
+            K.run_image(self.w, sub_ptr, sub_inp, 0, 1, s.step, self.nc, self.code, self.rc,
                         self.learn, self.adapt, s.v_e, s.ge_e, s.gi_e, s.theta, s.last_e,
                         s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2, s.pre_last,
-                        s.pre_acc, s.pre_acc_s, counts)
+                        s.pre_acc, s.pre_acc_s, counts, post_start, pre_active, False, ks.syn)
             raster[n] = counts
             s.step += 1
         return raster

@@ -40,9 +40,15 @@ def test_reference_loop_matches_compiled(rule):
     assert np.array_equal(ca, cb) and ca.sum() > 0
     np.testing.assert_allclose(b.weights(), a.weights(), rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(b.state.theta, a.state.theta, rtol=1e-9)
-    assert b.store.calls["read"] > 0 and b.store.calls["apply"] > 0
+    assert b.store.calls["forward"] > 0 and b.store.calls["update"] > 0
+    assert b.store.calls["normalise"] == len(images)
     if isinstance(rule, ASPParams):
-        assert b.store.calls["leak"] > 0
+        assert b.store.calls["decay"] > 0
+    # inference through the Python interface reads through forward() too
+    before = b.store.calls["forward"]
+    resp_a = a.respond(images, rng=np.random.default_rng(5))
+    resp_b = b.respond(images, rng=np.random.default_rng(5))
+    assert np.array_equal(resp_a, resp_b) and b.store.calls["forward"] > before
 
 
 def test_a_non_store_is_refused():

@@ -55,7 +55,13 @@ class PowerLawParams:
 
 
 @numba.njit(cache=True, inline="always")
+def powerlaw_step(w, pre, eta_post, x_tar, mu, w_max):
+    """The weight change one post spike asks for (``w`` in ``[0, w_max]``), before clipping."""
+    return eta_post * (pre - x_tar) * (w_max - w) ** mu
+
+
+@numba.njit(cache=True, inline="always")
 def powerlaw_dw(w, pre, eta_post, x_tar, mu, w_max):
     """Weight after one post spike for a synapse of weight ``w`` and pre trace ``pre``."""
-    x = w + eta_post * (pre - x_tar) * (w_max - w) ** mu
+    x = w + powerlaw_step(w, pre, eta_post, x_tar, mu, w_max)
     return 0.0 if x < 0.0 else (w_max if x > w_max else x)

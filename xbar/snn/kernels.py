@@ -18,8 +18,9 @@ import math
 import numba
 import numpy as np
 
+from xbar.learning import programming as P
 from xbar.learning.asp import leak_exponent, recovery_dw
-from xbar.learning.powerlaw import powerlaw_dw
+from xbar.learning.powerlaw import powerlaw_dw, powerlaw_step
 from xbar.learning.rules import RULE_ASP, RULE_POWERLAW, RULE_STDP
 
 # indices into the neuron-constant vector ``nc``
@@ -80,15 +81,32 @@ def normalise_columns(w, total):
             w[i, j] *= sums[j]
 
 
+@numba.njit(cache=True, inline="always")
+def _adc(x, bits, full_scale):
+    """A column output (weight units) through a ``bits``-bit ADC over ``[0, full_scale]``."""
+    lsb = full_scale / (2.0**bits - 1.0)
+    k = np.rint(x / lsb)
+    k = 0.0 if k < 0.0 else (2.0**bits - 1.0 if k > 2.0**bits - 1.0 else k)
+    return k * lsb
+
+
 @numba.njit(cache=True)
-def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
+def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt,
               v_e, ge_e, gi_e, theta, last_e, v_i, ge_i, gi_i, last_i,
-              post1, post2, pre_last, pre_acc, pre_acc_s, counts):
-    """Present one image for ``n_steps`` steps starting at global step ``s0``.
+              post1, post2, pre_last, pre_acc, pre_acc_s, counts, post_start, pre_active,
+              device, syn):
+    """Present one image for steps ``n_from .. n_steps - 1``, the image starting at global step
+    ``s0``; returns the next step to run (``n_steps`` when the presentation is done).
 
     ``ev_ptr[n]:ev_ptr[n+1]`` indexes ``ev_inp``, the inputs that spike at step
     ``n``.  State arrays are updated in place; ``counts`` (n_exc) receives the
-    excitatory spike counts.  With ``learn`` the rule ``rule`` updates ``w``.
+    excitatory spike counts; ``post_start`` (n_exc) and ``pre_active`` (n_in,
+    bool) hold the presentation's ASP bookkeeping across a resumed call.  ``w`` is
+    what the reads see.  With ``learn`` the rule ``rule`` updates the synapses:
+    an ideal store's ``w`` in place, or, with ``device``, the crossbar of the
+    synapse state ``syn`` through :mod:`xbar.learning.programming` (then the call
+    returns early, to be resumed, when the record buffer needs flushing or, with
+    ``SI_STOP_ON_UPDATE``, after any step that changed a conductance).
     """
     n_in, n_exc = w.shape
     dt = nc[DT]
@@ -105,16 +123,33 @@ def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
     dp1, dp2 = _post_trace_decay(rule, rc, dt)
     spk_e = np.empty(n_exc, dtype=np.int64)
     spk_i = np.empty(n_exc, dtype=np.int64)
-    for j in range(n_exc):
-        counts[j] = 0
     asp_decay = learn and rule == RULE_ASP and rc[7] > 0.0
-    if asp_decay:
-        post_start = post1.copy()
-        pre_active = np.zeros(n_in, dtype=np.bool_)
-        for q in range(ev_ptr[0], ev_ptr[n_steps]):
-            pre_active[ev_inp[q]] = True
-    for n in range(n_steps):
+    if n_from == 0:
+        for j in range(n_exc):
+            counts[j] = 0
+        if asp_decay:
+            for j in range(n_exc):
+                post_start[j] = post1[j]
+            for i in range(n_in):
+                pre_active[i] = False
+            for q in range(ev_ptr[0], ev_ptr[n_steps]):
+                pre_active[ev_inp[q]] = True
+    # the device path: settings of the synapse crossbar
+    si = syn[P.SYN_SI]
+    sf = syn[P.SYN_SF]
+    w_dev = syn[P.SYN_W_DEV]
+    per_step = device and (si[P.SI_NOISY_READ] != 0 or si[P.SI_ADC_BITS] > 0)
+    step_in = np.zeros(n_exc)
+    dw_col = np.zeros(n_in)
+    dw_row = np.zeros(n_exc)
+    e_read_unit = sf[P.SF_V_READ] ** 2 * sf[P.SF_READ_WIDTH] if device else 0.0
+    room = si[P.SI_STEP_ROOM]
+    for n in range(n_from, n_steps):
         s = s0 + n
+        if device and learn and si[P.SI_RECORD] != 0:
+            if syn[P.SYN_ACC][P.A_N_REC] + room > syn[P.SYN_REC_F].shape[0]:
+                return n
+        t_s = s * dt
         # 1. state update
         for j in range(n_exc):
             if s - last_e[j] >= ref_e:
@@ -144,18 +179,32 @@ def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
                 spk_i[ni] = j
                 ni += 1
         # 3. synaptic events: input -> exc (with the pre-spike part of the rule)
+        if per_step:
+            for j in range(n_exc):
+                step_in[j] = 0.0
         for q in range(ev_ptr[n], ev_ptr[n + 1]):
             i = ev_inp[q]
             row = w[i]
-            for j in range(n_exc):
-                ge_e[j] += gain * row[j]
+            if per_step:
+                for j in range(n_exc):
+                    step_in[j] += row[j]
+            else:
+                for j in range(n_exc):
+                    ge_e[j] += gain * row[j]
             if learn:
+                if device:
+                    syn[P.SYN_ACC][P.A_E_READ] += e_read_unit * syn[P.SYN_ROWSUM][i]
                 if rule == RULE_STDP:
                     eta_pre = rc[3]
                     w_max = rc[5]
-                    for j in range(n_exc):
-                        x = row[j] - eta_pre * post1[j]
-                        row[j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
+                    if device:
+                        for j in range(n_exc):
+                            dw_row[j] = -eta_pre * post1[j]
+                        P.program_row(syn, i, dw_row, t_s, P.PHASE_RECOVERY)
+                    else:
+                        for j in range(n_exc):
+                            x = row[j] - eta_pre * post1[j]
+                            row[j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
                 elif rule == RULE_ASP:
                     pre_acc[i] = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[1]) + 1.0
                     pre_acc_s[i] = s
@@ -163,6 +212,10 @@ def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
                     pre_acc[i] = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[0]) + 1.0
                     pre_acc_s[i] = s
                 pre_last[i] = s
+        if per_step and ev_ptr[n + 1] > ev_ptr[n]:
+            _device_read(syn, ev_inp, ev_ptr[n], ev_ptr[n + 1], step_in)
+            for j in range(n_exc):
+                ge_e[j] += gain * step_in[j]
         # exc -> inh one-to-one; post-spike part of the rule
         for q in range(ne):
             j = spk_e[q]
@@ -174,24 +227,46 @@ def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
                     eta_post = rc[4]
                     w_max = rc[5]
                     p2 = post2[j]
-                    for i in range(n_in):
-                        pre = math.exp(-(s - pre_last[i]) * dt / tau_pre)
-                        x = w[i, j] + eta_post * pre * p2
-                        w[i, j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
+                    if device:
+                        for i in range(n_in):
+                            pre = math.exp(-(s - pre_last[i]) * dt / tau_pre)
+                            dw_col[i] = eta_post * pre * p2
+                        P.program_column(syn, j, dw_col, t_s, P.PHASE_RECOVERY)
+                    else:
+                        for i in range(n_in):
+                            pre = math.exp(-(s - pre_last[i]) * dt / tau_pre)
+                            x = w[i, j] + eta_post * pre * p2
+                            w[i, j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
                     post1[j] = 1.0
                     post2[j] = 1.0
                 elif rule == RULE_POWERLAW:
-                    for i in range(n_in):
-                        pre = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[0])
-                        w[i, j] = powerlaw_dw(w[i, j], pre, rc[1], rc[2], rc[3], rc[4])
+                    if device:
+                        w_max = rc[4]
+                        for i in range(n_in):
+                            pre = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[0])
+                            wc = w_dev[i, j]
+                            wc = 0.0 if wc < 0.0 else (w_max if wc > w_max else wc)
+                            dw_col[i] = powerlaw_step(wc, pre, rc[1], rc[2], rc[3], w_max)
+                        P.program_column(syn, j, dw_col, t_s, P.PHASE_RECOVERY)
+                    else:
+                        for i in range(n_in):
+                            pre = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[0])
+                            w[i, j] = powerlaw_dw(w[i, j], pre, rc[1], rc[2], rc[3], rc[4])
                 elif rule == RULE_ASP:
                     post1[j] += 1.0
                     w_max = rc[6]
-                    for i in range(n_in):
-                        pre_rec = math.exp(-(s - pre_last[i]) * dt / rc[0])
-                        acc = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[1])
-                        x = w[i, j] + recovery_dw(pre_rec, acc, post1[j], rc[3], rc[4], rc[5])
-                        w[i, j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
+                    if device:
+                        for i in range(n_in):
+                            pre_rec = math.exp(-(s - pre_last[i]) * dt / rc[0])
+                            acc = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[1])
+                            dw_col[i] = recovery_dw(pre_rec, acc, post1[j], rc[3], rc[4], rc[5])
+                        P.program_column(syn, j, dw_col, t_s, P.PHASE_RECOVERY)
+                    else:
+                        for i in range(n_in):
+                            pre_rec = math.exp(-(s - pre_last[i]) * dt / rc[0])
+                            acc = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[1])
+                            x = w[i, j] + recovery_dw(pre_rec, acc, post1[j], rc[3], rc[4], rc[5])
+                            w[i, j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
         # inh -> every other exc
         for q in range(ni):
             j = spk_i[q]
@@ -209,20 +284,62 @@ def run_image(w, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
             j = spk_i[q]
             v_i[j] = nc[VRESET_I]
             last_i[j] = s
+        if device and si[P.SI_STOP_ON_UPDATE] != 0 and si[P.SI_UPDATED] != 0:
+            si[P.SI_UPDATED] = 0
+            return n + 1
     if asp_decay:
         # ASP decay phase over the presentation: synapses whose pre and post
         # neurons were both silent throughout it leak toward w_base (eq. 5)
         duration = n_steps * dt
         w_base = rc[10]
-        for j in range(n_exc):
-            if counts[j] > 0:
-                continue
-            scale = (rc[11] + theta[j]) / rc[11]
-            f = math.exp(-leak_exponent(post_start[j], duration, rc[2], rc[8], rc[7], rc[9],
-                                        scale))
+        if device:
+            lam = np.zeros(n_exc)
+            for j in range(n_exc):
+                if counts[j] == 0:
+                    scale = (rc[11] + theta[j]) / rc[11]
+                    lam[j] = leak_exponent(post_start[j], duration, rc[2], rc[8], rc[7], rc[9],
+                                           scale)
+            silent = np.empty(n_in, dtype=np.bool_)
             for i in range(n_in):
-                if not pre_active[i]:
-                    w[i, j] = w_base + (w[i, j] - w_base) * f
+                silent[i] = not pre_active[i]
+            P.decay_cells(syn, lam, s0 * dt, duration, silent, False)
+        else:
+            for j in range(n_exc):
+                if counts[j] > 0:
+                    continue
+                scale = (rc[11] + theta[j]) / rc[11]
+                f = math.exp(-leak_exponent(post_start[j], duration, rc[2], rc[8], rc[7], rc[9],
+                                            scale))
+                for i in range(n_in):
+                    if not pre_active[i]:
+                        w[i, j] = w_base + (w[i, j] - w_base) * f
+    return n_steps
+
+
+@numba.njit(cache=True)
+def _device_read(syn, ev_inp, lo, hi, out):
+    """One read of the crossbar: the spiking rows' outputs ``out`` (weight units, summed by the
+    caller) plus the card's read noise, through the ADC."""
+    si = syn[P.SYN_SI]
+    sf = syn[P.SYN_SF]
+    n_exc = out.size
+    if si[P.SI_NOISY_READ] != 0:
+        rng = syn[P.SYN_RNG_READ]
+        wv = syn[P.SYN_W_VAR]
+        ref = 0.0
+        if si[P.SI_MAPPING] == P.MAPPING_REFERENCE:
+            var_ref = 0.0
+            for q in range(lo, hi):
+                var_ref += syn[P.SYN_REF_VAR][ev_inp[q]]
+            ref = math.sqrt(var_ref) * rng.standard_normal()
+        for j in range(n_exc):
+            var = 0.0
+            for q in range(lo, hi):
+                var += wv[ev_inp[q], j]
+            out[j] += math.sqrt(var) * rng.standard_normal() - ref
+    if si[P.SI_ADC_BITS] > 0:
+        for j in range(n_exc):
+            out[j] = _adc(out[j], si[P.SI_ADC_BITS], sf[P.SF_ADC_FULL_SCALE])
 
 
 @numba.njit(cache=True, inline="always")
@@ -239,6 +356,23 @@ def _pulse(v, qe, qi, e_exc, e_inh, tau):
     return e_eff + (v - e_eff) * math.exp(-q / tau)
 
 
+@numba.njit(cache=True, inline="always")
+def rest_leak_exponent(rc, post, theta, duration_s):
+    """ASP's integrated leak rate over a rest of ``duration_s`` for one neuron (eq. 5)."""
+    scale = (rc[11] + theta) / rc[11]
+    return leak_exponent(post, duration_s, rc[2], rc[8], rc[7], rc[9], scale)
+
+
+@numba.njit(cache=True)
+def rest_leak_exponents(rule, rc, post1, theta, duration_s, out):
+    """:func:`rest_leak_exponent` of every neuron into ``out`` (zeros unless ASP decays)."""
+    for j in range(out.size):
+        out[j] = 0.0
+    if rule == RULE_ASP and rc[7] > 0.0:
+        for j in range(out.size):
+            out[j] = rest_leak_exponent(rc, post1[j], theta[j], duration_s)
+
+
 @numba.njit(cache=True)
 def rest(w, duration_s, nc, rule, rc, learn, adapt,
          v_e, ge_e, gi_e, theta, v_i, ge_i, gi_i, post1, post2):
@@ -250,7 +384,8 @@ def rest(w, duration_s, nc, rule, rc, learn, adapt,
     ``(tau_g / tau) * g tau_g / tau``, below 0.02 mV in the tests);
     spikes during the rest are neglected (the input is off and the
     conductances decay within a few ms).  Under ASP the decay phase (eq. 5) is
-    applied to every column of ``w`` exactly.
+    applied to every column of ``w`` exactly (a ``w`` with no rows skips it: a
+    device store applies it itself, from :func:`rest_leak_exponents`).
     """
     n_in, n_exc = w.shape
     T = duration_s
@@ -271,11 +406,10 @@ def rest(w, duration_s, nc, rule, rc, learn, adapt,
         gi_e[j] *= math.exp(-T / nc[TAU_GI])
         ge_i[j] *= math.exp(-T / nc[TAU_GE])
         gi_i[j] *= math.exp(-T / nc[TAU_GI])
-    if learn and rule == RULE_ASP and rc[7] > 0.0:
+    if learn and rule == RULE_ASP and rc[7] > 0.0 and n_in > 0:
         w_base = rc[10]
         for j in range(n_exc):
-            scale = (rc[11] + theta[j]) / rc[11]
-            lam = leak_exponent(post1[j], T, rc[2], rc[8], rc[7], rc[9], scale)
+            lam = rest_leak_exponent(rc, post1[j], theta[j], T)
             f = math.exp(-lam)
             for i in range(n_in):
                 w[i, j] = w_base + (w[i, j] - w_base) * f
@@ -290,13 +424,13 @@ def rest(w, duration_s, nc, rule, rc, learn, adapt,
             post2[j] *= f2
 
 
-@numba.njit(cache=True, parallel=True)
-def infer_batch(w, ev_ptr, ev_inp, n_images, n_steps, nc, theta, counts):
+def _infer(w, ev_ptr, ev_inp, n_images, n_steps, nc, theta, counts, device, syn):
     """Present ``n_images`` images independently (no learning, frozen ``theta``).
 
     ``ev_ptr`` has ``n_images * n_steps + 1`` entries: the events of image
     ``b`` at step ``n`` are ``ev_inp[ev_ptr[b*n_steps+n]:ev_ptr[b*n_steps+n+1]]``.
-    Each image starts from rest.  ``counts`` is ``(n_images, n_exc)``.
+    Each image starts from rest.  ``counts`` is ``(n_images, n_exc)``.  With
+    ``device`` the reads go through the synapse state ``syn`` (read noise, ADC).
     """
     n_in, n_exc = w.shape
     dummy_rc = np.zeros(1)
@@ -316,9 +450,17 @@ def infer_batch(w, ev_ptr, ev_inp, n_images, n_steps, nc, theta, counts):
         pa = np.zeros(1)
         pas = np.zeros(1, dtype=np.int64)
         c = np.zeros(n_exc, dtype=np.int64)
+        ps = np.zeros(1)
+        pact = np.zeros(1, dtype=np.bool_)
         lo = b * n_steps
-        run_image(w, ev_ptr[lo:lo + n_steps + 1], ev_inp, n_steps, 0, nc, 0, dummy_rc,
+        run_image(w, ev_ptr[lo:lo + n_steps + 1], ev_inp, 0, n_steps, 0, nc, 0, dummy_rc,
                   False, False, v_e, ge_e, gi_e, th, last_e, v_i, ge_i, gi_i, last_i,
-                  p1, p2, pl, pa, pas, c)
+                  p1, p2, pl, pa, pas, c, ps, pact, device, syn)
         for j in range(n_exc):
             counts[b, j] = c[j]
+
+
+#: Batched inference, images in parallel (reads that draw no random numbers).
+infer_batch = numba.njit(cache=True, parallel=True)(_infer)
+#: The same, one image after another (reads with read noise draw from one generator).
+infer_serial = numba.njit(cache=True)(_infer)

@@ -147,8 +147,10 @@ class Network:
                                         offset=self.params.w_init_offset, w_max=w_max, rng=rng)
         if not isinstance(store, WeightStore):
             raise ConfigError(f"store {type(store).__name__} does not implement WeightStore "
-                              "(n_inputs, n_outputs, read, apply, leak, weights)")
-        self._compiled = isinstance(store, IdealWeights)
+                              "(n_inputs, n_outputs, forward, update, decay, normalise, "
+                              "weights)")
+        # the compiled loop serves any store that offers it (a capability, not a type)
+        self._compiled = callable(getattr(store, "kernel_state", None))
         if (store.n_inputs, store.n_outputs) != (n_inputs, self.params.n_exc):
             raise ConfigError(f"store is {store.n_inputs}x{store.n_outputs}, network needs "
                               f"{n_inputs}x{self.params.n_exc}")
@@ -156,6 +158,11 @@ class Network:
         self.state = NetworkState.rested(self.params, n_inputs)
         self._nc = neuron_constants(self.params)
         self._rule_code, self._rc = rule_constants(rule, self.params, n_inputs)
+        n = self.params.n_exc
+        self._post_start = np.zeros(n)
+        self._pre_active = np.zeros(n_inputs, dtype=np.bool_)
+        self._leak = np.zeros(n)
+        self._no_rows = np.zeros((0, n))
 
     # -- helpers ------------------------------------------------------------------------------
     def _check_images(self, images: np.ndarray) -> np.ndarray:
@@ -176,27 +183,49 @@ class Network:
         """One presentation (columns normalised first when learning) and the rest after it."""
         p = self.params
         s = self.state
+        store = self.store
+        t0_s = s.step * p.dt_s
         if self._compiled:
-            w = self.store.compiled_array()
+            store.begin_image(t0_s, learn=learn)
             if learn and p.normalise:
-                K.normalise_columns(w, p.column_total)
-            K.run_image(w, ptr, inp, p.n_steps, s.step, self._nc, self._rule_code, self._rc,
-                        learn, True, s.v_e, s.ge_e, s.gi_e, s.theta, s.last_e, s.v_i,
-                        s.ge_i, s.gi_i, s.last_i, s.post1, s.post2, s.pre_last, s.pre_acc,
-                        s.pre_acc_s, counts)
+                store.normalise(p.column_total, t_s=t0_s)
+            ks = store.kernel_state()
+            n = 0
+            while n < p.n_steps:
+                n = K.run_image(ks.w, ptr, inp, n, p.n_steps, s.step, self._nc, self._rule_code,
+                                self._rc, learn, True, s.v_e, s.ge_e, s.gi_e, s.theta,
+                                s.last_e, s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2,
+                                s.pre_last, s.pre_acc, s.pre_acc_s, counts, self._post_start,
+                                self._pre_active, ks.device, ks.syn)
+                if n < p.n_steps:
+                    store.resume((s.step + n) * p.dt_s)
+                    ks = store.kernel_state()
             s.step += p.n_steps
-            K.rest(w, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True,
-                   s.v_e, s.ge_e, s.gi_e, s.theta, s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+            self._rest(learn)
         else:
             from xbar.snn import reference as R
 
             if learn and p.normalise:
-                R.normalise(self.store, p.column_total)
-            R.run_image(self.store, ptr, inp, p.n_steps, s.step, self._nc, self._rule_code,
+                store.normalise(p.column_total, t_s=t0_s)
+            R.run_image(store, ptr, inp, p.n_steps, s.step, self._nc, self._rule_code,
                         self._rc, learn, True, s, counts)
             s.step += p.n_steps
-            R.rest(self.store, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True, s)
+            self._rest(learn)
         s.step += rest_steps
+
+    def _rest(self, learn: bool) -> None:
+        """The rest after a presentation: the neurons in closed form, ASP's decay phase
+        through the store."""
+        p = self.params
+        s = self.state
+        if learn:
+            K.rest_leak_exponents(self._rule_code, self._rc, s.post1, s.theta, p.t_rest_s,
+                                  self._leak)
+            if self._leak.any():
+                self.store.decay(p.t_rest_s, self._leak, w_base=float(self._rc[10]),
+                                 t_s=s.step * p.dt_s)
+        K.rest(self._no_rows, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True,
+               s.v_e, s.ge_e, s.gi_e, s.theta, s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
 
     def train(self, images: np.ndarray, *, rng: np.random.Generator,
               progress: Callable[[int], None] | None = None) -> np.ndarray:
@@ -278,7 +307,7 @@ class Network:
         images = self._check_images(images)
         if batch_size < 1:
             raise DataError(f"batch_size must be >= 1 (got {batch_size})", field="batch_size")
-        return respond(self.store.weights(), self.state.theta.copy(), images, self.params,
+        return respond(self.store, self.state.theta.copy(), images, self.params,
                        self.max_intensity, rng=rng, batch_size=batch_size)
 
     def weights(self) -> np.ndarray:
@@ -286,13 +315,25 @@ class Network:
         return self.store.weights()
 
 
-def respond(w: np.ndarray, theta: np.ndarray, images: np.ndarray, params: NetworkParams,
+def respond(store, theta: np.ndarray, images: np.ndarray, params: NetworkParams,
             max_intensity: float, *, rng: np.random.Generator,
             batch_size: int = 1000) -> np.ndarray:
-    """Batched, frozen-network spike counts (see :meth:`Network.respond`)."""
+    """Batched, frozen-network spike counts (see :meth:`Network.respond`).
+
+    ``store`` is a :class:`WeightStore` (every read goes through it: a device
+    crossbar's IR drop, read noise and ADC act on these reads) or, for a quick look at
+    a weight matrix, an ``(n_inputs, n_exc)`` array (read ideally).
+    """
     p = params
     nc = neuron_constants(p)
-    w = np.ascontiguousarray(w, dtype=np.float64)
+    if isinstance(store, np.ndarray):
+        store = IdealWeights(store, w_max=max(1.0, float(np.max(store, initial=0.0))))
+    if callable(getattr(store, "kernel_state", None)):
+        store.begin_image(0.0, learn=False)
+        ks = store.kernel_state()
+        infer = K.infer_serial if ks.random_reads else K.infer_batch
+    else:
+        ks = None
     n = images.shape[0]
     out = np.zeros((n, p.n_exc), dtype=np.int64)
     todo = np.arange(n)
@@ -304,10 +345,28 @@ def respond(w: np.ndarray, theta: np.ndarray, images: np.ndarray, params: Networ
             rates = rates_Hz(images[idx], max_intensity, rate_max)
             ptr, inp = poisson_events_batch(rates, p.n_steps, p.dt_s, rng=rng)
             counts = np.zeros((idx.size, p.n_exc), dtype=np.int64)
-            K.infer_batch(w, ptr, inp, idx.size, p.n_steps, nc, theta, counts)
+            if ks is not None:
+                infer(ks.w, ptr, inp, idx.size, p.n_steps, nc, theta, counts, ks.device, ks.syn)
+            else:
+                _respond_reference(store, ptr, inp, idx.size, p, nc, theta, counts)
             out[idx] = counts
         if boost >= p.max_boosts:
             break
         todo = todo[out[todo].sum(axis=1) < p.min_spikes]
         boost += 1
     return out
+
+
+def _respond_reference(store, ptr, inp, n_images, p: NetworkParams, nc, theta, counts) -> None:
+    """Inference through a store's Python interface only (:mod:`xbar.snn.reference`)."""
+    from xbar.snn import reference as R
+
+    c = np.zeros(p.n_exc, dtype=np.int64)
+    for b in range(n_images):
+        st = NetworkState.rested(p, store.n_inputs)
+        st.theta[:] = theta
+        lo = b * p.n_steps
+        sub = ptr[lo:lo + p.n_steps + 1] - ptr[lo]
+        R.run_image(store, sub, inp[ptr[lo]:ptr[lo + p.n_steps]], p.n_steps, 0, nc, 0,
+                    np.zeros(1), False, False, st, c)
+        counts[b] = c

@@ -1,11 +1,11 @@
 """The network's time-step loop in plain NumPy, through the :class:`WeightStore` interface.
 
-This is the path for weight stores that are not :class:`IdealWeights` (a device
-crossbar in the next issue): every access to the input -> excitatory synapses
-goes through ``read`` (conductance increments of this step's input spikes),
-``apply`` (a rule's weight change), ``leak`` (ASP's decay phase) and
-``weights`` (for the normalisation and the weight-dependent rules).  It is
-vectorised over neurons and synapses and steps in Python once per time step,
+This is the path for weight stores that do not offer the compiled loop's
+``kernel_state``: every access to the input -> excitatory synapses goes through
+``forward`` (the conductance increments of this step's input spikes), ``update``
+(a rule's weight change), ``decay`` (ASP's decay phase) and ``weights`` (for the
+weight-dependent rules); the normalisation and the rest are the network's.  It
+is vectorised over neurons and synapses and steps in Python once per time step,
 so it is slower than the compiled loop of :mod:`xbar.snn.kernels`, which it
 reproduces for an ideal store (tested).  One difference: two spikes of one
 input in the same step count once for the rule's pre-spike update.
@@ -25,14 +25,6 @@ def _v(v, ge, gi, e_rest, e_exc, e_inh, dt_over_tau):
     g = 1.0 + ge + gi
     v_inf = (e_rest + ge * e_exc + gi * e_inh) / g
     return v_inf + (v - v_inf) * np.exp(-dt_over_tau * g)
-
-
-def normalise(store: WeightStore, total: float) -> None:
-    """Scale each column of the store to sum to ``total`` (as a weight change)."""
-    w = store.weights()
-    sums = w.sum(axis=0)
-    factor = np.where(sums > 0, total / np.where(sums > 0, sums, 1.0), 1.0)
-    store.apply(w * (factor[None, :] - 1.0))
 
 
 def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
@@ -81,13 +73,13 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
         if idx.size:
             spikes[:] = 0.0
             np.add.at(spikes, idx, 1.0)
-            st.ge_e += nc[K.GAIN] * store.read(spikes)
+            st.ge_e += nc[K.GAIN] * store.forward(spikes)
             if learn:
                 rows = np.unique(idx)
                 if rule == RULE_STDP:
                     dw = np.zeros((n_in, n_exc))
                     dw[rows] = -rc[3] * st.post1[None, :]
-                    store.apply(dw)
+                    store.update(dw, t_s=s * dt)
                 elif rule in (RULE_ASP, RULE_POWERLAW):
                     # accumulating pre trace: ASP's Pre_acc, the power-law rule's x_pre
                     tau_acc = rc[1] if rule == RULE_ASP else rc[0]
@@ -115,7 +107,7 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
                     acc = st.pre_acc * np.exp(-(s - st.pre_acc_s) * dt / rc[1])
                     dw[:, fire_e] = (rc[3] / st.post1[fire_e][None, :] * (pre_rec[:, None] - rc[4])
                                      - rc[5] / 2.0 ** acc[:, None])
-                store.apply(dw)
+                store.update(dw, t_s=s * dt)
         if fire_i.size:
             inh = np.zeros(n_exc)
             inh[fire_i] = nc[K.W_IE]
@@ -127,24 +119,9 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
         st.v_i[fire_i] = nc[K.VRESET_I]
         st.last_i[fire_i] = s
     if asp_decay:
-        retain = np.ones(n_exc)
+        leak = np.zeros(n_exc)
         for j in np.flatnonzero(counts == 0):
             scale = (rc[11] + st.theta[j]) / rc[11]
-            retain[j] = np.exp(-leak_exponent(post_start[j], n_steps * dt, rc[2], rc[8], rc[7],
-                                              rc[9], scale))
-        store.leak(retain, rc[10], rows=~pre_active)
-
-
-def rest(store: WeightStore, duration_s, nc, rule, rc, learn, adapt, st) -> None:
-    """Same contract as :func:`xbar.snn.kernels.rest`, with a :class:`WeightStore`."""
-    if learn and rule == RULE_ASP and rc[7] > 0.0:
-        scale = (rc[11] + st.theta) / rc[11]
-        retain = np.array([np.exp(-leak_exponent(st.post1[j], duration_s, rc[2], rc[8], rc[7],
-                                                 rc[9], scale[j]))
-                           for j in range(store.n_outputs)])
-        store.leak(retain, rc[10])
-    dummy = np.zeros((0, store.n_outputs))
-    post1, post2 = st.post1.copy(), st.post2.copy()
-    K.rest(dummy, duration_s, nc, rule, rc, learn, adapt, st.v_e, st.ge_e, st.gi_e, st.theta,
-           st.v_i, st.ge_i, st.gi_i, post1, post2)
-    st.post1[:], st.post2[:] = post1, post2
+            leak[j] = leak_exponent(post_start[j], n_steps * dt, rc[2], rc[8], rc[7], rc[9],
+                                    scale)
+        store.decay(n_steps * dt, leak, w_base=rc[10], rows=~pre_active, t_s=s0 * dt)
