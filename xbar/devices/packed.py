@@ -66,7 +66,6 @@ N_CF = 4
 
 STUCK_NONE, STUCK_ON, STUCK_OFF = 0, 1, 2
 
-
 def _param_paths(cells: CellArray) -> list[str]:
     card = cells.card
     if card.model == "sno":
@@ -164,12 +163,19 @@ def pack(cells: CellArray) -> PackedCells:
 
 
 # --------------------------------------------------------------------------- per-cell physics
+#
+# One cell is described by scalars: its model code ``m``, the card-wide integers it needs
+# (``levels``, ``positions``, ``abrupt``), its parameter row ``p`` as a tuple of N_PARAMS
+# floats, and its state ``x0, x1`` (SNO: x_fast, x_slow; RRAM: g; spin: pos).  These
+# functions take and return scalars only (numba inlines them into the compiled callers at
+# no cost); the exponentials that many cells share -- a hold interval, a pulse's per-pulse
+# factor -- are computed by the caller (:func:`hold_rates`, :func:`pulse_factors`), which
+# can compute each once.
 
 
-@numba.njit(cache=True)
-def cell_window(ci, p):
-    """``(g_min_S, g_max_S)`` of a cell with parameters ``p`` (one row of ``params``)."""
-    m = ci[CI_MODEL]
+@numba.njit(cache=True, inline="always")
+def window(m, p):
+    """``(g_min_S, g_max_S)`` of a cell."""
     if m == MODEL_SNO:
         g0 = p[SNO_G0]
         return g0 * (1.0 - p[SNO_AMP_FAST] - p[SNO_AMP_SLOW]), g0
@@ -178,159 +184,170 @@ def cell_window(ci, p):
     return p[SPIN_G_AP], p[SPIN_G_P]
 
 
-@numba.njit(cache=True)
-def cell_conductance(ci, p, s):
-    """The conductance of the cell's state ``s`` (before levels, drift and faults), S."""
-    m = ci[CI_MODEL]
+@numba.njit(cache=True, inline="always")
+def conductance(m, positions, p, x0, x1):
+    """The conductance of state ``(x0, x1)`` (before levels, drift and faults), S."""
     if m == MODEL_SNO:
-        return sno.conductance_cell(p[SNO_G0], p[SNO_AMP_FAST], p[SNO_AMP_SLOW],
-                                    s[SNO_X_FAST], s[SNO_X_SLOW])
+        return sno.conductance_cell(p[SNO_G0], p[SNO_AMP_FAST], p[SNO_AMP_SLOW], x0, x1)
     if m == MODEL_RRAM:
-        return s[RRAM_G]
-    return spin.conductance_cell(p[SPIN_G_AP], p[SPIN_G_P], s[SPIN_POS], ci[CI_POSITIONS])
+        return x0
+    return spin.conductance_cell(p[SPIN_G_AP], p[SPIN_G_P], x0, positions)
 
 
-@numba.njit(cache=True)
-def cell_present(ci, cf, p, s, stuck, t_since_pulse_s):
+@numba.njit(cache=True, inline="always")
+def present(m, levels, positions, p, x0, x1, stuck, t_since_pulse_s, drift_nu, drift_t0_s):
     """The conductance a cell presents: levels, drift (kept in the window), faults (as
     :func:`xbar.devices.variability.present`), S."""
-    g_lo, g_hi = cell_window(ci, p)
+    if stuck == STUCK_NONE and levels == 0 and drift_nu <= 0.0:
+        return conductance(m, positions, p, x0, x1)
+    g_lo, g_hi = window(m, p)
     if stuck == STUCK_ON:
         return g_hi
     if stuck == STUCK_OFF:
         return g_lo
-    g = rram.quantize_cell(cell_conductance(ci, p, s), g_lo, g_hi, ci[CI_LEVELS])
-    if cf[CF_DRIFT_NU] > 0.0:
-        g = max(g * (1.0 + t_since_pulse_s / cf[CF_DRIFT_T0]) ** (-cf[CF_DRIFT_NU]), g_lo)
+    g = rram.quantize_cell(conductance(m, positions, p, x0, x1), g_lo, g_hi, levels)
+    if drift_nu > 0.0:
+        g = max(g * (1.0 + t_since_pulse_s / drift_t0_s) ** (-drift_nu), g_lo)
     return g
 
 
-@numba.njit(cache=True)
-def cell_relax(ci, p, s, dt_s):
-    """Relax the state ``s`` in place for ``dt_s`` under the hold regime (the card's rest)."""
-    if dt_s <= 0.0:
-        return
-    m = ci[CI_MODEL]
+@numba.njit(cache=True, inline="always")
+def hold_rates(m, p):
+    """The rates of the hold regime (between pulses): SNO the two reservoirs' rates under
+    the card's rest condition, RRAM ``1/retention`` (0 when infinite), spin none."""
     if m == MODEL_SNO:
-        s[SNO_X_FAST] = sno.relax_cell(s[SNO_X_FAST], p[SNO_HOLD_T_FAST], p[SNO_HOLD_K_FAST], dt_s)
-        s[SNO_X_SLOW] = sno.relax_cell(s[SNO_X_SLOW], p[SNO_HOLD_T_SLOW], p[SNO_HOLD_K_SLOW], dt_s)
-    elif m == MODEL_RRAM:
-        if math.isfinite(p[RRAM_RETENTION]):
-            s[RRAM_G] = rram.relax_cell(s[RRAM_G], p[RRAM_G_MIN], p[RRAM_RETENTION], dt_s)
+        return p[SNO_HOLD_K_FAST], p[SNO_HOLD_K_SLOW]
+    if m == MODEL_RRAM:
+        tau = p[RRAM_RETENTION]
+        return (1.0 / tau if math.isfinite(tau) else 0.0), 0.0
+    return 0.0, 0.0
 
 
-@numba.njit(cache=True)
-def cell_pulse(ci, p, s, polarity, amplitude_V, width_s, noise, u):
-    """One programming pulse on the state ``s`` in place (``noise``: cycle-to-cycle factor;
-    ``u``: a uniform draw, used by stochastic spin switching)."""
-    m = ci[CI_MODEL]
+@numba.njit(cache=True, inline="always")
+def relax(m, p, x0, x1, f0, f1):
+    """State after a hold interval whose decay factors are ``f0, f1 = exp(-k dt)`` of
+    :func:`hold_rates`."""
+    if m == MODEL_SNO:
+        tf = p[SNO_HOLD_T_FAST]
+        ts = p[SNO_HOLD_T_SLOW]
+        return tf + (x0 - tf) * f0, ts + (x1 - ts) * f1
+    if m == MODEL_RRAM:
+        g_min = p[RRAM_G_MIN]
+        return g_min + (x0 - g_min) * f0, x1
+    return x0, x1
+
+
+@numba.njit(cache=True, inline="always")
+def pulse_factors(m, p, amplitude_V, width_s):
+    """What one pulse of this amplitude and width does, per cell: SNO the two reservoirs'
+    per-pulse factors ``q = exp(-k w)``; RRAM the pulse strength
+    ``(w / w_ref) exp((|V| - v_ref) / v_slope)``; spin the switching probability."""
     if m == MODEL_SNO:
         f = sno.gate_field(amplitude_V, p[SNO_V_REF], p[SNO_V_SLOPE])
-        s[SNO_X_FAST] = sno.pulse_cell(s[SNO_X_FAST], polarity, p[SNO_K0_FAST] * f, width_s, noise)
-        s[SNO_X_SLOW] = sno.pulse_cell(s[SNO_X_SLOW], polarity, p[SNO_K0_SLOW] * f, width_s, noise)
-    elif m == MODEL_RRAM:
-        s[RRAM_G] = rram.pulse_cell(
-            s[RRAM_G], polarity, amplitude_V, width_s, noise, p[RRAM_G_MIN], p[RRAM_G_MAX],
-            p[RRAM_DG_POT], p[RRAM_DG_DEP], p[RRAM_NL_POT], p[RRAM_NL_DEP], p[RRAM_V_REF],
-            p[RRAM_V_SLOPE], p[RRAM_WIDTH_REF], p[RRAM_V_SET], ci[CI_ABRUPT] != 0, ci[CI_LEVELS])
-    else:
-        prob = spin.switching_probability_cell(amplitude_V, width_s, p[SPIN_TAU0], p[SPIN_DELTA],
-                                               p[SPIN_V_C])
-        prob = min(max(prob * noise, 0.0), 1.0)
-        s[SPIN_POS] = spin.pulse_cell(s[SPIN_POS], polarity, prob, u, ci[CI_POSITIONS])
-
-
-@numba.njit(cache=True)
-def cell_nominal_step(ci, nominal, s, polarity, amplitude_V, width_s):
-    """Expected conductance change of one noiseless pulse of a *nominal* cell in state ``s``
-    (what a controller that knows only the card predicts), S; 0 at the bound."""
-    m = ci[CI_MODEL]
-    if m == MODEL_SPIN:
-        last = ci[CI_POSITIONS] - 1.0
-        if (polarity > 0 and s[SPIN_POS] >= last) or (polarity < 0 and s[SPIN_POS] <= 0.0):
-            return 0.0
-        prob = spin.switching_probability_cell(amplitude_V, width_s, nominal[SPIN_TAU0],
-                                               nominal[SPIN_DELTA], nominal[SPIN_V_C])
-        dg = (nominal[SPIN_G_P] - nominal[SPIN_G_AP]) / last
-        return prob * dg if polarity > 0 else -prob * dg
-    tmp = np.empty(N_STATE)
-    tmp[:] = s
-    before = cell_conductance(ci, nominal, tmp)
+        return math.exp(-p[SNO_K0_FAST] * f * width_s), math.exp(-p[SNO_K0_SLOW] * f * width_s)
     if m == MODEL_RRAM:
-        tmp[RRAM_G] = rram.pulse_cell(
-            tmp[RRAM_G], polarity, amplitude_V, width_s, 1.0, nominal[RRAM_G_MIN],
-            nominal[RRAM_G_MAX], nominal[RRAM_DG_POT], nominal[RRAM_DG_DEP], nominal[RRAM_NL_POT],
-            nominal[RRAM_NL_DEP], nominal[RRAM_V_REF], nominal[RRAM_V_SLOPE],
-            nominal[RRAM_WIDTH_REF], nominal[RRAM_V_SET], ci[CI_ABRUPT] != 0, 0)
-    else:
-        cell_pulse(ci, nominal, tmp, polarity, amplitude_V, width_s, 1.0, 0.0)
-    return cell_conductance(ci, nominal, tmp) - before
+        return rram.strength_cell(amplitude_V, width_s, p[RRAM_V_REF], p[RRAM_V_SLOPE],
+                                  p[RRAM_WIDTH_REF]), 0.0
+    return spin.switching_probability_cell(amplitude_V, width_s, p[SPIN_TAU0], p[SPIN_DELTA],
+                                           p[SPIN_V_C]), 0.0
 
 
-@numba.njit(cache=True)
-def cell_set(ci, p, s, g_S):
-    """Put the cell in the state whose conductance is nearest ``g_S`` (clipped to its window):
-    SNO at equilibrium doping (both reservoirs alike), RRAM at ``g_S``, spin at the nearest
-    wall position."""
-    g_lo, g_hi = cell_window(ci, p)
+@numba.njit(cache=True, inline="always")
+def pulse(m, levels, positions, abrupt, p, x0, x1, polarity, amplitude_V, q0, q1, noise, u):
+    """State after one programming pulse with the factors ``q0, q1`` of
+    :func:`pulse_factors` (``noise``: cycle-to-cycle factor; ``u``: a uniform draw for
+    stochastic spin switching)."""
+    if m == MODEL_SNO:
+        return (sno.pulse_step_cell(x0, polarity, q0, noise),
+                sno.pulse_step_cell(x1, polarity, q1, noise))
+    if m == MODEL_RRAM:
+        return rram.pulse_strength_cell(
+            x0, polarity, amplitude_V, q0, noise, p[RRAM_G_MIN], p[RRAM_G_MAX], p[RRAM_DG_POT],
+            p[RRAM_DG_DEP], p[RRAM_NL_POT], p[RRAM_NL_DEP], p[RRAM_V_SET], abrupt, levels), x1
+    prob = min(max(q0 * noise, 0.0), 1.0)
+    return spin.pulse_cell(x0, polarity, prob, u, positions), x1
+
+
+@numba.njit(cache=True, inline="always")
+def sno_train(p, x0, x1, count, polarity, amplitude_V, width_s, q0, q1):
+    """``count`` noiseless SNO gate pulses in closed form: each maps ``x -> t + (x - t) q``,
+    so ``x_n = t + (x - t) q^n``; returns the state and the energy, which sums the
+    geometric series of the conductances before each pulse, J."""
+    target = 0.0 if polarity > 0 else 1.0
+    sum_g = float(count)
+    out0 = x0
+    out1 = x1
+    for k in range(2):
+        q = q0 if k == 0 else q1
+        x = x0 if k == 0 else x1
+        amp = p[SNO_AMP_FAST] if k == 0 else p[SNO_AMP_SLOW]
+        qn = q**count
+        d = x - target
+        one_minus_q = 1.0 - q
+        geo = (1.0 - qn) / one_minus_q if one_minus_q > 1e-300 else float(count)
+        sum_g -= amp * (count * target + d * geo)
+        if k == 0:
+            out0 = target + d * qn
+        else:
+            out1 = target + d * qn
+    return out0, out1, amplitude_V * amplitude_V * width_s * p[SNO_G0] * sum_g
+
+
+@numba.njit(cache=True, inline="always")
+def nominal_step(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1):
+    """Expected conductance change of one noiseless pulse of a *nominal* cell (parameters
+    ``pn``, factors ``q0, q1`` of :func:`pulse_factors` at ``pn``) in state ``(x0, x1)``:
+    what a controller that knows only the card predicts, S; 0 at the bound."""
+    if m == MODEL_SPIN:
+        last = positions - 1.0
+        if (polarity > 0 and x0 >= last) or (polarity < 0 and x0 <= 0.0):
+            return 0.0
+        dg = (pn[SPIN_G_P] - pn[SPIN_G_AP]) / last
+        return q0 * dg if polarity > 0 else -q0 * dg
+    if m == MODEL_SNO:
+        target = 0.0 if polarity > 0 else 1.0
+        dxf = (target - x0) * (1.0 - q0)
+        dxs = (target - x1) * (1.0 - q1)
+        return -pn[SNO_G0] * (pn[SNO_AMP_FAST] * dxf + pn[SNO_AMP_SLOW] * dxs)
+    g1 = rram.pulse_strength_cell(
+        x0, polarity, amplitude_V, q0, 1.0, pn[RRAM_G_MIN], pn[RRAM_G_MAX], pn[RRAM_DG_POT],
+        pn[RRAM_DG_DEP], pn[RRAM_NL_POT], pn[RRAM_NL_DEP], pn[RRAM_V_SET], False, 0)
+    return g1 - x0
+
+
+@numba.njit(cache=True, inline="always")
+def set_state(m, levels, positions, p, g_S):
+    """The state whose conductance is nearest ``g_S`` (clipped to the window): SNO at
+    equilibrium doping (both reservoirs alike), RRAM ``g_S``, spin the nearest position."""
+    g_lo, g_hi = window(m, p)
     g = min(max(g_S, g_lo), g_hi)
-    m = ci[CI_MODEL]
     if m == MODEL_SNO:
         x = (1.0 - g / p[SNO_G0]) / (p[SNO_AMP_FAST] + p[SNO_AMP_SLOW])
         x = min(max(x, 0.0), 1.0)
-        s[SNO_X_FAST] = x
-        s[SNO_X_SLOW] = x
-    elif m == MODEL_RRAM:
-        s[RRAM_G] = rram.quantize_cell(g, g_lo, g_hi, ci[CI_LEVELS])
-    else:
-        last = ci[CI_POSITIONS] - 1.0
-        s[SPIN_POS] = min(max(np.rint((g - g_lo) / (g_hi - g_lo) * last), 0.0), last)
+        return x, x
+    if m == MODEL_RRAM:
+        return rram.quantize_cell(g, g_lo, g_hi, levels), 0.0
+    last = positions - 1.0
+    return min(max(np.rint((g - g_lo) / (g_hi - g_lo) * last), 0.0), last), 0.0
 
 
-@numba.njit(cache=True)
-def cell_leak(ci, p, s, g_base_S, rate_per_s, duration_s):
-    """SNO leak regime: both reservoirs relax toward the doping whose conductance is
-    ``g_base_S`` (equilibrium, both alike) at ``rate_per_s`` for ``duration_s``; the
-    conductance's distance from ``g_base_S`` shrinks by ``exp(-rate * duration)`` exactly."""
-    x_b = (1.0 - g_base_S / p[SNO_G0]) / (p[SNO_AMP_FAST] + p[SNO_AMP_SLOW])
-    x_b = min(max(x_b, 0.0), 1.0)
-    s[SNO_X_FAST] = sno.relax_cell(s[SNO_X_FAST], x_b, rate_per_s, duration_s)
-    s[SNO_X_SLOW] = sno.relax_cell(s[SNO_X_SLOW], x_b, rate_per_s, duration_s)
-
-
-@numba.njit(cache=True)
-def leak_rate(ci, p, bias_V):
+@numba.njit(cache=True, inline="always")
+def leak_rate(p, bias_V):
     """Leak-regime rate of an SNO cell at gate bias ``bias_V``, 1/s."""
     return sno.leak_rate_per_s(bias_V, p[SNO_K_LEAK], p[SNO_V_REF], p[SNO_V_SLOPE])
 
 
-@numba.njit(cache=True)
-def leak_bias(ci, nominal, rate_per_s):
+@numba.njit(cache=True, inline="always")
+def leak_bias(pn, rate_per_s):
     """The gate bias a controller sets for the leak rate ``rate_per_s`` (nominal card), V."""
-    return sno.leak_bias_V(rate_per_s, nominal[SNO_K_LEAK], nominal[SNO_V_REF],
-                           nominal[SNO_V_SLOPE])
+    return sno.leak_bias_V(rate_per_s, pn[SNO_K_LEAK], pn[SNO_V_REF], pn[SNO_V_SLOPE])
 
 
-@numba.njit(cache=True)
-def cell_pulses(ci, cf, p, s, stuck, count, polarity, amplitude_V, width_s, rng_cycle,
-                rng_switch):
-    """Apply ``count`` pulses one by one (cycle noise and switching drawn per pulse); a stuck
-    cell takes them without changing.  Returns the energy they dissipate in the cell,
-    ``sum V^2 G width`` at the conductance before each pulse, J."""
-    sigma = cf[CF_CYCLE_NOISE]
-    spin_cell = ci[CI_MODEL] == MODEL_SPIN
-    g_lo, g_hi = cell_window(ci, p)
-    energy = 0.0
-    for _ in range(count):
-        if stuck == STUCK_ON:
-            g = g_hi
-        elif stuck == STUCK_OFF:
-            g = g_lo
-        else:
-            g = cell_conductance(ci, p, s)
-        energy += amplitude_V * amplitude_V * g * width_s
-        noise = 1.0 + sigma * rng_cycle.standard_normal() if sigma > 0.0 else 1.0
-        u = rng_switch.random() if spin_cell else 0.0
-        if stuck == STUCK_NONE:
-            cell_pulse(ci, p, s, polarity, amplitude_V, width_s, noise, u)
-    return energy
+@numba.njit(cache=True, inline="always")
+def leak(p, x0, x1, g_base_S, keep):
+    """SNO leak regime: both reservoirs relax toward the doping whose conductance is
+    ``g_base_S`` (equilibrium, both alike) by the factor ``keep = exp(-rate * duration)``,
+    so the conductance's distance from ``g_base_S`` shrinks by exactly ``keep``."""
+    x_b = (1.0 - g_base_S / p[SNO_G0]) / (p[SNO_AMP_FAST] + p[SNO_AMP_SLOW])
+    x_b = min(max(x_b, 0.0), 1.0)
+    return x_b + (x0 - x_b) * keep, x_b + (x1 - x_b) * keep

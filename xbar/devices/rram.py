@@ -39,12 +39,17 @@ def quantize_cell(g_S, g_min_S, g_max_S, levels):
 
 
 @numba.njit(cache=True, inline="always")
-def pulse_cell(g, polarity, amplitude_V, width_s, noise, g_min_S, g_max_S, dg_pot_S, dg_dep_S,
-               nl_pot, nl_dep, v_ref_V, v_slope_V, width_ref_s, v_set_V, abrupt_set, levels):
-    """Conductance after one programming pulse (state-dependent step, bounds, abrupt set,
-    levels); ``noise`` multiplies the gradual step."""
+def strength_cell(amplitude_V, width_s, v_ref_V, v_slope_V, width_ref_s):
+    """Pulse strength ``(w / w_ref) exp((|V| - v_ref) / v_slope)``."""
+    return (width_s / width_ref_s) * math.exp((amplitude_V - v_ref_V) / v_slope_V)
+
+
+@numba.njit(cache=True, inline="always")
+def pulse_strength_cell(g, polarity, amplitude_V, strength, noise, g_min_S, g_max_S, dg_pot_S,
+                        dg_dep_S, nl_pot, nl_dep, v_set_V, abrupt_set, levels):
+    """Conductance after one pulse of the given strength (state-dependent step, bounds,
+    abrupt set, levels); ``noise`` multiplies the gradual step."""
     x = (g - g_min_S) / (g_max_S - g_min_S)
-    strength = (width_s / width_ref_s) * math.exp((amplitude_V - v_ref_V) / v_slope_V)
     if polarity > 0:
         step = strength * dg_pot_S * math.exp(-nl_pot * x)
     else:
@@ -55,6 +60,16 @@ def pulse_cell(g, polarity, amplitude_V, width_s, noise, g_min_S, g_max_S, dg_po
         g_new = g_max_S
     # finite levels: the programmed state itself is discrete, sub-level steps are lost
     return quantize_cell(g_new, g_min_S, g_max_S, levels)
+
+
+@numba.njit(cache=True, inline="always")
+def pulse_cell(g, polarity, amplitude_V, width_s, noise, g_min_S, g_max_S, dg_pot_S, dg_dep_S,
+               nl_pot, nl_dep, v_ref_V, v_slope_V, width_ref_s, v_set_V, abrupt_set, levels):
+    """Conductance after one programming pulse (state-dependent step, bounds, abrupt set,
+    levels); ``noise`` multiplies the gradual step."""
+    strength = strength_cell(amplitude_V, width_s, v_ref_V, v_slope_V, width_ref_s)
+    return pulse_strength_cell(g, polarity, amplitude_V, strength, noise, g_min_S, g_max_S,
+                               dg_pot_S, dg_dep_S, nl_pot, nl_dep, v_set_V, abrupt_set, levels)
 
 
 @numba.njit(cache=True, inline="always")

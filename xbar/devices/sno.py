@@ -66,15 +66,22 @@ def gate_field(amplitude_V, v_ref_V, v_slope_V):
 
 
 @numba.njit(cache=True, inline="always")
+def pulse_step_cell(x, polarity, q, noise):
+    """One reservoir after one gate pulse of per-pulse factor ``q = exp(-k w)``: toward 0
+    (polarity > 0) or 1 by ``(1 - q)`` of the distance times ``noise``, clipped to [0, 1]."""
+    target = 0.0 if polarity > 0 else 1.0
+    x2 = x + (target - x) * (1.0 - q) * noise
+    return 0.0 if x2 < 0.0 else (1.0 if x2 > 1.0 else x2)
+
+
+@numba.njit(cache=True, inline="always")
 def pulse_cell(x, polarity, k_per_s, width_s, noise):
     """One reservoir after one gate pulse: toward 0 (polarity > 0) or 1, clipped to [0, 1].
 
     ``k_per_s`` is the reservoir's rate at this pulse's amplitude, ``noise`` the
     cycle-to-cycle factor multiplying the step.
     """
-    target = 0.0 if polarity > 0 else 1.0
-    x2 = x + (target - x) * (1.0 - math.exp(-k_per_s * width_s)) * noise
-    return 0.0 if x2 < 0.0 else (1.0 if x2 > 1.0 else x2)
+    return pulse_step_cell(x, polarity, math.exp(-k_per_s * width_s), noise)
 
 
 @numba.njit(cache=True, inline="always")

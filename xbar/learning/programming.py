@@ -1,51 +1,70 @@
 r"""Pulse programming of a synapse crossbar: weight change -> pulses -> device update (compiled).
 
 The network's weights ``W[i, j]`` (input ``i`` -> neuron ``j``, in ``[0, w_max]``)
-live in the conductances of a crossbar of device cells (the packed arrays of
-:mod:`xbar.devices.packed`).  A *mapping* ties them together: ``differential``
-(cell ``(i, j)`` is ``G+``, cell ``(i, j + n)`` is ``G-``, held at ``g_min``)
-or ``reference`` (cell ``(i, j)`` against the reference cell ``(i, n)`` at
-``g_min``); either way ``w = (G - G_other) / scale``, ``scale = (g_max - g_min) / w_max``.
+live in the conductances of a crossbar of device cells.  A *mapping* ties them
+together: ``differential`` (cell ``(i, j)`` is ``G+``, cell ``(i, j + n)`` is
+``G-``, held at ``g_min``) or ``reference`` (cell ``(i, j)`` against the reference
+cell ``(i, n)`` at ``g_min``); either way ``w = (G - G_other) / scale`` with
+``scale = (g_max - g_min) / w_max``.
 
 Everything the compiled time-step loop of :mod:`xbar.snn.kernels` needs is one
 tuple, the *synapse state* (``SYN_*`` positions, built by
-:class:`xbar.synapses.DeviceSynapses`); its integer and float settings sit at the
-``SI_*`` / ``SF_*`` indices, its counters at ``A_*``.
+:class:`xbar.synapses.DeviceSynapses`):
 
-**Programming a weight** (:func:`program_weight`).  The rule asks for ``dw``; the
-target is ``clip(w + dw, 0, w_max)`` and the conductance change ``dG = (w* - w) scale``.
+* ``I`` -- int64 settings: the synapse's (``SI_*``) and, from ``CI0``, the card's
+  (:mod:`xbar.devices.packed` ``CI_*``);
+* ``F`` -- float64 settings (``SF_*``), the card's floats from ``CF0``, the nominal
+  card's parameters from ``PN0``, counters from ``A0`` (``A_*``) and a cache of
+  shared exponentials from ``EC0``;
+* ``CELL`` -- ``(rows * cols, N_CELL)`` float64, one row per cell, column by column
+  (cell ``(r, col)`` is row ``col * rows + r``, so a column's cells are contiguous): its
+  state (``CELL_X0``, ``CELL_X1``), anchor and last-pulse times, stuck flag and presented
+  conductance (``CELL_G``);
+* ``PAR`` -- the cells' parameters (:mod:`xbar.devices.packed` order): one row per cell
+  when a device-to-device spread makes them differ (``SI_PSTRIDE`` 1), else one row;
+* ``W`` -- ``(rows, n)`` the programmed weights (what the rules see, and what an ideal
+  read reads); ``WV`` -- their read-noise variances; ``RR`` -- ``(rows, 2)`` the
+  reference cells' variance and each row's conductance sum (read energy);
+* ``REC`` -- ``(capacity, N_REC)`` the pulse records;
+* ``RNG`` -- four random streams (:mod:`xbar.devices.xoshiro` states): stochastic
+  rounding, cycle noise, stochastic switching, reads.
+
+**Programming a weight.**  The rule asks for ``dw``; the target is
+``clip(w + dw, 0, w_max)`` and the conductance change ``dG = (w* - w) scale``.
 *Open loop*: the count of pulses is ``dG`` over the nominal card's one-pulse step at
-the cell's present state (:func:`xbar.devices.packed.cell_nominal_step`), rounded
-stochastically (floor plus a Bernoulli remainder, so the expected change is the
-one asked for and small changes are not lost), at most ``SI_MAX_PULSES``.
-*Verify*: read (with the card's read noise) - program - read again, at most
+the cell's present state (:func:`xbar.devices.packed.nominal_step`), rounded
+stochastically (floor plus a Bernoulli remainder, so the expected change is the one
+asked for and small changes are not lost), at most ``SI_MAX_PULSES``.  *Verify*:
+read (with the card's read noise) - program - read again, at most
 ``SI_VERIFY_ITER`` corrections, until the read weight is within ``SF_VERIFY_TOL``;
 correction pulses are recorded as phase ``verify``.  The cell's own (spread)
-parameters, cycle-to-cycle noise, levels and stuck faults decide what the pulses
-really do.
+parameters, cycle-to-cycle noise, levels and stuck faults decide what the pulses do.
 
-**Time.** Each cell keeps an *anchor*: its state just after its last change and
-that time.  Between changes it relaxes under the card's hold regime; its state at
-time ``t`` is always computed from the anchor in one closed-form step, so reading
-does not change it and a replay of the recorded pulses reproduces every
-conductance bit for bit (:func:`replay_records`).
+**Time.**  Each cell keeps an *anchor*: its state just after its last change and that
+time.  Between changes it relaxes under the card's hold regime; its state at time
+``t`` is computed from the anchor in one closed-form step, so reading does not change
+it and a replay of the recorded pulses reproduces every conductance bit for bit
+(:func:`replay_records`).
 
-**Write disturb** (``SI_SCHEME = 1``, V/2): while pulses program cells of one
-column (or row), the other cells of the programmed rows (columns) and the
-unprogrammed cells of that column (row) see half the amplitude for the same
-slots, and change by the card's own voltage response.
+**Write disturb** (``SI_SCHEME = 1``, V/2): while pulses program cells of one column
+(or row), the other cells of the programmed rows (columns) and the unprogrammed cells
+of that column (row) see half the amplitude for the same slots, and change by the
+card's own voltage response.
 
 **Decay** (:func:`decay_cells`).  ASP's leak over an interval with integrated rate
 ``lam_j`` per column: an SNO card with a leak regime biases column ``j``'s gate so
-that its rate is ``lam_j / T`` (the bias from the nominal card; each cell leaks at
-its own rate at that bias); other cards get leak pulses programming
+that its rate is ``lam_j / T`` (the bias from the nominal card; each cell leaks at its
+own rate at that bias); other cards get leak pulses programming
 ``dw = (w_base - w)(1 - exp(-lam_j))``.
 
-**Records.** Every applied pulse train goes to the record buffers
-(``time_s, amplitude_V, width_s`` and ``image, row, col, polarity, count, phase``)
-when ``SI_RECORD`` is set; an SNO leak interval is one record with ``count`` 1,
-``polarity`` 0, ``amplitude_V`` the gate bias, ``width_s`` the interval and ``row``
--1 for a whole column.
+**Records.**  Every applied pulse train goes to ``REC`` (``time_s, amplitude_V,
+width_s, image, row, col, polarity, count, phase``) when ``SI_RECORD`` is set; an SNO
+leak interval is one record with ``count`` 1, ``polarity`` 0, ``amplitude_V`` the gate
+bias, ``width_s`` the interval and ``row`` -1 for a whole column.
+
+(Implementation note: the per-cell helpers take few arrays and return scalars --
+each array argument of a compiled call that is not inlined costs a reference-count
+update, which would dominate loops over every cell.)
 """
 
 from __future__ import annotations
@@ -56,179 +75,318 @@ import numba
 import numpy as np
 
 from xbar.devices import packed as D
+from xbar.devices import xoshiro as X
 
 # --------------------------------------------------------------------------- layout
 
 #: positions in the synapse-state tuple
-(SYN_SI, SYN_SF, SYN_CI, SYN_CF, SYN_P, SYN_PN, SYN_S, SYN_STUCK, SYN_T_ANCHOR, SYN_T_PULSE,
- SYN_G, SYN_W_DEV, SYN_W_VAR, SYN_REF_VAR, SYN_ROWSUM, SYN_REC_F, SYN_REC_I, SYN_ACC,
- SYN_RNG_ROUND, SYN_RNG_CYCLE, SYN_RNG_SWITCH, SYN_RNG_READ) = range(22)
+SYN_I, SYN_F, SYN_CELL, SYN_PAR, SYN_W, SYN_WV, SYN_RR, SYN_REC, SYN_RNG = range(9)
+#: random streams (rows of the ``SYN_RNG`` xoshiro256** states)
+ST_ROUND, ST_CYCLE, ST_SWITCH, ST_READ = 0, 1, 2, 3
 
-# integer settings
+# integer settings (the card's follow at CI0)
 SI_MAPPING, SI_N_OUT, SI_COLS, SI_PROGRAMMING, SI_SCHEME, SI_VERIFY_ITER = 0, 1, 2, 3, 4, 5
 SI_RECORD, SI_READ, SI_ADC_BITS, SI_NOISY_READ, SI_STOP_ON_UPDATE, SI_IMAGE = 6, 7, 8, 9, 10, 11
 SI_MAX_PULSES, SI_DAC_BITS, SI_UPDATED, SI_ROWS, SI_STEP_ROOM = 12, 13, 14, 15, 16
-N_SI = 17
+SI_PSTRIDE, SI_ANY_STUCK = 17, 18
+CI0 = 19
+N_I = CI0 + D.N_CI
 MAPPING_DIFFERENTIAL, MAPPING_REFERENCE = 0, 1
 PROGRAM_OPEN_LOOP, PROGRAM_VERIFY = 0, 1
 SCHEME_NONE, SCHEME_V_HALF = 0, 1
 READ_IDEAL, READ_NODAL = 0, 1
 
-# float settings
+# float settings; the card's floats, the nominal parameters, counters and cache follow
 SF_SCALE, SF_W_MAX, SF_AMPLITUDE, SF_WIDTH, SF_V_READ, SF_READ_WIDTH = 0, 1, 2, 3, 4, 5
 SF_VERIFY_TOL, SF_ADC_FULL_SCALE, SF_G_OTHER, SF_DAC_V_MAX, SF_G_LEAK = 6, 7, 8, 9, 10
-N_SF = 11
+CF0 = 11
+PN0 = CF0 + D.N_CF
+A0 = PN0 + D.N_PARAMS
+(A_N_REC, A_PULSES_PROGRAM, A_PULSES_DECAY, A_PULSES_VERIFY, A_PULSES_DISTURB, A_E_PROGRAM,
+ A_E_READ, A_CAPPED, A_VERIFY_FAILED, A_UPDATES) = range(A0, A0 + 10)
+EC0 = A0 + 10
+# cache slots: hold interval (k0, k1, dt -> f0, f1), a cell's pulse factors (key 4 params,
+# V, w -> q0, q1), the nominal pulse factors (V, w -> q0, q1), the leak (k, bias, T -> keep)
+EC_HOLD, EC_Q, EC_QN, EC_LEAK = EC0, EC0 + 5, EC0 + 13, EC0 + 17
+N_F = EC0 + 23
 
-# counters
-A_N_REC, A_PULSES_PROGRAM, A_PULSES_DECAY, A_PULSES_VERIFY, A_PULSES_DISTURB = 0, 1, 2, 3, 4
-A_E_PROGRAM, A_E_READ, A_CAPPED, A_VERIFY_FAILED, A_UPDATES = 5, 6, 7, 8, 9
-N_ACC = 10
+# per-cell columns
+CELL_X0, CELL_X1, CELL_TA, CELL_TP, CELL_STUCK, CELL_G = range(6)
+N_CELL = 6
 
-# record phases
+# record phases and columns
 PHASE_RECOVERY, PHASE_DECAY, PHASE_VERIFY, PHASE_DISTURB = 0, 1, 2, 3
 PHASES = ("recovery", "decay", "verify", "disturb")
+(REC_TIME, REC_AMPLITUDE, REC_WIDTH, REC_IMAGE, REC_ROW, REC_COL, REC_POLARITY, REC_COUNT,
+ REC_PHASE) = range(9)
+N_REC = 9
 
-# record columns
-REC_TIME, REC_AMPLITUDE, REC_WIDTH = 0, 1, 2
-REC_IMAGE, REC_ROW, REC_COL, REC_POLARITY, REC_COUNT, REC_PHASE = 0, 1, 2, 3, 4, 5
+def new_floats() -> np.ndarray:
+    """A zeroed ``F`` array with an empty (NaN-keyed) cache."""
+    f = np.zeros(N_F)
+    f[EC0:] = np.nan
+    return f
 
 
 def dummy_state():
     """A minimal synapse state of the right types (for stores that are not devices)."""
-    z1 = np.zeros(1)
-    z2 = np.zeros((1, 1))
-    si = np.zeros(N_SI, dtype=np.int64)
-    rng = np.random.default_rng(0)
-    return (si, np.zeros(N_SF), np.zeros(D.N_CI, dtype=np.int64), np.zeros(D.N_CF),
-            np.zeros((1, D.N_PARAMS)), np.zeros(D.N_PARAMS), np.zeros((1, D.N_STATE)),
-            np.zeros(1, dtype=np.int8), z1.copy(), z1.copy(), z2.copy(), z2.copy(), z2.copy(),
-            z1.copy(), z1.copy(), np.zeros((1, 3)), np.zeros((1, 6), dtype=np.int64),
-            np.zeros(N_ACC), rng, rng, rng, rng)
+    return (np.zeros(N_I, dtype=np.int64), new_floats(), np.zeros((1, N_CELL)),
+            np.zeros((1, D.N_PARAMS)), np.zeros((1, 1)),
+            np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, N_REC)),
+            np.ones((4, 4), dtype=np.uint64))
 
 
 # --------------------------------------------------------------------------- cells
 
 
-@numba.njit(cache=True)
-def _other_col(si, j):
-    """The physical column holding the other conductance of weight column ``j``."""
-    if si[SI_MAPPING] == MAPPING_DIFFERENTIAL:
-        return j + si[SI_N_OUT]
-    return si[SI_N_OUT]
+@numba.njit(cache=True, inline="always")
+def _prow(PAR, k):
+    """Parameter row ``k`` as a tuple."""
+    return (PAR[k, 0], PAR[k, 1], PAR[k, 2], PAR[k, 3], PAR[k, 4], PAR[k, 5], PAR[k, 6],
+            PAR[k, 7], PAR[k, 8], PAR[k, 9], PAR[k, 10], PAR[k, 11])
+
+
+@numba.njit(cache=True, inline="always")
+def _pn(F):
+    """The nominal card's parameters as a tuple."""
+    return (F[PN0], F[PN0 + 1], F[PN0 + 2], F[PN0 + 3], F[PN0 + 4], F[PN0 + 5], F[PN0 + 6],
+            F[PN0 + 7], F[PN0 + 8], F[PN0 + 9], F[PN0 + 10], F[PN0 + 11])
 
 
 @numba.njit(cache=True)
-def cell_now(syn, c, t_s, out):
-    """The state of cell ``c`` at ``t_s`` (relaxed from its anchor) into ``out``."""
-    out[:] = syn[SYN_S][c]
-    dt = t_s - syn[SYN_T_ANCHOR][c]
+def _hold_factors(F, m, p, dt):
+    """``exp(-k dt)`` of the hold regime's rates (cached: cells mostly share them)."""
+    k0, k1 = D.hold_rates(m, p)
+    e = EC_HOLD
+    if not (k0 == F[e] and k1 == F[e + 1] and dt == F[e + 2]):
+        F[e] = k0
+        F[e + 1] = k1
+        F[e + 2] = dt
+        F[e + 3] = math.exp(-k0 * dt)
+        F[e + 4] = math.exp(-k1 * dt)
+    return F[e + 3], F[e + 4]
+
+
+@numba.njit(cache=True)
+def _pulse_factors(F, m, p, amplitude_V, width_s):
+    """:func:`xbar.devices.packed.pulse_factors` of a cell (cached)."""
+    if m == D.MODEL_SNO:
+        a, b, c, d = p[D.SNO_K0_FAST], p[D.SNO_K0_SLOW], p[D.SNO_V_REF], p[D.SNO_V_SLOPE]
+    elif m == D.MODEL_RRAM:
+        a, b, c, d = p[D.RRAM_V_REF], p[D.RRAM_V_SLOPE], p[D.RRAM_WIDTH_REF], 0.0
+    else:
+        a, b, c, d = p[D.SPIN_TAU0], p[D.SPIN_DELTA], p[D.SPIN_V_C], 0.0
+    e = EC_Q
+    if not (a == F[e] and b == F[e + 1] and c == F[e + 2] and d == F[e + 3]
+            and amplitude_V == F[e + 4] and width_s == F[e + 5]):
+        F[e] = a
+        F[e + 1] = b
+        F[e + 2] = c
+        F[e + 3] = d
+        F[e + 4] = amplitude_V
+        F[e + 5] = width_s
+        q0, q1 = D.pulse_factors(m, p, amplitude_V, width_s)
+        F[e + 6] = q0
+        F[e + 7] = q1
+    return F[e + 6], F[e + 7]
+
+
+@numba.njit(cache=True)
+def _nominal_factors(F, m, amplitude_V, width_s):
+    """Pulse factors of the nominal card (cached)."""
+    e = EC_QN
+    if not (amplitude_V == F[e] and width_s == F[e + 1]):
+        F[e] = amplitude_V
+        F[e + 1] = width_s
+        q0, q1 = D.pulse_factors(m, _pn(F), amplitude_V, width_s)
+        F[e + 2] = q0
+        F[e + 3] = q1
+    return F[e + 2], F[e + 3]
+
+
+@numba.njit(cache=True)
+def _leak_keep(F, p, bias_V, duration_s):
+    """``exp(-rate T)`` of a cell's leak at gate bias ``bias_V`` (cached)."""
+    k = p[D.SNO_K_LEAK]
+    e = EC_LEAK
+    if not (k == F[e] and p[D.SNO_V_REF] == F[e + 1] and p[D.SNO_V_SLOPE] == F[e + 2]
+            and bias_V == F[e + 3] and duration_s == F[e + 4]):
+        F[e] = k
+        F[e + 1] = p[D.SNO_V_REF]
+        F[e + 2] = p[D.SNO_V_SLOPE]
+        F[e + 3] = bias_V
+        F[e + 4] = duration_s
+        F[e + 5] = math.exp(-D.leak_rate(p, bias_V) * duration_s)
+    return F[e + 5]
+
+
+@numba.njit(cache=True, inline="always")
+def _now(F, CELL, c, m, p, t_s):
+    """State of cell ``c`` at ``t_s``, relaxed from its anchor."""
+    x0 = CELL[c, CELL_X0]
+    x1 = CELL[c, CELL_X1]
+    dt = t_s - CELL[c, CELL_TA]
     if dt > 0.0:
-        D.cell_relax(syn[SYN_CI], syn[SYN_P][c], out, dt)
+        f0, f1 = _hold_factors(F, m, p, dt)
+        return D.relax(m, p, x0, x1, f0, f1)
+    return x0, x1
+
+
+@numba.njit(cache=True, inline="always")
+def _present(I, F, CELL, c, m, p, x0, x1, t_s):
+    """Conductance cell ``c`` in state ``(x0, x1)`` presents at ``t_s``, S."""
+    return D.present(m, I[CI0 + D.CI_LEVELS], I[CI0 + D.CI_POSITIONS], p, x0, x1,
+                     int(CELL[c, CELL_STUCK]), t_s - CELL[c, CELL_TP], F[CF0 + D.CF_DRIFT_NU],
+                     F[CF0 + D.CF_DRIFT_T0])
 
 
 @numba.njit(cache=True)
-def presented(syn, c, s, t_s):
-    """Conductance cell ``c`` in state ``s`` presents at ``t_s``, S."""
-    return D.cell_present(syn[SYN_CI], syn[SYN_CF], syn[SYN_P][c], s, syn[SYN_STUCK][c],
-                          t_s - syn[SYN_T_PULSE][c])
+def _pulses(I, F, m, p, x0, x1, stuck, count, polarity, amplitude_V, width_s, RNG):
+    """State after ``count`` pulses (cycle noise and switching drawn per pulse; noiseless SNO
+    in closed form) and the energy ``sum V^2 G width`` at the conductance before each."""
+    q0, q1 = _pulse_factors(F, m, p, amplitude_V, width_s)
+    sigma = F[CF0 + D.CF_CYCLE_NOISE]
+    if stuck != D.STUCK_NONE:
+        g_lo, g_hi = D.window(m, p)
+        g = g_hi if stuck == D.STUCK_ON else g_lo
+        return x0, x1, count * amplitude_V * amplitude_V * g * width_s
+    if sigma == 0.0 and m == D.MODEL_SNO:
+        return D.sno_train(p, x0, x1, count, polarity, amplitude_V, width_s, q0, q1)
+    levels = I[CI0 + D.CI_LEVELS]
+    positions = I[CI0 + D.CI_POSITIONS]
+    abrupt = I[CI0 + D.CI_ABRUPT] != 0
+    spin = m == D.MODEL_SPIN
+    energy = 0.0
+    for _ in range(count):
+        energy += amplitude_V * amplitude_V * D.conductance(m, positions, p, x0, x1) * width_s
+        noise = 1.0 + sigma * X.normal(RNG, ST_CYCLE) if sigma > 0.0 else 1.0
+        u = X.uniform(RNG, ST_SWITCH) if spin else 0.0
+        x0, x1 = D.pulse(m, levels, positions, abrupt, p, x0, x1, polarity, amplitude_V, q0, q1,
+                         noise, u)
+    return x0, x1, energy
 
 
 @numba.njit(cache=True)
-def _refresh_cell(syn, r, col, g_new):
-    """Store cell ``(r, col)``'s new conductance and update what the reads derive from it."""
-    si = syn[SYN_SI]
-    sf = syn[SYN_SF]
-    G = syn[SYN_G]
-    g_old = G[r, col]
-    G[r, col] = g_new
-    if si[SI_READ] != READ_IDEAL:
-        return
-    syn[SYN_ROWSUM][r] += g_new - g_old
-    n = si[SI_N_OUT]
-    scale = sf[SF_SCALE]
-    sigma2 = syn[SYN_CF][D.CF_READ_NOISE] ** 2 / (scale * scale)
-    w = syn[SYN_W_DEV]
-    wv = syn[SYN_W_VAR]
-    if si[SI_MAPPING] == MAPPING_DIFFERENTIAL:
+def _refresh(I, F, CELL, PAR, W, WV, RR, r, col):
+    """Weights (and, for an ideal read, noise variances) of row ``r`` after cell ``(r, col)``'s
+    presented conductance ``CELL_G`` changed."""
+    n = I[SI_N_OUT]
+    rows = I[SI_ROWS]
+    scale = F[SF_SCALE]
+    ideal = I[SI_READ] == READ_IDEAL
+    sigma2 = F[CF0 + D.CF_READ_NOISE] ** 2 / (scale * scale)
+    if I[SI_MAPPING] == MAPPING_DIFFERENTIAL:
         j = col if col < n else col - n
-        w[r, j] = (G[r, j] - G[r, j + n]) / scale
-        wv[r, j] = sigma2 * (G[r, j] ** 2 + G[r, j + n] ** 2)
+        gp = CELL[j * rows + r, CELL_G]
+        gm = CELL[(j + n) * rows + r, CELL_G]
+        W[r, j] = (gp - gm) / scale
+        if ideal:
+            WV[r, j] = sigma2 * (gp * gp + gm * gm)
     elif col < n:
-        w[r, col] = (G[r, col] - G[r, n]) / scale
-        wv[r, col] = sigma2 * G[r, col] ** 2
+        g = CELL[col * rows + r, CELL_G]
+        W[r, col] = (g - CELL[n * rows + r, CELL_G]) / scale
+        if ideal:
+            WV[r, col] = sigma2 * g * g
     else:  # the reference cell of row r moved: every weight of the row
+        g_ref = CELL[n * rows + r, CELL_G]
         for j in range(n):
-            w[r, j] = (G[r, j] - G[r, n]) / scale
-        syn[SYN_REF_VAR][r] = sigma2 * G[r, n] ** 2
+            W[r, j] = (CELL[j * rows + r, CELL_G] - g_ref) / scale
+        if ideal:
+            RR[r, 0] = sigma2 * g_ref * g_ref
+
+
+@numba.njit(cache=True, inline="always")
+def _set_g(I, F, CELL, PAR, W, WV, RR, r, col, g_new):
+    """Store cell ``(r, col)``'s presented conductance and refresh what derives from it."""
+    c = col * I[SI_ROWS] + r
+    if I[SI_READ] == READ_IDEAL:
+        RR[r, 1] += g_new - CELL[c, CELL_G]
+    CELL[c, CELL_G] = g_new
+    _refresh(I, F, CELL, PAR, W, WV, RR, r, col)
 
 
 @numba.njit(cache=True)
-def _record(syn, t_s, amplitude_V, width_s, r, col, polarity, count, phase):
-    si = syn[SYN_SI]
-    if si[SI_RECORD] == 0:
+def _record(I, F, REC, t_s, amplitude_V, width_s, r, col, polarity, count, phase):
+    if I[SI_RECORD] == 0:
         return
-    acc = syn[SYN_ACC]
-    k = int(acc[A_N_REC])
-    rf = syn[SYN_REC_F]
-    ri = syn[SYN_REC_I]
-    if k >= rf.shape[0]:
+    k = int(F[A_N_REC])
+    if k >= REC.shape[0]:
         raise RuntimeError("pulse record buffer full (the caller must flush it)")
-    rf[k, REC_TIME] = t_s
-    rf[k, REC_AMPLITUDE] = amplitude_V
-    rf[k, REC_WIDTH] = width_s
-    ri[k, REC_IMAGE] = si[SI_IMAGE]
-    ri[k, REC_ROW] = r
-    ri[k, REC_COL] = col
-    ri[k, REC_POLARITY] = polarity
-    ri[k, REC_COUNT] = count
-    ri[k, REC_PHASE] = phase
-    acc[A_N_REC] = k + 1
+    REC[k, REC_TIME] = t_s
+    REC[k, REC_AMPLITUDE] = amplitude_V
+    REC[k, REC_WIDTH] = width_s
+    REC[k, REC_IMAGE] = I[SI_IMAGE]
+    REC[k, REC_ROW] = r
+    REC[k, REC_COL] = col
+    REC[k, REC_POLARITY] = polarity
+    REC[k, REC_COUNT] = count
+    REC[k, REC_PHASE] = phase
+    F[A_N_REC] = k + 1
 
 
 @numba.njit(cache=True)
-def apply_train(syn, r, col, t_s, count, polarity, amplitude_V, width_s, phase, s):
+def _count_pulses(F, phase, count, energy):
+    F[A_E_PROGRAM] += energy
+    if phase == PHASE_RECOVERY:
+        F[A_PULSES_PROGRAM] += count
+    elif phase == PHASE_VERIFY:
+        F[A_PULSES_VERIFY] += count
+    elif phase == PHASE_DECAY:
+        F[A_PULSES_DECAY] += count
+    else:
+        F[A_PULSES_DISTURB] += count
+
+
+@numba.njit(cache=True)
+def _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, count, polarity,
+           amplitude_V, width_s, phase):
     """Apply ``count`` pulses to cell ``(r, col)`` at ``t_s``: relax it to ``t_s``, pulse,
-    make that its new anchor, record and count the train.  ``s`` is scratch state."""
+    make that its new anchor, refresh, count and record the train."""
     if count <= 0:
         return
-    c = r * syn[SYN_SI][SI_COLS] + col
-    cell_now(syn, c, t_s, s)
-    e = D.cell_pulses(syn[SYN_CI], syn[SYN_CF], syn[SYN_P][c], s, syn[SYN_STUCK][c], count,
-                      polarity, amplitude_V, width_s, syn[SYN_RNG_CYCLE], syn[SYN_RNG_SWITCH])
-    syn[SYN_S][c] = s
-    syn[SYN_T_ANCHOR][c] = t_s
-    syn[SYN_T_PULSE][c] = t_s
-    _refresh_cell(syn, r, col, presented(syn, c, s, t_s))
-    acc = syn[SYN_ACC]
-    acc[A_E_PROGRAM] += e
-    if phase == PHASE_RECOVERY:
-        acc[A_PULSES_PROGRAM] += count
-    elif phase == PHASE_VERIFY:
-        acc[A_PULSES_VERIFY] += count
-    elif phase == PHASE_DECAY:
-        acc[A_PULSES_DECAY] += count
-    else:
-        acc[A_PULSES_DISTURB] += count
-    _record(syn, t_s, amplitude_V, width_s, r, col, polarity, count, phase)
+    m = I[CI0 + D.CI_MODEL]
+    c = col * I[SI_ROWS] + r
+    p = _prow(PAR, c * I[SI_PSTRIDE])
+    x0, x1 = _now(F, CELL, c, m, p, t_s)
+    x0, x1, e = _pulses(I, F, m, p, x0, x1, int(CELL[c, CELL_STUCK]), count, polarity,
+                        amplitude_V, width_s, RNG)
+    CELL[c, CELL_X0] = x0
+    CELL[c, CELL_X1] = x1
+    CELL[c, CELL_TA] = t_s
+    CELL[c, CELL_TP] = t_s
+    _set_g(I, F, CELL, PAR, W, WV, RR, r, col, _present(I, F, CELL, c, m, p, x0, x1, t_s))
+    _count_pulses(F, phase, count, e)
+    _record(I, F, REC, t_s, amplitude_V, width_s, r, col, polarity, count, phase)
 
 
 @numba.njit(cache=True)
-def _count_for(syn, c, s, dg, amplitude_V, width_s, stochastic):
-    """Pulses (and polarity) that the nominal response at state ``s`` needs for ``dg``."""
+def _weight_of(I, F, CELL, r, j):
+    """Weight ``(r, j)`` from the stored conductances."""
+    rows = I[SI_ROWS]
+    other = j + I[SI_N_OUT] if I[SI_MAPPING] == MAPPING_DIFFERENTIAL else I[SI_N_OUT]
+    return (CELL[j * rows + r, CELL_G] - CELL[other * rows + r, CELL_G]) / F[SF_SCALE]
+
+
+@numba.njit(cache=True)
+def _count_for(I, F, m, x0, x1, dg, amplitude_V, width_s, u):
+    """Pulses (and polarity) the nominal response at ``(x0, x1)`` needs for ``dg``: rounded
+    stochastically with the uniform draw ``u``, or to the nearest count (at least 1) when
+    ``u < 0``."""
     if dg == 0.0:
         return 0, 0
     pol = 1 if dg > 0.0 else -1
-    step = D.cell_nominal_step(syn[SYN_CI], syn[SYN_PN], s, pol, amplitude_V, width_s)
+    q0, q1 = _nominal_factors(F, m, amplitude_V, width_s)
+    step = D.nominal_step(m, I[CI0 + D.CI_POSITIONS], _pn(F), x0, x1, pol, amplitude_V, q0, q1)
     if step * pol <= 0.0:
         return 0, pol
     n_real = dg / step
-    cap = syn[SYN_SI][SI_MAX_PULSES]
+    cap = I[SI_MAX_PULSES]
     if n_real >= cap:
-        syn[SYN_ACC][A_CAPPED] += 1
+        F[A_CAPPED] += 1
         return cap, pol
-    if stochastic:
+    if u >= 0.0:
         n = int(math.floor(n_real))
-        if syn[SYN_RNG_ROUND].random() < n_real - n:
+        if u < n_real - n:
             n += 1
     else:
         n = max(1, int(np.rint(n_real)))
@@ -236,75 +394,70 @@ def _count_for(syn, c, s, dg, amplitude_V, width_s, stochastic):
 
 
 @numba.njit(cache=True)
-def weight_of(syn, r, j):
-    """Weight ``(r, j)`` from the stored conductances."""
-    G = syn[SYN_G]
-    return (G[r, j] - G[r, _other_col(syn[SYN_SI], j)]) / syn[SYN_SF][SF_SCALE]
-
-
-@numba.njit(cache=True)
-def program_weight(syn, r, j, dw, t_s, phase, s):
+def _program_weight(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw,
+                    t_s, phase):
     """Program weight ``(r, j)`` by ``dw`` at ``t_s`` (open loop or verify, see the module
-    notes); returns ``(count, polarity)`` of the first train (for the write-disturb
-    bookkeeping), corrections included in the count."""
-    si = syn[SYN_SI]
-    sf = syn[SYN_SF]
-    cols = si[SI_COLS]
-    c = r * cols + j
-    scale = sf[SF_SCALE]
-    w_max = sf[SF_W_MAX]
-    amp = sf[SF_AMPLITUDE]
-    width = sf[SF_WIDTH]
-    g_other = syn[SYN_G][r, _other_col(si, j)]
-    cell_now(syn, c, t_s, s)
-    w_now = (presented(syn, c, s, t_s) - g_other) / scale
+    notes); returns ``(count, polarity)`` of the pulses (corrections included)."""
+    m = I[CI0 + D.CI_MODEL]
+    rows = I[SI_ROWS]
+    c = j * rows + r
+    scale = F[SF_SCALE]
+    w_max = F[SF_W_MAX]
+    amp = F[SF_AMPLITUDE]
+    width = F[SF_WIDTH]
+    other = j + I[SI_N_OUT] if I[SI_MAPPING] == MAPPING_DIFFERENTIAL else I[SI_N_OUT]
+    g_other = CELL[other * rows + r, CELL_G]
+    p = _prow(PAR, c * I[SI_PSTRIDE])
+    x0, x1 = _now(F, CELL, c, m, p, t_s)
+    w_now = (_present(I, F, CELL, c, m, p, x0, x1, t_s) - g_other) / scale
     w_tgt = w_now + dw
     w_tgt = 0.0 if w_tgt < 0.0 else (w_max if w_tgt > w_max else w_tgt)
-    if si[SI_PROGRAMMING] == PROGRAM_OPEN_LOOP or phase == PHASE_DECAY:
-        n, pol = _count_for(syn, c, s, (w_tgt - w_now) * scale, amp, width, True)
-        apply_train(syn, r, j, t_s, n, pol, amp, width, phase, s)
+    if I[SI_PROGRAMMING] == PROGRAM_OPEN_LOOP or phase == PHASE_DECAY:
+        n, pol = _count_for(I, F, m, x0, x1, (w_tgt - w_now) * scale, amp, width,
+                            X.uniform(RNG, ST_ROUND))
+        _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, n, pol, amp, width,
+               phase)
         return n, pol
     # read - program - verify
-    tol = sf[SF_VERIFY_TOL]
-    sigma = syn[SYN_CF][D.CF_READ_NOISE]
+    tol = F[SF_VERIFY_TOL]
+    sigma = F[CF0 + D.CF_READ_NOISE]
     total = 0
     first_pol = 0
-    for it in range(si[SI_VERIFY_ITER] + 1):
-        cell_now(syn, c, t_s, s)
-        g_read = presented(syn, c, s, t_s)
+    for it in range(I[SI_VERIFY_ITER] + 1):
+        x0, x1 = _now(F, CELL, c, m, p, t_s)
+        g_read = _present(I, F, CELL, c, m, p, x0, x1, t_s)
         if sigma > 0.0:
-            g_read = max(g_read * (1.0 + sigma * syn[SYN_RNG_READ].standard_normal()), 0.0)
-        syn[SYN_ACC][A_E_READ] += sf[SF_V_READ] ** 2 * g_read * sf[SF_READ_WIDTH]
+            g_read = max(g_read * (1.0 + sigma * X.normal(RNG, ST_READ)), 0.0)
+        F[A_E_READ] += F[SF_V_READ] ** 2 * g_read * F[SF_READ_WIDTH]
         err = w_tgt - (g_read - g_other) / scale
         if abs(err) <= tol:
             return total, first_pol
-        if it == si[SI_VERIFY_ITER]:
+        if it == I[SI_VERIFY_ITER]:
             break
-        n, pol = _count_for(syn, c, s, err * scale, amp, width, False)
+        n, pol = _count_for(I, F, m, x0, x1, err * scale, amp, width, -1.0)
         if n == 0:
             break
-        apply_train(syn, r, j, t_s, n, pol, amp, width, phase if it == 0 else PHASE_VERIFY, s)
+        ph = phase if it == 0 else PHASE_VERIFY
+        _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, n, pol, amp, width, ph)
         if it == 0:
             first_pol = pol
         total += n
-    syn[SYN_ACC][A_VERIFY_FAILED] += 1
+    F[A_VERIFY_FAILED] += 1
     return total, first_pol
 
 
 @numba.njit(cache=True)
-def _disturb(syn, r, col, t_s, n, pol, s):
-    if n > 0:
-        amp = 0.5 * syn[SYN_SF][SF_AMPLITUDE]
-        apply_train(syn, r, col, t_s, n, pol, amp, syn[SYN_SF][SF_WIDTH], PHASE_DISTURB, s)
-
-
-@numba.njit(cache=True)
-def _disturb_line(syn, counts, pols, t_s, line, along_column, s):
+def _disturb_line(I, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, line,
+                  along_column):
     """V/2 disturb of programming ``line`` (a weight column, or an input row) with ``counts``
-    and ``pols`` per programmed position (rows of the column, or columns of the row)."""
-    si = syn[SYN_SI]
-    cols = si[SI_COLS]
-    rows = si[SI_ROWS]
+    and ``pols`` per programmed position (rows of the column, or weight columns of the row):
+    each half-selected cell takes, at half the amplitude, the slots of its lines it is not
+    programmed in."""
+    cols = I[SI_COLS]
+    rows = I[SI_ROWS]
+    n = I[SI_N_OUT]
+    amp = 0.5 * F[SF_AMPLITUDE]
+    width = F[SF_WIDTH]
     n_up = 0
     n_down = 0
     for k in range(counts.size):
@@ -317,88 +470,183 @@ def _disturb_line(syn, counts, pols, t_s, line, along_column, s):
         for r in range(rows):  # the column's own cells, outside their slots
             up = n_up - (counts[r] if pols[r] > 0 else 0)
             down = n_down - (counts[r] if pols[r] < 0 else 0)
-            _disturb(syn, r, j, t_s, up, 1, s)
-            _disturb(syn, r, j, t_s, down, -1, s)
+            _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, up, 1, amp, width,
+                   PHASE_DISTURB)
+            _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, down, -1, amp,
+                   width, PHASE_DISTURB)
         for r in range(rows):  # the programmed rows' other cells
             if counts[r] > 0:
                 for col in range(cols):
                     if col != j:
-                        _disturb(syn, r, col, t_s, counts[r], pols[r], s)
+                        _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s,
+                               counts[r], pols[r], amp, width, PHASE_DISTURB)
     else:
         r = line
-        n = si[SI_N_OUT]
-        for j in range(n):
-            up = n_up - (counts[j] if pols[j] > 0 else 0)
-            down = n_down - (counts[j] if pols[j] < 0 else 0)
-            _disturb(syn, r, j, t_s, up, 1, s)
-            _disturb(syn, r, j, t_s, down, -1, s)
-        for col in range(cols):
-            if col >= n:
-                _disturb(syn, r, col, t_s, n_up, 1, s)
-                _disturb(syn, r, col, t_s, n_down, -1, s)
-        for j in range(n):
+        for col in range(cols):  # the row's own cells, outside their slots
+            if col < n:
+                up = n_up - (counts[col] if pols[col] > 0 else 0)
+                down = n_down - (counts[col] if pols[col] < 0 else 0)
+            else:
+                up = n_up
+                down = n_down
+            _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, up, 1, amp,
+                   width, PHASE_DISTURB)
+            _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, down, -1, amp,
+                   width, PHASE_DISTURB)
+        for j in range(n):  # the programmed columns' cells in the other rows
             if counts[j] > 0:
                 for q in range(rows):
                     if q != r:
-                        _disturb(syn, q, j, t_s, counts[j], pols[j], s)
+                        _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, q, j, t_s,
+                               counts[j], pols[j], amp, width, PHASE_DISTURB)
 
 
 @numba.njit(cache=True)
-def program_column(syn, j, dw, t_s, phase):
-    """Program weight column ``j`` by ``dw`` (``(rows,)``; zeros are skipped) at ``t_s``."""
-    si = syn[SYN_SI]
-    rows = si[SI_ROWS]
-    s = np.empty(D.N_STATE)
-    v_half = si[SI_SCHEME] == SCHEME_V_HALF
-    counts = np.zeros(rows, dtype=np.int64)
-    pols = np.zeros(rows, dtype=np.int64)
-    for r in range(rows):
-        if dw[r] != 0.0:
-            n, pol = program_weight(syn, r, j, dw[r], t_s, phase, s)
-            counts[r] = n
-            pols[r] = pol
-    if v_half:
-        _disturb_line(syn, counts, pols, t_s, j, True, s)
-    si[SI_UPDATED] = 1
-    syn[SYN_ACC][A_UPDATES] += 1
-
-
-@numba.njit(cache=True)
-def program_row(syn, r, dw, t_s, phase):
-    """Program input row ``r`` by ``dw`` (``(n_out,)``; zeros are skipped) at ``t_s``."""
-    si = syn[SYN_SI]
-    n = si[SI_N_OUT]
-    s = np.empty(D.N_STATE)
-    counts = np.zeros(n, dtype=np.int64)
-    pols = np.zeros(n, dtype=np.int64)
-    any_dw = False
-    for j in range(n):
-        if dw[j] != 0.0:
-            any_dw = True
-            c, p = program_weight(syn, r, j, dw[j], t_s, phase, s)
-            counts[j] = c
-            pols[j] = p
-    if not any_dw:
+def _leak_cell(I, F, CELL, PAR, W, WV, RR, r, col, t0_s, duration_s, bias_V):
+    """SNO leak of cell ``(r, col)`` over ``[t0, t0 + duration]`` at gate bias ``bias_V``
+    (from its anchor, if that is later than ``t0``)."""
+    m = I[CI0 + D.CI_MODEL]
+    c = col * I[SI_ROWS] + r
+    t_end = t0_s + duration_s
+    t_from = max(t0_s, CELL[c, CELL_TA])
+    if t_end <= t_from:
         return
-    if si[SI_SCHEME] == SCHEME_V_HALF:
-        _disturb_line(syn, counts, pols, t_s, r, False, s)
-    si[SI_UPDATED] = 1
-    syn[SYN_ACC][A_UPDATES] += 1
+    p = _prow(PAR, c * I[SI_PSTRIDE])
+    x0, x1 = _now(F, CELL, c, m, p, t_from)
+    x0, x1 = D.leak(p, x0, x1, F[SF_G_LEAK], _leak_keep(F, p, bias_V, t_end - t_from))
+    CELL[c, CELL_X0] = x0
+    CELL[c, CELL_X1] = x1
+    CELL[c, CELL_TA] = t_end
+    _set_g(I, F, CELL, PAR, W, WV, RR, r, col, _present(I, F, CELL, c, m, p, x0, x1, t_end))
 
 
 @numba.njit(cache=True)
-def scale_columns(syn, factors, t_s):
-    """Scale each weight column ``j`` by ``factors[j]`` (programmed as a recovery update)."""
-    si = syn[SYN_SI]
-    rows = si[SI_ROWS]
-    dw = np.empty(rows)
-    for j in range(si[SI_N_OUT]):
-        f = factors[j] - 1.0
-        if f == 0.0:
+def _leak_column(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_mask, whole):
+    """:func:`_leak_cell` on weight column ``j``'s rows (all when ``whole``), written out with
+    the shared exponentials kept in locals (the same arithmetic)."""
+    m = I[CI0 + D.CI_MODEL]
+    levels = I[CI0 + D.CI_LEVELS]
+    positions = I[CI0 + D.CI_POSITIONS]
+    rows = I[SI_ROWS]
+    n_out = I[SI_N_OUT]
+    other = j + n_out if I[SI_MAPPING] == MAPPING_DIFFERENTIAL else n_out
+    differential = I[SI_MAPPING] == MAPPING_DIFFERENTIAL
+    ideal = I[SI_READ] == READ_IDEAL
+    scale = F[SF_SCALE]
+    g_leak = F[SF_G_LEAK]
+    nu = F[CF0 + D.CF_DRIFT_NU]
+    t0d = F[CF0 + D.CF_DRIFT_T0]
+    sigma2 = F[CF0 + D.CF_READ_NOISE] ** 2 / (scale * scale)
+    t_end = t0_s + duration_s
+    hk0 = hk1 = hdt = hf0 = hf1 = np.nan
+    lk = lr = ls = ld = keep = np.nan
+    if (I[SI_PSTRIDE] == 0 and m == D.MODEL_SNO and levels == 0 and nu <= 0.0
+            and I[SI_ANY_STUCK] == 0):
+        _leak_column_uniform(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_mask,
+                             whole)
+        return
+    for r in range(rows):
+        if not (whole or rows_mask[r]):
             continue
-        for r in range(rows):
-            dw[r] = weight_of(syn, r, j) * f
-        program_column(syn, j, dw, t_s, PHASE_RECOVERY)
+        c = j * rows + r
+        t_from = max(t0_s, CELL[c, CELL_TA])
+        if t_end <= t_from:
+            continue
+        p = _prow(PAR, c * I[SI_PSTRIDE])
+        x0 = CELL[c, CELL_X0]
+        x1 = CELL[c, CELL_X1]
+        dt = t_from - CELL[c, CELL_TA]
+        if dt > 0.0:
+            k0, k1 = D.hold_rates(m, p)
+            if not (k0 == hk0 and k1 == hk1 and dt == hdt):
+                hk0, hk1, hdt = k0, k1, dt
+                hf0 = math.exp(-k0 * dt)
+                hf1 = math.exp(-k1 * dt)
+            x0, x1 = D.relax(m, p, x0, x1, hf0, hf1)
+        dur = t_end - t_from
+        if not (p[D.SNO_K_LEAK] == lk and p[D.SNO_V_REF] == lr and p[D.SNO_V_SLOPE] == ls
+                and dur == ld):
+            lk, lr, ls, ld = p[D.SNO_K_LEAK], p[D.SNO_V_REF], p[D.SNO_V_SLOPE], dur
+            keep = math.exp(-D.leak_rate(p, bias_V) * dur)
+        x0, x1 = D.leak(p, x0, x1, g_leak, keep)
+        CELL[c, CELL_X0] = x0
+        CELL[c, CELL_X1] = x1
+        CELL[c, CELL_TA] = t_end
+        g_new = D.present(m, levels, positions, p, x0, x1, int(CELL[c, CELL_STUCK]),
+                          t_end - CELL[c, CELL_TP], nu, t0d)
+        g_other = CELL[other * rows + r, CELL_G]
+        if ideal:
+            RR[r, 1] += g_new - CELL[c, CELL_G]
+            if differential:
+                WV[r, j] = sigma2 * (g_new * g_new + g_other * g_other)
+            else:
+                WV[r, j] = sigma2 * g_new * g_new
+        CELL[c, CELL_G] = g_new
+        W[r, j] = (g_new - g_other) / scale
+
+
+@numba.njit(cache=True)
+def _leak_column_uniform(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_mask,
+                         whole):
+    """:func:`_leak_column` for SNO cells that share one parameter row and have no levels,
+    drift or faults: the same arithmetic, with every per-column constant hoisted."""
+    rows = I[SI_ROWS]
+    n_out = I[SI_N_OUT]
+    other = j + n_out if I[SI_MAPPING] == MAPPING_DIFFERENTIAL else n_out
+    differential = I[SI_MAPPING] == MAPPING_DIFFERENTIAL
+    ideal = I[SI_READ] == READ_IDEAL
+    scale = F[SF_SCALE]
+    sigma2 = F[CF0 + D.CF_READ_NOISE] ** 2 / (scale * scale)
+    noisy = sigma2 > 0.0
+    p = _prow(PAR, 0)
+    g0, af, a_s = p[D.SNO_G0], p[D.SNO_AMP_FAST], p[D.SNO_AMP_SLOW]
+    tf, ts = p[D.SNO_HOLD_T_FAST], p[D.SNO_HOLD_T_SLOW]
+    k0, k1 = D.hold_rates(D.MODEL_SNO, p)
+    x_b = (1.0 - F[SF_G_LEAK] / g0) / (af + a_s)
+    x_b = min(max(x_b, 0.0), 1.0)
+    rate = D.leak_rate(p, bias_V)
+    t_end = t0_s + duration_s
+    dur_full = t_end - t0_s  # (t0 + d) - t0 need not be d in floating point
+    keep_full = math.exp(-rate * dur_full)
+    hdt = hf0 = hf1 = np.nan
+    base = j * rows
+    obase = other * rows
+    for r in range(rows):
+        if not (whole or rows_mask[r]):
+            continue
+        c = base + r
+        ta = CELL[c, CELL_TA]
+        t_from = max(t0_s, ta)
+        if t_end <= t_from:
+            continue
+        x0 = CELL[c, CELL_X0]
+        x1 = CELL[c, CELL_X1]
+        dt = t_from - ta
+        if dt > 0.0:
+            if dt != hdt:
+                hdt = dt
+                hf0 = math.exp(-k0 * dt)
+                hf1 = math.exp(-k1 * dt)
+            x0 = tf + (x0 - tf) * hf0
+            x1 = ts + (x1 - ts) * hf1
+        dur = t_end - t_from
+        kp = keep_full if dur == dur_full else math.exp(-rate * dur)
+        x0 = x_b + (x0 - x_b) * kp
+        x1 = x_b + (x1 - x_b) * kp
+        CELL[c, CELL_X0] = x0
+        CELL[c, CELL_X1] = x1
+        CELL[c, CELL_TA] = t_end
+        g_new = g0 * (1.0 - af * x0 - a_s * x1)
+        g_other = CELL[obase + r, CELL_G]
+        if ideal:
+            RR[r, 1] += g_new - CELL[c, CELL_G]
+            if noisy:
+                if differential:
+                    WV[r, j] = sigma2 * (g_new * g_new + g_other * g_other)
+                else:
+                    WV[r, j] = sigma2 * g_new * g_new
+        CELL[c, CELL_G] = g_new
+        W[r, j] = (g_new - g_other) / scale
 
 
 @numba.njit(cache=True)
@@ -410,32 +658,184 @@ def _dac(value, bits, v_max):
     return 0.0 if v < 0.0 else (v_max if v > v_max else v)
 
 
+# --------------------------------------------------------------------------- entry points
+
+
 @numba.njit(cache=True)
-def _leak_cell(syn, r, col, t0_s, duration_s, bias_V, g_base, s):
-    """SNO leak of cell ``(r, col)`` over ``[t0, t0 + duration]`` at gate bias ``bias_V``."""
-    c = r * syn[SYN_SI][SI_COLS] + col
-    t_end = t0_s + duration_s
-    t_from = max(t0_s, syn[SYN_T_ANCHOR][c])
-    if t_end <= t_from:
+def program_column(syn, j, dw, t_s, phase):
+    """Program weight column ``j`` by ``dw`` (``(rows,)``; zeros are skipped) at ``t_s``."""
+    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    rows = I[SI_ROWS]
+    if I[SI_PROGRAMMING] == PROGRAM_OPEN_LOOP and I[SI_SCHEME] == SCHEME_NONE:
+        _open_loop_column(I, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s,
+                          phase)
+    else:
+        v_half = I[SI_SCHEME] == SCHEME_V_HALF
+        counts = np.zeros(rows, dtype=np.int64)
+        pols = np.zeros(rows, dtype=np.int64)
+        for r in range(rows):
+            if dw[r] != 0.0:
+                n, pol = _program_weight(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw[r], t_s, phase)
+                counts[r] = n
+                pols[r] = pol
+        if v_half:
+            _disturb_line(I, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, j,
+                          True)
+    I[SI_UPDATED] = 1
+    F[A_UPDATES] += 1
+
+
+@numba.njit(cache=True)
+def _open_loop_column(I, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s,
+                      phase):
+    """:func:`program_column` for open-loop programming without write disturb, with the
+    per-cell work written out and the shared exponentials kept in locals (the same
+    arithmetic as :func:`_program_weight` and :func:`_train`, which a replay uses)."""
+    m = I[CI0 + D.CI_MODEL]
+    levels = I[CI0 + D.CI_LEVELS]
+    positions = I[CI0 + D.CI_POSITIONS]
+    rows = I[SI_ROWS]
+    cols = I[SI_COLS]
+    n_out = I[SI_N_OUT]
+    cap = I[SI_MAX_PULSES]
+    record = I[SI_RECORD] != 0
+    other = j + n_out if I[SI_MAPPING] == MAPPING_DIFFERENTIAL else n_out
+    differential = I[SI_MAPPING] == MAPPING_DIFFERENTIAL
+    ideal = I[SI_READ] == READ_IDEAL
+    scale = F[SF_SCALE]
+    w_max = F[SF_W_MAX]
+    amp = F[SF_AMPLITUDE]
+    width = F[SF_WIDTH]
+    nu = F[CF0 + D.CF_DRIFT_NU]
+    t0d = F[CF0 + D.CF_DRIFT_T0]
+    noiseless_sno = m == D.MODEL_SNO and F[CF0 + D.CF_CYCLE_NOISE] == 0.0
+    sigma2 = F[CF0 + D.CF_READ_NOISE] ** 2 / (scale * scale)
+    pn = _pn(F)
+    qn0, qn1 = _nominal_factors(F, m, amp, width)
+    hk0 = hk1 = hdt = hf0 = hf1 = np.nan
+    qa = qb = qc = qd = q0 = q1 = np.nan
+    n_pulses = 0
+    energy = 0.0
+    k_rec = int(F[A_N_REC])
+    for r in range(rows):
+        d = dw[r]
+        if d == 0.0:
+            continue
+        c = j * rows + r
+        p = _prow(PAR, c * I[SI_PSTRIDE])
+        x0 = CELL[c, CELL_X0]
+        x1 = CELL[c, CELL_X1]
+        dt = t_s - CELL[c, CELL_TA]
+        if dt > 0.0:
+            k0, k1 = D.hold_rates(m, p)
+            if not (k0 == hk0 and k1 == hk1 and dt == hdt):
+                hk0, hk1, hdt = k0, k1, dt
+                hf0 = math.exp(-k0 * dt)
+                hf1 = math.exp(-k1 * dt)
+            x0, x1 = D.relax(m, p, x0, x1, hf0, hf1)
+        stuck = int(CELL[c, CELL_STUCK])
+        g = D.present(m, levels, positions, p, x0, x1, stuck, t_s - CELL[c, CELL_TP], nu, t0d)
+        g_other = CELL[other * rows + r, CELL_G]
+        w_now = (g - g_other) / scale
+        w_tgt = w_now + d
+        w_tgt = 0.0 if w_tgt < 0.0 else (w_max if w_tgt > w_max else w_tgt)
+        dg = (w_tgt - w_now) * scale
+        u = X.uniform(RNG, ST_ROUND)
+        if dg == 0.0:
+            continue
+        pol = 1 if dg > 0.0 else -1
+        step = D.nominal_step(m, positions, pn, x0, x1, pol, amp, qn0, qn1)
+        if step * pol <= 0.0:
+            continue
+        n_real = dg / step
+        if n_real >= cap:
+            F[A_CAPPED] += 1
+            n = cap
+        else:
+            n = int(math.floor(n_real))
+            if u < n_real - n:
+                n += 1
+        if n <= 0:
+            continue
+        if noiseless_sno and stuck == D.STUCK_NONE:
+            a, b, cc, dd = p[D.SNO_K0_FAST], p[D.SNO_K0_SLOW], p[D.SNO_V_REF], p[D.SNO_V_SLOPE]
+            if not (a == qa and b == qb and cc == qc and dd == qd):
+                qa, qb, qc, qd = a, b, cc, dd
+                q0, q1 = D.pulse_factors(m, p, amp, width)
+            x0, x1, e = D.sno_train(p, x0, x1, n, pol, amp, width, q0, q1)
+        else:
+            x0, x1, e = _pulses(I, F, m, p, x0, x1, stuck, n, pol, amp, width, RNG)
+        CELL[c, CELL_X0] = x0
+        CELL[c, CELL_X1] = x1
+        CELL[c, CELL_TA] = t_s
+        CELL[c, CELL_TP] = t_s
+        g_new = D.present(m, levels, positions, p, x0, x1, stuck, 0.0, nu, t0d)
+        if ideal:
+            RR[r, 1] += g_new - CELL[c, CELL_G]
+            if differential:
+                WV[r, j] = sigma2 * (g_new * g_new + g_other * g_other)
+            else:
+                WV[r, j] = sigma2 * g_new * g_new
+        CELL[c, CELL_G] = g_new
+        W[r, j] = (g_new - g_other) / scale
+        n_pulses += n
+        energy += e
+        if record:
+            if k_rec >= REC.shape[0]:
+                raise RuntimeError("pulse record buffer full (the caller must flush it)")
+            REC[k_rec, REC_TIME] = t_s
+            REC[k_rec, REC_AMPLITUDE] = amp
+            REC[k_rec, REC_WIDTH] = width
+            REC[k_rec, REC_IMAGE] = I[SI_IMAGE]
+            REC[k_rec, REC_ROW] = r
+            REC[k_rec, REC_COL] = j
+            REC[k_rec, REC_POLARITY] = pol
+            REC[k_rec, REC_COUNT] = n
+            REC[k_rec, REC_PHASE] = phase
+            k_rec += 1
+    F[A_N_REC] = k_rec
+    _count_pulses(F, phase, n_pulses, energy)
+
+
+@numba.njit(cache=True)
+def program_row(syn, r, dw, t_s, phase):
+    """Program input row ``r`` by ``dw`` (``(n_out,)``; zeros are skipped) at ``t_s``."""
+    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    n = I[SI_N_OUT]
+    any_dw = False
+    for j in range(n):
+        if dw[j] != 0.0:
+            any_dw = True
+            break
+    if not any_dw:
         return
-    cell_now(syn, c, t_from, s)
-    rate = D.leak_rate(syn[SYN_CI], syn[SYN_P][c], bias_V)
-    D.cell_leak(syn[SYN_CI], syn[SYN_P][c], s, g_base, rate, t_end - t_from)
-    syn[SYN_S][c] = s
-    syn[SYN_T_ANCHOR][c] = t_end
-    _refresh_cell(syn, r, col, presented(syn, c, s, t_end))
+    counts = np.zeros(n, dtype=np.int64)
+    pols = np.zeros(n, dtype=np.int64)
+    for j in range(n):
+        if dw[j] != 0.0:
+            c, p = _program_weight(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw[j], t_s, phase)
+            counts[j] = c
+            pols[j] = p
+    if I[SI_SCHEME] == SCHEME_V_HALF:
+        _disturb_line(I, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, r, False)
+    I[SI_UPDATED] = 1
+    F[A_UPDATES] += 1
 
 
 @numba.njit(cache=True)
-def leak_column(syn, j, t0_s, duration_s, bias_V, rows_mask, whole):
-    """Apply an SNO gate leak record to weight column ``j`` (every row when ``whole``)."""
-    si = syn[SYN_SI]
-    sf = syn[SYN_SF]
-    s = np.empty(D.N_STATE)
-    g_base = sf[SF_G_LEAK]
-    for r in range(si[SI_ROWS]):
-        if whole or rows_mask[r]:
-            _leak_cell(syn, r, j, t0_s, duration_s, bias_V, g_base, s)
+def scale_columns(syn, factors, t_s):
+    """Scale each weight column ``j`` by ``factors[j]`` (programmed as a recovery update;
+    a factor of exactly 1 is skipped)."""
+    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    rows = I[SI_ROWS]
+    dw = np.empty(rows)
+    for j in range(I[SI_N_OUT]):
+        f = factors[j] - 1.0
+        if f == 0.0:
+            continue
+        for r in range(rows):
+            dw[r] = W[r, j] * f
+        program_column(syn, j, dw, t_s, PHASE_RECOVERY)
 
 
 @numba.njit(cache=True)
@@ -444,112 +844,159 @@ def decay_cells(syn, lam, t0_s, duration_s, rows_mask, whole):
     the baseline (the weight of conductance ``SF_G_LEAK``) shrinks by ``exp(-lam[j])`` (on
     rows ``rows_mask``, or every row when ``whole``) -- by the SNO leak regime or by leak
     pulses (see the module notes)."""
-    si = syn[SYN_SI]
-    sf = syn[SYN_SF]
-    ci = syn[SYN_CI]
-    rows = si[SI_ROWS]
-    gate_leak = ci[D.CI_MODEL] == D.MODEL_SNO and ci[D.CI_HAS_LEAK] != 0
-    s = np.empty(D.N_STATE)
-    dw = np.zeros(rows)
-    w_base = (sf[SF_G_LEAK] - sf[SF_G_OTHER]) / sf[SF_SCALE]
-    for j in range(si[SI_N_OUT]):
+    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    rows = I[SI_ROWS]
+    m = I[CI0 + D.CI_MODEL]
+    gate_leak = m == D.MODEL_SNO and I[CI0 + D.CI_HAS_LEAK] != 0
+    w_base = (F[SF_G_LEAK] - F[SF_G_OTHER]) / F[SF_SCALE]
+    t_end = t0_s + duration_s
+    for j in range(I[SI_N_OUT]):
         if lam[j] <= 0.0:
             continue
         if gate_leak:
-            bias = D.leak_bias(ci, syn[SYN_PN], lam[j] / duration_s)
-            bias = _dac(bias, si[SI_DAC_BITS], sf[SF_DAC_V_MAX])
-            leak_column(syn, j, t0_s, duration_s, bias, rows_mask, whole)
-            syn[SYN_ACC][A_PULSES_DECAY] += 1
+            bias = D.leak_bias(_pn(F), lam[j] / duration_s)
+            bias = _dac(bias, I[SI_DAC_BITS], F[SF_DAC_V_MAX])
+            _leak_column(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias, rows_mask, whole)
+            F[A_PULSES_DECAY] += 1
             if whole:
-                _record(syn, t0_s, bias, duration_s, -1, j, 0, 1, PHASE_DECAY)
+                _record(I, F, REC, t0_s, bias, duration_s, -1, j, 0, 1, PHASE_DECAY)
             else:
                 for r in range(rows):
                     if rows_mask[r]:
-                        _record(syn, t0_s, bias, duration_s, r, j, 0, 1, PHASE_DECAY)
+                        _record(I, F, REC, t0_s, bias, duration_s, r, j, 0, 1, PHASE_DECAY)
         else:
             keep = math.exp(-lam[j])
             for r in range(rows):
                 if whole or rows_mask[r]:
-                    w_now = weight_of(syn, r, j)
-                    dw[r] = (w_base - w_now) * (1.0 - keep)
-                else:
-                    dw[r] = 0.0
-            t_end = t0_s + duration_s
-            for r in range(rows):
-                if dw[r] != 0.0:
-                    program_weight(syn, r, j, dw[r], t_end, PHASE_DECAY, s)
+                    dw = (w_base - W[r, j]) * (1.0 - keep)
+                    if dw != 0.0:
+                        _program_weight(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw, t_end, PHASE_DECAY)
 
 
 @numba.njit(cache=True)
 def sync(syn, t_s):
     """Bring the stored conductances (and what reads derive from them) up to ``t_s``."""
-    si = syn[SYN_SI]
-    rows = si[SI_ROWS]
-    cols = si[SI_COLS]
-    s = np.empty(D.N_STATE)
+    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    m = I[CI0 + D.CI_MODEL]
+    levels = I[CI0 + D.CI_LEVELS]
+    positions = I[CI0 + D.CI_POSITIONS]
+    nu = F[CF0 + D.CF_DRIFT_NU]
+    t0d = F[CF0 + D.CF_DRIFT_T0]
+    rows = I[SI_ROWS]
+    cols = I[SI_COLS]
     for r in range(rows):
+        changed = False
         for col in range(cols):
-            c = r * cols + col
-            cell_now(syn, c, t_s, s)
-            g = presented(syn, c, s, t_s)
-            if g != syn[SYN_G][r, col]:
-                _refresh_cell(syn, r, col, g)
+            c = col * rows + r
+            p = _prow(PAR, c * I[SI_PSTRIDE])
+            x0, x1 = _now(F, CELL, c, m, p, t_s)
+            g = D.present(m, levels, positions, p, x0, x1, int(CELL[c, CELL_STUCK]),
+                          t_s - CELL[c, CELL_TP], nu, t0d)
+            if g != CELL[c, CELL_G]:
+                CELL[c, CELL_G] = g
+                changed = True
+        if changed:
+            _derive_row(I, F, CELL, PAR, W, WV, RR, r)
+
+
+@numba.njit(cache=True)
+def _derive_row(I, F, CELL, PAR, W, WV, RR, r):
+    """Row ``r``'s weights, and for an ideal read its noise variances and conductance sum,
+    from the stored conductances."""
+    cols = I[SI_COLS]
+    rows = I[SI_ROWS]
+    n = I[SI_N_OUT]
+    scale = F[SF_SCALE]
+    sigma2 = F[CF0 + D.CF_READ_NOISE] ** 2 / (scale * scale)
+    differential = I[SI_MAPPING] == MAPPING_DIFFERENTIAL
+    for j in range(n):
+        g = CELL[j * rows + r, CELL_G]
+        g_other = CELL[(j + n if differential else n) * rows + r, CELL_G]
+        W[r, j] = (g - g_other) / scale
+    if I[SI_READ] != READ_IDEAL:
+        return
+    total = 0.0
+    for col in range(cols):
+        total += CELL[col * rows + r, CELL_G]
+    RR[r, 1] = total
+    for j in range(n):
+        g = CELL[j * rows + r, CELL_G]
+        if differential:
+            g2 = CELL[(j + n) * rows + r, CELL_G]
+            WV[r, j] = sigma2 * (g * g + g2 * g2)
+        else:
+            WV[r, j] = sigma2 * g * g
+    if not differential:
+        g_ref = CELL[n * rows + r, CELL_G]
+        RR[r, 0] = sigma2 * g_ref * g_ref
+
+
+@numba.njit(cache=True)
+def derive_all(syn):
+    """Recompute every weight, and for an ideal read the noise variances and row sums,
+    from the stored conductances."""
+    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    for r in range(I[SI_ROWS]):
+        _derive_row(I, F, CELL, PAR, W, WV, RR, r)
 
 
 @numba.njit(cache=True)
 def initialise(syn, w0, t_s):
     """Put every weight cell at the conductance of ``w0`` (and the other cells at ``g_min``),
-    at equilibrium (:func:`xbar.devices.packed.cell_set`); not part of the pulse schedule."""
-    si = syn[SYN_SI]
-    sf = syn[SYN_SF]
-    ci = syn[SYN_CI]
-    rows = si[SI_ROWS]
-    cols = si[SI_COLS]
-    n = si[SI_N_OUT]
-    g_other = sf[SF_G_OTHER]
-    s = np.empty(D.N_STATE)
+    at equilibrium (:func:`xbar.devices.packed.set_state`); not part of the pulse schedule."""
+    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    m = I[CI0 + D.CI_MODEL]
+    rows = I[SI_ROWS]
+    cols = I[SI_COLS]
+    n = I[SI_N_OUT]
+    g_other = F[SF_G_OTHER]
     for r in range(rows):
         for col in range(cols):
-            c = r * cols + col
-            target = g_other + w0[r, col] * sf[SF_SCALE] if col < n else g_other
-            s[:] = syn[SYN_S][c]
-            D.cell_set(ci, syn[SYN_P][c], s, target)
-            syn[SYN_S][c] = s
-            syn[SYN_T_ANCHOR][c] = t_s
-            syn[SYN_T_PULSE][c] = t_s
-            syn[SYN_G][r, col] = presented(syn, c, s, t_s)
+            c = col * rows + r
+            p = _prow(PAR, c * I[SI_PSTRIDE])
+            target = g_other + w0[r, col] * F[SF_SCALE] if col < n else g_other
+            x0, x1 = D.set_state(m, I[CI0 + D.CI_LEVELS], I[CI0 + D.CI_POSITIONS], p, target)
+            CELL[c, CELL_X0] = x0
+            CELL[c, CELL_X1] = x1
+            CELL[c, CELL_TA] = t_s
+            CELL[c, CELL_TP] = t_s
+            CELL[c, CELL_G] = _present(I, F, CELL, c, m, p, x0, x1, t_s)
+    derive_all(syn)
 
 
 @numba.njit(cache=True)
 def conductances_at(syn, t_s, out):
     """Every cell's presented conductance at ``t_s`` into ``out`` ``(rows, cols)``, S."""
-    cols = syn[SYN_SI][SI_COLS]
-    s = np.empty(D.N_STATE)
+    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    m = I[CI0 + D.CI_MODEL]
+    cols = I[SI_COLS]
+    rows = I[SI_ROWS]
     for r in range(out.shape[0]):
         for col in range(cols):
-            c = r * cols + col
-            cell_now(syn, c, t_s, s)
-            out[r, col] = presented(syn, c, s, t_s)
+            c = col * rows + r
+            p = _prow(PAR, c * I[SI_PSTRIDE])
+            x0, x1 = _now(F, CELL, c, m, p, t_s)
+            out[r, col] = _present(I, F, CELL, c, m, p, x0, x1, t_s)
 
 
 @numba.njit(cache=True)
-def replay_records(syn, rec_f, rec_i):
-    """Apply recorded pulse trains and leak intervals, in order, to a fresh synapse state."""
-    s = np.empty(D.N_STATE)
-    si = syn[SYN_SI]
-    rows = si[SI_ROWS]
-    mask = np.zeros(rows, dtype=np.bool_)
-    for k in range(rec_f.shape[0]):
-        t = rec_f[k, REC_TIME]
-        amp = rec_f[k, REC_AMPLITUDE]
-        width = rec_f[k, REC_WIDTH]
-        r = rec_i[k, REC_ROW]
-        col = rec_i[k, REC_COL]
-        if rec_i[k, REC_POLARITY] == 0:  # an SNO gate leak interval
+def replay_records(syn, rec):
+    """Apply recorded pulse trains and leak intervals (``(k, N_REC)``), in order, to a fresh
+    synapse state."""
+    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    mask = np.zeros(I[SI_ROWS], dtype=np.bool_)
+    for k in range(rec.shape[0]):
+        t = rec[k, REC_TIME]
+        amp = rec[k, REC_AMPLITUDE]
+        width = rec[k, REC_WIDTH]
+        r = int(rec[k, REC_ROW])
+        col = int(rec[k, REC_COL])
+        pol = int(rec[k, REC_POLARITY])
+        if pol == 0:  # an SNO gate leak interval, of one cell or (row -1) a whole column
             if r < 0:
-                leak_column(syn, col, t, width, amp, mask, True)
+                _leak_column(I, F, CELL, PAR, W, WV, RR, col, t, width, amp, mask, True)
             else:
-                _leak_cell(syn, r, col, t, width, amp, syn[SYN_SF][SF_G_LEAK], s)
+                _leak_cell(I, F, CELL, PAR, W, WV, RR, r, col, t, width, amp)
         else:
-            apply_train(syn, r, col, t, rec_i[k, REC_COUNT], rec_i[k, REC_POLARITY], amp,
-                        width, rec_i[k, REC_PHASE], s)
+            _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t,
+                   int(rec[k, REC_COUNT]), pol, amp, width, int(rec[k, REC_PHASE]))

@@ -18,6 +18,7 @@ import math
 import numba
 import numpy as np
 
+from xbar.devices import xoshiro as X
 from xbar.learning import programming as P
 from xbar.learning.asp import leak_exponent, recovery_dw
 from xbar.learning.powerlaw import powerlaw_dw, powerlaw_step
@@ -135,9 +136,11 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
             for q in range(ev_ptr[0], ev_ptr[n_steps]):
                 pre_active[ev_inp[q]] = True
     # the device path: settings of the synapse crossbar
-    si = syn[P.SYN_SI]
-    sf = syn[P.SYN_SF]
-    w_dev = syn[P.SYN_W_DEV]
+    si = syn[P.SYN_I]
+    sf = syn[P.SYN_F]
+    w_dev = syn[P.SYN_W]
+    rr = syn[P.SYN_RR]
+    rec_cap = syn[P.SYN_REC].shape[0]
     per_step = device and (si[P.SI_NOISY_READ] != 0 or si[P.SI_ADC_BITS] > 0)
     step_in = np.zeros(n_exc)
     dw_col = np.zeros(n_in)
@@ -147,7 +150,7 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
     for n in range(n_from, n_steps):
         s = s0 + n
         if device and learn and si[P.SI_RECORD] != 0:
-            if syn[P.SYN_ACC][P.A_N_REC] + room > syn[P.SYN_REC_F].shape[0]:
+            if sf[P.A_N_REC] + room > rec_cap:
                 return n
         t_s = s * dt
         # 1. state update
@@ -193,7 +196,7 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
                     ge_e[j] += gain * row[j]
             if learn:
                 if device:
-                    syn[P.SYN_ACC][P.A_E_READ] += e_read_unit * syn[P.SYN_ROWSUM][i]
+                    sf[P.A_E_READ] += e_read_unit * rr[i, 1]
                 if rule == RULE_STDP:
                     eta_pre = rc[3]
                     w_max = rc[5]
@@ -213,7 +216,8 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
                     pre_acc_s[i] = s
                 pre_last[i] = s
         if per_step and ev_ptr[n + 1] > ev_ptr[n]:
-            _device_read(syn, ev_inp, ev_ptr[n], ev_ptr[n + 1], step_in)
+            _device_read(si, sf, syn[P.SYN_WV], rr, syn[P.SYN_RNG], ev_inp, ev_ptr[n],
+                         ev_ptr[n + 1], step_in)
             for j in range(n_exc):
                 ge_e[j] += gain * step_in[j]
         # exc -> inh one-to-one; post-spike part of the rule
@@ -317,26 +321,22 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
 
 
 @numba.njit(cache=True)
-def _device_read(syn, ev_inp, lo, hi, out):
+def _device_read(si, sf, wv, rr, rng_states, ev_inp, lo, hi, out):
     """One read of the crossbar: the spiking rows' outputs ``out`` (weight units, summed by the
     caller) plus the card's read noise, through the ADC."""
-    si = syn[P.SYN_SI]
-    sf = syn[P.SYN_SF]
     n_exc = out.size
     if si[P.SI_NOISY_READ] != 0:
-        rng = syn[P.SYN_RNG_READ]
-        wv = syn[P.SYN_W_VAR]
         ref = 0.0
         if si[P.SI_MAPPING] == P.MAPPING_REFERENCE:
             var_ref = 0.0
             for q in range(lo, hi):
-                var_ref += syn[P.SYN_REF_VAR][ev_inp[q]]
-            ref = math.sqrt(var_ref) * rng.standard_normal()
+                var_ref += rr[ev_inp[q], 0]
+            ref = math.sqrt(var_ref) * X.normal(rng_states, P.ST_READ)
         for j in range(n_exc):
             var = 0.0
             for q in range(lo, hi):
                 var += wv[ev_inp[q], j]
-            out[j] += math.sqrt(var) * rng.standard_normal() - ref
+            out[j] += math.sqrt(var) * X.normal(rng_states, P.ST_READ) - ref
     if si[P.SI_ADC_BITS] > 0:
         for j in range(n_exc):
             out[j] = _adc(out[j], si[P.SI_ADC_BITS], sf[P.SF_ADC_FULL_SCALE])

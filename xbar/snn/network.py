@@ -163,6 +163,8 @@ class Network:
         self._pre_active = np.zeros(n_inputs, dtype=np.bool_)
         self._leak = np.zeros(n)
         self._no_rows = np.zeros((0, n))
+        #: Training images presented so far (a boosted repetition is the same image).
+        self.images_trained = 0
 
     # -- helpers ------------------------------------------------------------------------------
     def _check_images(self, images: np.ndarray) -> np.ndarray:
@@ -186,7 +188,7 @@ class Network:
         store = self.store
         t0_s = s.step * p.dt_s
         if self._compiled:
-            store.begin_image(t0_s, learn=learn)
+            store.begin_image(t0_s, learn=learn, image=self.images_trained)
             if learn and p.normalise:
                 store.normalise(p.column_total, t_s=t0_s)
             ks = store.kernel_state()
@@ -258,6 +260,7 @@ class Network:
                     break
                 boost += 1
             out[b] = counts
+            self.images_trained += 1
             if progress is not None:
                 progress(1)
         return out
@@ -288,6 +291,7 @@ class Network:
                                 f"{self.n_inputs} inputs", field="events")
             self._present(ptr, inp, counts, learn, rest_steps)
             out[b] = counts
+            self.images_trained += 1
         return out
 
     # -- inference ----------------------------------------------------------------------------

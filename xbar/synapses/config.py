@@ -1,0 +1,277 @@
+"""The ``[synapses]`` table of an experiment config: which device crossbar holds the weights.
+
+.. code-block:: toml
+
+    [synapses]
+    card = "sno_synapse"      # a shipped card's name, or a path relative to the config
+    mapping = "reference"     # "reference" (one cell + a reference column) | "differential"
+    read = "ideal"            # "ideal" (I = G^T V) | "nodal" (exact, with the wires below)
+    r_wire_row = 2.5          # ohm per word-line segment (nodal read)
+    r_wire_col = 2.5          # ohm per bit-line segment
+    r_driver = 1.0            # ohm
+    r_sense = 1.0             # ohm
+    refresh = "image"         # when a nodal read's transfer matrix is recomputed
+    programming = "open_loop" # "open_loop" | "verify"
+
+Every field is a :func:`xbar.schema.spec` record field (unit and range in its
+metadata); :func:`synapse_config` validates the table, loads the card (it must
+describe pulse-driven operation) and checks the mapping window, so a bad value
+exits with status 2 naming ``synapses.<field>`` before any work starts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from xbar.array.params import TOPOLOGIES
+from xbar.devices.cards import Card, load_card
+from xbar.errors import CardError, ConfigError
+from xbar.schema import build, spec
+
+
+@dataclass(frozen=True)
+class SynapseConfig:
+    """A device crossbar as the input -> excitatory weight store (see the module notes)."""
+
+    card: str = field(metadata=spec("Device card: a shipped card's name or a path to a TOML card."))
+    mapping: str = field(
+        default="reference",
+        metadata=spec(
+            "Weight -> conductance map: one cell per weight against a reference column at "
+            "g_min ('reference', cols + 1 columns), or a G+/G- pair with G- at g_min "
+            "('differential', 2 cols columns).",
+            choices=("reference", "differential"),
+        ),
+    )
+    read: str = field(
+        default="ideal",
+        metadata=spec(
+            "How column currents are computed: the ideal read I = G^T V, or the exact nodal "
+            "solution with the wire, driver and sense resistances below.",
+            choices=("ideal", "nodal"),
+        ),
+    )
+    topology: str = field(
+        default="1R", metadata=spec("Array topology of the nodal read.", choices=TOPOLOGIES)
+    )
+    r_wire_row: float = field(
+        default=0.0, metadata=spec("Word-line segment resistance.", unit="ohm", lo=0)
+    )
+    r_wire_col: float = field(
+        default=0.0, metadata=spec("Bit-line segment resistance.", unit="ohm", lo=0)
+    )
+    r_driver: float = field(default=0.0, metadata=spec("Word-line driver resistance.", unit="ohm", lo=0))
+    r_sense: float = field(
+        default=0.0, metadata=spec("Bit-line sense (virtual ground) resistance.", unit="ohm", lo=0)
+    )
+    r_access_on: float = field(
+        default=0.0, metadata=spec("Access transistor on-resistance (1T1R).", unit="ohm", lo=0)
+    )
+    refresh: str = field(
+        default="image",
+        metadata=spec(
+            "When a nodal read's transfer matrix is recomputed from the conductances: at the "
+            "start of every refresh_images-th training image ('image'), or after every "
+            "update ('update': every read sees the present conductances exactly).",
+            choices=("image", "update"),
+        ),
+    )
+    refresh_images: int = field(
+        default=1, metadata=spec("With refresh = 'image': recompute every this many images.", lo=1)
+    )
+    dac_bits: int = field(
+        default=0,
+        metadata=spec(
+            "Resolution of the bias DAC (0: exact). Spikes drive a word line at v_read or 0, "
+            "which any DAC represents exactly; the DAC rounds the analog SNO leak bias.",
+            lo=0,
+            hi=32,
+        ),
+    )
+    adc_bits: int = field(
+        default=0,
+        metadata=spec("Resolution of the column ADC on every read (0: exact).", lo=0, hi=32),
+    )
+    adc_full_scale: float = field(
+        default=4.0,
+        metadata=spec(
+            "ADC input range [0, adc_full_scale] of one read's column output, in weight units "
+            "(the sum of the spiking rows' weights).",
+            lo=0,
+            lo_open=True,
+        ),
+    )
+    programming: str = field(
+        default="open_loop",
+        metadata=spec(
+            "Programming: count pulses from the nominal card's response at the cell's present "
+            "state ('open_loop'), or read - program - verify ('verify').",
+            choices=("open_loop", "verify"),
+        ),
+    )
+    verify_tol: float = field(
+        default=0.01,
+        metadata=spec("Verify: stop when the read weight is this close to the target.", lo=0,
+                      lo_open=True),
+    )
+    verify_iterations: int = field(
+        default=5, metadata=spec("Verify: at most this many corrections per update.", lo=1)
+    )
+    scheme: str = field(
+        default="none",
+        metadata=spec(
+            "Write scheme: 'v_half' puts half the pulse amplitude on the half-selected cells of "
+            "the programmed rows and column (write disturb); 'none' ignores them.",
+            choices=("none", "v_half"),
+        ),
+    )
+    pulse_amplitude_V: float = field(
+        default=0.0,
+        metadata=spec("Programming pulse amplitude (0: the card's [pulse] value).", unit="V", lo=0),
+    )
+    pulse_width_s: float = field(
+        default=0.0,
+        metadata=spec("Programming pulse width (0: the card's [pulse] value).", unit="s", lo=0),
+    )
+    normalise_tol: float = field(
+        default=1e-3,
+        metadata=spec(
+            "Column normalisation: a column whose weight sum is within this relative "
+            "tolerance of the target is not reprogrammed (0: every column, every image).",
+            lo=0,
+        ),
+    )
+    max_pulses: int = field(
+        default=10000, metadata=spec("At most this many pulses per cell and update.", lo=1)
+    )
+    read_width_s: float = field(
+        default=1e-6,
+        metadata=spec("Duration of one read pulse, for the read energy.", unit="s", lo=0,
+                      lo_open=True),
+    )
+    g_min_S: float = field(
+        default=0.0,
+        metadata=spec("Lowest conductance the mapping uses (0: the card's).", unit="S", lo=0),
+    )
+    g_max_S: float = field(
+        default=0.0,
+        metadata=spec("Highest conductance the mapping uses (0: the card's).", unit="S", lo=0),
+    )
+    record_pulses: bool = field(
+        default=True, metadata=spec("Save every applied pulse to DIR/pulses.parquet.")
+    )
+    compare_ideal: bool = field(
+        default=False,
+        metadata=spec("Also run every rule and seed on ideal synapses, for comparison."),
+    )
+    source: str = field(default="", init=False, compare=False)
+    card_path: str = field(default="", init=False, compare=False)
+    loaded_card: Card | None = field(default=None, init=False, compare=False, repr=False)
+
+    @property
+    def amplitude_V(self) -> float:
+        """The programming amplitude used (after the card's default)."""
+        return self.pulse_amplitude_V or self.card_record.pulse.amplitude_V
+
+    @property
+    def width_s(self) -> float:
+        """The programming pulse width used (after the card's default)."""
+        return self.pulse_width_s or self.card_record.pulse.width_s
+
+    @property
+    def card_record(self) -> Card:
+        """The loaded card."""
+        if self.loaded_card is None:
+            object.__setattr__(self, "loaded_card", load_card(self.card_path or self.card))
+        return self.loaded_card
+
+    @property
+    def card_name(self) -> str:
+        """The card's own name (its ``[card] name``)."""
+        return self.card_record.name
+
+    def to_dict(self) -> dict[str, Any]:
+        """The table as written to a resolved ``config.toml`` (card path made absolute)."""
+        import dataclasses
+
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+        out["card"] = self.card_path or self.card
+        return out
+
+
+def synapse_config(table: dict[str, Any], *, source: str | None, base_dir: Path | None
+                   ) -> SynapseConfig:
+    """Validate a ``[synapses]`` table (see :class:`SynapseConfig`), load and check its card.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown field, a wrong type or range, a card that is missing or has no
+        pulse-driven operation, a window outside the card's, or a read the card cannot
+        support; the message names ``synapses.<field>``.
+    """
+    src = source or "<config>"
+    cfg = build(SynapseConfig, table, source=src, prefix="synapses", error=ConfigError)
+    ref = cfg.card
+    candidate = (base_dir / ref) if base_dir is not None else Path(ref)
+    looks_like_path = "/" in ref or ref.endswith(".toml")
+    if looks_like_path and not candidate.is_file():
+        raise ConfigError(f"card file not found: {candidate}", source=src, field="synapses.card",
+                          value=ref)
+    path = str(candidate.resolve()) if looks_like_path else ref
+    try:
+        card = load_card(path)
+    except CardError as exc:
+        if exc.field is None and not looks_like_path:
+            raise ConfigError(exc.message, source=src, field="synapses.card", value=ref) from None
+        raise
+    object.__setattr__(cfg, "source", src)
+    object.__setattr__(cfg, "card_path", path)
+    object.__setattr__(cfg, "loaded_card", card)
+    _check_card(cfg, card, src)
+    return cfg
+
+
+def _check_card(cfg: SynapseConfig, card: Card, src: str) -> None:
+    from xbar.devices import CellArray
+
+    cells = CellArray.create(card, (1,), rng=0)
+    try:
+        cells.require_pulses()
+    except CardError as exc:
+        raise ConfigError(
+            f"card {card.name!r} cannot be a synapse: its {exc.field} {exc.message}",
+            source=src, field="synapses.card", value=cfg.card) from None
+    if card.model == "sno" and not card.sno.rest_condition:
+        raise ConfigError(
+            f"card {card.name!r} names no rest condition: a synapse cell needs the regime it "
+            "relaxes under between pulses (sno.rest_condition, e.g. 'hold')",
+            source=src, field="synapses.card", value=cfg.card)
+    if card.pulse is None and not (cfg.pulse_amplitude_V and cfg.pulse_width_s):
+        raise ConfigError(
+            f"card {card.name!r} has no [pulse] table: give pulse_amplitude_V and pulse_width_s",
+            source=src, field="synapses.pulse_amplitude_V")
+    if card.read.iv != "ohmic":
+        raise ConfigError(
+            f"card {card.name!r} has a nonlinear ({card.read.iv}) read law; synapse reads need "
+            "an ohmic card (set read.iv = 'ohmic')", source=src, field="synapses.card",
+            value=cfg.card)
+    lo, hi = cells.g_min_S, cells.g_max_S
+    g_min = cfg.g_min_S or lo
+    g_max = cfg.g_max_S or hi
+    for name, g in (("g_min_S", g_min), ("g_max_S", g_max)):
+        if not (lo * (1 - 1e-12) <= g <= hi * (1 + 1e-12)):
+            raise ConfigError(
+                f"must lie in the card's window [{lo:g}, {hi:g}] S (got {g:g})", source=src,
+                field=f"synapses.{name}", value=g)
+    if not g_min < g_max:
+        raise ConfigError(
+            f"the mapping window is empty: g_min_S {g_min:g} S must be below g_max_S {g_max:g} S",
+            source=src, field="synapses.g_min_S", value=g_min)
+    if cfg.read == "nodal":
+        wires = (cfg.r_wire_row, cfg.r_wire_col, cfg.r_driver, cfg.r_sense)
+        if not all(math.isfinite(r) for r in wires):
+            raise ConfigError("resistances must be finite", source=src, field="synapses.r_wire_row")
