@@ -22,25 +22,45 @@ def _rules(text: str) -> tuple[str, ...]:
     return rules
 
 
+def _label(row: dict) -> str:
+    """A row's rule, with its synapses when the run has device synapses."""
+    kind = row.get("synapses", "")
+    return f"{row['rule']}/{kind}" if kind else row["rule"]
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``run`` to the ``xbar`` parser."""
     p = subparsers.add_parser(
-        "run", help="run an experiment config (SNN training and continual-learning metrics)",
+        "run",
+        help="run an experiment config (SNN training and continual-learning metrics)",
         description="Train the spiking network of CONFIG task after task with each rule and "
-                    "seed; write DIR/metrics.csv (a row per rule, seed and task, as each task "
-                    "finishes), DIR/weights_<rule>_task<k>.png and DIR/config.toml.")
-    p.add_argument("config", type=Path, metavar="CONFIG", help="experiment TOML, e.g. "
-                   "examples/sequential_digits.toml")
+        "seed; write DIR/metrics.csv (a row per rule, seed and task, as each task "
+        "finishes), DIR/weights_<rule>_task<k>.png and DIR/config.toml.",
+    )
+    p.add_argument(
+        "config",
+        type=Path,
+        metavar="CONFIG",
+        help="experiment TOML, e.g. examples/sequential_digits.toml",
+    )
     p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
-    p.add_argument("--data", metavar="SPEC",
-                   help="data set: 'digits' (embedded) or 'mnist:DIR' (IDX files); "
-                        "overrides [data].source")
+    p.add_argument(
+        "--data",
+        metavar="SPEC",
+        help="data set: 'digits' (embedded) or 'mnist:DIR' (IDX files); overrides [data].source",
+    )
     p.add_argument("--seed", type=non_negative_int, metavar="S", help="run this one seed only")
-    p.add_argument("--rules", type=_rules, metavar="R1,R2",
-                   help=f"comma-separated rules ({', '.join(RULE_NAMES)}); overrides "
-                        "[experiment].rules")
-    p.add_argument("--resume", action="store_true",
-                   help="keep the (rule, seed) runs already complete in DIR/metrics.csv")
+    p.add_argument(
+        "--rules",
+        type=_rules,
+        metavar="R1,R2",
+        help=f"comma-separated rules ({', '.join(RULE_NAMES)}); overrides [experiment].rules",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the (rule, seed) runs already complete in DIR/metrics.csv",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
@@ -55,27 +75,56 @@ def cmd_run(args: argparse.Namespace) -> int:
         for r in args.rules:
             if r not in RULE_NAMES:
                 hint = difflib.get_close_matches(r, RULE_NAMES, n=1)
-                raise ConfigError(f"unknown rule {r!r}; choose from {', '.join(RULE_NAMES)}"
-                                  + (f" (did you mean {hint[0]!r}?)" if hint else ""),
-                                  source="--rules", value=r)
+                raise ConfigError(
+                    f"unknown rule {r!r}; choose from {', '.join(RULE_NAMES)}"
+                    + (f" (did you mean {hint[0]!r}?)" if hint else ""),
+                    source="--rules",
+                    value=r,
+                )
     cfg = cfg.with_overrides(data=args.data, seed=args.seed, rules=args.rules)
-    print(f"{cfg.name}: rules {','.join(cfg.rules)}, seeds {' '.join(map(str, cfg.seeds))}, "
-          f"{len(cfg.tasks)} tasks, data {cfg.data} -> {args.out}", flush=True)
+    print(
+        f"{cfg.name}: rules {','.join(cfg.rules)}, seeds {' '.join(map(str, cfg.seeds))}, "
+        f"{len(cfg.tasks)} tasks, data {cfg.data} -> {args.out}",
+        flush=True,
+    )
     t0 = time.perf_counter()
-    rows = run_experiment(cfg, args.out, resume=args.resume,
-                          progress=not args.no_progress and sys.stderr.isatty())
+    rows = run_experiment(
+        cfg, args.out, resume=args.resume, progress=not args.no_progress and sys.stderr.isatty()
+    )
     last = len(cfg.tasks) - 1
-    print(f"{'rule':<9}{'seed':>5}  {'acc_seen':>8}  {'acc_latest':>10}  {'forgetting':>10}  "
-          "per class")
+    device = cfg.synapses is not None
+    name_w = max([9] + [len(_label(r)) + 1 for r in rows])
+    print(
+        f"{'rule':<{name_w}}{'seed':>5}  {'acc_seen':>8}  {'acc_latest':>10}  {'forgetting':>10}  "
+        "per class" + ("   pulses/image  energy/image" if device else "")
+    )
+    counts = {k: t.count for k, t in enumerate(cfg.tasks)}
     for r in rows:
         if r["task"] == last:
             per = " ".join(f"{c}:{r[f'acc_{c}']:.2f}" for c in sorted(cfg.classes))
-            print(f"{r['rule']:<9}{r['seed']:>5}  {r['acc_seen']:>8.3f}  {r['acc_latest']:>10.3f}"
-                  f"  {r['forgetting']:>10.3f}  {per}")
-    for rule in cfg.rules:
-        vals = [r["acc_seen"] for r in rows if r["rule"] == rule and r["task"] == last]
+            line = (
+                f"{_label(r):<{name_w}}{r['seed']:>5}  {r['acc_seen']:>8.3f}  "
+                f"{r['acc_latest']:>10.3f}  {r['forgetting']:>10.3f}  {per}"
+            )
+            if device and r.get("pulses_program", "") != "":
+                group = [
+                    x
+                    for x in rows
+                    if (x["rule"], x["seed"], x.get("synapses"))
+                    == (r["rule"], r["seed"], r.get("synapses"))
+                ]
+                n_img = sum(counts[x["task"]] for x in group)
+                pulses = sum(x["pulses_program"] + x["pulses_decay"] for x in group)
+                energy = sum(float(x["e_program_J"]) + float(x["e_read_J"]) for x in group)
+                line += f"   {pulses / n_img:12.0f}  {energy / n_img:10.3g} J"
+            print(line)
+    labels = list(dict.fromkeys(_label(r) for r in rows))
+    for lab in labels:
+        vals = [r["acc_seen"] for r in rows if _label(r) == lab and r["task"] == last]
         if vals:
-            print(f"mean acc_seen after the last task: {rule} {np.mean(vals):.3f} "
-                  f"(min {np.min(vals):.3f}, {len(vals)} seeds)")
+            print(
+                f"mean acc_seen after the last task: {lab} {np.mean(vals):.3f} "
+                f"(min {np.min(vals):.3f}, {len(vals)} seeds)"
+            )
     print(f"wrote {args.out / 'metrics.csv'} ({time.perf_counter() - t0:.1f} s)")
     return 0

@@ -66,6 +66,7 @@ N_CF = 4
 
 STUCK_NONE, STUCK_ON, STUCK_OFF = 0, 1, 2
 
+
 def _param_paths(cells: CellArray) -> list[str]:
     card = cells.card
     if card.model == "sno":
@@ -78,14 +79,34 @@ def _param_paths(cells: CellArray) -> list[str]:
                 field="sno.rest_condition",
             )
         c = f"sno.conditions.{hold}."
-        paths = ["sno.g_pristine_S", "sno.amp_fast", "sno.amp_slow", c + "k_fast_per_s",
-                 c + "k_slow_per_s", c + "target_fast", c + "target_slow",
-                 "sno.gate.k0_fast_per_s", "sno.gate.k0_slow_per_s", "sno.gate.v_ref_V",
-                 "sno.gate.v_slope_V", "sno.gate.k_leak_per_s"]
+        paths = [
+            "sno.g_pristine_S",
+            "sno.amp_fast",
+            "sno.amp_slow",
+            c + "k_fast_per_s",
+            c + "k_slow_per_s",
+            c + "target_fast",
+            c + "target_slow",
+            "sno.gate.k0_fast_per_s",
+            "sno.gate.k0_slow_per_s",
+            "sno.gate.v_ref_V",
+            "sno.gate.v_slope_V",
+            "sno.gate.k_leak_per_s",
+        ]
     elif card.model == "rram":
-        paths = ["rram.g_min_S", "rram.g_max_S", "rram.dg_pot_S", "rram.dg_dep_S",
-                 "rram.nl_pot", "rram.nl_dep", "rram.v_ref_V", "rram.v_slope_V",
-                 "rram.width_ref_s", "rram.v_set_V", "rram.retention_tau_s"]
+        paths = [
+            "rram.g_min_S",
+            "rram.g_max_S",
+            "rram.dg_pot_S",
+            "rram.dg_dep_S",
+            "rram.nl_pot",
+            "rram.nl_dep",
+            "rram.v_ref_V",
+            "rram.v_slope_V",
+            "rram.width_ref_s",
+            "rram.v_set_V",
+            "rram.retention_tau_s",
+        ]
     else:
         paths = ["spin.g_p_S", "spin.g_ap_S", "spin.tau0_s", "spin.delta", "spin.v_c_V"]
     return paths
@@ -246,10 +267,12 @@ def pulse_factors(m, p, amplitude_V, width_s):
         f = sno.gate_field(amplitude_V, p[SNO_V_REF], p[SNO_V_SLOPE])
         return math.exp(-p[SNO_K0_FAST] * f * width_s), math.exp(-p[SNO_K0_SLOW] * f * width_s)
     if m == MODEL_RRAM:
-        return rram.strength_cell(amplitude_V, width_s, p[RRAM_V_REF], p[RRAM_V_SLOPE],
-                                  p[RRAM_WIDTH_REF]), 0.0
-    return spin.switching_probability_cell(amplitude_V, width_s, p[SPIN_TAU0], p[SPIN_DELTA],
-                                           p[SPIN_V_C]), 0.0
+        return rram.strength_cell(
+            amplitude_V, width_s, p[RRAM_V_REF], p[RRAM_V_SLOPE], p[RRAM_WIDTH_REF]
+        ), 0.0
+    return spin.switching_probability_cell(
+        amplitude_V, width_s, p[SPIN_TAU0], p[SPIN_DELTA], p[SPIN_V_C]
+    ), 0.0
 
 
 @numba.njit(cache=True, inline="always")
@@ -258,12 +281,27 @@ def pulse(m, levels, positions, abrupt, p, x0, x1, polarity, amplitude_V, q0, q1
     :func:`pulse_factors` (``noise``: cycle-to-cycle factor; ``u``: a uniform draw for
     stochastic spin switching)."""
     if m == MODEL_SNO:
-        return (sno.pulse_step_cell(x0, polarity, q0, noise),
-                sno.pulse_step_cell(x1, polarity, q1, noise))
+        return (
+            sno.pulse_step_cell(x0, polarity, q0, noise),
+            sno.pulse_step_cell(x1, polarity, q1, noise),
+        )
     if m == MODEL_RRAM:
         return rram.pulse_strength_cell(
-            x0, polarity, amplitude_V, q0, noise, p[RRAM_G_MIN], p[RRAM_G_MAX], p[RRAM_DG_POT],
-            p[RRAM_DG_DEP], p[RRAM_NL_POT], p[RRAM_NL_DEP], p[RRAM_V_SET], abrupt, levels), x1
+            x0,
+            polarity,
+            amplitude_V,
+            q0,
+            noise,
+            p[RRAM_G_MIN],
+            p[RRAM_G_MAX],
+            p[RRAM_DG_POT],
+            p[RRAM_DG_DEP],
+            p[RRAM_NL_POT],
+            p[RRAM_NL_DEP],
+            p[RRAM_V_SET],
+            abrupt,
+            levels,
+        ), x1
     prob = min(max(q0 * noise, 0.0), 1.0)
     return spin.pulse_cell(x0, polarity, prob, u, positions), x1
 
@@ -310,8 +348,21 @@ def nominal_step(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1):
         dxs = (target - x1) * (1.0 - q1)
         return -pn[SNO_G0] * (pn[SNO_AMP_FAST] * dxf + pn[SNO_AMP_SLOW] * dxs)
     g1 = rram.pulse_strength_cell(
-        x0, polarity, amplitude_V, q0, 1.0, pn[RRAM_G_MIN], pn[RRAM_G_MAX], pn[RRAM_DG_POT],
-        pn[RRAM_DG_DEP], pn[RRAM_NL_POT], pn[RRAM_NL_DEP], pn[RRAM_V_SET], False, 0)
+        x0,
+        polarity,
+        amplitude_V,
+        q0,
+        1.0,
+        pn[RRAM_G_MIN],
+        pn[RRAM_G_MAX],
+        pn[RRAM_DG_POT],
+        pn[RRAM_DG_DEP],
+        pn[RRAM_NL_POT],
+        pn[RRAM_NL_DEP],
+        pn[RRAM_V_SET],
+        False,
+        0,
+    )
     return g1 - x0
 
 

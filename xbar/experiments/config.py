@@ -8,6 +8,8 @@ A config has these tables (every field optional unless said)::
     [network]      any field of xbar.snn.NetworkParams (n_exc, t_present_s, ...)
     [stdp] [powerlaw] [asp]   fields of the rule's parameter class
     [[tasks]]      classes = [0], count = 150, order = "index" | "shuffle"
+    [synapses]     a device crossbar as the weight store (xbar.synapses.config; absent:
+                   ideal synapses)
     [output]       figures = true
 
 The data are split by index: the first ``train_fraction`` of the images train,
@@ -34,8 +36,9 @@ from typing import Any
 from xbar.errors import ConfigError
 from xbar.learning.rules import RULE_NAMES, RuleParams, rule_from_dict
 from xbar.snn.params import NetworkParams
+from xbar.synapses.config import SynapseConfig, synapse_config
 
-_TOP = ("experiment", "data", "network", "tasks", "output", "run", *RULE_NAMES)
+_TOP = ("experiment", "data", "network", "tasks", "output", "run", "synapses", *RULE_NAMES)
 # [run] is written by `xbar run` into config.toml (version, resolved input scaling); it is
 # informational and ignored when the file is read back.
 
@@ -67,6 +70,8 @@ class ExperimentConfig:
     assign_per_class: int = 100
     test_per_class: int = 0
     figures: bool = True
+    synapses: SynapseConfig | None = None
+    """The device crossbar holding the weights (``None``: ideal synapses)."""
     source: str | None = field(default=None, compare=False)
 
     @property
@@ -108,6 +113,8 @@ class ExperimentConfig:
         }
         for r in self.rules:
             doc[r] = dataclasses.asdict(self.rule_params[r])
+        if self.synapses is not None:
+            doc["synapses"] = self.synapses.to_dict()
         doc["output"] = {"figures": self.figures}
         doc["tasks"] = [{"classes": list(t.classes), "count": t.count, "order": t.order}
                         for t in self.tasks]
@@ -199,10 +206,14 @@ def config_from_dict(doc: dict[str, Any], *, source: str | None = None,
     if not isinstance(figures, bool):
         raise ConfigError("must be true or false", source=source, field="output.figures",
                           value=figures)
+    synapses = None
+    if "synapses" in doc:
+        synapses = synapse_config(doc["synapses"], source=source, base_dir=base_dir)
     return ExperimentConfig(name=name, data=data_src, rules=tuple(rules), seeds=seeds,
                             network=network, rule_params=rule_params, tasks=tuple(tasks),
                             train_fraction=float(tf), assign_per_class=assign,
-                            test_per_class=test_pc, figures=figures, source=source)
+                            test_per_class=test_pc, figures=figures, synapses=synapses,
+                            source=source)
 
 
 def load_config(path: str | Path) -> ExperimentConfig:

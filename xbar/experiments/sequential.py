@@ -20,9 +20,10 @@ from xbar import __version__
 from xbar.data import Dataset, load_dataset
 from xbar.errors import DataError
 from xbar.experiments.config import ExperimentConfig, TaskSpec
-from xbar.tomlwrite import dumps
 from xbar.snn.evaluation import assign_labels, class_accuracies, forgetting, predict
 from xbar.snn.network import Network
+from xbar.snn.synapses import IdealWeights
+from xbar.tomlwrite import dumps
 
 BASE_COLUMNS = ["rule", "seed", "task", "classes_seen", "acc_seen", "acc_latest", "forgetting"]
 
@@ -31,8 +32,10 @@ def split_by_index(data: Dataset, train_fraction: float) -> tuple[Dataset, Datas
     """The first ``train_fraction`` of the images to train, the rest to test."""
     n_train = int(round(train_fraction * len(data)))
     if n_train < 1 or n_train >= len(data):
-        raise DataError(f"train_fraction {train_fraction} leaves an empty part of "
-                        f"{len(data)} images", field="data.train_fraction")
+        raise DataError(
+            f"train_fraction {train_fraction} leaves an empty part of {len(data)} images",
+            field="data.train_fraction",
+        )
     idx = np.arange(len(data))
     return data.subset(idx[:n_train]), data.subset(idx[n_train:])
 
@@ -41,14 +44,17 @@ def task_indices(train: Dataset, task: TaskSpec, *, rng: np.random.Generator) ->
     """Indices into ``train`` of the ``task.count`` images a task shows."""
     pool = np.flatnonzero(np.isin(train.labels, task.classes))
     if pool.size == 0:
-        raise DataError(f"no training images of classes {list(task.classes)}",
-                        field="tasks.classes", value=list(task.classes))
+        raise DataError(
+            f"no training images of classes {list(task.classes)}",
+            field="tasks.classes",
+            value=list(task.classes),
+        )
     if task.order == "shuffle":
         reps = math.ceil(task.count / pool.size)
         seq = np.concatenate([rng.permutation(pool) for _ in range(reps)])
     else:
         seq = np.resize(pool, task.count)
-    return seq[:task.count]
+    return seq[: task.count]
 
 
 def _per_class(ds: Dataset, classes, limit: int) -> np.ndarray:
@@ -59,9 +65,16 @@ def _per_class(ds: Dataset, classes, limit: int) -> np.ndarray:
     return np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64)
 
 
-def evaluate(net: Network, train: Dataset, test: Dataset, seen: list[int], *,
-             assign_per_class: int, test_per_class: int, rng: np.random.Generator,
-             ) -> tuple[dict[int, float], np.ndarray, np.ndarray, np.ndarray]:
+def evaluate(
+    net: Network,
+    train: Dataset,
+    test: Dataset,
+    seen: list[int],
+    *,
+    assign_per_class: int,
+    test_per_class: int,
+    rng: np.random.Generator,
+) -> tuple[dict[int, float], np.ndarray, np.ndarray, np.ndarray]:
     """Assign labels on labelled training images of ``seen``, then test on their test images.
 
     Returns per-class accuracies, the neuron assignments, the test labels and predictions.
@@ -76,19 +89,135 @@ def evaluate(net: Network, train: Dataset, test: Dataset, seen: list[int], *,
     return acc, assignments, test.labels[t_idx], pred
 
 
-def _done_groups(path: Path, n_tasks: int) -> set[tuple[str, int]]:
+DEVICE_COLUMNS = [
+    "pulses_program",
+    "pulses_decay",
+    "pulses_verify",
+    "pulses_disturb",
+    "e_program_J",
+    "e_read_J",
+]
+PULSE_COLUMNS = [
+    "time_s",
+    "rule",
+    "seed",
+    "task",
+    "image",
+    "row",
+    "col",
+    "polarity",
+    "count",
+    "amplitude_V",
+    "width_s",
+    "phase",
+]
+
+
+def metric_columns(cfg: ExperimentConfig) -> list[str]:
+    """The columns of ``metrics.csv`` for ``cfg`` (device runs add ``synapses`` and the pulse
+    and energy counts)."""
+    acc = [f"acc_{c}" for c in sorted(cfg.classes)]
+    if cfg.synapses is None:
+        return BASE_COLUMNS + acc
+    return BASE_COLUMNS[:3] + ["synapses"] + BASE_COLUMNS[3:] + acc + DEVICE_COLUMNS
+
+
+def run_groups(cfg: ExperimentConfig) -> list[tuple[str, int, str]]:
+    """Every ``(rule, seed, synapses)`` run of ``cfg``, in order (``synapses`` is ``""`` for an
+    ideal-only config, else the card's name or ``"ideal"``)."""
+    if cfg.synapses is None:
+        kinds = [""]
+    else:
+        kinds = [cfg.synapses.card_name] + (["ideal"] if cfg.synapses.compare_ideal else [])
+    return [(r, s, k) for k in kinds for r in cfg.rules for s in cfg.seeds]
+
+
+def _group_of(row: dict) -> tuple[str, int, str]:
+    return row["rule"], int(row["seed"]), row.get("synapses", "")
+
+
+def _done_groups(path: Path, n_tasks: int) -> set[tuple[str, int, str]]:
     if not path.is_file():
         return set()
-    tasks: dict[tuple[str, int], set[int]] = {}
+    tasks: dict[tuple[str, int, str], set[int]] = {}
     with open(path, newline="") as fh:
         for row in csv.DictReader(fh):
-            tasks.setdefault((row["rule"], int(row["seed"])), set()).add(int(row["task"]))
+            tasks.setdefault(_group_of(row), set()).add(int(row["task"]))
     return {k for k, v in tasks.items() if len(v) == n_tasks}
 
 
-def run_experiment(cfg: ExperimentConfig, out_dir: str | Path, *, resume: bool = False,
-                   progress: bool = True,
-                   on_row: Callable[[dict], None] | None = None) -> list[dict]:
+def _w_base(rule, column_total: float, n_inputs: int) -> float:
+    w_base = getattr(rule, "w_base", None)
+    return column_total / n_inputs if w_base is None else float(w_base)
+
+
+def _pulse_part(out: Path, group: tuple[str, int, str], task: int) -> Path:
+    rule, seed, _ = group
+    return out / ".pulses" / f"{rule}-{seed}-task{task}.parquet"
+
+
+def _merge_pulses(out: Path, cfg: ExperimentConfig) -> None:
+    """Concatenate the per-task pulse parts of every device run into ``DIR/pulses.parquet``."""
+    import pandas as pd
+
+    parts = []
+    for group in run_groups(cfg):
+        if group[2] == "ideal":
+            continue
+        for k in range(len(cfg.tasks)):
+            path = _pulse_part(out, group, k)
+            if path.is_file():
+                parts.append(pd.read_parquet(path))
+    if not parts:
+        return
+    table = pd.concat(parts, ignore_index=True)
+    tmp = out / "pulses.parquet.tmp"
+    table.to_parquet(tmp, index=False)
+    tmp.replace(out / "pulses.parquet")
+
+
+def device_store(
+    cfg: ExperimentConfig, rule_name: str, seed: int, *, n_inputs: int, mean_fill: float
+):
+    """The device crossbar a run of ``cfg`` starts rule ``rule_name`` and ``seed`` with (the
+    network's initial weights programmed at equilibrium, the device draws of that seed):
+    what :func:`run_experiment` trains, and what a replay of its pulses starts from."""
+    from xbar.synapses import DeviceSynapses
+
+    if cfg.synapses is None:
+        raise DataError(
+            "the config has no [synapses] table: its runs have no device crossbar", field="synapses"
+        )
+    rule = cfg.rule_params[rule_name]
+    resolved = cfg.network.resolve(n_inputs, mean_fill)
+    ss = np.random.SeedSequence(seed)
+    init_ss, _, _, _ = ss.spawn(4)
+    (device_ss,) = ss.spawn(1)
+    w0 = IdealWeights.random(
+        n_inputs,
+        resolved.n_exc,
+        scale=resolved.w_init_scale,
+        offset=resolved.w_init_offset,
+        w_max=getattr(rule, "w_max", 1.0),
+        rng=np.random.default_rng(init_ss),
+    ).weights()
+    return DeviceSynapses(
+        cfg.synapses,
+        w0,
+        w_max=getattr(rule, "w_max", 1.0),
+        w_base=_w_base(rule, resolved.column_total, n_inputs),
+        rng=device_ss,
+    )
+
+
+def run_experiment(
+    cfg: ExperimentConfig,
+    out_dir: str | Path,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    on_row: Callable[[dict], None] | None = None,
+) -> list[dict]:
     """Run every rule and seed of ``cfg``; write ``metrics.csv``, figures and ``config.toml``.
 
     Parameters
@@ -109,6 +238,16 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path, *, resume: bool =
     -------
     list of dict
         The metrics rows written by this call.
+
+    Notes
+    -----
+    With a ``[synapses]`` table the weights live in a device crossbar
+    (:class:`xbar.synapses.DeviceSynapses`); each task's row then also counts the
+    pulses and energy of its training, every applied pulse is saved to
+    ``DIR/pulses.parquet`` (unless ``record_pulses = false``), and the first seed's
+    conductances after each task are saved (``conductances_<rule>_task<k>.npz``: ``g_S``
+    and the network time ``time_s``; with a histogram) beside its weight maps, plus a map
+    of the pulses each cell took.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -117,34 +256,45 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path, *, resume: bool =
     for t in cfg.tasks:
         missing = [c for c in t.classes if not np.any(train.labels == c)]
         if missing:
-            raise DataError(f"classes {missing} have no training images in {cfg.data}",
-                            field="tasks.classes", value=missing)
+            raise DataError(
+                f"classes {missing} have no training images in {cfg.data}",
+                field="tasks.classes",
+                value=missing,
+            )
     classes = list(cfg.classes)
-    columns = BASE_COLUMNS + [f"acc_{c}" for c in sorted(classes)]
+    columns = metric_columns(cfg)
 
     resolved = cfg.network.resolve(data.n_pixels, data.mean_fill)
     doc = cfg.to_dict()
-    doc["run"] = {"xbar_version": __version__, "n_inputs": data.n_pixels,
-                  "n_train_images": len(train), "n_test_images": len(test),
-                  "mean_fill": data.mean_fill,
-                  "column_total": resolved.column_total,
-                  "input_gain": resolved.input_gain}
-    (out / "config.toml").write_text(dumps(doc, header=f"Resolved config of {cfg.name}; "
-                                           "rerun with: xbar run config.toml --out DIR"))
+    doc["run"] = {
+        "xbar_version": __version__,
+        "n_inputs": data.n_pixels,
+        "n_train_images": len(train),
+        "n_test_images": len(test),
+        "mean_fill": data.mean_fill,
+        "column_total": resolved.column_total,
+        "input_gain": resolved.input_gain,
+    }
+    (out / "config.toml").write_text(
+        dumps(
+            doc, header=f"Resolved config of {cfg.name}; rerun with: xbar run config.toml --out DIR"
+        )
+    )
 
     metrics_path = out / "metrics.csv"
     done = _done_groups(metrics_path, len(cfg.tasks)) if resume else set()
     kept: list[dict] = []
     if resume and metrics_path.is_file():
         with open(metrics_path, newline="") as fh:
-            kept = [r for r in csv.DictReader(fh) if (r["rule"], int(r["seed"])) in done]
+            kept = [r for r in csv.DictReader(fh) if _group_of(r) in done]
     with open(metrics_path, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         for r in kept:
             writer.writerow(r)
+    record = cfg.synapses is not None and cfg.synapses.record_pulses
 
-    todo = [(r, s) for r in cfg.rules for s in cfg.seeds if (r, s) not in done]
+    todo = [g for g in run_groups(cfg) if g not in done]
     total = len(todo) * sum(t.count for t in cfg.tasks)
     bar = None
     if progress:
@@ -153,56 +303,158 @@ def run_experiment(cfg: ExperimentConfig, out_dir: str | Path, *, resume: bool =
         bar = tqdm(total=total, unit="img", desc=cfg.name, leave=False)
     rows: list[dict] = []
     try:
-        for rule_name, seed in todo:
+        for group in todo:
+            rule_name, seed, kind = group
             ss = np.random.SeedSequence(seed)
             init_ss, order_ss, train_ss, eval_ss = ss.spawn(4)
             rng_order = np.random.default_rng(order_ss)
             rng_train = np.random.default_rng(train_ss)
             rng_eval = np.random.default_rng(eval_ss)
-            net = Network(cfg.network, data.n_pixels, data.max_intensity,
-                          cfg.rule_params[rule_name], rng=np.random.default_rng(init_ss),
-                          mean_fill=data.mean_fill)
+            rule = cfg.rule_params[rule_name]
+            store = None
+            if kind not in ("", "ideal"):
+                store = device_store(
+                    cfg, rule_name, seed, n_inputs=data.n_pixels, mean_fill=data.mean_fill
+                )
+            net = Network(
+                cfg.network,
+                data.n_pixels,
+                data.max_intensity,
+                rule,
+                rng=np.random.default_rng(init_ss),
+                store=store,
+                mean_fill=data.mean_fill,
+            )
             history: list[dict[int, float]] = []
             seen: list[int] = []
+            label = f"{rule_name} seed {seed}" + (f" {kind}" if kind else "")
             for k, task in enumerate(cfg.tasks):
                 if bar is not None:
-                    bar.set_postfix_str(f"{rule_name} seed {seed} task {k}")
+                    bar.set_postfix_str(f"{label} task {k}")
                 idx = task_indices(train, task, rng=rng_order)
-                net.train(train.images[idx], rng=rng_train,
-                          progress=None if bar is None else bar.update)
+                before_counts = store.counters() if store is not None else None
+                net.train(
+                    train.images[idx], rng=rng_train, progress=None if bar is None else bar.update
+                )
                 before = list(seen)
                 seen += [c for c in task.classes if c not in seen]
                 acc, assignments, t_lab, pred = evaluate(
-                    net, train, test, seen, assign_per_class=cfg.assign_per_class,
-                    test_per_class=cfg.test_per_class, rng=rng_eval)
+                    net,
+                    train,
+                    test,
+                    seen,
+                    assign_per_class=cfg.assign_per_class,
+                    test_per_class=cfg.test_per_class,
+                    rng=rng_eval,
+                )
                 history.append(acc)
                 latest = np.isin(t_lab, task.classes)
                 row = {
-                    "rule": rule_name, "seed": seed, "task": k,
+                    "rule": rule_name,
+                    "seed": seed,
+                    "task": k,
                     "classes_seen": " ".join(str(c) for c in seen),
                     "acc_seen": round(float(np.mean(pred == t_lab)), 6),
                     "acc_latest": round(float(np.mean(pred[latest] == t_lab[latest])), 6),
                     "forgetting": round(forgetting(history, before), 6),
                 }
+                if cfg.synapses is not None:
+                    row["synapses"] = kind
+                    for col in DEVICE_COLUMNS:
+                        row[col] = ""
                 for c in sorted(classes):
                     row[f"acc_{c}"] = round(acc[c], 6) if c in acc else ""
+                if store is not None:
+                    d = store.counters().minus(before_counts)
+                    row.update(
+                        pulses_program=d.pulses_program,
+                        pulses_decay=d.pulses_decay,
+                        pulses_verify=d.pulses_verify,
+                        pulses_disturb=d.pulses_disturb,
+                        e_program_J=f"{d.e_program_J:.6g}",
+                        e_read_J=f"{d.e_read_J:.6g}",
+                    )
+                    if record:
+                        _write_pulse_part(out, group, k, store)
                 with open(metrics_path, "a", newline="") as fh:
                     csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore").writerow(row)
                 rows.append(row)
                 if on_row is not None:
                     on_row(row)
                 if cfg.figures and seed == cfg.seeds[0]:
-                    from xbar.experiments.plots import save_weight_map
-
-                    save_weight_map(net.weights(), data.shape, out / f"weights_{rule_name}_task{k}.png",
-                                    title=f"{rule_name}, seed {seed}, after task {k} "
-                                          f"(class {' '.join(map(str, task.classes))})",
-                                    labels=assignments)
-                    np.save(out / f"weights_{rule_name}_task{k}.npy", net.weights())
+                    _task_figures(
+                        out,
+                        net,
+                        store,
+                        data.shape,
+                        group,
+                        k,
+                        task,
+                        assignments,
+                        last=k == len(cfg.tasks) - 1,
+                    )
     finally:
         if bar is not None:
             bar.close()
-    (out / "run.json").write_text(json.dumps({"xbar_version": __version__,
-                                              "seeds": list(cfg.seeds),
-                                              "rules": list(cfg.rules)}, indent=1))
+        if record:
+            _merge_pulses(out, cfg)
+    (out / "run.json").write_text(
+        json.dumps(
+            {"xbar_version": __version__, "seeds": list(cfg.seeds), "rules": list(cfg.rules)},
+            indent=1,
+        )
+    )
     return rows
+
+
+def _write_pulse_part(out: Path, group: tuple[str, int, str], task: int, store) -> None:
+    """This task's pulse records, with ``rule, seed, task``, written atomically."""
+    rule, seed, _ = group
+    table = store.take_records()
+    table.insert(1, "rule", rule)
+    table.insert(2, "seed", seed)
+    table.insert(3, "task", task)
+    path = _pulse_part(out, group, task)
+    path.parent.mkdir(exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    table[PULSE_COLUMNS].to_parquet(tmp, index=False)
+    tmp.replace(path)
+
+
+def _task_figures(
+    out: Path, net: Network, store, shape, group, k: int, task: TaskSpec, assignments, *, last: bool
+) -> None:
+    """Weight map (and for a device run the conductances, their histogram and, after the
+    last task, the pulse-count map) of the first seed after task ``k``."""
+    from xbar.experiments import plots
+
+    rule_name, seed, kind = group
+    tag = rule_name if kind in ("", None) or store is not None else f"{rule_name}_ideal"
+    what = f"{rule_name}, seed {seed}" + (f", {kind}" if kind else "")
+    plots.save_weight_map(
+        net.weights(),
+        shape,
+        out / f"weights_{tag}_task{k}.png",
+        title=f"{what}, after task {k} (class {' '.join(map(str, task.classes))})",
+        labels=assignments,
+    )
+    np.save(out / f"weights_{tag}_task{k}.npy", net.weights())
+    if store is None:
+        return
+    t_s = net.state.step * net.params.dt_s
+    g = store.conductances(t_s)
+    np.savez(out / f"conductances_{tag}_task{k}.npz", g_S=g, time_s=t_s)
+    plots.save_conductance_histogram(
+        g,
+        out / f"conductances_{tag}_task{k}.png",
+        window_S=(store.g_min_S, store.g_max_S),
+        title=f"{what}: cell conductances after task {k}",
+    )
+    if last:
+        counts = store.pulse_counts()[:, : store.n_outputs]
+        plots.save_pulse_map(
+            counts,
+            shape,
+            out / f"pulses_{tag}.png",
+            title=f"{what}: pulses per weight cell over the run",
+        )

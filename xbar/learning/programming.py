@@ -11,15 +11,15 @@ Everything the compiled time-step loop of :mod:`xbar.snn.kernels` needs is one
 tuple, the *synapse state* (``SYN_*`` positions, built by
 :class:`xbar.synapses.DeviceSynapses`):
 
-* ``I`` -- int64 settings: the synapse's (``SI_*``) and, from ``CI0``, the card's
+* ``IS`` -- int64 settings: the synapse's (``SI_*``) and, from ``CI0``, the card's
   (:mod:`xbar.devices.packed` ``CI_*``);
 * ``F`` -- float64 settings (``SF_*``), the card's floats from ``CF0``, the nominal
   card's parameters from ``PN0``, counters from ``A0`` (``A_*``) and a cache of
   shared exponentials from ``EC0``;
 * ``CELL`` -- ``(rows * cols, N_CELL)`` float64, one row per cell, column by column
   (cell ``(r, col)`` is row ``col * rows + r``, so a column's cells are contiguous): its
-  state (``CELL_X0``, ``CELL_X1``), anchor and last-pulse times, stuck flag and presented
-  conductance (``CELL_G``);
+  state (``CELL_X0``, ``CELL_X1``), anchor and last-pulse times, stuck flag, presented
+  conductance (``CELL_G``) and the pulses it has taken (``CELL_PULSES``);
 * ``PAR`` -- the cells' parameters (:mod:`xbar.devices.packed` order): one row per cell
   when a device-to-device spread makes them differ (``SI_PSTRIDE`` 1), else one row;
 * ``W`` -- ``(rows, n)`` the programmed weights (what the rules see, and what an ideal
@@ -102,8 +102,18 @@ SF_VERIFY_TOL, SF_ADC_FULL_SCALE, SF_G_OTHER, SF_DAC_V_MAX, SF_G_LEAK = 6, 7, 8,
 CF0 = 11
 PN0 = CF0 + D.N_CF
 A0 = PN0 + D.N_PARAMS
-(A_N_REC, A_PULSES_PROGRAM, A_PULSES_DECAY, A_PULSES_VERIFY, A_PULSES_DISTURB, A_E_PROGRAM,
- A_E_READ, A_CAPPED, A_VERIFY_FAILED, A_UPDATES) = range(A0, A0 + 10)
+(
+    A_N_REC,
+    A_PULSES_PROGRAM,
+    A_PULSES_DECAY,
+    A_PULSES_VERIFY,
+    A_PULSES_DISTURB,
+    A_E_PROGRAM,
+    A_E_READ,
+    A_CAPPED,
+    A_VERIFY_FAILED,
+    A_UPDATES,
+) = range(A0, A0 + 10)
 EC0 = A0 + 10
 # cache slots: hold interval (k0, k1, dt -> f0, f1), a cell's pulse factors (key 4 params,
 # V, w -> q0, q1), the nominal pulse factors (V, w -> q0, q1), the leak (k, bias, T -> keep)
@@ -111,15 +121,25 @@ EC_HOLD, EC_Q, EC_QN, EC_LEAK = EC0, EC0 + 5, EC0 + 13, EC0 + 17
 N_F = EC0 + 23
 
 # per-cell columns
-CELL_X0, CELL_X1, CELL_TA, CELL_TP, CELL_STUCK, CELL_G = range(6)
-N_CELL = 6
+CELL_X0, CELL_X1, CELL_TA, CELL_TP, CELL_STUCK, CELL_G, CELL_PULSES = range(7)
+N_CELL = 7
 
 # record phases and columns
 PHASE_RECOVERY, PHASE_DECAY, PHASE_VERIFY, PHASE_DISTURB = 0, 1, 2, 3
 PHASES = ("recovery", "decay", "verify", "disturb")
-(REC_TIME, REC_AMPLITUDE, REC_WIDTH, REC_IMAGE, REC_ROW, REC_COL, REC_POLARITY, REC_COUNT,
- REC_PHASE) = range(9)
+(
+    REC_TIME,
+    REC_AMPLITUDE,
+    REC_WIDTH,
+    REC_IMAGE,
+    REC_ROW,
+    REC_COL,
+    REC_POLARITY,
+    REC_COUNT,
+    REC_PHASE,
+) = range(9)
 N_REC = 9
+
 
 def new_floats() -> np.ndarray:
     """A zeroed ``F`` array with an empty (NaN-keyed) cache."""
@@ -130,10 +150,17 @@ def new_floats() -> np.ndarray:
 
 def dummy_state():
     """A minimal synapse state of the right types (for stores that are not devices)."""
-    return (np.zeros(N_I, dtype=np.int64), new_floats(), np.zeros((1, N_CELL)),
-            np.zeros((1, D.N_PARAMS)), np.zeros((1, 1)),
-            np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, N_REC)),
-            np.ones((4, 4), dtype=np.uint64))
+    return (
+        np.zeros(N_I, dtype=np.int64),
+        new_floats(),
+        np.zeros((1, N_CELL)),
+        np.zeros((1, D.N_PARAMS)),
+        np.zeros((1, 1)),
+        np.zeros((1, 1)),
+        np.zeros((1, 2)),
+        np.zeros((1, N_REC)),
+        np.ones((4, 4), dtype=np.uint64),
+    )
 
 
 # --------------------------------------------------------------------------- cells
@@ -142,15 +169,39 @@ def dummy_state():
 @numba.njit(cache=True, inline="always")
 def _prow(PAR, k):
     """Parameter row ``k`` as a tuple."""
-    return (PAR[k, 0], PAR[k, 1], PAR[k, 2], PAR[k, 3], PAR[k, 4], PAR[k, 5], PAR[k, 6],
-            PAR[k, 7], PAR[k, 8], PAR[k, 9], PAR[k, 10], PAR[k, 11])
+    return (
+        PAR[k, 0],
+        PAR[k, 1],
+        PAR[k, 2],
+        PAR[k, 3],
+        PAR[k, 4],
+        PAR[k, 5],
+        PAR[k, 6],
+        PAR[k, 7],
+        PAR[k, 8],
+        PAR[k, 9],
+        PAR[k, 10],
+        PAR[k, 11],
+    )
 
 
 @numba.njit(cache=True, inline="always")
 def _pn(F):
     """The nominal card's parameters as a tuple."""
-    return (F[PN0], F[PN0 + 1], F[PN0 + 2], F[PN0 + 3], F[PN0 + 4], F[PN0 + 5], F[PN0 + 6],
-            F[PN0 + 7], F[PN0 + 8], F[PN0 + 9], F[PN0 + 10], F[PN0 + 11])
+    return (
+        F[PN0],
+        F[PN0 + 1],
+        F[PN0 + 2],
+        F[PN0 + 3],
+        F[PN0 + 4],
+        F[PN0 + 5],
+        F[PN0 + 6],
+        F[PN0 + 7],
+        F[PN0 + 8],
+        F[PN0 + 9],
+        F[PN0 + 10],
+        F[PN0 + 11],
+    )
 
 
 @numba.njit(cache=True)
@@ -177,8 +228,14 @@ def _pulse_factors(F, m, p, amplitude_V, width_s):
     else:
         a, b, c, d = p[D.SPIN_TAU0], p[D.SPIN_DELTA], p[D.SPIN_V_C], 0.0
     e = EC_Q
-    if not (a == F[e] and b == F[e + 1] and c == F[e + 2] and d == F[e + 3]
-            and amplitude_V == F[e + 4] and width_s == F[e + 5]):
+    if not (
+        a == F[e]
+        and b == F[e + 1]
+        and c == F[e + 2]
+        and d == F[e + 3]
+        and amplitude_V == F[e + 4]
+        and width_s == F[e + 5]
+    ):
         F[e] = a
         F[e + 1] = b
         F[e + 2] = c
@@ -209,8 +266,13 @@ def _leak_keep(F, p, bias_V, duration_s):
     """``exp(-rate T)`` of a cell's leak at gate bias ``bias_V`` (cached)."""
     k = p[D.SNO_K_LEAK]
     e = EC_LEAK
-    if not (k == F[e] and p[D.SNO_V_REF] == F[e + 1] and p[D.SNO_V_SLOPE] == F[e + 2]
-            and bias_V == F[e + 3] and duration_s == F[e + 4]):
+    if not (
+        k == F[e]
+        and p[D.SNO_V_REF] == F[e + 1]
+        and p[D.SNO_V_SLOPE] == F[e + 2]
+        and bias_V == F[e + 3]
+        and duration_s == F[e + 4]
+    ):
         F[e] = k
         F[e + 1] = p[D.SNO_V_REF]
         F[e + 2] = p[D.SNO_V_SLOPE]
@@ -233,15 +295,24 @@ def _now(F, CELL, c, m, p, t_s):
 
 
 @numba.njit(cache=True, inline="always")
-def _present(I, F, CELL, c, m, p, x0, x1, t_s):
+def _present(IS, F, CELL, c, m, p, x0, x1, t_s):
     """Conductance cell ``c`` in state ``(x0, x1)`` presents at ``t_s``, S."""
-    return D.present(m, I[CI0 + D.CI_LEVELS], I[CI0 + D.CI_POSITIONS], p, x0, x1,
-                     int(CELL[c, CELL_STUCK]), t_s - CELL[c, CELL_TP], F[CF0 + D.CF_DRIFT_NU],
-                     F[CF0 + D.CF_DRIFT_T0])
+    return D.present(
+        m,
+        IS[CI0 + D.CI_LEVELS],
+        IS[CI0 + D.CI_POSITIONS],
+        p,
+        x0,
+        x1,
+        int(CELL[c, CELL_STUCK]),
+        t_s - CELL[c, CELL_TP],
+        F[CF0 + D.CF_DRIFT_NU],
+        F[CF0 + D.CF_DRIFT_T0],
+    )
 
 
 @numba.njit(cache=True)
-def _pulses(I, F, m, p, x0, x1, stuck, count, polarity, amplitude_V, width_s, RNG):
+def _pulses(IS, F, m, p, x0, x1, stuck, count, polarity, amplitude_V, width_s, RNG):
     """State after ``count`` pulses (cycle noise and switching drawn per pulse; noiseless SNO
     in closed form) and the energy ``sum V^2 G width`` at the conductance before each."""
     q0, q1 = _pulse_factors(F, m, p, amplitude_V, width_s)
@@ -252,30 +323,31 @@ def _pulses(I, F, m, p, x0, x1, stuck, count, polarity, amplitude_V, width_s, RN
         return x0, x1, count * amplitude_V * amplitude_V * g * width_s
     if sigma == 0.0 and m == D.MODEL_SNO:
         return D.sno_train(p, x0, x1, count, polarity, amplitude_V, width_s, q0, q1)
-    levels = I[CI0 + D.CI_LEVELS]
-    positions = I[CI0 + D.CI_POSITIONS]
-    abrupt = I[CI0 + D.CI_ABRUPT] != 0
+    levels = IS[CI0 + D.CI_LEVELS]
+    positions = IS[CI0 + D.CI_POSITIONS]
+    abrupt = IS[CI0 + D.CI_ABRUPT] != 0
     spin = m == D.MODEL_SPIN
     energy = 0.0
     for _ in range(count):
         energy += amplitude_V * amplitude_V * D.conductance(m, positions, p, x0, x1) * width_s
         noise = 1.0 + sigma * X.normal(RNG, ST_CYCLE) if sigma > 0.0 else 1.0
         u = X.uniform(RNG, ST_SWITCH) if spin else 0.0
-        x0, x1 = D.pulse(m, levels, positions, abrupt, p, x0, x1, polarity, amplitude_V, q0, q1,
-                         noise, u)
+        x0, x1 = D.pulse(
+            m, levels, positions, abrupt, p, x0, x1, polarity, amplitude_V, q0, q1, noise, u
+        )
     return x0, x1, energy
 
 
 @numba.njit(cache=True)
-def _refresh(I, F, CELL, PAR, W, WV, RR, r, col):
+def _refresh(IS, F, CELL, PAR, W, WV, RR, r, col):
     """Weights (and, for an ideal read, noise variances) of row ``r`` after cell ``(r, col)``'s
     presented conductance ``CELL_G`` changed."""
-    n = I[SI_N_OUT]
-    rows = I[SI_ROWS]
+    n = IS[SI_N_OUT]
+    rows = IS[SI_ROWS]
     scale = F[SF_SCALE]
-    ideal = I[SI_READ] == READ_IDEAL
+    ideal = IS[SI_READ] == READ_IDEAL
     sigma2 = F[CF0 + D.CF_READ_NOISE] ** 2 / (scale * scale)
-    if I[SI_MAPPING] == MAPPING_DIFFERENTIAL:
+    if IS[SI_MAPPING] == MAPPING_DIFFERENTIAL:
         j = col if col < n else col - n
         gp = CELL[j * rows + r, CELL_G]
         gm = CELL[(j + n) * rows + r, CELL_G]
@@ -296,18 +368,18 @@ def _refresh(I, F, CELL, PAR, W, WV, RR, r, col):
 
 
 @numba.njit(cache=True, inline="always")
-def _set_g(I, F, CELL, PAR, W, WV, RR, r, col, g_new):
+def _set_g(IS, F, CELL, PAR, W, WV, RR, r, col, g_new):
     """Store cell ``(r, col)``'s presented conductance and refresh what derives from it."""
-    c = col * I[SI_ROWS] + r
-    if I[SI_READ] == READ_IDEAL:
+    c = col * IS[SI_ROWS] + r
+    if IS[SI_READ] == READ_IDEAL:
         RR[r, 1] += g_new - CELL[c, CELL_G]
     CELL[c, CELL_G] = g_new
-    _refresh(I, F, CELL, PAR, W, WV, RR, r, col)
+    _refresh(IS, F, CELL, PAR, W, WV, RR, r, col)
 
 
 @numba.njit(cache=True)
-def _record(I, F, REC, t_s, amplitude_V, width_s, r, col, polarity, count, phase):
-    if I[SI_RECORD] == 0:
+def _record(IS, F, REC, t_s, amplitude_V, width_s, r, col, polarity, count, phase):
+    if IS[SI_RECORD] == 0:
         return
     k = int(F[A_N_REC])
     if k >= REC.shape[0]:
@@ -315,7 +387,7 @@ def _record(I, F, REC, t_s, amplitude_V, width_s, r, col, polarity, count, phase
     REC[k, REC_TIME] = t_s
     REC[k, REC_AMPLITUDE] = amplitude_V
     REC[k, REC_WIDTH] = width_s
-    REC[k, REC_IMAGE] = I[SI_IMAGE]
+    REC[k, REC_IMAGE] = IS[SI_IMAGE]
     REC[k, REC_ROW] = r
     REC[k, REC_COL] = col
     REC[k, REC_POLARITY] = polarity
@@ -338,37 +410,40 @@ def _count_pulses(F, phase, count, energy):
 
 
 @numba.njit(cache=True)
-def _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, count, polarity,
-           amplitude_V, width_s, phase):
+def _train(
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, count, polarity, amplitude_V, width_s, phase
+):
     """Apply ``count`` pulses to cell ``(r, col)`` at ``t_s``: relax it to ``t_s``, pulse,
     make that its new anchor, refresh, count and record the train."""
     if count <= 0:
         return
-    m = I[CI0 + D.CI_MODEL]
-    c = col * I[SI_ROWS] + r
-    p = _prow(PAR, c * I[SI_PSTRIDE])
+    m = IS[CI0 + D.CI_MODEL]
+    c = col * IS[SI_ROWS] + r
+    p = _prow(PAR, c * IS[SI_PSTRIDE])
     x0, x1 = _now(F, CELL, c, m, p, t_s)
-    x0, x1, e = _pulses(I, F, m, p, x0, x1, int(CELL[c, CELL_STUCK]), count, polarity,
-                        amplitude_V, width_s, RNG)
+    x0, x1, e = _pulses(
+        IS, F, m, p, x0, x1, int(CELL[c, CELL_STUCK]), count, polarity, amplitude_V, width_s, RNG
+    )
     CELL[c, CELL_X0] = x0
     CELL[c, CELL_X1] = x1
     CELL[c, CELL_TA] = t_s
     CELL[c, CELL_TP] = t_s
-    _set_g(I, F, CELL, PAR, W, WV, RR, r, col, _present(I, F, CELL, c, m, p, x0, x1, t_s))
+    CELL[c, CELL_PULSES] += count
+    _set_g(IS, F, CELL, PAR, W, WV, RR, r, col, _present(IS, F, CELL, c, m, p, x0, x1, t_s))
     _count_pulses(F, phase, count, e)
-    _record(I, F, REC, t_s, amplitude_V, width_s, r, col, polarity, count, phase)
+    _record(IS, F, REC, t_s, amplitude_V, width_s, r, col, polarity, count, phase)
 
 
 @numba.njit(cache=True)
-def _weight_of(I, F, CELL, r, j):
+def _weight_of(IS, F, CELL, r, j):
     """Weight ``(r, j)`` from the stored conductances."""
-    rows = I[SI_ROWS]
-    other = j + I[SI_N_OUT] if I[SI_MAPPING] == MAPPING_DIFFERENTIAL else I[SI_N_OUT]
+    rows = IS[SI_ROWS]
+    other = j + IS[SI_N_OUT] if IS[SI_MAPPING] == MAPPING_DIFFERENTIAL else IS[SI_N_OUT]
     return (CELL[j * rows + r, CELL_G] - CELL[other * rows + r, CELL_G]) / F[SF_SCALE]
 
 
 @numba.njit(cache=True)
-def _count_for(I, F, m, x0, x1, dg, amplitude_V, width_s, u):
+def _count_for(IS, F, m, x0, x1, dg, amplitude_V, width_s, u):
     """Pulses (and polarity) the nominal response at ``(x0, x1)`` needs for ``dg``: rounded
     stochastically with the uniform draw ``u``, or to the nearest count (at least 1) when
     ``u < 0``."""
@@ -376,11 +451,11 @@ def _count_for(I, F, m, x0, x1, dg, amplitude_V, width_s, u):
         return 0, 0
     pol = 1 if dg > 0.0 else -1
     q0, q1 = _nominal_factors(F, m, amplitude_V, width_s)
-    step = D.nominal_step(m, I[CI0 + D.CI_POSITIONS], _pn(F), x0, x1, pol, amplitude_V, q0, q1)
+    step = D.nominal_step(m, IS[CI0 + D.CI_POSITIONS], _pn(F), x0, x1, pol, amplitude_V, q0, q1)
     if step * pol <= 0.0:
         return 0, pol
     n_real = dg / step
-    cap = I[SI_MAX_PULSES]
+    cap = IS[SI_MAX_PULSES]
     if n_real >= cap:
         F[A_CAPPED] += 1
         return cap, pol
@@ -394,51 +469,50 @@ def _count_for(I, F, m, x0, x1, dg, amplitude_V, width_s, u):
 
 
 @numba.njit(cache=True)
-def _program_weight(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw,
-                    t_s, phase):
+def _program_weight(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw, t_s, phase):
     """Program weight ``(r, j)`` by ``dw`` at ``t_s`` (open loop or verify, see the module
     notes); returns ``(count, polarity)`` of the pulses (corrections included)."""
-    m = I[CI0 + D.CI_MODEL]
-    rows = I[SI_ROWS]
+    m = IS[CI0 + D.CI_MODEL]
+    rows = IS[SI_ROWS]
     c = j * rows + r
     scale = F[SF_SCALE]
     w_max = F[SF_W_MAX]
     amp = F[SF_AMPLITUDE]
     width = F[SF_WIDTH]
-    other = j + I[SI_N_OUT] if I[SI_MAPPING] == MAPPING_DIFFERENTIAL else I[SI_N_OUT]
+    other = j + IS[SI_N_OUT] if IS[SI_MAPPING] == MAPPING_DIFFERENTIAL else IS[SI_N_OUT]
     g_other = CELL[other * rows + r, CELL_G]
-    p = _prow(PAR, c * I[SI_PSTRIDE])
+    p = _prow(PAR, c * IS[SI_PSTRIDE])
     x0, x1 = _now(F, CELL, c, m, p, t_s)
-    w_now = (_present(I, F, CELL, c, m, p, x0, x1, t_s) - g_other) / scale
+    w_now = (_present(IS, F, CELL, c, m, p, x0, x1, t_s) - g_other) / scale
     w_tgt = w_now + dw
     w_tgt = 0.0 if w_tgt < 0.0 else (w_max if w_tgt > w_max else w_tgt)
-    if I[SI_PROGRAMMING] == PROGRAM_OPEN_LOOP or phase == PHASE_DECAY:
-        n, pol = _count_for(I, F, m, x0, x1, (w_tgt - w_now) * scale, amp, width,
-                            X.uniform(RNG, ST_ROUND))
-        _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, n, pol, amp, width,
-               phase)
+    if IS[SI_PROGRAMMING] == PROGRAM_OPEN_LOOP or phase == PHASE_DECAY:
+        n, pol = _count_for(
+            IS, F, m, x0, x1, (w_tgt - w_now) * scale, amp, width, X.uniform(RNG, ST_ROUND)
+        )
+        _train(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, n, pol, amp, width, phase)
         return n, pol
     # read - program - verify
     tol = F[SF_VERIFY_TOL]
     sigma = F[CF0 + D.CF_READ_NOISE]
     total = 0
     first_pol = 0
-    for it in range(I[SI_VERIFY_ITER] + 1):
+    for it in range(IS[SI_VERIFY_ITER] + 1):
         x0, x1 = _now(F, CELL, c, m, p, t_s)
-        g_read = _present(I, F, CELL, c, m, p, x0, x1, t_s)
+        g_read = _present(IS, F, CELL, c, m, p, x0, x1, t_s)
         if sigma > 0.0:
             g_read = max(g_read * (1.0 + sigma * X.normal(RNG, ST_READ)), 0.0)
         F[A_E_READ] += F[SF_V_READ] ** 2 * g_read * F[SF_READ_WIDTH]
         err = w_tgt - (g_read - g_other) / scale
         if abs(err) <= tol:
             return total, first_pol
-        if it == I[SI_VERIFY_ITER]:
+        if it == IS[SI_VERIFY_ITER]:
             break
-        n, pol = _count_for(I, F, m, x0, x1, err * scale, amp, width, -1.0)
+        n, pol = _count_for(IS, F, m, x0, x1, err * scale, amp, width, -1.0)
         if n == 0:
             break
         ph = phase if it == 0 else PHASE_VERIFY
-        _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, n, pol, amp, width, ph)
+        _train(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, n, pol, amp, width, ph)
         if it == 0:
             first_pol = pol
         total += n
@@ -447,15 +521,14 @@ def _program_weight(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw,
 
 
 @numba.njit(cache=True)
-def _disturb_line(I, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, line,
-                  along_column):
+def _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, line, along_column):
     """V/2 disturb of programming ``line`` (a weight column, or an input row) with ``counts``
     and ``pols`` per programmed position (rows of the column, or weight columns of the row):
     each half-selected cell takes, at half the amplitude, the slots of its lines it is not
     programmed in."""
-    cols = I[SI_COLS]
-    rows = I[SI_ROWS]
-    n = I[SI_N_OUT]
+    cols = IS[SI_COLS]
+    rows = IS[SI_ROWS]
+    n = IS[SI_N_OUT]
     amp = 0.5 * F[SF_AMPLITUDE]
     width = F[SF_WIDTH]
     n_up = 0
@@ -470,16 +543,51 @@ def _disturb_line(I, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, line,
         for r in range(rows):  # the column's own cells, outside their slots
             up = n_up - (counts[r] if pols[r] > 0 else 0)
             down = n_down - (counts[r] if pols[r] < 0 else 0)
-            _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, up, 1, amp, width,
-                   PHASE_DISTURB)
-            _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, down, -1, amp,
-                   width, PHASE_DISTURB)
+            _train(
+                IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, up, 1, amp, width, PHASE_DISTURB
+            )
+            _train(
+                IS,
+                F,
+                CELL,
+                PAR,
+                W,
+                WV,
+                RR,
+                REC,
+                RNG,
+                r,
+                j,
+                t_s,
+                down,
+                -1,
+                amp,
+                width,
+                PHASE_DISTURB,
+            )
         for r in range(rows):  # the programmed rows' other cells
             if counts[r] > 0:
                 for col in range(cols):
                     if col != j:
-                        _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s,
-                               counts[r], pols[r], amp, width, PHASE_DISTURB)
+                        _train(
+                            IS,
+                            F,
+                            CELL,
+                            PAR,
+                            W,
+                            WV,
+                            RR,
+                            REC,
+                            RNG,
+                            r,
+                            col,
+                            t_s,
+                            counts[r],
+                            pols[r],
+                            amp,
+                            width,
+                            PHASE_DISTURB,
+                        )
     else:
         r = line
         for col in range(cols):  # the row's own cells, outside their slots
@@ -489,49 +597,84 @@ def _disturb_line(I, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, line,
             else:
                 up = n_up
                 down = n_down
-            _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, up, 1, amp,
-                   width, PHASE_DISTURB)
-            _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, down, -1, amp,
-                   width, PHASE_DISTURB)
+            _train(
+                IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, up, 1, amp, width, PHASE_DISTURB
+            )
+            _train(
+                IS,
+                F,
+                CELL,
+                PAR,
+                W,
+                WV,
+                RR,
+                REC,
+                RNG,
+                r,
+                col,
+                t_s,
+                down,
+                -1,
+                amp,
+                width,
+                PHASE_DISTURB,
+            )
         for j in range(n):  # the programmed columns' cells in the other rows
             if counts[j] > 0:
                 for q in range(rows):
                     if q != r:
-                        _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, q, j, t_s,
-                               counts[j], pols[j], amp, width, PHASE_DISTURB)
+                        _train(
+                            IS,
+                            F,
+                            CELL,
+                            PAR,
+                            W,
+                            WV,
+                            RR,
+                            REC,
+                            RNG,
+                            q,
+                            j,
+                            t_s,
+                            counts[j],
+                            pols[j],
+                            amp,
+                            width,
+                            PHASE_DISTURB,
+                        )
 
 
 @numba.njit(cache=True)
-def _leak_cell(I, F, CELL, PAR, W, WV, RR, r, col, t0_s, duration_s, bias_V):
+def _leak_cell(IS, F, CELL, PAR, W, WV, RR, r, col, t0_s, duration_s, bias_V):
     """SNO leak of cell ``(r, col)`` over ``[t0, t0 + duration]`` at gate bias ``bias_V``
     (from its anchor, if that is later than ``t0``)."""
-    m = I[CI0 + D.CI_MODEL]
-    c = col * I[SI_ROWS] + r
+    m = IS[CI0 + D.CI_MODEL]
+    c = col * IS[SI_ROWS] + r
     t_end = t0_s + duration_s
     t_from = max(t0_s, CELL[c, CELL_TA])
     if t_end <= t_from:
         return
-    p = _prow(PAR, c * I[SI_PSTRIDE])
+    p = _prow(PAR, c * IS[SI_PSTRIDE])
     x0, x1 = _now(F, CELL, c, m, p, t_from)
     x0, x1 = D.leak(p, x0, x1, F[SF_G_LEAK], _leak_keep(F, p, bias_V, t_end - t_from))
     CELL[c, CELL_X0] = x0
     CELL[c, CELL_X1] = x1
     CELL[c, CELL_TA] = t_end
-    _set_g(I, F, CELL, PAR, W, WV, RR, r, col, _present(I, F, CELL, c, m, p, x0, x1, t_end))
+    _set_g(IS, F, CELL, PAR, W, WV, RR, r, col, _present(IS, F, CELL, c, m, p, x0, x1, t_end))
 
 
 @numba.njit(cache=True)
-def _leak_column(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_mask, whole):
+def _leak_column(IS, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_mask, whole):
     """:func:`_leak_cell` on weight column ``j``'s rows (all when ``whole``), written out with
     the shared exponentials kept in locals (the same arithmetic)."""
-    m = I[CI0 + D.CI_MODEL]
-    levels = I[CI0 + D.CI_LEVELS]
-    positions = I[CI0 + D.CI_POSITIONS]
-    rows = I[SI_ROWS]
-    n_out = I[SI_N_OUT]
-    other = j + n_out if I[SI_MAPPING] == MAPPING_DIFFERENTIAL else n_out
-    differential = I[SI_MAPPING] == MAPPING_DIFFERENTIAL
-    ideal = I[SI_READ] == READ_IDEAL
+    m = IS[CI0 + D.CI_MODEL]
+    levels = IS[CI0 + D.CI_LEVELS]
+    positions = IS[CI0 + D.CI_POSITIONS]
+    rows = IS[SI_ROWS]
+    n_out = IS[SI_N_OUT]
+    other = j + n_out if IS[SI_MAPPING] == MAPPING_DIFFERENTIAL else n_out
+    differential = IS[SI_MAPPING] == MAPPING_DIFFERENTIAL
+    ideal = IS[SI_READ] == READ_IDEAL
     scale = F[SF_SCALE]
     g_leak = F[SF_G_LEAK]
     nu = F[CF0 + D.CF_DRIFT_NU]
@@ -540,10 +683,16 @@ def _leak_column(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_m
     t_end = t0_s + duration_s
     hk0 = hk1 = hdt = hf0 = hf1 = np.nan
     lk = lr = ls = ld = keep = np.nan
-    if (I[SI_PSTRIDE] == 0 and m == D.MODEL_SNO and levels == 0 and nu <= 0.0
-            and I[SI_ANY_STUCK] == 0):
-        _leak_column_uniform(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_mask,
-                             whole)
+    if (
+        IS[SI_PSTRIDE] == 0
+        and m == D.MODEL_SNO
+        and levels == 0
+        and nu <= 0.0
+        and IS[SI_ANY_STUCK] == 0
+    ):
+        _leak_column_uniform(
+            IS, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_mask, whole
+        )
         return
     for r in range(rows):
         if not (whole or rows_mask[r]):
@@ -552,7 +701,7 @@ def _leak_column(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_m
         t_from = max(t0_s, CELL[c, CELL_TA])
         if t_end <= t_from:
             continue
-        p = _prow(PAR, c * I[SI_PSTRIDE])
+        p = _prow(PAR, c * IS[SI_PSTRIDE])
         x0 = CELL[c, CELL_X0]
         x1 = CELL[c, CELL_X1]
         dt = t_from - CELL[c, CELL_TA]
@@ -564,16 +713,27 @@ def _leak_column(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_m
                 hf1 = math.exp(-k1 * dt)
             x0, x1 = D.relax(m, p, x0, x1, hf0, hf1)
         dur = t_end - t_from
-        if not (p[D.SNO_K_LEAK] == lk and p[D.SNO_V_REF] == lr and p[D.SNO_V_SLOPE] == ls
-                and dur == ld):
+        if not (
+            p[D.SNO_K_LEAK] == lk and p[D.SNO_V_REF] == lr and p[D.SNO_V_SLOPE] == ls and dur == ld
+        ):
             lk, lr, ls, ld = p[D.SNO_K_LEAK], p[D.SNO_V_REF], p[D.SNO_V_SLOPE], dur
             keep = math.exp(-D.leak_rate(p, bias_V) * dur)
         x0, x1 = D.leak(p, x0, x1, g_leak, keep)
         CELL[c, CELL_X0] = x0
         CELL[c, CELL_X1] = x1
         CELL[c, CELL_TA] = t_end
-        g_new = D.present(m, levels, positions, p, x0, x1, int(CELL[c, CELL_STUCK]),
-                          t_end - CELL[c, CELL_TP], nu, t0d)
+        g_new = D.present(
+            m,
+            levels,
+            positions,
+            p,
+            x0,
+            x1,
+            int(CELL[c, CELL_STUCK]),
+            t_end - CELL[c, CELL_TP],
+            nu,
+            t0d,
+        )
         g_other = CELL[other * rows + r, CELL_G]
         if ideal:
             RR[r, 1] += g_new - CELL[c, CELL_G]
@@ -586,15 +746,16 @@ def _leak_column(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_m
 
 
 @numba.njit(cache=True)
-def _leak_column_uniform(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_mask,
-                         whole):
+def _leak_column_uniform(
+    IS, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias_V, rows_mask, whole
+):
     """:func:`_leak_column` for SNO cells that share one parameter row and have no levels,
     drift or faults: the same arithmetic, with every per-column constant hoisted."""
-    rows = I[SI_ROWS]
-    n_out = I[SI_N_OUT]
-    other = j + n_out if I[SI_MAPPING] == MAPPING_DIFFERENTIAL else n_out
-    differential = I[SI_MAPPING] == MAPPING_DIFFERENTIAL
-    ideal = I[SI_READ] == READ_IDEAL
+    rows = IS[SI_ROWS]
+    n_out = IS[SI_N_OUT]
+    other = j + n_out if IS[SI_MAPPING] == MAPPING_DIFFERENTIAL else n_out
+    differential = IS[SI_MAPPING] == MAPPING_DIFFERENTIAL
+    ideal = IS[SI_READ] == READ_IDEAL
     scale = F[SF_SCALE]
     sigma2 = F[CF0 + D.CF_READ_NOISE] ** 2 / (scale * scale)
     noisy = sigma2 > 0.0
@@ -664,44 +825,42 @@ def _dac(value, bits, v_max):
 @numba.njit(cache=True)
 def program_column(syn, j, dw, t_s, phase):
     """Program weight column ``j`` by ``dw`` (``(rows,)``; zeros are skipped) at ``t_s``."""
-    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
-    rows = I[SI_ROWS]
-    if I[SI_PROGRAMMING] == PROGRAM_OPEN_LOOP and I[SI_SCHEME] == SCHEME_NONE:
-        _open_loop_column(I, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s,
-                          phase)
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    rows = IS[SI_ROWS]
+    if IS[SI_PROGRAMMING] == PROGRAM_OPEN_LOOP and IS[SI_SCHEME] == SCHEME_NONE:
+        _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase)
     else:
-        v_half = I[SI_SCHEME] == SCHEME_V_HALF
+        v_half = IS[SI_SCHEME] == SCHEME_V_HALF
         counts = np.zeros(rows, dtype=np.int64)
         pols = np.zeros(rows, dtype=np.int64)
         for r in range(rows):
             if dw[r] != 0.0:
-                n, pol = _program_weight(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw[r], t_s, phase)
+                n, pol = _program_weight(
+                    IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw[r], t_s, phase
+                )
                 counts[r] = n
                 pols[r] = pol
         if v_half:
-            _disturb_line(I, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, j,
-                          True)
-    I[SI_UPDATED] = 1
+            _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, j, True)
+    IS[SI_UPDATED] = 1
     F[A_UPDATES] += 1
 
 
 @numba.njit(cache=True)
-def _open_loop_column(I, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s,
-                      phase):
+def _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase):
     """:func:`program_column` for open-loop programming without write disturb, with the
     per-cell work written out and the shared exponentials kept in locals (the same
     arithmetic as :func:`_program_weight` and :func:`_train`, which a replay uses)."""
-    m = I[CI0 + D.CI_MODEL]
-    levels = I[CI0 + D.CI_LEVELS]
-    positions = I[CI0 + D.CI_POSITIONS]
-    rows = I[SI_ROWS]
-    cols = I[SI_COLS]
-    n_out = I[SI_N_OUT]
-    cap = I[SI_MAX_PULSES]
-    record = I[SI_RECORD] != 0
-    other = j + n_out if I[SI_MAPPING] == MAPPING_DIFFERENTIAL else n_out
-    differential = I[SI_MAPPING] == MAPPING_DIFFERENTIAL
-    ideal = I[SI_READ] == READ_IDEAL
+    m = IS[CI0 + D.CI_MODEL]
+    levels = IS[CI0 + D.CI_LEVELS]
+    positions = IS[CI0 + D.CI_POSITIONS]
+    rows = IS[SI_ROWS]
+    n_out = IS[SI_N_OUT]
+    cap = IS[SI_MAX_PULSES]
+    record = IS[SI_RECORD] != 0
+    other = j + n_out if IS[SI_MAPPING] == MAPPING_DIFFERENTIAL else n_out
+    differential = IS[SI_MAPPING] == MAPPING_DIFFERENTIAL
+    ideal = IS[SI_READ] == READ_IDEAL
     scale = F[SF_SCALE]
     w_max = F[SF_W_MAX]
     amp = F[SF_AMPLITUDE]
@@ -722,7 +881,7 @@ def _open_loop_column(I, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s,
         if d == 0.0:
             continue
         c = j * rows + r
-        p = _prow(PAR, c * I[SI_PSTRIDE])
+        p = _prow(PAR, c * IS[SI_PSTRIDE])
         x0 = CELL[c, CELL_X0]
         x1 = CELL[c, CELL_X1]
         dt = t_s - CELL[c, CELL_TA]
@@ -764,11 +923,12 @@ def _open_loop_column(I, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s,
                 q0, q1 = D.pulse_factors(m, p, amp, width)
             x0, x1, e = D.sno_train(p, x0, x1, n, pol, amp, width, q0, q1)
         else:
-            x0, x1, e = _pulses(I, F, m, p, x0, x1, stuck, n, pol, amp, width, RNG)
+            x0, x1, e = _pulses(IS, F, m, p, x0, x1, stuck, n, pol, amp, width, RNG)
         CELL[c, CELL_X0] = x0
         CELL[c, CELL_X1] = x1
         CELL[c, CELL_TA] = t_s
         CELL[c, CELL_TP] = t_s
+        CELL[c, CELL_PULSES] += n
         g_new = D.present(m, levels, positions, p, x0, x1, stuck, 0.0, nu, t0d)
         if ideal:
             RR[r, 1] += g_new - CELL[c, CELL_G]
@@ -786,7 +946,7 @@ def _open_loop_column(I, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s,
             REC[k_rec, REC_TIME] = t_s
             REC[k_rec, REC_AMPLITUDE] = amp
             REC[k_rec, REC_WIDTH] = width
-            REC[k_rec, REC_IMAGE] = I[SI_IMAGE]
+            REC[k_rec, REC_IMAGE] = IS[SI_IMAGE]
             REC[k_rec, REC_ROW] = r
             REC[k_rec, REC_COL] = j
             REC[k_rec, REC_POLARITY] = pol
@@ -800,8 +960,8 @@ def _open_loop_column(I, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s,
 @numba.njit(cache=True)
 def program_row(syn, r, dw, t_s, phase):
     """Program input row ``r`` by ``dw`` (``(n_out,)``; zeros are skipped) at ``t_s``."""
-    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
-    n = I[SI_N_OUT]
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    n = IS[SI_N_OUT]
     any_dw = False
     for j in range(n):
         if dw[j] != 0.0:
@@ -813,12 +973,12 @@ def program_row(syn, r, dw, t_s, phase):
     pols = np.zeros(n, dtype=np.int64)
     for j in range(n):
         if dw[j] != 0.0:
-            c, p = _program_weight(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw[j], t_s, phase)
+            c, p = _program_weight(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw[j], t_s, phase)
             counts[j] = c
             pols[j] = p
-    if I[SI_SCHEME] == SCHEME_V_HALF:
-        _disturb_line(I, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, r, False)
-    I[SI_UPDATED] = 1
+    if IS[SI_SCHEME] == SCHEME_V_HALF:
+        _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, r, False)
+    IS[SI_UPDATED] = 1
     F[A_UPDATES] += 1
 
 
@@ -826,10 +986,10 @@ def program_row(syn, r, dw, t_s, phase):
 def scale_columns(syn, factors, t_s):
     """Scale each weight column ``j`` by ``factors[j]`` (programmed as a recovery update;
     a factor of exactly 1 is skipped)."""
-    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
-    rows = I[SI_ROWS]
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    rows = IS[SI_ROWS]
     dw = np.empty(rows)
-    for j in range(I[SI_N_OUT]):
+    for j in range(IS[SI_N_OUT]):
         f = factors[j] - 1.0
         if f == 0.0:
             continue
@@ -844,76 +1004,88 @@ def decay_cells(syn, lam, t0_s, duration_s, rows_mask, whole):
     the baseline (the weight of conductance ``SF_G_LEAK``) shrinks by ``exp(-lam[j])`` (on
     rows ``rows_mask``, or every row when ``whole``) -- by the SNO leak regime or by leak
     pulses (see the module notes)."""
-    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
-    rows = I[SI_ROWS]
-    m = I[CI0 + D.CI_MODEL]
-    gate_leak = m == D.MODEL_SNO and I[CI0 + D.CI_HAS_LEAK] != 0
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    rows = IS[SI_ROWS]
+    m = IS[CI0 + D.CI_MODEL]
+    gate_leak = m == D.MODEL_SNO and IS[CI0 + D.CI_HAS_LEAK] != 0
     w_base = (F[SF_G_LEAK] - F[SF_G_OTHER]) / F[SF_SCALE]
     t_end = t0_s + duration_s
-    for j in range(I[SI_N_OUT]):
+    for j in range(IS[SI_N_OUT]):
         if lam[j] <= 0.0:
             continue
         if gate_leak:
             bias = D.leak_bias(_pn(F), lam[j] / duration_s)
-            bias = _dac(bias, I[SI_DAC_BITS], F[SF_DAC_V_MAX])
-            _leak_column(I, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias, rows_mask, whole)
+            bias = _dac(bias, IS[SI_DAC_BITS], F[SF_DAC_V_MAX])
+            _leak_column(IS, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias, rows_mask, whole)
             F[A_PULSES_DECAY] += 1
             if whole:
-                _record(I, F, REC, t0_s, bias, duration_s, -1, j, 0, 1, PHASE_DECAY)
+                _record(IS, F, REC, t0_s, bias, duration_s, -1, j, 0, 1, PHASE_DECAY)
             else:
                 for r in range(rows):
                     if rows_mask[r]:
-                        _record(I, F, REC, t0_s, bias, duration_s, r, j, 0, 1, PHASE_DECAY)
+                        _record(IS, F, REC, t0_s, bias, duration_s, r, j, 0, 1, PHASE_DECAY)
         else:
             keep = math.exp(-lam[j])
             for r in range(rows):
                 if whole or rows_mask[r]:
                     dw = (w_base - W[r, j]) * (1.0 - keep)
                     if dw != 0.0:
-                        _program_weight(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw, t_end, PHASE_DECAY)
+                        _program_weight(
+                            IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw, t_end, PHASE_DECAY
+                        )
 
 
 @numba.njit(cache=True)
 def sync(syn, t_s):
     """Bring the stored conductances (and what reads derive from them) up to ``t_s``."""
-    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
-    m = I[CI0 + D.CI_MODEL]
-    levels = I[CI0 + D.CI_LEVELS]
-    positions = I[CI0 + D.CI_POSITIONS]
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    m = IS[CI0 + D.CI_MODEL]
+    levels = IS[CI0 + D.CI_LEVELS]
+    positions = IS[CI0 + D.CI_POSITIONS]
     nu = F[CF0 + D.CF_DRIFT_NU]
     t0d = F[CF0 + D.CF_DRIFT_T0]
-    rows = I[SI_ROWS]
-    cols = I[SI_COLS]
+    rows = IS[SI_ROWS]
+    cols = IS[SI_COLS]
     for r in range(rows):
         changed = False
         for col in range(cols):
             c = col * rows + r
-            p = _prow(PAR, c * I[SI_PSTRIDE])
+            p = _prow(PAR, c * IS[SI_PSTRIDE])
             x0, x1 = _now(F, CELL, c, m, p, t_s)
-            g = D.present(m, levels, positions, p, x0, x1, int(CELL[c, CELL_STUCK]),
-                          t_s - CELL[c, CELL_TP], nu, t0d)
+            g = D.present(
+                m,
+                levels,
+                positions,
+                p,
+                x0,
+                x1,
+                int(CELL[c, CELL_STUCK]),
+                t_s - CELL[c, CELL_TP],
+                nu,
+                t0d,
+            )
             if g != CELL[c, CELL_G]:
                 CELL[c, CELL_G] = g
                 changed = True
         if changed:
-            _derive_row(I, F, CELL, PAR, W, WV, RR, r)
+            _derive_row(IS, F, CELL, PAR, W, WV, RR, r)
 
 
 @numba.njit(cache=True)
-def _derive_row(I, F, CELL, PAR, W, WV, RR, r):
+def _derive_row(IS, F, CELL, PAR, W, WV, RR, r):
     """Row ``r``'s weights, and for an ideal read its noise variances and conductance sum,
     from the stored conductances."""
-    cols = I[SI_COLS]
-    rows = I[SI_ROWS]
-    n = I[SI_N_OUT]
+    cols = IS[SI_COLS]
+    rows = IS[SI_ROWS]
+    n = IS[SI_N_OUT]
     scale = F[SF_SCALE]
     sigma2 = F[CF0 + D.CF_READ_NOISE] ** 2 / (scale * scale)
-    differential = I[SI_MAPPING] == MAPPING_DIFFERENTIAL
+    differential = IS[SI_MAPPING] == MAPPING_DIFFERENTIAL
     for j in range(n):
         g = CELL[j * rows + r, CELL_G]
         g_other = CELL[(j + n if differential else n) * rows + r, CELL_G]
         W[r, j] = (g - g_other) / scale
-    if I[SI_READ] != READ_IDEAL:
+    if IS[SI_READ] != READ_IDEAL:
         return
     total = 0.0
     for col in range(cols):
@@ -935,56 +1107,56 @@ def _derive_row(I, F, CELL, PAR, W, WV, RR, r):
 def derive_all(syn):
     """Recompute every weight, and for an ideal read the noise variances and row sums,
     from the stored conductances."""
-    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
-    for r in range(I[SI_ROWS]):
-        _derive_row(I, F, CELL, PAR, W, WV, RR, r)
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    for r in range(IS[SI_ROWS]):
+        _derive_row(IS, F, CELL, PAR, W, WV, RR, r)
 
 
 @numba.njit(cache=True)
 def initialise(syn, w0, t_s):
     """Put every weight cell at the conductance of ``w0`` (and the other cells at ``g_min``),
     at equilibrium (:func:`xbar.devices.packed.set_state`); not part of the pulse schedule."""
-    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
-    m = I[CI0 + D.CI_MODEL]
-    rows = I[SI_ROWS]
-    cols = I[SI_COLS]
-    n = I[SI_N_OUT]
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    m = IS[CI0 + D.CI_MODEL]
+    rows = IS[SI_ROWS]
+    cols = IS[SI_COLS]
+    n = IS[SI_N_OUT]
     g_other = F[SF_G_OTHER]
     for r in range(rows):
         for col in range(cols):
             c = col * rows + r
-            p = _prow(PAR, c * I[SI_PSTRIDE])
+            p = _prow(PAR, c * IS[SI_PSTRIDE])
             target = g_other + w0[r, col] * F[SF_SCALE] if col < n else g_other
-            x0, x1 = D.set_state(m, I[CI0 + D.CI_LEVELS], I[CI0 + D.CI_POSITIONS], p, target)
+            x0, x1 = D.set_state(m, IS[CI0 + D.CI_LEVELS], IS[CI0 + D.CI_POSITIONS], p, target)
             CELL[c, CELL_X0] = x0
             CELL[c, CELL_X1] = x1
             CELL[c, CELL_TA] = t_s
             CELL[c, CELL_TP] = t_s
-            CELL[c, CELL_G] = _present(I, F, CELL, c, m, p, x0, x1, t_s)
+            CELL[c, CELL_G] = _present(IS, F, CELL, c, m, p, x0, x1, t_s)
     derive_all(syn)
 
 
 @numba.njit(cache=True)
 def conductances_at(syn, t_s, out):
     """Every cell's presented conductance at ``t_s`` into ``out`` ``(rows, cols)``, S."""
-    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
-    m = I[CI0 + D.CI_MODEL]
-    cols = I[SI_COLS]
-    rows = I[SI_ROWS]
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    m = IS[CI0 + D.CI_MODEL]
+    cols = IS[SI_COLS]
+    rows = IS[SI_ROWS]
     for r in range(out.shape[0]):
         for col in range(cols):
             c = col * rows + r
-            p = _prow(PAR, c * I[SI_PSTRIDE])
+            p = _prow(PAR, c * IS[SI_PSTRIDE])
             x0, x1 = _now(F, CELL, c, m, p, t_s)
-            out[r, col] = _present(I, F, CELL, c, m, p, x0, x1, t_s)
+            out[r, col] = _present(IS, F, CELL, c, m, p, x0, x1, t_s)
 
 
 @numba.njit(cache=True)
 def replay_records(syn, rec):
     """Apply recorded pulse trains and leak intervals (``(k, N_REC)``), in order, to a fresh
     synapse state."""
-    I, F, CELL, PAR, W, WV, RR, REC, RNG = syn
-    mask = np.zeros(I[SI_ROWS], dtype=np.bool_)
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    mask = np.zeros(IS[SI_ROWS], dtype=np.bool_)
     for k in range(rec.shape[0]):
         t = rec[k, REC_TIME]
         amp = rec[k, REC_AMPLITUDE]
@@ -994,9 +1166,26 @@ def replay_records(syn, rec):
         pol = int(rec[k, REC_POLARITY])
         if pol == 0:  # an SNO gate leak interval, of one cell or (row -1) a whole column
             if r < 0:
-                _leak_column(I, F, CELL, PAR, W, WV, RR, col, t, width, amp, mask, True)
+                _leak_column(IS, F, CELL, PAR, W, WV, RR, col, t, width, amp, mask, True)
             else:
-                _leak_cell(I, F, CELL, PAR, W, WV, RR, r, col, t, width, amp)
+                _leak_cell(IS, F, CELL, PAR, W, WV, RR, r, col, t, width, amp)
         else:
-            _train(I, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t,
-                   int(rec[k, REC_COUNT]), pol, amp, width, int(rec[k, REC_PHASE]))
+            _train(
+                IS,
+                F,
+                CELL,
+                PAR,
+                W,
+                WV,
+                RR,
+                REC,
+                RNG,
+                r,
+                col,
+                t,
+                int(rec[k, REC_COUNT]),
+                pol,
+                amp,
+                width,
+                int(rec[k, REC_PHASE]),
+            )

@@ -55,8 +55,15 @@ class WeightStore(Protocol):
         """Carry out the training update ``dw`` (``(n_inputs, n_outputs)``) at time ``t_s``."""
         ...
 
-    def decay(self, duration_s: float, leak: np.ndarray, *, w_base: float,
-              rows: np.ndarray | None = None, t_s: float = 0.0) -> None:
+    def decay(
+        self,
+        duration_s: float,
+        leak: np.ndarray,
+        *,
+        w_base: float,
+        rows: np.ndarray | None = None,
+        t_s: float = 0.0,
+    ) -> None:
         """Let ``duration_s`` pass from ``t_s``; column ``j``'s distance from ``w_base``
         shrinks by ``exp(-leak[j])`` (only on ``rows``, a boolean mask, when given)."""
         ...
@@ -119,16 +126,26 @@ class IdealWeights:
         self.n_inputs, self.n_outputs = self._w.shape
 
     @classmethod
-    def random(cls, n_inputs: int, n_outputs: int, *, scale: float = 0.3, offset: float = 0.01,
-               w_max: float = 1.0, rng: np.random.Generator) -> IdealWeights:
+    def random(
+        cls,
+        n_inputs: int,
+        n_outputs: int,
+        *,
+        scale: float = 0.3,
+        offset: float = 0.01,
+        w_max: float = 1.0,
+        rng: np.random.Generator,
+    ) -> IdealWeights:
         """Diehl & Cook's initial weights ``(U[0,1) + offset) * scale``."""
         return cls((rng.random((n_inputs, n_outputs)) + offset) * scale, w_max=w_max)
 
     def forward(self, spikes: np.ndarray) -> np.ndarray:
         spikes = np.asarray(spikes, dtype=np.float64)
         if spikes.shape[-1] != self.n_inputs:
-            raise InputError(f"spike vector has {spikes.shape[-1]} inputs, store has "
-                             f"{self.n_inputs}", field="spikes")
+            raise InputError(
+                f"spike vector has {spikes.shape[-1]} inputs, store has {self.n_inputs}",
+                field="spikes",
+            )
         return spikes @ self._w
 
     def update(self, dw: np.ndarray, *, t_s: float = 0.0) -> None:
@@ -137,10 +154,18 @@ class IdealWeights:
             raise InputError(f"dw has shape {dw.shape}, store has {self._w.shape}", field="dw")
         np.clip(self._w + dw, 0.0, self.w_max, out=self._w)
 
-    def decay(self, duration_s: float, leak: np.ndarray, *, w_base: float,
-              rows: np.ndarray | None = None, t_s: float = 0.0) -> None:
-        leak = np.ascontiguousarray(np.broadcast_to(np.asarray(leak, dtype=np.float64),
-                                                    (self.n_outputs,)))
+    def decay(
+        self,
+        duration_s: float,
+        leak: np.ndarray,
+        *,
+        w_base: float,
+        rows: np.ndarray | None = None,
+        t_s: float = 0.0,
+    ) -> None:
+        leak = np.ascontiguousarray(
+            np.broadcast_to(np.asarray(leak, dtype=np.float64), (self.n_outputs,))
+        )
         if rows is None:
             rows = np.ones(self.n_inputs, dtype=bool)
         _leak_columns(self._w, leak, float(w_base), np.asarray(rows, dtype=np.bool_))
@@ -174,4 +199,3 @@ def _leak_columns(w, leak, w_base, rows):
         for i in range(n_in):
             if rows[i]:
                 w[i, j] = w_base + (w[i, j] - w_base) * f
-

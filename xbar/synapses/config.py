@@ -63,7 +63,9 @@ class SynapseConfig:
     r_wire_col: float = field(
         default=0.0, metadata=spec("Bit-line segment resistance.", unit="ohm", lo=0)
     )
-    r_driver: float = field(default=0.0, metadata=spec("Word-line driver resistance.", unit="ohm", lo=0))
+    r_driver: float = field(
+        default=0.0, metadata=spec("Word-line driver resistance.", unit="ohm", lo=0)
+    )
     r_sense: float = field(
         default=0.0, metadata=spec("Bit-line sense (virtual ground) resistance.", unit="ohm", lo=0)
     )
@@ -114,8 +116,9 @@ class SynapseConfig:
     )
     verify_tol: float = field(
         default=0.01,
-        metadata=spec("Verify: stop when the read weight is this close to the target.", lo=0,
-                      lo_open=True),
+        metadata=spec(
+            "Verify: stop when the read weight is this close to the target.", lo=0, lo_open=True
+        ),
     )
     verify_iterations: int = field(
         default=5, metadata=spec("Verify: at most this many corrections per update.", lo=1)
@@ -145,12 +148,18 @@ class SynapseConfig:
         ),
     )
     max_pulses: int = field(
-        default=10000, metadata=spec("At most this many pulses per cell and update.", lo=1)
+        default=100,
+        metadata=spec(
+            "At most this many pulses per cell and update: near a bound the step of a "
+            "saturating cell vanishes, and an open-loop count would grow without limit.",
+            lo=1,
+        ),
     )
     read_width_s: float = field(
         default=1e-6,
-        metadata=spec("Duration of one read pulse, for the read energy.", unit="s", lo=0,
-                      lo_open=True),
+        metadata=spec(
+            "Duration of one read pulse, for the read energy.", unit="s", lo=0, lo_open=True
+        ),
     )
     g_min_S: float = field(
         default=0.0,
@@ -202,8 +211,9 @@ class SynapseConfig:
         return out
 
 
-def synapse_config(table: dict[str, Any], *, source: str | None, base_dir: Path | None
-                   ) -> SynapseConfig:
+def synapse_config(
+    table: dict[str, Any], *, source: str | None, base_dir: Path | None
+) -> SynapseConfig:
     """Validate a ``[synapses]`` table (see :class:`SynapseConfig`), load and check its card.
 
     Raises
@@ -219,8 +229,9 @@ def synapse_config(table: dict[str, Any], *, source: str | None, base_dir: Path 
     candidate = (base_dir / ref) if base_dir is not None else Path(ref)
     looks_like_path = "/" in ref or ref.endswith(".toml")
     if looks_like_path and not candidate.is_file():
-        raise ConfigError(f"card file not found: {candidate}", source=src, field="synapses.card",
-                          value=ref)
+        raise ConfigError(
+            f"card file not found: {candidate}", source=src, field="synapses.card", value=ref
+        )
     path = str(candidate.resolve()) if looks_like_path else ref
     try:
         card = load_card(path)
@@ -244,33 +255,50 @@ def _check_card(cfg: SynapseConfig, card: Card, src: str) -> None:
     except CardError as exc:
         raise ConfigError(
             f"card {card.name!r} cannot be a synapse: its {exc.field} {exc.message}",
-            source=src, field="synapses.card", value=cfg.card) from None
+            source=src,
+            field="synapses.card",
+            value=cfg.card,
+        ) from None
     if card.model == "sno" and not card.sno.rest_condition:
         raise ConfigError(
             f"card {card.name!r} names no rest condition: a synapse cell needs the regime it "
             "relaxes under between pulses (sno.rest_condition, e.g. 'hold')",
-            source=src, field="synapses.card", value=cfg.card)
+            source=src,
+            field="synapses.card",
+            value=cfg.card,
+        )
     if card.pulse is None and not (cfg.pulse_amplitude_V and cfg.pulse_width_s):
         raise ConfigError(
             f"card {card.name!r} has no [pulse] table: give pulse_amplitude_V and pulse_width_s",
-            source=src, field="synapses.pulse_amplitude_V")
+            source=src,
+            field="synapses.pulse_amplitude_V",
+        )
     if card.read.iv != "ohmic":
         raise ConfigError(
             f"card {card.name!r} has a nonlinear ({card.read.iv}) read law; synapse reads need "
-            "an ohmic card (set read.iv = 'ohmic')", source=src, field="synapses.card",
-            value=cfg.card)
+            "an ohmic card (set read.iv = 'ohmic')",
+            source=src,
+            field="synapses.card",
+            value=cfg.card,
+        )
     lo, hi = cells.g_min_S, cells.g_max_S
     g_min = cfg.g_min_S or lo
     g_max = cfg.g_max_S or hi
     for name, g in (("g_min_S", g_min), ("g_max_S", g_max)):
         if not (lo * (1 - 1e-12) <= g <= hi * (1 + 1e-12)):
             raise ConfigError(
-                f"must lie in the card's window [{lo:g}, {hi:g}] S (got {g:g})", source=src,
-                field=f"synapses.{name}", value=g)
+                f"must lie in the card's window [{lo:g}, {hi:g}] S (got {g:g})",
+                source=src,
+                field=f"synapses.{name}",
+                value=g,
+            )
     if not g_min < g_max:
         raise ConfigError(
             f"the mapping window is empty: g_min_S {g_min:g} S must be below g_max_S {g_max:g} S",
-            source=src, field="synapses.g_min_S", value=g_min)
+            source=src,
+            field="synapses.g_min_S",
+            value=g_min,
+        )
     if cfg.read == "nodal":
         wires = (cfg.r_wire_row, cfg.r_wire_col, cfg.r_driver, cfg.r_sense)
         if not all(math.isfinite(r) for r in wires):

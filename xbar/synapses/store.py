@@ -28,9 +28,8 @@ import numpy as np
 import pandas as pd
 
 from xbar.array.params import CrossbarParams
-from xbar.devices import CellArray
+from xbar.devices import CellArray, xoshiro
 from xbar.devices import packed as D
-from xbar.devices import xoshiro
 from xbar.errors import ConfigError, InputError
 from xbar.learning import programming as P
 from xbar.snn.synapses import KernelState
@@ -42,8 +41,17 @@ TIME_RESOLUTION_S = 1e-9
 #: Largest record buffer (pulse trains) a store allocates.
 MAX_RECORD_BUFFER = 1 << 22
 
-RECORD_COLUMNS = ["time_s", "image", "row", "col", "polarity", "count", "amplitude_V",
-                  "width_s", "phase"]
+RECORD_COLUMNS = [
+    "time_s",
+    "image",
+    "row",
+    "col",
+    "polarity",
+    "count",
+    "amplitude_V",
+    "width_s",
+    "phase",
+]
 
 
 @dataclass(frozen=True)
@@ -65,8 +73,16 @@ class Counters:
 
     def as_tuple(self) -> tuple:
         """The fields in order."""
-        return (self.pulses_program, self.pulses_decay, self.pulses_verify, self.pulses_disturb,
-                self.e_program_J, self.e_read_J, self.capped, self.verify_failed)
+        return (
+            self.pulses_program,
+            self.pulses_decay,
+            self.pulses_verify,
+            self.pulses_disturb,
+            self.e_program_J,
+            self.e_read_J,
+            self.capped,
+            self.verify_failed,
+        )
 
 
 class DeviceSynapses:
@@ -90,8 +106,15 @@ class DeviceSynapses:
         read noise and stochastic rounding, each on its own stream.
     """
 
-    def __init__(self, config: SynapseConfig, w0: np.ndarray, *, w_max: float = 1.0,
-                 w_base: float = 0.0, rng=None) -> None:
+    def __init__(
+        self,
+        config: SynapseConfig,
+        w0: np.ndarray,
+        *,
+        w_max: float = 1.0,
+        w_base: float = 0.0,
+        rng=None,
+    ) -> None:
         w0 = np.ascontiguousarray(w0, dtype=np.float64)
         if w0.ndim != 2:
             raise InputError(f"initial weights must be 2-D (got shape {w0.shape})", field="w0")
@@ -101,8 +124,11 @@ class DeviceSynapses:
         differential = config.mapping == "differential"
         self.n_cols = 2 * n if differential else n + 1
         card = config.card_record
-        ss = rng if isinstance(rng, np.random.SeedSequence) else np.random.SeedSequence(
-            int(np.random.default_rng(rng).integers(2**63)))
+        ss = (
+            rng
+            if isinstance(rng, np.random.SeedSequence)
+            else np.random.SeedSequence(int(np.random.default_rng(rng).integers(2**63)))
+        )
         cell_ss, round_ss = ss.spawn(2)
         # cells column by column: (cols, rows) flattens to index col * rows + r, the layout of
         # the compiled kernels (a column's cells contiguous)
@@ -115,13 +141,14 @@ class DeviceSynapses:
         self.g_min_S, self.g_max_S = float(g_min), float(g_max)
         self.w_base = float(w_base)
         si = np.zeros(P.N_I, dtype=np.int64)
-        si[P.CI0:] = pk.card_ints
+        si[P.CI0 :] = pk.card_ints
         si[P.SI_MAPPING] = P.MAPPING_DIFFERENTIAL if differential else P.MAPPING_REFERENCE
         si[P.SI_N_OUT] = n
         si[P.SI_COLS] = self.n_cols
         si[P.SI_ROWS] = n_in
-        si[P.SI_PROGRAMMING] = (P.PROGRAM_VERIFY if config.programming == "verify"
-                                else P.PROGRAM_OPEN_LOOP)
+        si[P.SI_PROGRAMMING] = (
+            P.PROGRAM_VERIFY if config.programming == "verify" else P.PROGRAM_OPEN_LOOP
+        )
         si[P.SI_SCHEME] = P.SCHEME_V_HALF if config.scheme == "v_half" else P.SCHEME_NONE
         si[P.SI_VERIFY_ITER] = config.verify_iterations
         si[P.SI_RECORD] = int(config.record_pulses)
@@ -132,8 +159,8 @@ class DeviceSynapses:
         si[P.SI_MAX_PULSES] = config.max_pulses
         si[P.SI_DAC_BITS] = config.dac_bits
         sf = P.new_floats()
-        sf[P.CF0:P.CF0 + D.N_CF] = pk.card_floats
-        sf[P.PN0:P.PN0 + D.N_PARAMS] = pk.nominal
+        sf[P.CF0 : P.CF0 + D.N_CF] = pk.card_floats
+        sf[P.PN0 : P.PN0 + D.N_PARAMS] = pk.nominal
         sf[P.SF_SCALE] = self.scale_S
         sf[P.SF_W_MAX] = self.w_max
         sf[P.SF_AMPLITUDE] = config.amplitude_V
@@ -151,7 +178,9 @@ class DeviceSynapses:
             raise ConfigError(
                 f"record_pulses: one time step of this {n_in}x{self.n_cols} array could record up "
                 f"to {room:,} pulse trains (scheme {config.scheme!r}); set record_pulses = false",
-                source=config.source, field="synapses.record_pulses")
+                source=config.source,
+                field="synapses.record_pulses",
+            )
         cap = int(min(MAX_RECORD_BUFFER, max(1 << 16, 4 * room))) if config.record_pulses else 1
         n_cells = n_in * self.n_cols
         spread = bool(np.any(pk.params != pk.params[:1]))
@@ -164,10 +193,18 @@ class DeviceSynapses:
         cell[:, P.CELL_STUCK] = pk.stuck
         streams = self.cells.streams
         rng_states = xoshiro.streams_from(
-            [np.random.default_rng(round_ss), streams.cycle, streams.switching, streams.read])
+            [np.random.default_rng(round_ss), streams.cycle, streams.switching, streams.read]
+        )
         self._syn = (
-            si, sf, cell, par, np.zeros((n_in, n)), np.zeros((n_in, n)), np.zeros((n_in, 2)),
-            np.zeros((cap, P.N_REC)), rng_states,
+            si,
+            sf,
+            cell,
+            par,
+            np.zeros((n_in, n)),
+            np.zeros((n_in, n)),
+            np.zeros((n_in, 2)),
+            np.zeros((cap, P.N_REC)),
+            rng_states,
         )
         P.initialise(self._syn, w0, 0.0)
         self._records: list[pd.DataFrame] = []
@@ -180,10 +217,15 @@ class DeviceSynapses:
         self._volatile = bool(si[P.CI0 + D.CI_VOLATILE])
         if config.read == "nodal":
             self._solver_params = CrossbarParams(
-                rows=n_in, cols=self.n_cols, topology=config.topology,
-                r_wire_row_ohm=config.r_wire_row, r_wire_col_ohm=config.r_wire_col,
-                r_driver_ohm=config.r_driver, r_sense_ohm=config.r_sense,
-                r_access_on_ohm=config.r_access_on)
+                rows=n_in,
+                cols=self.n_cols,
+                topology=config.topology,
+                r_wire_row_ohm=config.r_wire_row,
+                r_wire_col_ohm=config.r_wire_col,
+                r_driver_ohm=config.r_driver,
+                r_sense_ohm=config.r_sense,
+                r_access_on_ohm=config.r_access_on,
+            )
             self._w_read = np.zeros((n_in, n))
             self._refresh_nodal()
         else:
@@ -239,8 +281,10 @@ class DeviceSynapses:
         noise and the ADC."""
         spikes = np.asarray(spikes, dtype=np.float64)
         if spikes.shape[-1] != self.n_inputs:
-            raise InputError(f"spike vector has {spikes.shape[-1]} inputs, store has "
-                             f"{self.n_inputs}", field="spikes")
+            raise InputError(
+                f"spike vector has {spikes.shape[-1]} inputs, store has {self.n_inputs}",
+                field="spikes",
+            )
         syn = self._syn
         out = spikes @ self._w_read
         if syn[P.SYN_I][P.SI_NOISY_READ]:
@@ -248,8 +292,9 @@ class DeviceSynapses:
             noise = np.sqrt(var) * _normals(syn[P.SYN_RNG], P.ST_READ, var.size).reshape(var.shape)
             if self.config.mapping == "reference":
                 ref_var = np.asarray(spikes @ syn[P.SYN_RR][:, 0])
-                ref = np.sqrt(ref_var) * _normals(syn[P.SYN_RNG], P.ST_READ,
-                                                  ref_var.size).reshape(ref_var.shape)
+                ref = np.sqrt(ref_var) * _normals(syn[P.SYN_RNG], P.ST_READ, ref_var.size).reshape(
+                    ref_var.shape
+                )
                 noise -= ref[..., None]
             out = out + noise
         bits = self.config.adc_bits
@@ -259,7 +304,7 @@ class DeviceSynapses:
         return out
 
     def read_weights(self) -> np.ndarray:
-        """What a noise-free read sees, ``(n_inputs, n_outputs)`` (with IR drop for a nodal read)."""
+        """What a noise-free read sees, ``(n_inputs, n_outputs)`` (IR drop for a nodal read)."""
         return self._w_read.copy()
 
     # -- learning --------------------------------------------------------------------------
@@ -272,21 +317,33 @@ class DeviceSynapses:
         """Program the weight change ``dw`` column by column at ``t_s``."""
         dw = np.asarray(dw, dtype=np.float64)
         if dw.shape != (self.n_inputs, self.n_outputs):
-            raise InputError(f"dw has shape {dw.shape}, store has "
-                             f"{(self.n_inputs, self.n_outputs)}", field="dw")
+            raise InputError(
+                f"dw has shape {dw.shape}, store has {(self.n_inputs, self.n_outputs)}", field="dw"
+            )
         self._t_s = t_s
         for j in np.flatnonzero(np.any(dw != 0, axis=0)):
             self._make_room(self.n_inputs * (2 + self.n_cols))
-            P.program_column(self._syn, int(j), np.ascontiguousarray(dw[:, j]), t_s,
-                             P.PHASE_RECOVERY)
+            P.program_column(
+                self._syn, int(j), np.ascontiguousarray(dw[:, j]), t_s, P.PHASE_RECOVERY
+            )
         self._after_update()
 
-    def decay(self, duration_s: float, leak: np.ndarray, *, w_base: float,
-              rows: np.ndarray | None = None, t_s: float = 0.0) -> None:
+    def decay(
+        self,
+        duration_s: float,
+        leak: np.ndarray,
+        *,
+        w_base: float,
+        rows: np.ndarray | None = None,
+        t_s: float = 0.0,
+    ) -> None:
         """ASP's decay phase over ``[t_s, t_s + duration_s]`` (see the module notes)."""
         if not math.isclose(w_base, self.w_base, rel_tol=1e-12, abs_tol=1e-15):
-            raise InputError(f"this store leaks toward w_base = {self.w_base:g}, built for its "
-                             f"rule (asked {w_base:g})", field="w_base")
+            raise InputError(
+                f"this store leaks toward w_base = {self.w_base:g}, built for its "
+                f"rule (asked {w_base:g})",
+                field="w_base",
+            )
         leak = np.ascontiguousarray(np.broadcast_to(np.asarray(leak, float), (self.n_outputs,)))
         whole = rows is None
         mask = np.ones(self.n_inputs, bool) if whole else np.asarray(rows, dtype=np.bool_)
@@ -317,11 +374,22 @@ class DeviceSynapses:
         P.conductances_at(self._syn, self._t_s if t_s is None else t_s, out)
         return out
 
+    def pulse_counts(self) -> np.ndarray:
+        """Pulses each cell has taken (programming, verify, decay and disturb),
+        ``(n_inputs, n_cols)``."""
+        return self._syn[P.SYN_CELL][:, P.CELL_PULSES].reshape(self.n_cols, self.n_inputs).T.copy()
+
+    @property
+    def time_s(self) -> float:
+        """The store's present time (the latest operation), s."""
+        return self._t_s
+
     # -- compiled capability ---------------------------------------------------------------
     def kernel_state(self) -> KernelState:
         """The read matrix and synapse state for the compiled loop."""
-        return KernelState(self._w_read, True, self._syn,
-                           random_reads=bool(self._syn[P.SYN_I][P.SI_NOISY_READ]))
+        return KernelState(
+            self._w_read, True, self._syn, random_reads=bool(self._syn[P.SYN_I][P.SI_NOISY_READ])
+        )
 
     def begin_image(self, t_s: float, *, learn: bool, image: int | None = None) -> None:
         """Bring the conductances to ``t_s`` and refresh the reads as the policy says."""
@@ -355,8 +423,9 @@ class DeviceSynapses:
 
     # -- records and counters --------------------------------------------------------------
     def _make_room(self, n: int) -> None:
-        if self.config.record_pulses and (self._syn[P.SYN_F][P.A_N_REC] + n
-                                          > self._syn[P.SYN_REC].shape[0]):
+        if self.config.record_pulses and (
+            self._syn[P.SYN_F][P.A_N_REC] + n > self._syn[P.SYN_REC].shape[0]
+        ):
             self._flush()
 
     def _flush_if_needed(self, *, force: bool) -> None:
@@ -373,18 +442,23 @@ class DeviceSynapses:
         if k == 0:
             return
         rec = syn[P.SYN_REC][:k]
-        self._records.append(pd.DataFrame({
-            "time_s": rec[:, P.REC_TIME].copy(),
-            "image": rec[:, P.REC_IMAGE].astype(np.int64),
-            "row": rec[:, P.REC_ROW].astype(np.int64),
-            "col": rec[:, P.REC_COL].astype(np.int64),
-            "polarity": rec[:, P.REC_POLARITY].astype(np.int64),
-            "count": rec[:, P.REC_COUNT].astype(np.int64),
-            "amplitude_V": rec[:, P.REC_AMPLITUDE].copy(),
-            "width_s": rec[:, P.REC_WIDTH].copy(),
-            "phase": pd.Categorical.from_codes(rec[:, P.REC_PHASE].astype(np.int64),
-                                               categories=list(P.PHASES)),
-        }))
+        self._records.append(
+            pd.DataFrame(
+                {
+                    "time_s": rec[:, P.REC_TIME].copy(),
+                    "image": rec[:, P.REC_IMAGE].astype(np.int64),
+                    "row": rec[:, P.REC_ROW].astype(np.int64),
+                    "col": rec[:, P.REC_COL].astype(np.int64),
+                    "polarity": rec[:, P.REC_POLARITY].astype(np.int64),
+                    "count": rec[:, P.REC_COUNT].astype(np.int64),
+                    "amplitude_V": rec[:, P.REC_AMPLITUDE].copy(),
+                    "width_s": rec[:, P.REC_WIDTH].copy(),
+                    "phase": pd.Categorical.from_codes(
+                        rec[:, P.REC_PHASE].astype(np.int64), categories=list(P.PHASES)
+                    ),
+                }
+            )
+        )
         syn[P.SYN_F][P.A_N_REC] = 0
 
     def take_records(self) -> pd.DataFrame:
@@ -398,10 +472,16 @@ class DeviceSynapses:
     def counters(self) -> Counters:
         """Pulses and energy so far."""
         a = self._syn[P.SYN_F]
-        return Counters(int(a[P.A_PULSES_PROGRAM] + a[P.A_PULSES_VERIFY]), int(a[P.A_PULSES_DECAY]),
-                        int(a[P.A_PULSES_VERIFY]), int(a[P.A_PULSES_DISTURB]),
-                        float(a[P.A_E_PROGRAM]), float(a[P.A_E_READ]), int(a[P.A_CAPPED]),
-                        int(a[P.A_VERIFY_FAILED]))
+        return Counters(
+            int(a[P.A_PULSES_PROGRAM] + a[P.A_PULSES_VERIFY]),
+            int(a[P.A_PULSES_DECAY]),
+            int(a[P.A_PULSES_VERIFY]),
+            int(a[P.A_PULSES_DISTURB]),
+            float(a[P.A_E_PROGRAM]),
+            float(a[P.A_E_READ]),
+            int(a[P.A_CAPPED]),
+            int(a[P.A_VERIFY_FAILED]),
+        )
 
     # -- replay ------------------------------------------------------------------------------
     def replay(self, records: pd.DataFrame) -> None:
@@ -410,11 +490,20 @@ class DeviceSynapses:
         rec[:, P.REC_TIME] = records["time_s"].to_numpy(float)
         rec[:, P.REC_AMPLITUDE] = records["amplitude_V"].to_numpy(float)
         rec[:, P.REC_WIDTH] = records["width_s"].to_numpy(float)
-        for name, col in (("image", P.REC_IMAGE), ("row", P.REC_ROW), ("col", P.REC_COL),
-                          ("polarity", P.REC_POLARITY), ("count", P.REC_COUNT)):
+        for name, col in (
+            ("image", P.REC_IMAGE),
+            ("row", P.REC_ROW),
+            ("col", P.REC_COL),
+            ("polarity", P.REC_POLARITY),
+            ("count", P.REC_COUNT),
+        ):
             rec[:, col] = records[name].to_numpy(np.int64)
-        rec[:, P.REC_PHASE] = records["phase"].astype(str).map(
-            {p: k for k, p in enumerate(P.PHASES)}).to_numpy(np.int64)
+        rec[:, P.REC_PHASE] = (
+            records["phase"]
+            .astype(str)
+            .map({p: k for k, p in enumerate(P.PHASES)})
+            .to_numpy(np.int64)
+        )
         si = self._syn[P.SYN_I]
         record = si[P.SI_RECORD]
         si[P.SI_RECORD] = 0
@@ -436,8 +525,16 @@ def _normals(states, k, n):
 
 def empty_records() -> pd.DataFrame:
     """A records table with no rows and the columns of :meth:`DeviceSynapses.take_records`."""
-    return pd.DataFrame({
-        "time_s": np.zeros(0), "image": np.zeros(0, np.int64), "row": np.zeros(0, np.int64),
-        "col": np.zeros(0, np.int64), "polarity": np.zeros(0, np.int64),
-        "count": np.zeros(0, np.int64), "amplitude_V": np.zeros(0), "width_s": np.zeros(0),
-        "phase": pd.Categorical.from_codes(np.zeros(0, np.int64), categories=list(P.PHASES))})
+    return pd.DataFrame(
+        {
+            "time_s": np.zeros(0),
+            "image": np.zeros(0, np.int64),
+            "row": np.zeros(0, np.int64),
+            "col": np.zeros(0, np.int64),
+            "polarity": np.zeros(0, np.int64),
+            "count": np.zeros(0, np.int64),
+            "amplitude_V": np.zeros(0),
+            "width_s": np.zeros(0),
+            "phase": pd.Categorical.from_codes(np.zeros(0, np.int64), categories=list(P.PHASES)),
+        }
+    )
