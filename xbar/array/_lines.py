@@ -242,3 +242,39 @@ def factor_cols_par(diag, g_seg, inv, e, cols, nchunk):  # pragma: no cover
                 d = diag[i, j] - g2 * inv[i - 1, j]
                 inv[i, j] = 1.0 / d
                 e[i, j] = g_seg * inv[i, j]
+
+
+@_kernel
+def schur_block(inv, e, g, db, gb2, p_prev, first, sigma, h, g_d):  # pragma: no cover
+    """One bit-line block of the transfer-matrix sweep (see ``LineSolver._transfer_sweep``).
+
+    With ``Z = (T_i + D_i)^-1`` from the word line's factors ``inv, e`` (row ``i``),
+    ``sigma = diag(db + g) - D Z D - gb2 * p_prev`` (the last term unless ``first``) and
+    ``h = g_d * g * Z[:, 0]``.  ``Z`` is symmetric; its column ``k`` is the solve with the
+    unit vector ``e_k``, computed here into ``sigma``'s row ``k`` directly.
+    """
+    c = g.size
+    col = np.empty(c)
+    for k in range(c):
+        # forward recursion of the solve with e_k: zero before k
+        for j in range(k):
+            col[j] = 0.0
+        y = inv[k]
+        col[k] = y
+        for j in range(k + 1, c):
+            y = e[j] * y
+            col[j] = y
+        # backward recursion
+        x = col[c - 1]
+        for j in range(c - 2, -1, -1):
+            x = col[j] + e[j] * x
+            col[j] = x
+        gk = g[k]
+        for j in range(c):
+            sigma[k, j] = -gk * col[j] * g[j]
+        sigma[k, k] += gk + db[k]
+        h[k] = g_d * gk * col[0]
+    if not first:
+        for k in range(c):
+            for j in range(c):
+                sigma[k, j] -= gb2 * p_prev[k, j]

@@ -417,33 +417,44 @@ class LineSolver:
             return self._transfer_sweep()
 
     def _transfer_sweep(self) -> np.ndarray:
+        """Row ``k`` of ``T`` from a forward and a backward sweep over the bit-line blocks.
+
+        Eliminating each word line leaves a block-tridiagonal system in the bit nodes:
+        diagonal blocks ``A_i = diag(db_i + g_i) - D_i Z_i D_i`` (``Z_i`` the inverse of word
+        line ``i`` with its cells), off-diagonal ``-g_b I``; a unit drive on word line ``k``
+        injects ``h_k = g_d D_k Z_k e_0`` into block ``k`` only, and ``I = g_s B_{R-1}``.
+        Forward: the Schur complements ``S_i = A_i - g_b^2 S_{i-1}^{-1}`` and their inverses
+        ``P_i``.  Backward: ``M_{R-1} = P_{R-1}``, ``M_k = g_b M_{k+1} P_k`` -- the block
+        ``(R-1, k)`` of the inverse -- so ``T[k] = g_s M_k h_k``.  About ``3 rows cols^3``
+        flops in dense BLAS-3 (one Cholesky, one inverse and one product per row).
+        """
         R, C = self.params.shape
         g_b, g_s, g_d = self.g_b, self.g_s, self.g_d
-        eye = np.zeros((C, 1, C))
-        eye[np.arange(C), 0, np.arange(C)] = 1.0
-        z = np.empty_like(eye)
-        P = None  # lower triangle of the inverse of the previous Sigma
-        G = None  # Sigma^-1 H of the previous row, (C, i)
-        H = np.zeros((C, R), order="F")
+        P_all = np.empty((R, C, C))
+        h = np.empty((R, C))
+        sigma = np.empty((C, C), order="F")
+        schur_block = _lines.get("schur_block")
+        P = np.zeros((C, C))
         for i in range(R):
-            gi = self.g[i]
-            _lines.get("solve_rows")(self.winv[i : i + 1], self.we[i : i + 1], eye, z)
-            Z = z[:, 0, :]  # (T_i + D_i)^-1, symmetric
-            sigma = Z * np.multiply.outer(-gi, gi)
-            sigma[np.diag_indices(C)] += gi + self.db[i]
-            if P is not None:
-                sigma -= (g_b * g_b) * P  # only the lower triangle is used below
-                H[:, :i] = g_b * G
-            H[:, i] = gi * (g_d * Z[:, 0])
+            # sigma is symmetric: its C-order fill is its Fortran-order transpose
+            schur_block(self.winv[i], self.we[i], self.g[i], self.db[i], g_b * g_b, P, i == 0,
+                        sigma.T, h[i], g_d)
             chol, info = _lapack.dpotrf(sigma, lower=1, overwrite_a=1, clean=0)
             if info != 0:
                 raise ConvergenceError(f"transfer-matrix elimination lost definiteness at row {i}")
-            if i < R - 1:
-                P, info = _lapack.dpotri(chol, lower=1, overwrite_c=1)
-                G = _blas.dsymm(1.0, P, H[:, : i + 1], side=0, lower=1)
-            else:
-                G = sla.cho_solve((chol, True), H[:, : i + 1], check_finite=False)
-        return g_s * G.T
+            P, info = _lapack.dpotri(chol, lower=1, overwrite_c=1)
+            if info != 0:
+                raise ConvergenceError(f"transfer-matrix elimination lost definiteness at row {i}")
+            P_all[i] = P
+            _symmetrise_lower(P_all[i])
+            P = P_all[i]
+        out = np.empty((R, C))
+        M = P_all[R - 1].copy()
+        out[R - 1] = g_s * (M @ h[R - 1])
+        for k in range(R - 2, -1, -1):
+            M = g_b * (M @ P_all[k])
+            out[k] = g_s * (M @ h[k])
+        return out
 
     def read(self, v_V: np.ndarray) -> np.ndarray:
         """Column currents ``(n, cols)`` in A for driven-end voltages ``(n, rows)``."""
@@ -462,6 +473,12 @@ class LineSolver:
             bw[:, :, 0] = self.g_d * v_V[k0:k1]
             W[k0:k1], B[k0:k1] = self.solve(bw, np.zeros_like(bw))
         return W, B, self.g_s * B[:, R - 1, :]
+
+
+def _symmetrise_lower(a: np.ndarray) -> None:
+    """Copy the lower triangle of the square ``a`` onto its upper triangle, in place."""
+    iu = np.triu_indices(a.shape[0], 1)
+    a[iu] = a.T[iu]
 
 
 def _blas_threads():
