@@ -416,6 +416,38 @@ class LineSolver:
         with _blas_threads():
             return self._transfer_sweep()
 
+    def _transfer_sweep_wide(self) -> np.ndarray:
+        """Row-by-row elimination carrying each input's injection into the bit nodes (about
+        ``rows^2 cols^2`` flops: the faster sweep when rows <= 2 cols)."""
+        R, C = self.params.shape
+        g_b, g_s, g_d = self.g_b, self.g_s, self.g_d
+        eye = np.zeros((C, 1, C))
+        eye[np.arange(C), 0, np.arange(C)] = 1.0
+        z = np.empty_like(eye)
+        P = None  # lower triangle of the inverse of the previous Sigma
+        G = None  # Sigma^-1 H of the previous row, (C, i)
+        H = np.zeros((C, R), order="F")
+        for i in range(R):
+            gi = self.g[i]
+            _lines.get("solve_rows")(self.winv[i : i + 1], self.we[i : i + 1], eye, z)
+            Z = z[:, 0, :]  # (T_i + D_i)^-1, symmetric
+            sigma = Z * np.multiply.outer(-gi, gi)
+            sigma[np.diag_indices(C)] += gi + self.db[i]
+            if P is not None:
+                sigma -= (g_b * g_b) * P  # only the lower triangle is used below
+                H[:, :i] = g_b * G
+            H[:, i] = gi * (g_d * Z[:, 0])
+            chol, info = _lapack.dpotrf(sigma, lower=1, overwrite_a=1, clean=0)
+            if info != 0:
+                raise ConvergenceError(f"transfer-matrix elimination lost definiteness at row {i}")
+            if i < R - 1:
+                P, info = _lapack.dpotri(chol, lower=1, overwrite_c=1)
+                G = _blas.dsymm(1.0, P, H[:, : i + 1], side=0, lower=1)
+            else:
+                G = sla.cho_solve((chol, True), H[:, : i + 1], check_finite=False)
+        return g_s * G.T
+
+
     def _transfer_sweep(self) -> np.ndarray:
         """Row ``k`` of ``T`` from a forward and a backward sweep over the bit-line blocks.
 
@@ -426,9 +458,12 @@ class LineSolver:
         Forward: the Schur complements ``S_i = A_i - g_b^2 S_{i-1}^{-1}`` and their inverses
         ``P_i``.  Backward: ``M_{R-1} = P_{R-1}``, ``M_k = g_b M_{k+1} P_k`` -- the block
         ``(R-1, k)`` of the inverse -- so ``T[k] = g_s M_k h_k``.  About ``3 rows cols^3``
-        flops in dense BLAS-3 (one Cholesky, one inverse and one product per row).
+        flops in dense BLAS-3 (one Cholesky, one inverse and one product per row): the
+        faster sweep for tall arrays (rows > 2 cols, e.g. 784 inputs x 101 columns).
         """
         R, C = self.params.shape
+        if R <= 2 * C:
+            return self._transfer_sweep_wide()
         g_b, g_s, g_d = self.g_b, self.g_s, self.g_d
         P_all = np.empty((R, C, C))
         h = np.empty((R, C))
