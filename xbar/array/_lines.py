@@ -278,3 +278,12 @@ def schur_block(inv, e, g, db, gb2, p_prev, first, sigma, h, g_d):  # pragma: no
         for k in range(c):
             for j in range(c):
                 sigma[k, j] -= gb2 * p_prev[k, j]
+
+
+@_kernel
+def symmetrise_lower(a):  # pragma: no cover
+    """Copy the lower triangle of the square ``a`` onto its upper triangle, in place."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(i + 1, n):
+            a[i, j] = a[j, i]

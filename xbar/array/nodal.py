@@ -481,7 +481,7 @@ class LineSolver:
             if info != 0:
                 raise ConvergenceError(f"transfer-matrix elimination lost definiteness at row {i}")
             P_all[i] = P
-            _symmetrise_lower(P_all[i])
+            _lines.get("symmetrise_lower")(P_all[i])
             P = P_all[i]
         out = np.empty((R, C))
         M = P_all[R - 1].copy()
@@ -508,12 +508,6 @@ class LineSolver:
             bw[:, :, 0] = self.g_d * v_V[k0:k1]
             W[k0:k1], B[k0:k1] = self.solve(bw, np.zeros_like(bw))
         return W, B, self.g_s * B[:, R - 1, :]
-
-
-def _symmetrise_lower(a: np.ndarray) -> None:
-    """Copy the lower triangle of the square ``a`` onto its upper triangle, in place."""
-    iu = np.triu_indices(a.shape[0], 1)
-    a[iu] = a.T[iu]
 
 
 def _blas_threads():

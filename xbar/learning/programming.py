@@ -871,6 +871,8 @@ def _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase):
     sigma2 = F[CF0 + D.CF_READ_NOISE] ** 2 / (scale * scale)
     pn = _pn(F)
     qn0, qn1 = _nominal_factors(F, m, amp, width)
+    uniform = IS[SI_PSTRIDE] == 0
+    p0 = _prow(PAR, 0)
     hk0 = hk1 = hdt = hf0 = hf1 = np.nan
     qa = qb = qc = qd = q0 = q1 = np.nan
     n_pulses = 0
@@ -881,7 +883,7 @@ def _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase):
         if d == 0.0:
             continue
         c = j * rows + r
-        p = _prow(PAR, c * IS[SI_PSTRIDE])
+        p = p0 if uniform else _prow(PAR, c)
         x0 = CELL[c, CELL_X0]
         x1 = CELL[c, CELL_X1]
         dt = t_s - CELL[c, CELL_TA]

@@ -212,6 +212,7 @@ class DeviceSynapses:
         self._image = 0
         self._since_refresh = 0
         self._refreshed_at = -1.0
+        self._last_image = -1
         self._solver_params = None
         self.refresh_count = 0
         self._volatile = bool(si[P.CI0 + D.CI_VOLATILE])
@@ -407,12 +408,16 @@ class DeviceSynapses:
             if self._stale():
                 self._refresh_nodal()
             return
-        self._since_refresh += 1
         if self.config.refresh == "update":
             if self._stale():
                 self._refresh_nodal()
-        elif self._since_refresh >= self.config.refresh_images and self._stale():
-            self._refresh_nodal()
+            return
+        # once per training image (a boosted repetition of an image is the same image)
+        if image is not None and image != self._last_image:
+            self._last_image = image
+            self._since_refresh += 1
+            if self._since_refresh >= self.config.refresh_images and self._stale():
+                self._refresh_nodal()
 
     def resume(self, t_s: float) -> None:
         """The compiled loop paused: flush the records, refresh the reads if the policy says."""

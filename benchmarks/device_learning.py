@@ -1,0 +1,87 @@
+"""Benchmark: training speed of the network on device synapses against ideal synapses.
+
+    python benchmarks/device_learning.py [--n-train 300] [--n-nodal 20] [--n-exc 100]
+
+Trains the Diehl & Cook network with ASP (N excitatory neurons, 784 MNIST inputs from
+../shared/data/mnist, the same initial weights and input spikes) three ways, in one run:
+
+* ``ideal`` -- floating-point weights (the compiled ideal path);
+* ``device`` -- every synapse an ``sno_synapse`` cell of a reference-mapped crossbar
+  (784 x 101), ideal read, open-loop pulse programming, noiseless card, the decay phase
+  by the gate leak regime, pulse records off;
+* ``device_nodal`` -- the same with the exact nodal read of 2.5 ohm wires (1 ohm driver
+  and sense), the transfer matrix recomputed at every training image.
+
+Prints one line ``images_per_s ideal=... device=... device_nodal=... ratio_device=...``
+(numba compilation excluded by a warm-up image; the nodal rate includes the refresh).
+Exits 0 with a message when ../shared/data/mnist is absent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+sys.path.insert(0, str(REPO))
+
+from xbar.data import load_mnist  # noqa: E402
+from xbar.learning import ASPParams  # noqa: E402
+from xbar.snn import IdealWeights, Network, NetworkParams  # noqa: E402
+from xbar.synapses import DeviceSynapses, synapse_config  # noqa: E402
+
+NODAL = {"read": "nodal", "r_wire_row": 2.5, "r_wire_col": 2.5, "r_driver": 1.0,
+         "r_sense": 1.0, "refresh": "image"}
+
+
+def rate(kind: str, images: np.ndarray, data, n_exc: int, seed: int) -> float:
+    """Training images per second of one configuration (after a one-image warm-up)."""
+    params = NetworkParams(n_exc=n_exc)
+    resolved = params.resolve(data.n_pixels, data.mean_fill)
+    w0 = IdealWeights.random(data.n_pixels, n_exc, rng=np.random.default_rng(seed)).weights()
+    if kind == "ideal":
+        store = IdealWeights(w0)
+    else:
+        table = {"card": "sno_synapse", "mapping": "reference", "record_pulses": False}
+        if kind == "device_nodal":
+            table.update(NODAL)
+        cfg = synapse_config(table, source="device_learning.py", base_dir=None)
+        store = DeviceSynapses(cfg, w0, w_base=resolved.column_total / data.n_pixels,
+                               rng=seed)
+    net = Network(params, data.n_pixels, data.max_intensity, ASPParams(),
+                  rng=np.random.default_rng(seed), store=store, mean_fill=data.mean_fill)
+    rng = np.random.default_rng(seed + 1)
+    net.train(images[:1], rng=rng)  # compile
+    t0 = time.perf_counter()
+    net.train(images[1:], rng=rng)
+    return (len(images) - 1) / (time.perf_counter() - t0)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n-train", type=int, default=300, help="images for ideal and device")
+    ap.add_argument("--n-nodal", type=int, default=20, help="images for device_nodal")
+    ap.add_argument("--n-exc", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--mnist", type=Path, default=REPO.parent / "shared" / "data" / "mnist")
+    args = ap.parse_args(argv)
+    if not args.mnist.is_dir():
+        print(f"skipped: MNIST not found at {args.mnist} (expected ../shared/data/mnist)")
+        return 0
+    data = load_mnist(args.mnist)
+    images = data.images[: max(args.n_train, args.n_nodal) + 1]
+    r_ideal = rate("ideal", images[: args.n_train + 1], data, args.n_exc, args.seed)
+    r_device = rate("device", images[: args.n_train + 1], data, args.n_exc, args.seed)
+    r_nodal = rate("device_nodal", images[: args.n_nodal + 1], data, args.n_exc, args.seed)
+    print(f"images_per_s ideal={r_ideal:.1f} device={r_device:.1f} device_nodal={r_nodal:.2f} "
+          f"ratio_device={r_device / r_ideal:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
