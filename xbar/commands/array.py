@@ -40,10 +40,29 @@ def register(subparsers) -> None:
 
     arr.set_defaults(func=lambda args: (arr.print_help(), 2)[1])
 
-    net = subparsers.add_parser("netlist", help="write the SPICE netlist of one read of a config")
-    net.add_argument("config", type=Path, help="array config (TOML)")
+    net = subparsers.add_parser(
+        "netlist",
+        help="write the SPICE netlist of one read of an array config, or of a device run's "
+        "array with its saved pulses",
+        description="Write the netlist of one read of an array CONFIG; or, with --schedule, "
+        "the transient netlist of a device run's crossbar (CONFIG is the run's config.toml): "
+        "the conductances as replayed up to --from, and the pulses of --cells between --from "
+        "and --to as PWL word-line sources (netlist time 0 is --from).")
+    net.add_argument("config", type=Path, help="array config, or a device run's config.toml")
     net.add_argument("--out", type=Path, required=True, metavar="FILE.cir", help="netlist file")
     net.add_argument("--read", type=int, default=0, metavar="K", help="read to export (default 0)")
+    net.add_argument("--schedule", type=Path, metavar="PULSES.parquet",
+                     help="a device run's pulses.parquet: write a transient netlist")
+    net.add_argument("--cells", metavar="R:C,...", help="with --schedule: the cells whose "
+                     "pulses drive the netlist (row:column of the physical array)")
+    net.add_argument("--from", dest="t_from", type=float, default=0.0, metavar="T0",
+                     help="with --schedule: window start, s of network time (default 0)")
+    net.add_argument("--to", dest="t_to", type=float, metavar="T1",
+                     help="with --schedule: window end, s (default: the last pulse + 1 ms)")
+    net.add_argument("--rule", help="with --schedule: the run's rule (default: the first in "
+                     "the schedule)")
+    net.add_argument("--seed", type=int, help="with --schedule: the run's seed (default: the "
+                     "first in the schedule)")
     net.set_defaults(func=cmd_netlist)
 
 
@@ -201,9 +220,11 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
 
 
 def cmd_netlist(args: argparse.Namespace) -> int:
-    """``xbar netlist CONFIG --out FILE.cir [--read K]``."""
+    """``xbar netlist CONFIG --out FILE.cir [--read K]`` (or ``--schedule ...``)."""
     from xbar.spice import crossbar_netlist
 
+    if args.schedule is not None:
+        return _schedule_netlist(args)
     cfg = _load(args)
     _check_read(cfg, args.read)
     text = crossbar_netlist(cfg.params, cfg.g_S, cfg.v_V[args.read], iv=cfg.iv).render()
@@ -211,4 +232,84 @@ def cmd_netlist(args: argparse.Namespace) -> int:
     with open(args.out, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(text)
     print(f"wrote {args.out} (read {args.read}; column j current is i(vsense_<j>))")
+    return 0
+
+
+def _schedule_netlist(args: argparse.Namespace) -> int:
+    """``xbar netlist DIR/config.toml --schedule DIR/pulses.parquet --cells R:C,... ...``."""
+    import pandas as pd
+
+    from xbar.array.params import CrossbarParams
+    from xbar.data import load_dataset
+    from xbar.errors import ConfigError, DataError
+    from xbar.experiments.config import load_config
+    from xbar.experiments.sequential import device_store
+    from xbar.spice import crossbar_netlist
+    from xbar.synapses.schedule import parse_cells, word_line_waveforms
+
+    cfg = load_config(args.config)
+    if cfg.synapses is None:
+        raise ConfigError("has no [synapses] table: --schedule needs a device run's config",
+                          source=str(args.config), field="synapses")
+    if args.out.resolve() in (args.config.resolve(), args.schedule.resolve()):
+        raise ConfigError("--out would overwrite an input", source=str(args.out), field="--out")
+    if not args.schedule.is_file():
+        raise DataError(f"schedule not found: {args.schedule}", source=str(args.schedule))
+    try:
+        table = pd.read_parquet(args.schedule)
+    except Exception as exc:  # pyarrow raises its own types for a damaged file
+        raise DataError(f"cannot be read as Parquet: {exc}", source=str(args.schedule)) from None
+    missing = [c for c in ("time_s", "rule", "seed", "row", "col", "polarity", "count",
+                           "amplitude_V", "width_s", "phase") if c not in table.columns]
+    if missing:
+        raise DataError(f"is not a pulse schedule (missing columns {missing})",
+                        source=str(args.schedule))
+    if not len(table):
+        raise DataError("holds no pulses", source=str(args.schedule))
+    rule = args.rule or str(table["rule"].iloc[0])
+    seed = int(table["seed"].iloc[0]) if args.seed is None else args.seed
+    mine = table[(table["rule"] == rule) & (table["seed"] == seed)]
+    if not len(mine):
+        raise DataError(f"holds no pulses of rule {rule!r} seed {seed} (it has rules "
+                        f"{sorted(set(table['rule']))}, seeds {sorted(set(table['seed']))})",
+                        source=str(args.schedule), field="--rule")
+    if rule not in cfg.rule_params:
+        raise ConfigError(f"has no rule {rule!r}", source=str(args.config), field="--rule")
+    data = load_dataset(cfg.data)
+    store = device_store(cfg, rule, seed, n_inputs=data.n_pixels, mean_fill=data.mean_fill)
+    t0 = float(args.t_from)
+    last = mine["time_s"] + 2 * mine["count"] * mine["width_s"]
+    t1 = float(args.t_to) if args.t_to is not None else float(last.max()) + 1e-3
+    cells = parse_cells(args.cells or "", store.n_inputs, store.n_cols)
+    store.replay(mine[mine["time_s"] < t0])
+    g = store.conductances(t0)
+    wf = word_line_waveforms(mine, cells, t0, t1)
+    syn = cfg.synapses
+    params = CrossbarParams(store.n_inputs, store.n_cols, topology=syn.topology,
+                            r_wire_row_ohm=syn.r_wire_row, r_wire_col_ohm=syn.r_wire_col,
+                            r_driver_ohm=syn.r_driver, r_sense_ohm=syn.r_sense,
+                            r_access_on_ohm=syn.r_access_on)
+    # the print step; ngspice also steps to every PWL corner (a breakpoint), so each edge is
+    # resolved however coarse this is
+    step = wf.duration_s / 500
+    net = crossbar_netlist(params, g, np.zeros(store.n_inputs), sources=wf.pwl,
+                           analysis=f".tran {step!r} {wf.duration_s!r}",
+                           title=f"xbar {rule} seed {seed}: pulses of {len(cells)} cell(s) "
+                                 f"from t = {t0!r} s")
+    net.comments += [
+        f"conductances as replayed from {args.schedule.name} up to t = {t0!r} s; netlist time 0"
+        f" is network time {t0!r} s, the window lasts {wf.duration_s!r} s",
+        "cells driven: " + ", ".join(f"{r}:{c}" for r, c in cells) + " (their word lines carry "
+        "the pulses; the other cells of those rows see them too, as in the array)",
+    ]
+    for _, leak in wf.leaks.iterrows():
+        net.comments.append(
+            f"not driven: SNO gate leak of cell {int(leak['row'])}:{int(leak['col'])} at "
+            f"t = {leak['time_s']!r} s, bias {leak['amplitude_V']!r} V for {leak['width_s']!r} s")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with open(args.out, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(net.render())
+    n_edges = sum(len(v) for v in wf.edges_s.values())
+    print(f"wrote {args.out}: {len(cells)} cell(s), {n_edges} pulse(s) on {len(wf.pwl)} word "
+          f"line(s) in {wf.duration_s:g} s; run it with: ngspice -b -r out.raw {args.out}")
     return 0

@@ -62,6 +62,8 @@ def crossbar_netlist(
     iv=None,
     r_feedback_ohm: float = 1e4,
     title: str | None = None,
+    sources: dict[int, str] | None = None,
+    analysis: str = ".op",
 ) -> Netlist:
     """The netlist of one vector–matrix read (all word lines driven, all bit lines sensed).
 
@@ -79,6 +81,11 @@ def crossbar_netlist(
         Feedback resistance of each TIA, ohm.
     title
         First line of the netlist.
+    sources
+        Word line -> the value field of its driver source (e.g. ``"pwl(0 0 1e-05 1.2)"``),
+        replacing ``dc v_V[i]`` for those rows (a transient netlist).
+    analysis
+        The analysis line (default ``.op``; e.g. ``.tran 1e-07 0.001``).
 
     Returns
     -------
@@ -106,8 +113,9 @@ def crossbar_netlist(
     net.options.update(TIGHT_OPTIONS)
     word, bit = node_names(params)
 
+    sources = sources or {}
     for i in range(R):
-        net.add(f"vin_{i}", (f"drv_{i}", "0"), f"dc {_num(v[i])}")
+        net.add(f"vin_{i}", (f"drv_{i}", "0"), sources.get(i, f"dc {_num(v[i])}"))
         if params.r_driver_ohm > 0:
             net.add(f"rdrv_{i}", (f"drv_{i}", word[i, 0]), params.r_driver_ohm)
     if params.r_wire_row_ohm > 0:
@@ -144,7 +152,7 @@ def crossbar_netlist(
             net.add(f"rsense_{j}", (bit[R - 1, j], f"sa_{j}"), params.r_sense_ohm)
         net.add(f"vsense_{j}", (f"sa_{j}", f"tin_{j}"), "dc 0")
         net.add(f"xtia_{j}", (f"tin_{j}", f"out_{j}"), "xbar_tia", (("rf", r_feedback_ohm),))
-    net.analyses.append(".op")
+    net.analyses.append(analysis)
     return net
 
 

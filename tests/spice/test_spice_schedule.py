@@ -1,0 +1,83 @@
+"""``xbar netlist DIR/config.toml --schedule DIR/pulses.parquet``: a device run's pulses as a
+transient netlist that ngspice runs unmodified, the pulse edges in its output."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from xbar.cli import main
+from xbar.spice import INSTALL_HINT, find_program, read_raw
+from xbar.tomlwrite import dumps
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def device_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    doc = {"experiment": {"rules": ["asp"], "seeds": [0]},
+           "data": {"assign_per_class": 5, "test_per_class": 5},
+           "network": {"n_exc": 4},
+           "synapses": {"card": "sno_synapse", "r_wire_row": 2.5, "r_wire_col": 2.5,
+                        "r_driver": 1.0, "r_sense": 1.0},
+           "tasks": [{"classes": [0], "count": 4}],
+           "output": {"figures": False}}
+    cfg = out / "cfg.toml"
+    cfg.write_text(dumps(doc))
+    assert main(["run", str(cfg), "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+def _a_train(run: Path):
+    table = pd.read_parquet(run / "pulses.parquet")
+    trains = table[(table.polarity != 0) & (table["count"] >= 2) & (table.time_s > 0)]
+    return table, trains.iloc[0]
+
+
+def test_schedule_netlist_runs_in_ngspice_and_shows_the_pulses(device_run, tmp_path, capsys):
+    table, train = _a_train(device_run)
+    r, c, t0 = int(train.row), int(train.col), float(train.time_s)
+    cir = tmp_path / "pulses.cir"
+    assert main(["netlist", str(device_run / "config.toml"), "--schedule",
+                 str(device_run / "pulses.parquet"), "--cells", f"{r}:{c}", "--from", repr(t0),
+                 "--to", repr(t0 + 1e-3), "--out", str(cir)]) == 0
+    text = cir.read_text()
+    assert f"vin_{r} drv_{r} 0 pwl(" in text and ".tran" in text
+    program = find_program()
+    if program is None:
+        if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
+            pytest.fail(f"XBAR_REQUIRE_NGSPICE=1 but ngspice is not on PATH: {INSTALL_HINT}")
+        pytest.skip(f"the ngspice program is not on PATH: {INSTALL_HINT}")
+    raw = tmp_path / "out.raw"
+    subprocess.run([str(program), "-b", "-r", str(raw), str(cir)], check=True,
+                   capture_output=True, cwd=tmp_path, timeout=120)
+    plot = read_raw(raw)[0]
+    t = plot.vector("time")
+    v = plot.vector(f"v(drv_{r})")
+    width, amp = float(train.width_s), float(train.amplitude_V) * int(train.polarity)
+    for k in range(int(train["count"])):  # each pulse: high in the middle, low in the gap
+        mid = 2 * k * width + 0.5 * width
+        gap = 2 * k * width + 1.5 * width
+        assert np.interp(mid, t, v) == pytest.approx(amp, rel=1e-9)
+        assert np.interp(gap, t, v) == pytest.approx(0.0, abs=1e-12)
+    # the word line of a cell that was not chosen stays at 0 V
+    other = (r + 1) % 6
+    assert np.max(np.abs(plot.vector(f"v(drv_{other})"))) == 0.0
+
+
+def test_schedule_netlist_errors_name_the_option(device_run, tmp_path, capsys):
+    base = ["netlist", str(device_run / "config.toml"), "--schedule",
+            str(device_run / "pulses.parquet"), "--out", str(tmp_path / "x.cir")]
+    assert main(base + ["--cells", "999:0"]) == 2
+    assert "--cells" in capsys.readouterr().err
+    assert main(base + ["--cells", "1:1", "--from", "2", "--to", "1"]) == 2
+    assert "--to" in capsys.readouterr().err
+    assert main(base + ["--cells", "1:1", "--rule", "stdp"]) == 2
+    assert "stdp" in capsys.readouterr().err
+    assert not (tmp_path / "x.cir").exists()

@@ -1,0 +1,127 @@
+"""A saved pulse schedule (``pulses.parquet``) as drive waveforms for a transient netlist.
+
+:func:`word_line_waveforms` turns the pulse trains recorded for chosen cells in a time
+window into one piecewise-linear waveform per word line: each train of ``count`` pulses
+of width ``w`` starting at ``t`` is ``count`` rectangular pulses at ``t, t + 2w, ...``
+(amplitude ``polarity * amplitude_V``, edges ``w / 100``); trains that would overlap on
+one word line are laid end to end.  SNO gate-leak intervals act on a gate terminal that a
+two-terminal crossbar netlist does not have: they are listed, not driven.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from xbar.errors import InputError
+from xbar.spice.netlist import format_value
+
+#: Rise and fall time of a pulse edge, as a fraction of the pulse width.
+EDGE_FRACTION = 0.01
+
+
+@dataclass(frozen=True)
+class Waveforms:
+    """Drive waveforms of a schedule window.
+
+    Attributes
+    ----------
+    pwl
+        Word line -> ngspice ``pwl(...)`` value field (times from the window start).
+    edges_s
+        Word line -> the times (from the window start) of every rising edge, s.
+    duration_s
+        Length of the window, s (extended to the end of a train that starts in it).
+    leaks
+        SNO gate-leak records of the chosen cells in the window (not driven).
+    min_width_s
+        The narrowest pulse, s (for the transient step).
+    """
+
+    pwl: dict[int, str]
+    edges_s: dict[int, list[float]]
+    duration_s: float
+    leaks: pd.DataFrame
+    min_width_s: float
+
+
+def parse_cells(text: str, rows: int, cols: int) -> list[tuple[int, int]]:
+    """``"R:C,R:C,..."`` -> cells, checked against the array's ``rows x cols``.
+
+    Raises
+    ------
+    InputError
+        Naming the bad item and the allowed ranges.
+    """
+    cells = []
+    for item in text.split(","):
+        item = item.strip()
+        if not item:
+            continue
+        parts = item.split(":")
+        if len(parts) != 2 or not all(p.strip().lstrip("-").isdigit() for p in parts):
+            raise InputError(f"{item!r} is not ROW:COL (e.g. 3:5)", field="--cells", value=item)
+        r, c = (int(p) for p in parts)
+        if not (0 <= r < rows and 0 <= c < cols):
+            raise InputError(
+                f"cell {r}:{c} is outside the array (rows 0..{rows - 1}, columns 0..{cols - 1})",
+                field="--cells", value=item)
+        cells.append((r, c))
+    if not cells:
+        raise InputError("give at least one cell ROW:COL", field="--cells")
+    return cells
+
+
+def word_line_waveforms(records: pd.DataFrame, cells: list[tuple[int, int]], t0_s: float,
+                        t1_s: float) -> Waveforms:
+    """The chosen cells' pulse trains in ``[t0, t1)`` as word-line waveforms (module notes)."""
+    if not t1_s > t0_s:
+        raise InputError(f"--to ({t1_s!r}) must be later than --from ({t0_s!r})", field="--to")
+    chosen = pd.MultiIndex.from_tuples(cells, names=["row", "col"])
+    idx = pd.MultiIndex.from_arrays([records["row"], records["col"]])
+    window = records[idx.isin(chosen) & (records["time_s"] >= t0_s) & (records["time_s"] < t1_s)]
+    leaks = window[window["polarity"] == 0]
+    trains = window[window["polarity"] != 0].sort_values("time_s", kind="stable")
+    pwl: dict[int, str] = {}
+    edges: dict[int, list[float]] = {}
+    min_w = np.inf
+    duration = float(t1_s - t0_s)
+    for row, group in trains.groupby("row", sort=True):
+        points = [(0.0, 0.0)]
+        rises = []
+        free = 0.0
+        for t, count, amp, width, pol in zip(group["time_s"], group["count"],
+                                             group["amplitude_V"], group["width_s"],
+                                             group["polarity"], strict=True):
+            start = max(t - t0_s, free)
+            edge = EDGE_FRACTION * width
+            level = float(pol) * float(amp)
+            for k in range(int(count)):
+                a = start + 2 * k * width
+                points += [(a, 0.0), (a + edge, level), (a + width, level),
+                           (a + width + edge, 0.0)]
+                rises.append(a)
+            free = start + 2 * int(count) * width
+            min_w = min(min_w, float(width))
+        end = max(t1_s - t0_s, points[-1][0])
+        points.append((end, 0.0))
+        duration = max(duration, end)
+        pwl[int(row)] = "pwl(" + " ".join(
+            f"{format_value(t, what='time')} {format_value(v, what='voltage')}"
+            for t, v in _monotone(points)) + ")"
+        edges[int(row)] = rises
+    return Waveforms(pwl, edges, duration, leaks, float(min_w))
+
+
+def _monotone(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """PWL points with strictly increasing times (repeated times nudged forward)."""
+    out: list[tuple[float, float]] = []
+    for t, v in points:
+        if out and t <= out[-1][0]:
+            if v == out[-1][1]:
+                continue
+            t = np.nextafter(out[-1][0], np.inf)
+        out.append((float(t), float(v)))
+    return out
