@@ -31,6 +31,9 @@ def _small(path: Path, tmp: Path, count: int = 12, n_exc: int | None = None) -> 
     if src.startswith("mnist:"):
         rel = src[len("mnist:"):]
         doc["data"]["source"] = "mnist:" + str((path.parent / rel).resolve())
+    card = doc.get("synapses", {}).get("card", "")
+    if "/" in card or card.endswith(".toml"):
+        doc["synapses"]["card"] = str((path.parent / card).resolve())
     out = tmp / path.name
     out.write_text(dumps(doc))
     return out
@@ -46,7 +49,8 @@ def test_example_config_runs_small(example, tmp_path, shared_dir, capsys):
     assert main(["run", str(small), "--out", str(out), "--no-progress"]) == 0
     rows = list(csv.DictReader(open(out / "metrics.csv")))
     n_tasks = len(cfg.tasks)
-    assert len(rows) == n_tasks * len(cfg.rules)
+    kinds = 1 + int(cfg.synapses is not None and cfg.synapses.compare_ideal)
+    assert len(rows) == n_tasks * len(cfg.rules) * kinds
     for col in ("rule", "seed", "task", "classes_seen", "acc_seen", "acc_latest", "forgetting"):
         assert col in rows[0]
     assert [c for c in rows[0] if c.startswith("acc_") and c[4:].isdigit()] == \

@@ -456,5 +456,5 @@ def _task_figures(
             counts,
             shape,
             out / f"pulses_{tag}.png",
-            title=f"{what}: pulses per weight cell over the run",
+            title=f"{what}:\npulses per weight cell over the run",
         )
