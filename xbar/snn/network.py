@@ -312,7 +312,8 @@ class Network:
         if batch_size < 1:
             raise DataError(f"batch_size must be >= 1 (got {batch_size})", field="batch_size")
         return respond(self.store, self.state.theta.copy(), images, self.params,
-                       self.max_intensity, rng=rng, batch_size=batch_size)
+                       self.max_intensity, rng=rng, batch_size=batch_size,
+                       t_s=self.state.step * self.params.dt_s)
 
     def weights(self) -> np.ndarray:
         """A copy of the input -> excitatory weights, ``(n_inputs, n_exc)``."""
@@ -321,19 +322,20 @@ class Network:
 
 def respond(store, theta: np.ndarray, images: np.ndarray, params: NetworkParams,
             max_intensity: float, *, rng: np.random.Generator,
-            batch_size: int = 1000) -> np.ndarray:
+            batch_size: int = 1000, t_s: float | None = None) -> np.ndarray:
     """Batched, frozen-network spike counts (see :meth:`Network.respond`).
 
     ``store`` is a :class:`WeightStore` (every read goes through it: a device
     crossbar's IR drop, read noise and ADC act on these reads) or, for a quick look at
-    a weight matrix, an ``(n_inputs, n_exc)`` array (read ideally).
+    a weight matrix, an ``(n_inputs, n_exc)`` array (read ideally).  ``t_s`` is the
+    time of the reads on the store's clock (``None``: the store's present time).
     """
     p = params
     nc = neuron_constants(p)
     if isinstance(store, np.ndarray):
         store = IdealWeights(store, w_max=max(1.0, float(np.max(store, initial=0.0))))
     if callable(getattr(store, "kernel_state", None)):
-        store.begin_image(0.0, learn=False)
+        store.begin_image(t_s, learn=False)
         ks = store.kernel_state()
         infer = K.infer_serial if ks.random_reads else K.infer_batch
     else:

@@ -181,7 +181,7 @@ class IdealWeights:
         """The live array for the compiled loop (it is updated in place)."""
         return KernelState(self._w, False, _DUMMY)
 
-    def begin_image(self, t_s: float, *, learn: bool, image: int | None = None) -> None:
+    def begin_image(self, t_s: float | None, *, learn: bool, image: int | None = None) -> None:
         """Nothing to refresh for exact weights."""
 
     def resume(self, t_s: float) -> None:

@@ -392,9 +392,11 @@ class DeviceSynapses:
             self._w_read, True, self._syn, random_reads=bool(self._syn[P.SYN_I][P.SI_NOISY_READ])
         )
 
-    def begin_image(self, t_s: float, *, learn: bool, image: int | None = None) -> None:
-        """Bring the conductances to ``t_s`` and refresh the reads as the policy says."""
+    def begin_image(self, t_s: float | None, *, learn: bool, image: int | None = None) -> None:
+        """Bring the conductances to ``t_s`` (``None``: the store's present time; never back)
+        and refresh the reads as the policy says."""
         syn = self._syn
+        t_s = self._t_s if t_s is None else max(float(t_s), self._t_s)
         if image is not None:
             self._image = int(image)
             syn[P.SYN_I][P.SI_IMAGE] = self._image
