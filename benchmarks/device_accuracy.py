@@ -55,13 +55,15 @@ SYNAPSES: dict[str, tuple[str, dict]] = {
 }
 
 
-def _config(kind: str, rule: str, seed: int, data: str):
+def _config(kind: str, rule: str, seed: int, data: str, count: int | None = None):
     from xbar.experiments.config import config_from_dict, load_config
-    from xbar.tomlwrite import dumps  # noqa: F401  (keeps the writer importable in workers)
 
     name, changes = SYNAPSES[kind]
     cfg = load_config(EXAMPLES / name).with_overrides(data=data, seed=seed, rules=(rule,))
     cfg = dataclasses.replace(cfg, figures=False)
+    if count is not None:
+        cfg = dataclasses.replace(cfg, tasks=tuple(dataclasses.replace(t, count=count)
+                                                   for t in cfg.tasks))
     if cfg.synapses is not None:
         table = cfg.synapses.to_dict()
         table.update(changes, record_pulses=False, compare_ideal=False)
@@ -71,12 +73,12 @@ def _config(kind: str, rule: str, seed: int, data: str):
     return cfg
 
 
-def run_one(job: tuple[str, str, int, str]) -> tuple[str, str, int, float]:
-    """acc_seen after the last task of one (synapses, rule, seed)."""
+def run_one(job: tuple) -> tuple[str, str, int, float]:
+    """acc_seen after the last task of one (synapses, rule, seed, data, count)."""
     from xbar.experiments.sequential import run_experiment
 
-    kind, rule, seed, data = job
-    cfg = _config(kind, rule, seed, data)
+    kind, rule, seed, data, count = job
+    cfg = _config(kind, rule, seed, data, count)
     with tempfile.TemporaryDirectory() as tmp:
         rows = run_experiment(cfg, tmp, progress=False)
     last = max(int(r["task"]) for r in rows)
@@ -108,6 +110,8 @@ def main(argv=None) -> int:
     ap.add_argument("--rules", nargs="+", default=list(RULES), choices=list(RULES))
     ap.add_argument("--data", default="digits")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--count", type=int, default=None,
+                    help="images per task (default: the config's 140; for a quick look)")
     ap.add_argument("--out", type=Path, default=REPO / "results" / "device_accuracy.csv")
     a = ap.parse_args(argv)
     seed_sets = a.seeds or [_seeds("0-19"), _seeds("20-39")]
@@ -118,18 +122,22 @@ def main(argv=None) -> int:
         with open(a.out, newline="") as fh:
             for r in csv.DictReader(fh):
                 done[(r["synapses"], r["rule"], int(r["seed"]))] = float(r["acc_seen"])
-    jobs = [(k, r, s, a.data) for k in a.synapses for r in a.rules for s in all_seeds
+    jobs = [(k, r, s, a.data, a.count) for k in a.synapses for r in a.rules for s in all_seeds
             if (k, r, s) not in done]
     new = not a.out.is_file()
     with open(a.out, "a", newline="") as fh:
         writer = csv.writer(fh)
         if new:
             writer.writerow(["synapses", "rule", "seed", "acc_seen"])
-        with ProcessPoolExecutor(max_workers=a.workers) as pool:
-            for kind, rule, seed, acc in pool.map(run_one, jobs):
+        pool = ProcessPoolExecutor(max_workers=a.workers) if a.workers > 1 else None
+        try:
+            for kind, rule, seed, acc in (pool.map if pool else map)(run_one, jobs):
                 done[(kind, rule, seed)] = acc
                 writer.writerow([kind, rule, seed, f"{acc:.6f}"])
                 fh.flush()
+        finally:
+            if pool is not None:
+                pool.shutdown()
     for seeds in seed_sets:
         print(f"\nseeds {seeds[0]}-{seeds[-1]} ({len(seeds)}), data {a.data}, acc_seen after "
               "the last task")

@@ -1,0 +1,40 @@
+"""Cheap runs of the device benchmarks (the full ones: ``python benchmarks/device_*.py``)."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import re
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name, REPO / "benchmarks" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_device_accuracy_script_small(tmp_path, capsys):
+    out = tmp_path / "acc.csv"
+    args = ["--seeds", "0-1", "--synapses", "ideal", "sno", "--rules", "powerlaw", "asp",
+            "--workers", "1", "--count", "8", "--out", str(out)]
+    assert _script("device_accuracy").main(args) == 0
+    text = capsys.readouterr().out
+    assert "sno - ideal, asp:" in text and "asp - powerlaw on sno:" in text
+    rows = list(csv.DictReader(open(out)))
+    assert len(rows) == 2 * 2 * 2
+    # a rerun finds every row done and runs nothing
+    assert _script("device_accuracy").main(args) == 0
+    assert len(list(csv.DictReader(open(out)))) == 8
+
+
+def test_device_learning_script_small(shared_dir, capsys):
+    args = ["--n-train", "3", "--n-nodal", "2", "--n-exc", "6",
+            "--mnist", str(shared_dir / "data" / "mnist")]
+    assert _script("device_learning").main(args) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert re.fullmatch(r"images_per_s ideal=\S+ device=\S+ device_nodal=\S+ "
+                        r"ratio_device=\S+", line)
