@@ -245,7 +245,6 @@ class Network:
         """
         images = self._check_images(images)
         p = self.params
-        s = self.state
         n_steps = p.n_steps
         rest_steps = int(round(p.t_rest_s / p.dt_s))
         learn = self.rule is not None
