@@ -289,3 +289,72 @@ def test_bad_synapse_tables_name_the_field(table, field):
     with pytest.raises(ConfigError) as err:
         synapse_config(table, source="cfg.toml", base_dir=None)
     assert field in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "card, dw", [("sno_synapse", 0.2), ("sno_synapse", -0.2), ("rram", 0.2), ("rram", -0.2)]
+)
+def test_open_loop_reaches_large_changes(card, dw):
+    """The nominal response inverted over the whole train, not from the first pulse's step:
+    a large change on a saturating (SNO) or state-dependent (RRAM) cell comes out as asked
+    (to 3 %: the RRAM count integrates the step as a continuum, and its ~9 pulses of 100 ns
+    are coarse; the first pulse's step would give 0.13-0.17 of a 0.2 change)."""
+    w0 = np.full((500, 1), 0.4)
+    s = store({"card": card, "max_pulses": 100000}, w0)
+    s.update(np.full((500, 1), dw), t_s=0.0)
+    assert (s.weights() - w0).mean() == pytest.approx(dw, rel=0.03)
+
+
+def test_reads_see_every_cell_at_the_image_even_after_a_rest_leak():
+    """After an ASP rest every weight cell is current, but the reference column is not: the
+    next image brings it (and every other untouched cell) up to date."""
+    w0 = np.full((8, 2), 0.4)
+    s = store({"card": "sno_gated"}, w0)
+    s.decay(0.15, np.array([1e-3, 1e-3]), w_base=0.1, t_s=1.0)
+    s.begin_image(1.15, learn=True, image=1)
+    g = s.conductances(1.15)
+    truth = (g[:, :2] - g[:, 2:3]) / s.scale_S
+    np.testing.assert_allclose(s.weights(), truth, atol=1e-12)
+
+
+def test_a_nodal_refresh_comes_after_the_column_normalisation():
+    w0 = w_init(12, 4)
+    s = store({"card": "sno_synapse", "read": "nodal"}, w0)  # zero wires: reads equal weights
+    s.begin_image(0.0, learn=True, image=0)
+    s.normalise(1.5, t_s=0.0)
+    ks = s.kernel_state()
+    np.testing.assert_allclose(ks.w, s.weights(), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(s.weights().sum(axis=0), 1.5, rtol=2e-3)
+
+
+def test_a_presentation_leak_is_a_change_a_nodal_read_follows():
+    w0 = np.full((6, 3), 0.6)
+    s = store(
+        {"card": "spin_dw", "read": "nodal", "refresh": "update", "max_pulses": 1000},
+        w0,
+        w_base=0.1,
+    )
+    syn = s.kernel_state().syn
+    P.decay_cells(syn, np.array([2.0, 0.0, 2.0]), 0.0, 0.35, np.ones(6, bool), False)
+    s.resume(0.35)
+    np.testing.assert_allclose(s.read_weights(), s.weights(), rtol=1e-12, atol=1e-15)
+    assert s.weights()[:, 0].mean() < 0.5
+
+
+@pytest.mark.parametrize("corrections", [1, 3])
+def test_verify_makes_the_first_train_and_then_at_most_its_corrections(corrections):
+    w0 = np.full((5, 2), 0.3)
+    s = store(
+        {
+            "card": "spin_dw",
+            "programming": "verify",
+            "verify_tol": 1e-6,
+            "verify_iterations": corrections,
+        },
+        w0,
+    )  # 16 levels: 1e-6 is out of reach
+    s.update(np.full((5, 2), 0.02), t_s=0.0)
+    rec = s.take_records()
+    trains = rec.groupby(["row", "col"]).size()
+    assert trains.max() <= 1 + corrections
+    assert s.counters().verify_failed == 10

@@ -245,7 +245,7 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
     from xbar.experiments.config import load_config
     from xbar.experiments.sequential import device_store
     from xbar.spice import crossbar_netlist
-    from xbar.synapses.schedule import parse_cells, word_line_waveforms
+    from xbar.synapses.schedule import parse_cells, records_before, word_line_waveforms
 
     cfg = load_config(args.config)
     if cfg.synapses is None:
@@ -278,10 +278,13 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
     data = load_dataset(cfg.data)
     store = device_store(cfg, rule, seed, n_inputs=data.n_pixels, mean_fill=data.mean_fill)
     t0 = float(args.t_from)
-    last = mine["time_s"] + 2 * mine["count"] * mine["width_s"]
-    t1 = float(args.t_to) if args.t_to is not None else float(last.max()) + 1e-3
+    last = float((mine["time_s"] + 2 * mine["count"] * mine["width_s"]).max())
+    if args.t_to is None and not t0 < last:
+        raise DataError(f"--from {t0!r} is after the last pulse of rule {rule!r} seed {seed} "
+                        f"(which ends at {last!r} s)", source=str(args.schedule), field="--from")
+    t1 = float(args.t_to) if args.t_to is not None else last + 1e-3
     cells = parse_cells(args.cells or "", store.n_inputs, store.n_cols)
-    store.replay(mine[mine["time_s"] < t0])
+    store.replay(records_before(mine, t0))
     g = store.conductances(t0)
     wf = word_line_waveforms(mine, cells, t0, t1)
     syn = cfg.synapses
@@ -303,8 +306,10 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
         "the pulses; the other cells of those rows see them too, as in the array)",
     ]
     for _, leak in wf.leaks.iterrows():
+        where = (f"column {int(leak['col'])}" if leak["row"] < 0
+                 else f"cell {int(leak['row'])}:{int(leak['col'])}")
         net.comments.append(
-            f"not driven: SNO gate leak of cell {int(leak['row'])}:{int(leak['col'])} at "
+            f"not driven: SNO gate leak of {where} at "
             f"t = {leak['time_s']!r} s, bias {leak['amplitude_V']!r} V for {leak['width_s']!r} s")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w", encoding="utf-8", newline="\n") as fh:

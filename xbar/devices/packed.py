@@ -402,3 +402,66 @@ def leak(p, x0, x1, g_base_S, keep):
     x_b = (1.0 - g_base_S / p[SNO_G0]) / (p[SNO_AMP_FAST] + p[SNO_AMP_SLOW])
     x_b = min(max(x_b, 0.0), 1.0)
     return x_b + (x0 - x_b) * keep, x_b + (x1 - x_b) * keep
+
+
+@numba.njit(cache=True, inline="always")
+def nominal_count(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1, dg_S):
+    """Pulses of one polarity a *nominal* cell in state ``(x0, x1)`` needs for the conductance
+    change ``dg_S`` (same sign as ``polarity``): the nominal pulse response inverted over the
+    whole train, as a real number (``inf`` beyond what the train can reach).
+
+    SNO: ``n`` pulses give ``dG(n) = A_f (1 - q_f^n) + A_s (1 - q_s^n)`` exactly, solved for
+    ``n`` by Newton's method from below.  RRAM: the step's state dependence integrated as a
+    continuum, ``n = (e^{nl x1} - e^{nl x0}) / (nl c)``.  Spin: the expected step is
+    constant, ``n = dG / (P dG_position)``.
+    """
+    if dg_S == 0.0:
+        return 0.0
+    if m == MODEL_SPIN:
+        step = nominal_step(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1)
+        return dg_S / step if step * polarity > 0.0 else np.inf
+    if m == MODEL_SNO:
+        target = 0.0 if polarity > 0 else 1.0
+        a_f = -pn[SNO_G0] * pn[SNO_AMP_FAST] * (target - x0)
+        a_s = -pn[SNO_G0] * pn[SNO_AMP_SLOW] * (target - x1)
+        reach = a_f + a_s
+        if reach * polarity <= 0.0 or abs(dg_S) >= abs(reach) * (1.0 - 1e-12):
+            return np.inf
+        lf = math.log(q0)
+        ls = math.log(q1)
+        step1 = a_f * (1.0 - q0) + a_s * (1.0 - q1)
+        n = dg_S / step1  # first-order guess: steps shrink, so it undershoots
+        for _ in range(30):
+            ef = math.exp(n * lf)
+            es = math.exp(n * ls)
+            h = a_f * (1.0 - ef) + a_s * (1.0 - es) - dg_S
+            dh = -a_f * lf * ef - a_s * ls * es
+            if dh == 0.0:
+                break
+            dn = h / dh
+            n -= dn
+            if abs(dn) <= 1e-9 * max(1.0, n):
+                break
+        return max(n, 0.0)
+    # RRAM: x = (g - g_min) / window; pot dx/dn = c e^{-nl x}, dep d(1-x)/dn = c e^{-nl (1-x)}
+    w = pn[RRAM_G_MAX] - pn[RRAM_G_MIN]
+    x = (x0 - pn[RRAM_G_MIN]) / w
+    x_end = x + dg_S / w
+    at_bound = x_end <= 0.0 or x_end >= 1.0
+    x_end = min(max(x_end, 0.0), 1.0)
+    if polarity > 0:
+        c = q0 * pn[RRAM_DG_POT] / w
+        nl = pn[RRAM_NL_POT]
+        y0, y1 = x, x_end
+    else:
+        c = q0 * pn[RRAM_DG_DEP] / w
+        nl = pn[RRAM_NL_DEP]
+        y0, y1 = 1.0 - x, 1.0 - x_end
+    if c <= 0.0:
+        return np.inf
+    if nl == 0.0:
+        n = (y1 - y0) / c
+    else:
+        n = (math.exp(nl * y1) - math.exp(nl * y0)) / (nl * c)
+    # a target on the window's bound within one step: one pulse, clipped there, reaches it
+    return max(n, 1.0) if at_bound else n

@@ -443,35 +443,40 @@ def _weight_of(IS, F, CELL, r, j):
 
 
 @numba.njit(cache=True)
-def _count_for(IS, F, m, x0, x1, dg, amplitude_V, width_s, u):
-    """Pulses (and polarity) the nominal response at ``(x0, x1)`` needs for ``dg``: rounded
-    stochastically with the uniform draw ``u``, or to the nearest count (at least 1) when
-    ``u < 0``."""
-    if dg == 0.0:
-        return 0, 0
-    pol = 1 if dg > 0.0 else -1
-    q0, q1 = _nominal_factors(F, m, amplitude_V, width_s)
-    step = D.nominal_step(m, IS[CI0 + D.CI_POSITIONS], _pn(F), x0, x1, pol, amplitude_V, q0, q1)
-    if step * pol <= 0.0:
-        return 0, pol
-    n_real = dg / step
+def _round_count(IS, F, n_real, u):
+    """A real pulse count as an integer: floor plus a Bernoulli remainder with the uniform
+    draw ``u``, or (``u < 0``) the nearest count, at least 1; at most ``SI_MAX_PULSES``."""
     cap = IS[SI_MAX_PULSES]
-    if n_real >= cap:
+    if not n_real < cap:
         F[A_CAPPED] += 1
-        return cap, pol
+        return cap
     if u >= 0.0:
         n = int(math.floor(n_real))
         if u < n_real - n:
             n += 1
-    else:
-        n = max(1, int(np.rint(n_real)))
-    return n, pol
+        return n
+    return max(1, int(np.rint(n_real)))
+
+
+@numba.njit(cache=True)
+def _count_for(IS, F, m, x0, x1, dg, amplitude_V, width_s, u):
+    """Pulses (and polarity) the nominal response from ``(x0, x1)`` needs for ``dg``
+    (:func:`xbar.devices.packed.nominal_count`), rounded by :func:`_round_count`."""
+    if dg == 0.0:
+        return 0, 0
+    pol = 1 if dg > 0.0 else -1
+    q0, q1 = _nominal_factors(F, m, amplitude_V, width_s)
+    n_real = D.nominal_count(
+        m, IS[CI0 + D.CI_POSITIONS], _pn(F), x0, x1, pol, amplitude_V, q0, q1, dg
+    )
+    return _round_count(IS, F, n_real, u), pol
 
 
 @numba.njit(cache=True)
 def _program_weight(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw, t_s, phase):
     """Program weight ``(r, j)`` by ``dw`` at ``t_s`` (open loop or verify, see the module
-    notes); returns ``(count, polarity)`` of the pulses (corrections included)."""
+    notes); returns the pulses applied of each polarity, ``(n_up, n_down)`` (corrections
+    included), for the write-disturb bookkeeping."""
     m = IS[CI0 + D.CI_MODEL]
     rows = IS[SI_ROWS]
     c = j * rows + r
@@ -491,13 +496,14 @@ def _program_weight(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw, t_s, phase)
             IS, F, m, x0, x1, (w_tgt - w_now) * scale, amp, width, X.uniform(RNG, ST_ROUND)
         )
         _train(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, n, pol, amp, width, phase)
-        return n, pol
-    # read - program - verify
+        return (n, 0) if pol > 0 else (0, n)
+    # read - program - verify: the first train, then at most SI_VERIFY_ITER corrections
     tol = F[SF_VERIFY_TOL]
     sigma = F[CF0 + D.CF_READ_NOISE]
-    total = 0
-    first_pol = 0
-    for it in range(IS[SI_VERIFY_ITER] + 1):
+    n_up = 0
+    n_down = 0
+    corrections = IS[SI_VERIFY_ITER]
+    for it in range(corrections + 2):
         x0, x1 = _now(F, CELL, c, m, p, t_s)
         g_read = _present(IS, F, CELL, c, m, p, x0, x1, t_s)
         if sigma > 0.0:
@@ -505,27 +511,28 @@ def _program_weight(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw, t_s, phase)
         F[A_E_READ] += F[SF_V_READ] ** 2 * g_read * F[SF_READ_WIDTH]
         err = w_tgt - (g_read - g_other) / scale
         if abs(err) <= tol:
-            return total, first_pol
-        if it == IS[SI_VERIFY_ITER]:
+            return n_up, n_down
+        if it == corrections + 1:
             break
         n, pol = _count_for(IS, F, m, x0, x1, err * scale, amp, width, -1.0)
         if n == 0:
             break
         ph = phase if it == 0 else PHASE_VERIFY
         _train(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, n, pol, amp, width, ph)
-        if it == 0:
-            first_pol = pol
-        total += n
+        if pol > 0:
+            n_up += n
+        else:
+            n_down += n
     F[A_VERIFY_FAILED] += 1
-    return total, first_pol
+    return n_up, n_down
 
 
 @numba.njit(cache=True)
-def _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, line, along_column):
-    """V/2 disturb of programming ``line`` (a weight column, or an input row) with ``counts``
-    and ``pols`` per programmed position (rows of the column, or weight columns of the row):
-    each half-selected cell takes, at half the amplitude, the slots of its lines it is not
-    programmed in."""
+def _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, ups, downs, t_s, line, along_column):
+    """V/2 disturb of programming ``line`` (a weight column, or an input row) with ``ups`` and
+    ``downs`` pulses per programmed position (rows of the column, or weight columns of the
+    row): the pulse slots of each polarity run in parallel along the line, so a half-selected
+    cell takes, at half the amplitude, every slot of its line it is not programmed in."""
     cols = IS[SI_COLS]
     rows = IS[SI_ROWS]
     n = IS[SI_N_OUT]
@@ -533,18 +540,30 @@ def _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, line
     width = F[SF_WIDTH]
     n_up = 0
     n_down = 0
-    for k in range(counts.size):
-        if pols[k] > 0:
-            n_up = max(n_up, counts[k])
-        elif pols[k] < 0:
-            n_down = max(n_down, counts[k])
+    for k in range(ups.size):
+        n_up = max(n_up, ups[k])
+        n_down = max(n_down, downs[k])
     if along_column:
         j = line
         for r in range(rows):  # the column's own cells, outside their slots
-            up = n_up - (counts[r] if pols[r] > 0 else 0)
-            down = n_down - (counts[r] if pols[r] < 0 else 0)
             _train(
-                IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, t_s, up, 1, amp, width, PHASE_DISTURB
+                IS,
+                F,
+                CELL,
+                PAR,
+                W,
+                WV,
+                RR,
+                REC,
+                RNG,
+                r,
+                j,
+                t_s,
+                n_up - ups[r],
+                1,
+                amp,
+                width,
+                PHASE_DISTURB,
             )
             _train(
                 IS,
@@ -559,44 +578,58 @@ def _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, line
                 r,
                 j,
                 t_s,
-                down,
+                n_down - downs[r],
                 -1,
                 amp,
                 width,
                 PHASE_DISTURB,
             )
-        for r in range(rows):  # the programmed rows' other cells
-            if counts[r] > 0:
-                for col in range(cols):
-                    if col != j:
-                        _train(
-                            IS,
-                            F,
-                            CELL,
-                            PAR,
-                            W,
-                            WV,
-                            RR,
-                            REC,
-                            RNG,
-                            r,
-                            col,
-                            t_s,
-                            counts[r],
-                            pols[r],
-                            amp,
-                            width,
-                            PHASE_DISTURB,
-                        )
+        for r in range(rows):  # the programmed rows' other cells, in those rows' slots
+            for col in range(cols):
+                if col != j:
+                    _train(
+                        IS,
+                        F,
+                        CELL,
+                        PAR,
+                        W,
+                        WV,
+                        RR,
+                        REC,
+                        RNG,
+                        r,
+                        col,
+                        t_s,
+                        ups[r],
+                        1,
+                        amp,
+                        width,
+                        PHASE_DISTURB,
+                    )
+                    _train(
+                        IS,
+                        F,
+                        CELL,
+                        PAR,
+                        W,
+                        WV,
+                        RR,
+                        REC,
+                        RNG,
+                        r,
+                        col,
+                        t_s,
+                        downs[r],
+                        -1,
+                        amp,
+                        width,
+                        PHASE_DISTURB,
+                    )
     else:
         r = line
         for col in range(cols):  # the row's own cells, outside their slots
-            if col < n:
-                up = n_up - (counts[col] if pols[col] > 0 else 0)
-                down = n_down - (counts[col] if pols[col] < 0 else 0)
-            else:
-                up = n_up
-                down = n_down
+            up = n_up - (ups[col] if col < n else 0)
+            down = n_down - (downs[col] if col < n else 0)
             _train(
                 IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, up, 1, amp, width, PHASE_DISTURB
             )
@@ -620,28 +653,46 @@ def _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, line
                 PHASE_DISTURB,
             )
         for j in range(n):  # the programmed columns' cells in the other rows
-            if counts[j] > 0:
-                for q in range(rows):
-                    if q != r:
-                        _train(
-                            IS,
-                            F,
-                            CELL,
-                            PAR,
-                            W,
-                            WV,
-                            RR,
-                            REC,
-                            RNG,
-                            q,
-                            j,
-                            t_s,
-                            counts[j],
-                            pols[j],
-                            amp,
-                            width,
-                            PHASE_DISTURB,
-                        )
+            for q in range(rows):
+                if q != r:
+                    _train(
+                        IS,
+                        F,
+                        CELL,
+                        PAR,
+                        W,
+                        WV,
+                        RR,
+                        REC,
+                        RNG,
+                        q,
+                        j,
+                        t_s,
+                        ups[j],
+                        1,
+                        amp,
+                        width,
+                        PHASE_DISTURB,
+                    )
+                    _train(
+                        IS,
+                        F,
+                        CELL,
+                        PAR,
+                        W,
+                        WV,
+                        RR,
+                        REC,
+                        RNG,
+                        q,
+                        j,
+                        t_s,
+                        downs[j],
+                        -1,
+                        amp,
+                        width,
+                        PHASE_DISTURB,
+                    )
 
 
 @numba.njit(cache=True)
@@ -830,18 +881,15 @@ def program_column(syn, j, dw, t_s, phase):
     if IS[SI_PROGRAMMING] == PROGRAM_OPEN_LOOP and IS[SI_SCHEME] == SCHEME_NONE:
         _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase)
     else:
-        v_half = IS[SI_SCHEME] == SCHEME_V_HALF
-        counts = np.zeros(rows, dtype=np.int64)
-        pols = np.zeros(rows, dtype=np.int64)
+        ups = np.zeros(rows, dtype=np.int64)
+        downs = np.zeros(rows, dtype=np.int64)
         for r in range(rows):
             if dw[r] != 0.0:
-                n, pol = _program_weight(
+                ups[r], downs[r] = _program_weight(
                     IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw[r], t_s, phase
                 )
-                counts[r] = n
-                pols[r] = pol
-        if v_half:
-            _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, j, True)
+        if IS[SI_SCHEME] == SCHEME_V_HALF:
+            _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, ups, downs, t_s, j, True)
     IS[SI_UPDATED] = 1
     F[A_UPDATES] += 1
 
@@ -856,7 +904,6 @@ def _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase):
     positions = IS[CI0 + D.CI_POSITIONS]
     rows = IS[SI_ROWS]
     n_out = IS[SI_N_OUT]
-    cap = IS[SI_MAX_PULSES]
     record = IS[SI_RECORD] != 0
     other = j + n_out if IS[SI_MAPPING] == MAPPING_DIFFERENTIAL else n_out
     differential = IS[SI_MAPPING] == MAPPING_DIFFERENTIAL
@@ -905,17 +952,8 @@ def _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase):
         if dg == 0.0:
             continue
         pol = 1 if dg > 0.0 else -1
-        step = D.nominal_step(m, positions, pn, x0, x1, pol, amp, qn0, qn1)
-        if step * pol <= 0.0:
-            continue
-        n_real = dg / step
-        if n_real >= cap:
-            F[A_CAPPED] += 1
-            n = cap
-        else:
-            n = int(math.floor(n_real))
-            if u < n_real - n:
-                n += 1
+        n_real = D.nominal_count(m, positions, pn, x0, x1, pol, amp, qn0, qn1, dg)
+        n = _round_count(IS, F, n_real, u)
         if n <= 0:
             continue
         if noiseless_sno and stuck == D.STUCK_NONE:
@@ -971,15 +1009,15 @@ def program_row(syn, r, dw, t_s, phase):
             break
     if not any_dw:
         return
-    counts = np.zeros(n, dtype=np.int64)
-    pols = np.zeros(n, dtype=np.int64)
+    ups = np.zeros(n, dtype=np.int64)
+    downs = np.zeros(n, dtype=np.int64)
     for j in range(n):
         if dw[j] != 0.0:
-            c, p = _program_weight(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw[j], t_s, phase)
-            counts[j] = c
-            pols[j] = p
+            ups[j], downs[j] = _program_weight(
+                IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw[j], t_s, phase
+            )
     if IS[SI_SCHEME] == SCHEME_V_HALF:
-        _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, counts, pols, t_s, r, False)
+        _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, ups, downs, t_s, r, False)
     IS[SI_UPDATED] = 1
     F[A_UPDATES] += 1
 
@@ -1012,29 +1050,32 @@ def decay_cells(syn, lam, t0_s, duration_s, rows_mask, whole):
     gate_leak = m == D.MODEL_SNO and IS[CI0 + D.CI_HAS_LEAK] != 0
     w_base = (F[SF_G_LEAK] - F[SF_G_OTHER]) / F[SF_SCALE]
     t_end = t0_s + duration_s
+    dw = np.zeros(rows)
+    changed = False
     for j in range(IS[SI_N_OUT]):
         if lam[j] <= 0.0:
             continue
+        changed = True
         if gate_leak:
             bias = D.leak_bias(_pn(F), lam[j] / duration_s)
             bias = _dac(bias, IS[SI_DAC_BITS], F[SF_DAC_V_MAX])
             _leak_column(IS, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias, rows_mask, whole)
-            F[A_PULSES_DECAY] += 1
             if whole:
+                F[A_PULSES_DECAY] += 1
                 _record(IS, F, REC, t0_s, bias, duration_s, -1, j, 0, 1, PHASE_DECAY)
             else:
                 for r in range(rows):
                     if rows_mask[r]:
+                        F[A_PULSES_DECAY] += 1
                         _record(IS, F, REC, t0_s, bias, duration_s, r, j, 0, 1, PHASE_DECAY)
         else:
             keep = math.exp(-lam[j])
             for r in range(rows):
-                if whole or rows_mask[r]:
-                    dw = (w_base - W[r, j]) * (1.0 - keep)
-                    if dw != 0.0:
-                        _program_weight(
-                            IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw, t_end, PHASE_DECAY
-                        )
+                dw[r] = (w_base - W[r, j]) * (1.0 - keep) if (whole or rows_mask[r]) else 0.0
+            program_column(syn, j, dw, t_end, PHASE_DECAY)
+    if changed:
+        IS[SI_UPDATED] = 1
+        F[A_UPDATES] += 1
 
 
 @numba.njit(cache=True)
@@ -1048,10 +1089,12 @@ def sync(syn, t_s):
     t0d = F[CF0 + D.CF_DRIFT_T0]
     rows = IS[SI_ROWS]
     cols = IS[SI_COLS]
-    for r in range(rows):
-        changed = False
-        for col in range(cols):
+    changed = np.zeros(rows, dtype=np.bool_)
+    for col in range(cols):
+        for r in range(rows):
             c = col * rows + r
+            if nu <= 0.0 and CELL[c, CELL_TA] >= t_s:
+                continue  # changed at t_s (or later): its stored conductance is current
             p = _prow(PAR, c * IS[SI_PSTRIDE])
             x0, x1 = _now(F, CELL, c, m, p, t_s)
             g = D.present(
@@ -1068,8 +1111,9 @@ def sync(syn, t_s):
             )
             if g != CELL[c, CELL_G]:
                 CELL[c, CELL_G] = g
-                changed = True
-        if changed:
+                changed[r] = True
+    for r in range(rows):
+        if changed[r]:
             _derive_row(IS, F, CELL, PAR, W, WV, RR, r)
 
 

@@ -67,22 +67,28 @@ def parse_cells(text: str, rows: int, cols: int) -> list[tuple[int, int]]:
         if not (0 <= r < rows and 0 <= c < cols):
             raise InputError(
                 f"cell {r}:{c} is outside the array (rows 0..{rows - 1}, columns 0..{cols - 1})",
-                field="--cells", value=item)
+                field="--cells",
+                value=item,
+            )
         cells.append((r, c))
     if not cells:
         raise InputError("give at least one cell ROW:COL", field="--cells")
     return cells
 
 
-def word_line_waveforms(records: pd.DataFrame, cells: list[tuple[int, int]], t0_s: float,
-                        t1_s: float) -> Waveforms:
+def word_line_waveforms(
+    records: pd.DataFrame, cells: list[tuple[int, int]], t0_s: float, t1_s: float
+) -> Waveforms:
     """The chosen cells' pulse trains in ``[t0, t1)`` as word-line waveforms (module notes)."""
     if not t1_s > t0_s:
         raise InputError(f"--to ({t1_s!r}) must be later than --from ({t0_s!r})", field="--to")
     chosen = pd.MultiIndex.from_tuples(cells, names=["row", "col"])
     idx = pd.MultiIndex.from_arrays([records["row"], records["col"]])
-    window = records[idx.isin(chosen) & (records["time_s"] >= t0_s) & (records["time_s"] < t1_s)]
-    leaks = window[window["polarity"] == 0]
+    in_time = (records["time_s"] >= t0_s) & (records["time_s"] < t1_s)
+    window = records[idx.isin(chosen) & in_time]
+    columns = {c for _, c in cells}
+    whole = records[in_time & (records["row"] < 0) & records["col"].isin(columns)]
+    leaks = pd.concat([window[window["polarity"] == 0], whole]).sort_values("time_s", kind="stable")
     trains = window[window["polarity"] != 0].sort_values("time_s", kind="stable")
     pwl: dict[int, str] = {}
     edges: dict[int, list[float]] = {}
@@ -92,25 +98,34 @@ def word_line_waveforms(records: pd.DataFrame, cells: list[tuple[int, int]], t0_
         points = [(0.0, 0.0)]
         rises = []
         free = 0.0
-        for t, count, amp, width, pol in zip(group["time_s"], group["count"],
-                                             group["amplitude_V"], group["width_s"],
-                                             group["polarity"], strict=True):
+        for t, count, amp, width, pol in zip(
+            group["time_s"],
+            group["count"],
+            group["amplitude_V"],
+            group["width_s"],
+            group["polarity"],
+            strict=True,
+        ):
             start = max(t - t0_s, free)
             edge = EDGE_FRACTION * width
             level = float(pol) * float(amp)
             for k in range(int(count)):
                 a = start + 2 * k * width
-                points += [(a, 0.0), (a + edge, level), (a + width, level),
-                           (a + width + edge, 0.0)]
+                points += [(a, 0.0), (a + edge, level), (a + width, level), (a + width + edge, 0.0)]
                 rises.append(a)
             free = start + 2 * int(count) * width
             min_w = min(min_w, float(width))
         end = max(t1_s - t0_s, points[-1][0])
         points.append((end, 0.0))
         duration = max(duration, end)
-        pwl[int(row)] = "pwl(" + " ".join(
-            f"{format_value(t, what='time')} {format_value(v, what='voltage')}"
-            for t, v in _monotone(points)) + ")"
+        pwl[int(row)] = (
+            "pwl("
+            + " ".join(
+                f"{format_value(t, what='time')} {format_value(v, what='voltage')}"
+                for t, v in _monotone(points)
+            )
+            + ")"
+        )
         edges[int(row)] = rises
     return Waveforms(pwl, edges, duration, leaks, float(min_w))
 
@@ -125,3 +140,14 @@ def _monotone(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
             t = np.nextafter(out[-1][0], np.inf)
         out.append((float(t), float(v)))
     return out
+
+
+def records_before(records: pd.DataFrame, t_s: float) -> pd.DataFrame:
+    """The records that act before ``t_s``: every train and leak that starts before it, a
+    leak interval that runs past ``t_s`` cut at ``t_s`` (so a replay gives the state at
+    ``t_s``)."""
+    before = records[records["time_s"] < t_s].copy()
+    leak = before["polarity"] == 0
+    over = leak & (before["time_s"] + before["width_s"] > t_s)
+    before.loc[over, "width_s"] = t_s - before.loc[over, "time_s"]
+    return before

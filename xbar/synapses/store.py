@@ -170,7 +170,8 @@ class DeviceSynapses:
         sf[P.SF_VERIFY_TOL] = config.verify_tol
         sf[P.SF_ADC_FULL_SCALE] = config.adc_full_scale
         sf[P.SF_G_OTHER] = g_min
-        sf[P.SF_DAC_V_MAX] = 2.0 * config.amplitude_V
+        # the leak-bias DAC spans [0, v_ref] of the gate: at v_ref the leak rate is k_leak
+        sf[P.SF_DAC_V_MAX] = card.sno.gate.v_ref_V if card.model == "sno" else config.amplitude_V
         sf[P.SF_G_LEAK] = g_min + self.w_base * self.scale_S
         room = self._step_room(config, n_in, n)
         si[P.SI_STEP_ROOM] = room
@@ -213,6 +214,8 @@ class DeviceSynapses:
         self._since_refresh = 0
         self._refreshed_at = -1.0
         self._last_image = -1
+        self._refresh_pending = False
+        self._synced_at = 0.0
         self._solver_params = None
         self.refresh_count = 0
         self._volatile = bool(si[P.CI0 + D.CI_VOLATILE])
@@ -287,6 +290,7 @@ class DeviceSynapses:
                 field="spikes",
             )
         syn = self._syn
+        self._carry_out_refresh()
         out = spikes @ self._w_read
         if syn[P.SYN_I][P.SI_NOISY_READ]:
             var = spikes @ syn[P.SYN_WV]
@@ -306,6 +310,7 @@ class DeviceSynapses:
 
     def read_weights(self) -> np.ndarray:
         """What a noise-free read sees, ``(n_inputs, n_outputs)`` (IR drop for a nodal read)."""
+        self._carry_out_refresh()
         return self._w_read.copy()
 
     # -- learning --------------------------------------------------------------------------
@@ -322,8 +327,9 @@ class DeviceSynapses:
                 f"dw has shape {dw.shape}, store has {(self.n_inputs, self.n_outputs)}", field="dw"
             )
         self._t_s = t_s
+        room = int(self._syn[P.SYN_I][P.SI_STEP_ROOM])
         for j in np.flatnonzero(np.any(dw != 0, axis=0)):
-            self._make_room(self.n_inputs * (2 + self.n_cols))
+            self._make_room(room)
             P.program_column(
                 self._syn, int(j), np.ascontiguousarray(dw[:, j]), t_s, P.PHASE_RECOVERY
             )
@@ -386,8 +392,17 @@ class DeviceSynapses:
         return self._t_s
 
     # -- compiled capability ---------------------------------------------------------------
+    def _carry_out_refresh(self) -> None:
+        """A nodal read's refresh that :meth:`begin_image` scheduled, if any."""
+        if self._refresh_pending:
+            self._refresh_pending = False
+            if self._stale():
+                self._refresh_nodal()
+
     def kernel_state(self) -> KernelState:
-        """The read matrix and synapse state for the compiled loop."""
+        """The read matrix and synapse state for the compiled loop (a nodal read's refresh
+        that :meth:`begin_image` scheduled is carried out first)."""
+        self._carry_out_refresh()
         return KernelState(
             self._w_read, True, self._syn, random_reads=bool(self._syn[P.SYN_I][P.SI_NOISY_READ])
         )
@@ -400,8 +415,9 @@ class DeviceSynapses:
         if image is not None:
             self._image = int(image)
             syn[P.SYN_I][P.SI_IMAGE] = self._image
-        if self._volatile and abs(t_s - self._t_s) > TIME_RESOLUTION_S:
-            P.sync(syn, t_s)
+        if self._volatile and t_s - self._synced_at > TIME_RESOLUTION_S:
+            P.sync(syn, t_s)  # cells changed since (programmed, leaked) are skipped: current
+            self._synced_at = t_s
         self._t_s = max(self._t_s, t_s)
         self._flush_if_needed(force=False)
         if self.config.read != "nodal":
@@ -414,12 +430,13 @@ class DeviceSynapses:
             if self._stale():
                 self._refresh_nodal()
             return
-        # once per training image (a boosted repetition of an image is the same image)
+        # once per training image (a boosted repetition of an image is the same image), after
+        # the image's column normalisation: kernel_state() carries out a pending refresh
         if image is not None and image != self._last_image:
             self._last_image = image
             self._since_refresh += 1
-            if self._since_refresh >= self.config.refresh_images and self._stale():
-                self._refresh_nodal()
+            if self._since_refresh >= self.config.refresh_images:
+                self._refresh_pending = True
 
     def resume(self, t_s: float) -> None:
         """The compiled loop paused: flush the records, refresh the reads if the policy says."""
