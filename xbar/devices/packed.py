@@ -405,10 +405,11 @@ def leak(p, x0, x1, g_base_S, keep):
 
 
 @numba.njit(cache=True, inline="always")
-def nominal_count(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1, dg_S):
+def nominal_count(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1, lq0, lq1, dg_S):
     """Pulses of one polarity a *nominal* cell in state ``(x0, x1)`` needs for the conductance
     change ``dg_S`` (same sign as ``polarity``): the nominal pulse response inverted over the
-    whole train, as a real number (``inf`` beyond what the train can reach).
+    whole train, as a real number (``inf`` beyond what the train can reach).  ``q0, q1`` are
+    the nominal :func:`pulse_factors`, ``lq0, lq1`` their logarithms (SNO).
 
     SNO: ``n`` pulses give ``dG(n) = A_f (1 - q_f^n) + A_s (1 - q_s^n)`` exactly, solved for
     ``n`` by Newton's method from below.  RRAM: the step's state dependence integrated as a
@@ -427,10 +428,12 @@ def nominal_count(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1, dg_S)
         reach = a_f + a_s
         if reach * polarity <= 0.0 or abs(dg_S) >= abs(reach) * (1.0 - 1e-12):
             return np.inf
-        lf = math.log(q0)
-        ls = math.log(q1)
+        lf = lq0
+        ls = lq1
         step1 = a_f * (1.0 - q0) + a_s * (1.0 - q1)
         n = dg_S / step1  # first-order guess: steps shrink, so it undershoots
+        if n * max(-lf, -ls) < 1e-3:
+            return n  # a small fraction of a saturation length: linear to 5e-4 (relative)
         for _ in range(30):
             ef = math.exp(n * lf)
             es = math.exp(n * ls)
@@ -440,7 +443,7 @@ def nominal_count(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1, dg_S)
                 break
             dn = h / dh
             n -= dn
-            if abs(dn) <= 1e-9 * max(1.0, n):
+            if abs(dn) <= 1e-4 * max(1.0, n):
                 break
         return max(n, 0.0)
     # RRAM: x = (g - g_min) / window; pot dx/dn = c e^{-nl x}, dep d(1-x)/dn = c e^{-nl (1-x)}

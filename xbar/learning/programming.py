@@ -27,7 +27,9 @@ tuple, the *synapse state* (``SYN_*`` positions, built by
   reference cells' variance and each row's conductance sum (read energy);
 * ``REC`` -- ``(capacity, N_REC)`` the pulse records;
 * ``RNG`` -- four random streams (:mod:`xbar.devices.xoshiro` states): stochastic
-  rounding, cycle noise, stochastic switching, reads.
+  rounding, cycle noise, stochastic switching, reads;
+* ``COLT`` -- per physical column, the latest time at which every cell of it was current
+  (a whole-column leak, a sync), so a sync can pass over it.
 
 **Programming a weight.**  The rule asks for ``dw``; the target is
 ``clip(w + dw, 0, w_max)`` and the conductance change ``dG = (w* - w) scale``.
@@ -80,7 +82,7 @@ from xbar.devices import xoshiro as X
 # --------------------------------------------------------------------------- layout
 
 #: positions in the synapse-state tuple
-SYN_I, SYN_F, SYN_CELL, SYN_PAR, SYN_W, SYN_WV, SYN_RR, SYN_REC, SYN_RNG = range(9)
+SYN_I, SYN_F, SYN_CELL, SYN_PAR, SYN_W, SYN_WV, SYN_RR, SYN_REC, SYN_RNG, SYN_COLT = range(10)
 #: random streams (rows of the ``SYN_RNG`` xoshiro256** states)
 ST_ROUND, ST_CYCLE, ST_SWITCH, ST_READ = 0, 1, 2, 3
 
@@ -117,8 +119,8 @@ A0 = PN0 + D.N_PARAMS
 EC0 = A0 + 10
 # cache slots: hold interval (k0, k1, dt -> f0, f1), a cell's pulse factors (key 4 params,
 # V, w -> q0, q1), the nominal pulse factors (V, w -> q0, q1), the leak (k, bias, T -> keep)
-EC_HOLD, EC_Q, EC_QN, EC_LEAK = EC0, EC0 + 5, EC0 + 13, EC0 + 17
-N_F = EC0 + 23
+EC_HOLD, EC_Q, EC_QN, EC_LEAK = EC0, EC0 + 5, EC0 + 13, EC0 + 19
+N_F = EC0 + 25
 
 # per-cell columns
 CELL_X0, CELL_X1, CELL_TA, CELL_TP, CELL_STUCK, CELL_G, CELL_PULSES = range(7)
@@ -160,6 +162,7 @@ def dummy_state():
         np.zeros((1, 2)),
         np.zeros((1, N_REC)),
         np.ones((4, 4), dtype=np.uint64),
+        np.zeros(1),
     )
 
 
@@ -250,7 +253,7 @@ def _pulse_factors(F, m, p, amplitude_V, width_s):
 
 @numba.njit(cache=True)
 def _nominal_factors(F, m, amplitude_V, width_s):
-    """Pulse factors of the nominal card (cached)."""
+    """Pulse factors of the nominal card and their logarithms (cached)."""
     e = EC_QN
     if not (amplitude_V == F[e] and width_s == F[e + 1]):
         F[e] = amplitude_V
@@ -258,7 +261,9 @@ def _nominal_factors(F, m, amplitude_V, width_s):
         q0, q1 = D.pulse_factors(m, _pn(F), amplitude_V, width_s)
         F[e + 2] = q0
         F[e + 3] = q1
-    return F[e + 2], F[e + 3]
+        F[e + 4] = math.log(q0) if q0 > 0.0 else -np.inf
+        F[e + 5] = math.log(q1) if q1 > 0.0 else -np.inf
+    return F[e + 2], F[e + 3], F[e + 4], F[e + 5]
 
 
 @numba.njit(cache=True)
@@ -465,9 +470,9 @@ def _count_for(IS, F, m, x0, x1, dg, amplitude_V, width_s, u):
     if dg == 0.0:
         return 0, 0
     pol = 1 if dg > 0.0 else -1
-    q0, q1 = _nominal_factors(F, m, amplitude_V, width_s)
+    q0, q1, lq0, lq1 = _nominal_factors(F, m, amplitude_V, width_s)
     n_real = D.nominal_count(
-        m, IS[CI0 + D.CI_POSITIONS], _pn(F), x0, x1, pol, amplitude_V, q0, q1, dg
+        m, IS[CI0 + D.CI_POSITIONS], _pn(F), x0, x1, pol, amplitude_V, q0, q1, lq0, lq1, dg
     )
     return _round_count(IS, F, n_real, u), pol
 
@@ -876,7 +881,7 @@ def _dac(value, bits, v_max):
 @numba.njit(cache=True)
 def program_column(syn, j, dw, t_s, phase):
     """Program weight column ``j`` by ``dw`` (``(rows,)``; zeros are skipped) at ``t_s``."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
     rows = IS[SI_ROWS]
     if IS[SI_PROGRAMMING] == PROGRAM_OPEN_LOOP and IS[SI_SCHEME] == SCHEME_NONE:
         _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase)
@@ -917,7 +922,7 @@ def _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase):
     noiseless_sno = m == D.MODEL_SNO and F[CF0 + D.CF_CYCLE_NOISE] == 0.0
     sigma2 = F[CF0 + D.CF_READ_NOISE] ** 2 / (scale * scale)
     pn = _pn(F)
-    qn0, qn1 = _nominal_factors(F, m, amp, width)
+    qn0, qn1, lqn0, lqn1 = _nominal_factors(F, m, amp, width)
     uniform = IS[SI_PSTRIDE] == 0
     p0 = _prow(PAR, 0)
     hk0 = hk1 = hdt = hf0 = hf1 = np.nan
@@ -952,7 +957,7 @@ def _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase):
         if dg == 0.0:
             continue
         pol = 1 if dg > 0.0 else -1
-        n_real = D.nominal_count(m, positions, pn, x0, x1, pol, amp, qn0, qn1, dg)
+        n_real = D.nominal_count(m, positions, pn, x0, x1, pol, amp, qn0, qn1, lqn0, lqn1, dg)
         n = _round_count(IS, F, n_real, u)
         if n <= 0:
             continue
@@ -1000,7 +1005,7 @@ def _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase):
 @numba.njit(cache=True)
 def program_row(syn, r, dw, t_s, phase):
     """Program input row ``r`` by ``dw`` (``(n_out,)``; zeros are skipped) at ``t_s``."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
     n = IS[SI_N_OUT]
     any_dw = False
     for j in range(n):
@@ -1026,7 +1031,7 @@ def program_row(syn, r, dw, t_s, phase):
 def scale_columns(syn, factors, t_s):
     """Scale each weight column ``j`` by ``factors[j]`` (programmed as a recovery update;
     a factor of exactly 1 is skipped)."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
     rows = IS[SI_ROWS]
     dw = np.empty(rows)
     for j in range(IS[SI_N_OUT]):
@@ -1044,7 +1049,7 @@ def decay_cells(syn, lam, t0_s, duration_s, rows_mask, whole):
     the baseline (the weight of conductance ``SF_G_LEAK``) shrinks by ``exp(-lam[j])`` (on
     rows ``rows_mask``, or every row when ``whole``) -- by the SNO leak regime or by leak
     pulses (see the module notes)."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
     rows = IS[SI_ROWS]
     m = IS[CI0 + D.CI_MODEL]
     gate_leak = m == D.MODEL_SNO and IS[CI0 + D.CI_HAS_LEAK] != 0
@@ -1061,6 +1066,7 @@ def decay_cells(syn, lam, t0_s, duration_s, rows_mask, whole):
             bias = _dac(bias, IS[SI_DAC_BITS], F[SF_DAC_V_MAX])
             _leak_column(IS, F, CELL, PAR, W, WV, RR, j, t0_s, duration_s, bias, rows_mask, whole)
             if whole:
+                COLT[j] = max(COLT[j], t_end)
                 F[A_PULSES_DECAY] += 1
                 _record(IS, F, REC, t0_s, bias, duration_s, -1, j, 0, 1, PHASE_DECAY)
             else:
@@ -1081,7 +1087,7 @@ def decay_cells(syn, lam, t0_s, duration_s, rows_mask, whole):
 @numba.njit(cache=True)
 def sync(syn, t_s):
     """Bring the stored conductances (and what reads derive from them) up to ``t_s``."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
     m = IS[CI0 + D.CI_MODEL]
     levels = IS[CI0 + D.CI_LEVELS]
     positions = IS[CI0 + D.CI_POSITIONS]
@@ -1091,10 +1097,13 @@ def sync(syn, t_s):
     cols = IS[SI_COLS]
     changed = np.zeros(rows, dtype=np.bool_)
     for col in range(cols):
+        if nu <= 0.0 and COLT[col] >= t_s - 1e-9:
+            continue  # every cell of the column was made current at t_s
+        COLT[col] = t_s
         for r in range(rows):
             c = col * rows + r
-            if nu <= 0.0 and CELL[c, CELL_TA] >= t_s:
-                continue  # changed at t_s (or later): its stored conductance is current
+            if nu <= 0.0 and CELL[c, CELL_TA] >= t_s - 1e-9:
+                continue  # changed at t_s (within 1 ns): its stored conductance is current
             p = _prow(PAR, c * IS[SI_PSTRIDE])
             x0, x1 = _now(F, CELL, c, m, p, t_s)
             g = D.present(
@@ -1153,7 +1162,7 @@ def _derive_row(IS, F, CELL, PAR, W, WV, RR, r):
 def derive_all(syn):
     """Recompute every weight, and for an ideal read the noise variances and row sums,
     from the stored conductances."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
     for r in range(IS[SI_ROWS]):
         _derive_row(IS, F, CELL, PAR, W, WV, RR, r)
 
@@ -1162,7 +1171,7 @@ def derive_all(syn):
 def initialise(syn, w0, t_s):
     """Put every weight cell at the conductance of ``w0`` (and the other cells at ``g_min``),
     at equilibrium (:func:`xbar.devices.packed.set_state`); not part of the pulse schedule."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
     m = IS[CI0 + D.CI_MODEL]
     rows = IS[SI_ROWS]
     cols = IS[SI_COLS]
@@ -1185,7 +1194,7 @@ def initialise(syn, w0, t_s):
 @numba.njit(cache=True)
 def conductances_at(syn, t_s, out):
     """Every cell's presented conductance at ``t_s`` into ``out`` ``(rows, cols)``, S."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
     m = IS[CI0 + D.CI_MODEL]
     cols = IS[SI_COLS]
     rows = IS[SI_ROWS]
@@ -1201,7 +1210,7 @@ def conductances_at(syn, t_s, out):
 def replay_records(syn, rec):
     """Apply recorded pulse trains and leak intervals (``(k, N_REC)``), in order, to a fresh
     synapse state."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
     mask = np.zeros(IS[SI_ROWS], dtype=np.bool_)
     for k in range(rec.shape[0]):
         t = rec[k, REC_TIME]

@@ -206,6 +206,7 @@ class DeviceSynapses:
             np.zeros((n_in, 2)),
             np.zeros((cap, P.N_REC)),
             rng_states,
+            np.zeros(self.n_cols),
         )
         P.initialise(self._syn, w0, 0.0)
         self._records: list[pd.DataFrame] = []
