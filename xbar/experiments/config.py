@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
