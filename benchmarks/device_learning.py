@@ -1,6 +1,6 @@
 """Benchmark: training speed of the network on device synapses against ideal synapses.
 
-    python benchmarks/device_learning.py [--n-train 300] [--n-nodal 20] [--n-exc 100]
+    python benchmarks/device_learning.py [--n-train 300] [--n-nodal 20] [--n-exc 100] [--repeats 3]
 
 Trains the Diehl & Cook network with ASP (N excitatory neurons, 784 MNIST inputs from
 ../shared/data/mnist, the same initial weights and input spikes) three ways, in one run:
@@ -13,7 +13,10 @@ Trains the Diehl & Cook network with ASP (N excitatory neurons, 784 MNIST inputs
   and sense), the transfer matrix recomputed at every training image.
 
 Prints one line ``images_per_s ideal=... device=... device_nodal=... ratio_device=...``
-(numba compilation excluded by a warm-up image; the nodal rate includes the refresh).
+(numba compilation excluded by a warm-up image; the nodal rate includes the refresh).  The
+ideal and device runs alternate ``--repeats`` times and each reports its best rate (the run
+least disturbed by other work on the machine, as :mod:`timeit` does), so the ratio compares
+like with like on a shared machine.
 Exits 0 with a message when ../shared/data/mnist is absent.
 """
 
@@ -68,6 +71,8 @@ def main(argv=None) -> int:
     ap.add_argument("--n-nodal", type=int, default=20, help="images for device_nodal")
     ap.add_argument("--n-exc", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="alternating ideal/device runs; the best of each is reported")
     ap.add_argument("--mnist", type=Path, default=REPO.parent / "shared" / "data" / "mnist")
     args = ap.parse_args(argv)
     if not args.mnist.is_dir():
@@ -75,8 +80,14 @@ def main(argv=None) -> int:
         return 0
     data = load_mnist(args.mnist)
     images = data.images[: max(args.n_train, args.n_nodal) + 1]
-    r_ideal = rate("ideal", images[: args.n_train + 1], data, args.n_exc, args.seed)
-    r_device = rate("device", images[: args.n_train + 1], data, args.n_exc, args.seed)
+    if args.repeats < 1:
+        ap.error(f"--repeats must be >= 1, got {args.repeats}")
+    r_ideal = r_device = 0.0
+    for _ in range(args.repeats):
+        r_ideal = max(r_ideal, rate("ideal", images[: args.n_train + 1], data, args.n_exc,
+                                    args.seed))
+        r_device = max(r_device, rate("device", images[: args.n_train + 1], data, args.n_exc,
+                                      args.seed))
     r_nodal = rate("device_nodal", images[: args.n_nodal + 1], data, args.n_exc, args.seed)
     print(f"images_per_s ideal={r_ideal:.1f} device={r_device:.1f} device_nodal={r_nodal:.2f} "
           f"ratio_device={r_device / r_ideal:.3f}")

@@ -32,7 +32,7 @@ def test_device_accuracy_script_small(tmp_path, capsys):
 
 
 def test_device_learning_script_small(shared_dir, capsys):
-    args = ["--n-train", "3", "--n-nodal", "2", "--n-exc", "6",
+    args = ["--n-train", "3", "--n-nodal", "2", "--n-exc", "6", "--repeats", "2",
             "--mnist", str(shared_dir / "data" / "mnist")]
     assert _script("device_learning").main(args) == 0
     line = capsys.readouterr().out.strip().splitlines()[-1]
