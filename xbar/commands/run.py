@@ -65,9 +65,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_run)
 
 
+def read_transitions(out):
+    """``OUT/transitions.csv`` as a table, or ``None`` when the run wrote none."""
+    import pandas as pd
+
+    path = out / "transitions.csv"
+    return pd.read_csv(path) if path.is_file() else None
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """Handler of ``xbar run``."""
     from xbar.experiments.config import load_config
+    from xbar.experiments.retention import format_transitions
     from xbar.experiments.sequential import run_experiment
 
     cfg = load_config(args.config)
@@ -96,7 +105,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     name_w = max([9] + [len(_label(r)) + 1 for r in rows])
     print(
         f"{'rule':<{name_w}}{'seed':>5}  {'acc_seen':>8}  {'acc_latest':>10}  {'forgetting':>10}  "
-        "per class" + ("   pulses/image  energy/image" if device else "")
+        f"{'acc_seen_cl':>11}  per class" + ("   pulses/image  energy/image" if device else "")
     )
     counts = {k: t.count for k, t in enumerate(cfg.tasks)}
     for r in rows:
@@ -104,7 +113,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             per = " ".join(f"{c}:{r[f'acc_{c}']:.2f}" for c in sorted(cfg.classes))
             line = (
                 f"{_label(r):<{name_w}}{r['seed']:>5}  {r['acc_seen']:>8.3f}  "
-                f"{r['acc_latest']:>10.3f}  {r['forgetting']:>10.3f}  {per}"
+                f"{r['acc_latest']:>10.3f}  {r['forgetting']:>10.3f}  {r['acc_seen_cl']:>11.3f}  "
+                f"{per}"
             )
             if device and r.get("pulses_program", "") != "":
                 group = [
@@ -121,10 +131,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     labels = list(dict.fromkeys(_label(r) for r in rows))
     for lab in labels:
         vals = [r["acc_seen"] for r in rows if _label(r) == lab and r["task"] == last]
+        cl = [r["acc_seen_cl"] for r in rows if _label(r) == lab and r["task"] == last]
         if vals:
             print(
                 f"mean acc_seen after the last task: {lab} {np.mean(vals):.3f} "
-                f"(min {np.min(vals):.3f}, {len(vals)} seeds)"
+                f"(min {np.min(vals):.3f}, {len(vals)} seeds); continual-learning readout "
+                f"{np.mean(cl):.3f}"
             )
+    table = read_transitions(args.out)
+    if table is not None and len(table):
+        print(format_transitions(table))
     print(f"wrote {args.out / 'metrics.csv'} ({time.perf_counter() - t0:.1f} s)")
     return 0

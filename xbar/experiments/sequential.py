@@ -20,6 +20,13 @@ from xbar import __version__
 from xbar.data import Dataset, load_dataset
 from xbar.errors import DataError
 from xbar.experiments.config import ExperimentConfig, TaskSpec
+from xbar.experiments.retention import (
+    NEURON_COLUMNS,
+    ContinualReadout,
+    class_mean_images,
+    pattern_classes,
+    transition_table,
+)
 from xbar.snn.evaluation import assign_labels, class_accuracies, forgetting, predict
 from xbar.snn.network import Network
 from xbar.snn.synapses import IdealWeights
@@ -74,19 +81,48 @@ def evaluate(
     assign_per_class: int,
     test_per_class: int,
     rng: np.random.Generator,
+    test_counts: list | None = None,
 ) -> tuple[dict[int, float], np.ndarray, np.ndarray, np.ndarray]:
     """Assign labels on labelled training images of ``seen``, then test on their test images.
 
     Returns per-class accuracies, the neuron assignments, the test labels and predictions.
+    The network's spike counts on the test images are appended to ``test_counts`` if given.
     """
     a_idx = _per_class(train, seen, assign_per_class)
     t_idx = _per_class(test, seen, test_per_class)
     counts_a = net.respond(train.images[a_idx], rng=rng)
     assignments = assign_labels(counts_a, train.labels[a_idx], np.asarray(seen), rng=rng)
     counts_t = net.respond(test.images[t_idx], rng=rng)
+    if test_counts is not None:
+        test_counts.append(counts_t)
     pred = predict(counts_t, assignments, np.asarray(seen), rng=rng)
     acc = class_accuracies(pred, test.labels[t_idx], np.asarray(seen))
     return acc, assignments, test.labels[t_idx], pred
+
+
+def evaluate_continual(
+    net: Network,
+    train: Dataset,
+    task_classes: list[int],
+    seen: list[int],
+    readout: ContinualReadout,
+    test_counts: np.ndarray,
+    test_labels: np.ndarray,
+    *,
+    assign_per_class: int,
+    rng: np.random.Generator,
+) -> tuple[dict[int, float], ContinualReadout, np.ndarray]:
+    """The continual-learning readout after a task: labels from the task's own training images
+    only (:class:`~xbar.experiments.retention.ContinualReadout`), then the test images of
+    ``seen`` (their spike counts ``test_counts``) predicted with them.
+
+    Returns per-class accuracies, the updated readout and the predictions.
+    """
+    a_idx = _per_class(train, task_classes, assign_per_class)
+    counts_a = net.respond(train.images[a_idx], rng=rng)
+    readout = readout.after_task(counts_a, train.labels[a_idx], task_classes)
+    pred = predict(test_counts, readout.labels, np.asarray(seen), rng=rng)
+    return class_accuracies(pred, test_labels, np.asarray(seen)), readout, pred
 
 
 DEVICE_COLUMNS = [
@@ -114,12 +150,24 @@ PULSE_COLUMNS = [
 
 
 def metric_columns(cfg: ExperimentConfig) -> list[str]:
-    """The columns of ``metrics.csv`` for ``cfg`` (device runs add ``synapses`` and the pulse
-    and energy counts)."""
-    acc = [f"acc_{c}" for c in sorted(cfg.classes)]
+    """The columns of ``metrics.csv`` for ``cfg``: the refitted readout's, the continual-learning
+    readout's, the pattern-class counts (device runs add ``synapses`` and the pulse and energy
+    counts)."""
+    classes = sorted(cfg.classes)
+    acc = [f"acc_{c}" for c in classes]
+    retained = (["acc_seen_cl", "forgetting_cl"] + [f"acc_cl_{c}" for c in classes]
+                + [f"n_pattern_{c}" for c in classes])
     if cfg.synapses is None:
-        return BASE_COLUMNS + acc
-    return BASE_COLUMNS[:3] + ["synapses"] + BASE_COLUMNS[3:] + acc + DEVICE_COLUMNS
+        return BASE_COLUMNS + acc + retained
+    return (BASE_COLUMNS[:3] + ["synapses"] + BASE_COLUMNS[3:] + acc + retained
+            + DEVICE_COLUMNS)
+
+
+def neuron_columns(cfg: ExperimentConfig) -> list[str]:
+    """The columns of ``neurons.csv`` (device runs add ``synapses`` after ``seed``)."""
+    if cfg.synapses is None:
+        return list(NEURON_COLUMNS)
+    return NEURON_COLUMNS[:2] + ["synapses"] + NEURON_COLUMNS[2:]
 
 
 def run_groups(cfg: ExperimentConfig) -> list[tuple[str, int, str]]:
@@ -282,16 +330,19 @@ def run_experiment(
     )
 
     metrics_path = out / "metrics.csv"
+    neurons_path = out / "neurons.csv"
     done = _done_groups(metrics_path, len(cfg.tasks)) if resume else set()
-    kept: list[dict] = []
-    if resume and metrics_path.is_file():
-        with open(metrics_path, newline="") as fh:
-            kept = [r for r in csv.DictReader(fh) if _group_of(r) in done]
-    with open(metrics_path, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
-        writer.writeheader()
-        for r in kept:
-            writer.writerow(r)
+    for path, cols in ((metrics_path, columns), (neurons_path, neuron_columns(cfg))):
+        kept: list[dict] = []
+        if resume and path.is_file():
+            with open(path, newline="") as fh:
+                kept = [r for r in csv.DictReader(fh) if _group_of(r) in done]
+        with open(path, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
+            writer.writeheader()
+            for r in kept:
+                writer.writerow(r)
+    class_means = class_mean_images(train.images, train.labels, sorted(classes))
     record = cfg.synapses is not None and cfg.synapses.record_pulses
 
     todo = [g for g in run_groups(cfg) if g not in done]
@@ -326,6 +377,11 @@ def run_experiment(
                 mean_fill=data.mean_fill,
             )
             history: list[dict[int, float]] = []
+            history_cl: list[dict[int, float]] = []
+            readout = ContinualReadout.empty(net.params.n_exc)
+            # the continual-learning readout's own stream: the refitted readout's draws stay
+            # what they were without it
+            rng_cl = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(5,)))
             seen: list[int] = []
             label = f"{rule_name} seed {seed}" + (f" {kind}" if kind else "")
             for k, task in enumerate(cfg.tasks):
@@ -346,8 +402,23 @@ def run_experiment(
                     assign_per_class=cfg.assign_per_class,
                     test_per_class=cfg.test_per_class,
                     rng=rng_eval,
+                    test_counts=(test_counts := []),
                 )
                 history.append(acc)
+                acc_cl, readout, pred_cl = evaluate_continual(
+                    net,
+                    train,
+                    list(task.classes),
+                    seen,
+                    readout,
+                    test_counts[0],
+                    t_lab,
+                    assign_per_class=cfg.assign_per_class,
+                    rng=rng_cl,
+                )
+                history_cl.append(acc_cl)
+                w_now = net.weights()
+                p_cls, p_r = pattern_classes(w_now, class_means, sorted(classes))
                 latest = np.isin(t_lab, task.classes)
                 row = {
                     "rule": rule_name,
@@ -362,8 +433,27 @@ def run_experiment(
                     row["synapses"] = kind
                     for col in DEVICE_COLUMNS:
                         row[col] = ""
+                row["acc_seen_cl"] = round(float(np.mean(pred_cl == t_lab)), 6)
+                row["forgetting_cl"] = round(forgetting(history_cl, before), 6)
                 for c in sorted(classes):
                     row[f"acc_{c}"] = round(acc[c], 6) if c in acc else ""
+                    row[f"acc_cl_{c}"] = round(acc_cl[c], 6) if c in acc_cl else ""
+                    row[f"n_pattern_{c}"] = int(np.sum(p_cls == c))
+                theta_mV = net.state.theta * 1e3
+                neuron_rows = [
+                    {
+                        "rule": rule_name,
+                        "seed": seed,
+                        "synapses": kind,
+                        "task": k,
+                        "neuron": j,
+                        "label": int(assignments[j]),
+                        "pattern_class": int(p_cls[j]),
+                        "pattern_r": round(float(p_r[j]), 6),
+                        "theta_mV": round(float(theta_mV[j]), 6),
+                    }
+                    for j in range(p_cls.size)
+                ]
                 if store is not None:
                     d = store.counters().minus(before_counts)
                     row.update(
@@ -376,6 +466,10 @@ def run_experiment(
                     )
                     if record:
                         _write_pulse_part(out, group, k, store)
+                with open(neurons_path, "a", newline="") as fh:
+                    csv.DictWriter(
+                        fh, fieldnames=neuron_columns(cfg), extrasaction="ignore"
+                    ).writerows(neuron_rows)
                 with open(metrics_path, "a", newline="") as fh:
                     csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore").writerow(row)
                 rows.append(row)
@@ -398,6 +492,7 @@ def run_experiment(
             bar.close()
         if record:
             _merge_pulses(out, cfg)
+        write_transitions(out, cfg)
     (out / "run.json").write_text(
         json.dumps(
             {"xbar_version": __version__, "seeds": list(cfg.seeds), "rules": list(cfg.rules)},
@@ -405,6 +500,24 @@ def run_experiment(
         )
     )
     return rows
+
+
+def write_transitions(out: Path, cfg: ExperimentConfig):
+    """``DIR/transitions.csv`` from every row of ``DIR/neurons.csv`` (this call's and any kept by
+    a resume); returns the table (a :class:`pandas.DataFrame`)."""
+    import pandas as pd
+
+    path = out / "neurons.csv"
+    keys = ["rule"] + (["synapses"] if cfg.synapses is not None else [])
+    if path.is_file():
+        neurons = pd.read_csv(path, keep_default_na=False)
+    else:
+        neurons = pd.DataFrame(columns=neuron_columns(cfg))
+    table = transition_table(neurons, keys)
+    tmp = out / "transitions.csv.tmp"
+    table.to_csv(tmp, index=False)
+    tmp.replace(out / "transitions.csv")
+    return table
 
 
 def _write_pulse_part(out: Path, group: tuple[str, int, str], task: int, store) -> None:
