@@ -71,6 +71,9 @@ def test_powerlaw_update():
     assert powerlaw_dw(0.5, 0.0, 0.01, 0.4, 0.2, 1.0) == pytest.approx(0.5 - 0.01 * 0.4 * 0.5**0.2)
     assert powerlaw_dw(1.0, 1.0, 0.01, 0.4, 0.2, 1.0) == 1.0  # no growth at w_max
     assert powerlaw_dw(0.001, 0.0, 1.0, 0.4, 0.2, 1.0) == 0.0  # clipped at 0
+    # above w_max (where a column normalisation can put a weight): no headroom, no NaN
+    assert powerlaw_dw(1.3, 1.0, 0.01, 0.4, 0.2, 1.0) == 1.0
+    assert powerlaw_dw(1.3, 0.0, 0.01, 0.4, 0.2, 1.0) == 1.0
     rule = PowerLawParams()
     h = Hand([[W_DRIVE], [W_PROBE]], NetworkParams(n_exc=1), rule=rule, learn=True, gain=GAIN)
     h.run(100, spikes=[(40, 1), (48, 0)])
@@ -167,7 +170,9 @@ def test_asp_decay_phase_closed_form_matches_quadrature(post0, scale):
 
 
 def test_asp_decay_phase_in_the_rest_leaks_toward_baseline_per_neuron():
-    rule = ASPParams(tau_rec_s=0.05, tau_leak_s=2.0, post_eps=0.05, w_base=0.1)
+    rule = ASPParams(tau_rec_s=0.05, tau_leak_s=2.0, post_eps=0.05, w_base=0.1, recency="post",
+                     significance="theta",
+                     forget_theta=False)
     p = NetworkParams(n_exc=2)
     w = np.array([[0.5, 0.5], [0.0, 0.0]])
     h = Hand(w, p, rule=rule, learn=True)
@@ -198,6 +203,7 @@ def test_rule_config_errors_name_the_field():
 def test_asp_decay_phase_over_a_presentation_only_for_silent_synapses():
     # neuron 0 silent all presentation, neuron 1 spikes; input 0 spikes, input 1 does not
     rule = ASPParams(tau_rec_s=0.05, tau_leak_s=2.0, post_eps=0.05, w_base=0.0, eta0=0.0,
+                     recency="post", forget_theta=False,
                      k_const=0.0)
     p = NetworkParams(n_exc=2, w_ie=0.0)
     w = np.array([[0.001, 1.0], [0.4, 0.4]])
@@ -219,3 +225,95 @@ def test_asp_decay_phase_over_a_presentation_only_for_silent_synapses():
     assert h.w[1, 0] == pytest.approx(0.4 * f, rel=1e-9)   # silent pre, silent post: leaks
     assert h.w[0, 0] == 0.001                               # active pre: recovery phase
     assert h.w[1, 1] == 0.4                                 # active post: recovery phase
+
+
+def test_asp_slow_recency_trace_sets_the_leak_and_post_does_not():
+    rule = ASPParams(tau_leak_s=2.0, post_eps=0.05, w_base=0.1, recency="slow",
+                     tau_recency_s=30.0)
+    p = NetworkParams(n_exc=2)
+    h = Hand(np.array([[0.5, 0.5]]), p, rule=rule, learn=True)
+    s = h.s
+    s.post1[:] = [4.0, 0.0]   # Post: neuron 0 fired just now...
+    s.post2[:] = [0.0, 4.0]   # ...but the slow trace says neuron 1 is the recent one
+    K.rest(h.w, 0.15, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e, s.theta,
+           s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+    for j, r0 in enumerate([0.0, 4.0]):
+        lam = leak_exponent(r0, 0.15, 30.0, 2.0, 1.0, 0.05, 1.0)
+        assert h.w[0, j] == pytest.approx(0.1 + 0.4 * math.exp(-lam), rel=1e-9)
+    assert h.w[0, 0] < h.w[0, 1]   # the neuron that is old on the slow trace forgets
+    assert s.post2[1] == pytest.approx(4.0 * math.exp(-0.15 / 30.0), rel=1e-12)
+    assert s.post1[0] == pytest.approx(4.0 * math.exp(-0.15 / rule.tau_post_s), rel=1e-12)
+
+
+def test_asp_slow_trace_jumps_at_a_post_spike_and_eta_still_reads_post():
+    # one post spike under the slow trace: post2 += 1, and the recovery step uses Post
+    base = dict(tau_rec_s=0.05, tau_leak_s=1e9, w_base=0.0, eta0=0.01, k_const=0.0)
+    out = {}
+    for recency in ("post", "slow"):
+        rule = ASPParams(**base, recency=recency, tau_recency_s=100.0)
+        p = NetworkParams(n_exc=1)
+        h = Hand(np.array([[W_DRIVE], [W_PROBE]]), p, rule=rule, learn=True, gain=GAIN)
+        from snn_harness import events
+
+        ptr, inp = events(60, [(5, 0), (5, 1)])
+        s = h.s
+        counts = np.zeros(1, dtype=np.int64)
+        ks = IdealWeights(h.w).kernel_state()
+        K.run_image(h.w, ptr, inp, 0, 60, 0, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e,
+                    s.gi_e, s.theta, s.last_e, s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1,
+                    s.post2, s.pre_last, s.pre_acc, s.pre_acc_s, counts, np.zeros(1),
+                    np.zeros(2, bool), False, ks.syn)
+        assert counts[0] >= 1
+        out[recency] = (h.w.copy(), s.post1.copy(), s.post2.copy(), counts[0])
+    np.testing.assert_array_equal(out["post"][0], out["slow"][0])  # the same learning
+    np.testing.assert_array_equal(out["post"][1], out["slow"][1])
+    n_spk = out["slow"][3]
+    assert out["post"][2][0] == 0.0
+    assert 0.99 * n_spk < out["slow"][2][0] <= n_spk   # += 1 a spike, decaying over 100 s
+
+
+def test_asp_significance_none_and_forget_theta():
+    rule = ASPParams(tau_leak_s=2.0, post_eps=0.05, w_base=0.1, significance="none",
+                     forget_theta=True)
+    p = NetworkParams(n_exc=2)
+    h = Hand(np.array([[0.5, 0.5]]), p, rule=rule, learn=True)
+    s = h.s
+    s.theta[:] = [0.0, 0.026]   # scale 3 under "theta"; ignored under "none"
+    K.rest(h.w, 0.15, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e, s.theta,
+           s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+    lam = leak_exponent(0.0, 0.15, rule.tau_post_s, 2.0, 1.0, 0.05, 1.0)
+    assert h.w[0, 0] == h.w[0, 1] == pytest.approx(0.1 + 0.4 * math.exp(-lam), rel=1e-9)
+    # the threshold leaks with the weights, and by its own tau_theta
+    own = math.exp(-0.15 / p.tau_theta_s)
+    assert s.theta[1] == pytest.approx(0.026 * math.exp(-lam) * own, rel=1e-9)
+
+
+def test_asp_new_fields_are_checked():
+    with pytest.raises(ConfigError, match=r"asp\.recency must be one of 'post', 'slow'"):
+        rule_from_dict("asp", {"recency": "fast"})
+    with pytest.raises(ConfigError, match=r"asp\.significance"):
+        rule_from_dict("asp", {"significance": 1})
+    with pytest.raises(ConfigError, match=r"asp\.forget_theta must be true or false"):
+        rule_from_dict("asp", {"forget_theta": "yes"})
+    with pytest.raises(ConfigError, match=r"asp\.tau_recency_s must be > 0"):
+        rule_from_dict("asp", {"tau_recency_s": 0.0})
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "reference"])
+def test_powerlaw_weights_stay_finite_when_normalisation_passes_w_max(compiled):
+    """A column total of 40 on 64 inputs puts the learnt pixels of a column above w_max after
+    each normalisation; the power law must treat them as saturated (it gave NaN weights)."""
+    from xbar.data import load_dataset
+    from xbar.snn import Network
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "snn"))
+    from snn_harness import Proxy
+
+    data = load_dataset("digits")
+    store = IdealWeights.random(64, 4, rng=np.random.default_rng(0))
+    net = Network(NetworkParams(n_exc=4, column_total=40.0), 64, 16.0, PowerLawParams(),
+                  rng=np.random.default_rng(0), store=store if compiled else Proxy(store),
+                  mean_fill=data.mean_fill)
+    net.train(data.images[data.labels == 0][:30], rng=np.random.default_rng(1))
+    w = net.weights()
+    assert np.isfinite(w).all() and w.max() == 1.0   # saturated pixels, and finite

@@ -56,8 +56,11 @@ class PowerLawParams:
 
 @numba.njit(cache=True, inline="always")
 def powerlaw_step(w, pre, eta_post, x_tar, mu, w_max):
-    """The weight change one post spike asks for (``w`` in ``[0, w_max]``), before clipping."""
-    return eta_post * (pre - x_tar) * (w_max - w) ** mu
+    """The weight change one post spike asks for, before clipping.  A weight at or above
+    ``w_max`` (a column normalisation can scale one there) has no headroom: the factor
+    ``(w_max - w)**mu`` is 0 for it, not the NaN of a negative base."""
+    room = w_max - w
+    return eta_post * (pre - x_tar) * (room ** mu if room > 0.0 else 0.0 ** mu)
 
 
 @numba.njit(cache=True, inline="always")
