@@ -1,7 +1,8 @@
-"""A cheap version of benchmarks/asp_vs_stdp.py (the ASP-vs-STDP check on 5 seeds).
+"""A cheap version of benchmarks/asp_vs_stdp.py (ASP against STDP and against itself without
+its decay phase, on both readouts).
 
-It runs the same script on one seed, a few images per task, and checks the
-table and verdict it prints; the full check (5 seeds, digits and MNIST) is
+It runs the same script on three seeds, a few images per task, and checks the table and
+verdicts it prints; the full check (40 seeds, digits and MNIST) is
 ``python benchmarks/asp_vs_stdp.py``.
 """
 
@@ -24,6 +25,7 @@ def _script():
 
 
 def test_asp_vs_stdp_script_small(tmp_path, capsys):
+    import csv
     import tomllib
 
     from xbar.tomlwrite import dumps
@@ -33,21 +35,40 @@ def test_asp_vs_stdp_script_small(tmp_path, capsys):
         t["count"] = 30
     cfg = tmp_path / "small.toml"
     cfg.write_text(dumps(doc))
-    rc = _script().main(["--config", str(cfg), "--data", "digits", "--seeds", "0", "1"])
+    table = tmp_path / "acc.csv"
+    rc = _script().main(["--config", str(cfg), "--data", "digits", "--seeds", "0", "1", "2",
+                         "--held-out-from", "2", "--workers", "1", "--csv", str(table)])
     out = capsys.readouterr().out
     lines = out.splitlines()
-    assert lines[1].split() == ["seed", "powerlaw", "stdp", "asp", "asp-powerlaw", "asp-stdp"]
-    # one row per seed whose margins are the differences of its accuracies
-    for k in (0, 1):
-        seed, pl, st, asp, d_pl, d_st = lines[2 + k].split()
-        assert int(seed) == k
-        assert float(d_pl) == pytest.approx(float(asp) - float(pl), abs=1.5e-3)
-        assert float(d_st) == pytest.approx(float(asp) - float(st), abs=1.5e-3)
-    # a paired summary and a verdict per baseline; the exit status agrees with the verdicts
-    assert sum("mean margin asp-" in ln and "95% CI" in ln for ln in lines) == 2
-    verdicts = [ln for ln in lines if " ASP beats " in ln]
-    assert [v.split()[3] for v in verdicts] == ["powerlaw", "stdp"]
-    assert rc == (0 if all(v.startswith("PASS") for v in verdicts) else 1)
+    assert lines[1].split() == ["seed", "asp", "asp_a0", "powerlaw", "stdp"]
+    with open(table, newline="") as fh:
+        acc = {(r["run"], int(r["seed"])): (float(r["acc_seen"]), float(r["acc_seen_cl"]))
+               for r in csv.DictReader(fh)}
+    assert len(acc) == 4 * 3
+    # one row per seed, refitted/continual accuracies as in the table file
+    for k in (0, 1, 2):
+        cells = lines[2 + k].split()
+        assert int(cells[0]) == k
+        for name, cell in zip(["asp", "asp_a0", "powerlaw", "stdp"], cells[1:], strict=True):
+            x, y = map(float, cell.split("/"))
+            assert (x, y) == pytest.approx(acc[(name, k)], abs=6e-4)
+    # the tuning seeds and the held-out seed are summarised apart, on both readouts
+    i = lines.index("-- seeds 0-1")
+    j = lines.index("-- seeds 2-2 (held out)")
+    kinds = [ln.split(":")[0].strip() for ln in lines[i + 1:j]]
+    assert kinds == ["refit"] * 3 + ["cl"] * 3 + ["pattern"] * 4
+    block = lines[i + 1:j]
+    # the pattern-class summary: 0-neurons after task 1 split into what they are after task 2
+    for ln in block[6:]:
+        held0 = float(ln.split("after task 1 ")[1].split()[0])
+        to2 = float(ln.split("after task 2 ")[1].split()[0])
+        still0 = float(ln.split("are 2s, ")[1].split()[0])
+        assert to2 + still0 <= held0 + 1e-9
+    m = [acc[("asp", s)][1] - acc[("asp_a0", s)][1] for s in (0, 1)]
+    assert f"mean margin asp-asp_a0 {sum(m) / 2:+.3f}" in block[5]
+    verdicts = [ln for ln in lines if ln.startswith(("PASS", "FAIL"))]
+    assert len(verdicts) == 1   # one seed held out: no interval, no verdict
+    assert rc == (0 if verdicts[0].startswith("PASS") else 1)
 
 
 def test_paired_summary_matches_a_hand_computed_interval():

@@ -119,7 +119,12 @@ def _pair(rule, normalise: bool):
     return data.images[data.labels == 0][:20], nets
 
 
-@pytest.mark.parametrize("rule", [PowerLawParams(), ASPParams()], ids=["powerlaw", "asp"])
+# ASP's recovery phase with the paper's decay phase at a 1e5 s leak (nearly off)
+ASP_RECOVERY = ASPParams(tau_leak_s=1e5, recency="post", significance="theta",
+                         forget_theta=False)
+
+
+@pytest.mark.parametrize("rule", [PowerLawParams(), ASP_RECOVERY], ids=["powerlaw", "asp"])
 def test_a_perfect_device_reproduces_the_ideal_network(rule):
     """Linear, noiseless, non-volatile cells with 1e-4 steps: with the same input spikes the
     network spikes exactly as on ideal synapses, image after image (20 images), and the
@@ -131,6 +136,21 @@ def test_a_perfect_device_reproduces_the_ideal_network(rule):
         c2 = device.train(img[None], rng=r2)
         assert np.array_equal(c1, c2)
     assert np.abs(ideal.weights() - device.weights()).max() < 2e-3
+
+
+def test_a_perfect_device_tracks_ideal_asp_with_its_decay_phase():
+    """At the defaults the decay phase moves every silent cell a fraction of a 1e-4 step per
+    rest; leak pulses round it stochastically, so spikes flip within a few images.  The
+    weights still agree on average to 5e-3 after 20 images (measured 2.5e-3), correlation
+    > 0.99 (measured 0.998)."""
+    images, (ideal, device) = _pair(ASPParams(), True)
+    r1, r2 = np.random.default_rng(5), np.random.default_rng(5)
+    for img in images:
+        ideal.train(img[None], rng=r1)
+        device.train(img[None], rng=r2)
+    d = np.abs(ideal.weights() - device.weights())
+    assert d.mean() < 5e-3
+    assert np.corrcoef(ideal.weights().ravel(), device.weights().ravel())[0, 1] > 0.99
 
 
 def test_a_perfect_device_tracks_ideal_trace_stdp():

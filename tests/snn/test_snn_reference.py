@@ -24,8 +24,12 @@ def _events(images, p, seed):
 
 
 @pytest.mark.parametrize("rule", [STDPParams(), PowerLawParams(),
-                                  ASPParams(tau_leak_s=5.0, w_base=0.05)],
-                         ids=["stdp", "powerlaw", "asp"])
+                                  ASPParams(tau_leak_s=5.0, w_base=0.05, recency="post",
+                                            forget_theta=False),
+                                  ASPParams(tau_leak_s=5.0, w_base=0.05, recency="slow",
+                                            tau_recency_s=2.0, significance="none",
+                                            forget_theta=True)],
+                         ids=["stdp", "powerlaw", "asp", "asp_slow_forget_theta"])
 def test_reference_loop_matches_compiled(rule):
     images = np.random.default_rng(0).integers(0, 17, size=(4, 64)).astype(float)
     params = NetworkParams(n_exc=6)

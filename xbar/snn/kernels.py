@@ -19,8 +19,9 @@ import numba
 import numpy as np
 
 from xbar.devices import xoshiro as X
+from xbar.learning import asp as A
 from xbar.learning import programming as P
-from xbar.learning.asp import leak_exponent, recovery_dw
+from xbar.learning.asp import recovery_dw
 from xbar.learning.powerlaw import powerlaw_dw, powerlaw_step
 from xbar.learning.rules import RULE_ASP, RULE_POWERLAW, RULE_STDP
 
@@ -63,7 +64,7 @@ def _post_trace_decay(rule, rc, t):
     if rule == RULE_STDP:
         return math.exp(-t / rc[1]), math.exp(-t / rc[2])
     if rule == RULE_ASP:
-        return math.exp(-t / rc[2]), 1.0
+        return math.exp(-t / rc[A.RC_TAU_POST]), A.slow_trace_decay(rc, t)
     return 1.0, 1.0
 
 
@@ -130,7 +131,7 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
             counts[j] = 0
         if asp_decay:
             for j in range(n_exc):
-                post_start[j] = post1[j]
+                post_start[j] = A.recency_trace(rc, post1[j], post2[j])[0]
             for i in range(n_in):
                 pre_active[i] = False
             for q in range(ev_ptr[0], ev_ptr[n_steps]):
@@ -258,6 +259,8 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
                             w[i, j] = powerlaw_dw(w[i, j], pre, rc[1], rc[2], rc[3], rc[4])
                 elif rule == RULE_ASP:
                     post1[j] += 1.0
+                    if rc[A.RC_SLOW] != 0.0:
+                        post2[j] += 1.0
                     w_max = rc[6]
                     if device:
                         for i in range(n_in):
@@ -295,28 +298,28 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
         # ASP decay phase over the presentation: synapses whose pre and post
         # neurons were both silent throughout it leak toward w_base (eq. 5)
         duration = n_steps * dt
-        w_base = rc[10]
+        w_base = rc[A.RC_W_BASE]
+        tau_r = A.recency_trace(rc, 0.0, 0.0)[1]
+        lam = np.zeros(n_exc)
+        for j in range(n_exc):
+            if counts[j] == 0:
+                lam[j] = A.neuron_leak_exponent(rc, post_start[j], tau_r, theta[j], duration)
         if device:
-            lam = np.zeros(n_exc)
-            for j in range(n_exc):
-                if counts[j] == 0:
-                    scale = (rc[11] + theta[j]) / rc[11]
-                    lam[j] = leak_exponent(post_start[j], duration, rc[2], rc[8], rc[7], rc[9],
-                                           scale)
             silent = np.empty(n_in, dtype=np.bool_)
             for i in range(n_in):
                 silent[i] = not pre_active[i]
             P.decay_cells(syn, lam, s0 * dt, duration, silent, False)
         else:
             for j in range(n_exc):
-                if counts[j] > 0:
+                if lam[j] == 0.0:
                     continue
-                scale = (rc[11] + theta[j]) / rc[11]
-                f = math.exp(-leak_exponent(post_start[j], duration, rc[2], rc[8], rc[7], rc[9],
-                                            scale))
+                f = math.exp(-lam[j])
                 for i in range(n_in):
                     if not pre_active[i]:
                         w[i, j] = w_base + (w[i, j] - w_base) * f
+        if rc[A.RC_FORGET_THETA] != 0.0:
+            for j in range(n_exc):
+                theta[j] *= math.exp(-lam[j])
     return n_steps
 
 
@@ -357,20 +360,21 @@ def _pulse(v, qe, qi, e_exc, e_inh, tau):
 
 
 @numba.njit(cache=True, inline="always")
-def rest_leak_exponent(rc, post, theta, duration_s):
-    """ASP's integrated leak rate over a rest of ``duration_s`` for one neuron (eq. 5)."""
-    scale = (rc[11] + theta) / rc[11]
-    return leak_exponent(post, duration_s, rc[2], rc[8], rc[7], rc[9], scale)
+def rest_leak_exponent(rc, post1, post2, theta, duration_s):
+    """ASP's integrated leak rate over a rest of ``duration_s`` for one neuron (eq. 5), from
+    its post traces (the one ``recency`` names) and threshold."""
+    trace, tau_r = A.recency_trace(rc, post1, post2)
+    return A.neuron_leak_exponent(rc, trace, tau_r, theta, duration_s)
 
 
 @numba.njit(cache=True)
-def rest_leak_exponents(rule, rc, post1, theta, duration_s, out):
+def rest_leak_exponents(rule, rc, post1, post2, theta, duration_s, out):
     """:func:`rest_leak_exponent` of every neuron into ``out`` (zeros unless ASP decays)."""
     for j in range(out.size):
         out[j] = 0.0
-    if rule == RULE_ASP and rc[7] > 0.0:
+    if rule == RULE_ASP and rc[A.RC_ALPHA] > 0.0:
         for j in range(out.size):
-            out[j] = rest_leak_exponent(rc, post1[j], theta[j], duration_s)
+            out[j] = rest_leak_exponent(rc, post1[j], post2[j], theta[j], duration_s)
 
 
 @numba.njit(cache=True)
@@ -406,13 +410,14 @@ def rest(w, duration_s, nc, rule, rc, learn, adapt,
         gi_e[j] *= math.exp(-T / nc[TAU_GI])
         ge_i[j] *= math.exp(-T / nc[TAU_GE])
         gi_i[j] *= math.exp(-T / nc[TAU_GI])
-    if learn and rule == RULE_ASP and rc[7] > 0.0 and n_in > 0:
-        w_base = rc[10]
+    if learn and rule == RULE_ASP and rc[A.RC_ALPHA] > 0.0:
+        w_base = rc[A.RC_W_BASE]
         for j in range(n_exc):
-            lam = rest_leak_exponent(rc, post1[j], theta[j], T)
-            f = math.exp(-lam)
+            f = math.exp(-rest_leak_exponent(rc, post1[j], post2[j], theta[j], T))
             for i in range(n_in):
                 w[i, j] = w_base + (w[i, j] - w_base) * f
+            if rc[A.RC_FORGET_THETA] != 0.0:
+                theta[j] *= f
     if adapt:
         ft = math.exp(-T / nc[TAU_THETA])
         for j in range(n_exc):

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from xbar.errors import ConfigError, DataError
-from xbar.learning.asp import ASPParams
+from xbar.learning.asp import ASPParams, asp_constants
 from xbar.learning.powerlaw import PowerLawParams
 from xbar.learning.rules import RULE_ASP, RULE_NONE, RULE_POWERLAW, RULE_STDP, RuleParams
 from xbar.learning.stdp import STDPParams
@@ -57,10 +57,7 @@ def rule_constants(rule: RuleParams | None, p: NetworkParams,
         w_base = rule.w_base
         if w_base is None:
             w_base = p.column_total / n_inputs
-        return RULE_ASP, np.array([rule.tau_rec_s, rule.tau_acc_s, rule.tau_post_s, rule.eta0,
-                                   rule.offset, rule.k_const, rule.w_max, rule.alpha,
-                                   rule.tau_leak_s, rule.post_eps, w_base,
-                                   p.v_thresh_exc_V - p.e_rest_exc_V])
+        return RULE_ASP, asp_constants(rule, w_base, p.v_thresh_exc_V - p.e_rest_exc_V)
     raise ConfigError(f"unknown rule parameters {type(rule).__name__}")
 
 
@@ -221,7 +218,8 @@ class Network:
         p = self.params
         s = self.state
         if learn:
-            K.rest_leak_exponents(self._rule_code, self._rc, s.post1, s.theta, p.t_rest_s,
+            K.rest_leak_exponents(self._rule_code, self._rc, s.post1, s.post2, s.theta,
+                                  p.t_rest_s,
                                   self._leak)
             if self._leak.any():
                 self.store.decay(p.t_rest_s, self._leak, w_base=float(self._rc[10]),

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from xbar.learning.asp import leak_exponent
+from xbar.learning import asp as A
 from xbar.learning.rules import RULE_ASP, RULE_POWERLAW, RULE_STDP
 from xbar.snn import kernels as K
 from xbar.snn.synapses import WeightStore
@@ -41,13 +41,13 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
     if rule == RULE_STDP:
         dp1, dp2 = np.exp(-dt / rc[1]), np.exp(-dt / rc[2])
     elif rule == RULE_ASP:
-        dp1, dp2 = np.exp(-dt / rc[2]), 1.0
+        dp1, dp2 = np.exp(-dt / rc[A.RC_TAU_POST]), A.slow_trace_decay(rc, dt)
     else:
         dp1 = dp2 = 1.0
     counts[:] = 0
     asp_decay = learn and rule == RULE_ASP and rc[7] > 0.0
     if asp_decay:
-        post_start = st.post1.copy()
+        post_start = (st.post2 if rc[A.RC_SLOW] else st.post1).copy()
         pre_active = np.zeros(n_in, dtype=bool)
         pre_active[ev_inp[ev_ptr[0]:ev_ptr[n_steps]]] = True
     spikes = np.zeros(n_in)
@@ -100,9 +100,12 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
                 elif rule == RULE_POWERLAW:
                     pre = st.pre_acc * np.exp(-(s - st.pre_acc_s) * dt / rc[0])
                     w = store.weights()[:, fire_e]
-                    dw[:, fire_e] = rc[1] * (pre[:, None] - rc[2]) * (rc[4] - w) ** rc[3]
+                    room = np.maximum(rc[4] - w, 0.0)   # none at or above w_max
+                    dw[:, fire_e] = rc[1] * (pre[:, None] - rc[2]) * room ** rc[3]
                 else:
                     st.post1[fire_e] += 1.0
+                    if rc[A.RC_SLOW]:
+                        st.post2[fire_e] += 1.0
                     pre_rec = np.exp(-(s - st.pre_last) * dt / rc[0])
                     acc = st.pre_acc * np.exp(-(s - st.pre_acc_s) * dt / rc[1])
                     dw[:, fire_e] = (rc[3] / st.post1[fire_e][None, :] * (pre_rec[:, None] - rc[4])
@@ -120,8 +123,9 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
         st.last_i[fire_i] = s
     if asp_decay:
         leak = np.zeros(n_exc)
+        tau_r = rc[A.RC_TAU_RECENCY] if rc[A.RC_SLOW] else rc[A.RC_TAU_POST]
         for j in np.flatnonzero(counts == 0):
-            scale = (rc[11] + st.theta[j]) / rc[11]
-            leak[j] = leak_exponent(post_start[j], n_steps * dt, rc[2], rc[8], rc[7], rc[9],
-                                    scale)
-        store.decay(n_steps * dt, leak, w_base=rc[10], rows=~pre_active, t_s=s0 * dt)
+            leak[j] = A.neuron_leak_exponent(rc, post_start[j], tau_r, st.theta[j], n_steps * dt)
+        store.decay(n_steps * dt, leak, w_base=rc[A.RC_W_BASE], rows=~pre_active, t_s=s0 * dt)
+        if rc[A.RC_FORGET_THETA]:
+            st.theta *= np.exp(-leak)
