@@ -4,6 +4,7 @@ how little a recent one does, and that a forgotten neuron learns again."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from xbar.learning.asp import leak_exponent
 from xbar.snn import IdealWeights, Network, NetworkParams
 
 TASK_IMAGES = 140   # one task of Fig. 3
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _net(rule, n_exc=3, **net):
@@ -94,3 +96,27 @@ def test_a_forgotten_neuron_fires_for_and_learns_the_next_class():
         kept = _forget_then_learn(ASPParams(forget_theta=False), seed, data, means)
         silent_without += kept["spikes"] == 0
     assert silent_without >= 1
+
+
+def test_forgetting_theta_keeps_leaked_neurons_responsive(tmp_path):
+    """A fast leak with the paper's Post and theta: keeping theta leaves leaked neurons
+    silent (no label after the last task); forgetting it with the weights does not."""
+    import dataclasses
+
+    import pandas as pd
+
+    from xbar.experiments.config import load_config
+    from xbar.experiments.sequential import run_experiment
+
+    cfg = load_config(REPO / "examples" / "sequential_digits.toml").with_overrides(rules=("asp",))
+    silent = {}
+    for ft in (False, True):
+        rp = dict(cfg.rule_params)
+        rp["asp"] = dataclasses.replace(rp["asp"], recency="post", significance="theta",
+                                        forget_theta=ft, tau_leak_s=100.0)
+        c = dataclasses.replace(cfg, rule_params=rp, figures=False, seeds=(0, 1))
+        run_experiment(c, tmp_path / str(ft), progress=False)
+        nb = pd.read_csv(tmp_path / str(ft) / "neurons.csv")
+        silent[ft] = int((nb[nb.task == 2].label == -1).sum())
+    assert silent[False] >= 6      # of 18 neurons over two seeds (measured 9)
+    assert silent[True] == 0
