@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "xbar.commands.device",
     "xbar.commands.array",
     "xbar.commands.run",
+    "xbar.commands.sweep",
     "xbar.commands.data",
 )
 

@@ -57,6 +57,7 @@ SCHEMA: dict[str, dict[str, str]] = {
     },
     "read": {
         "voltages_file": "reads x rows word-line voltages in V (.npy or .csv)",
+        "voltage_V": "one read with every word line at this voltage (V), instead of a file",
     },
 }
 
@@ -195,6 +196,14 @@ def load_array_config(path: str | Path) -> ArrayConfig:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"is not valid TOML: {exc}", source=source) from None
+    return array_config_from_dict(data, path=path)
+
+
+def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
+    """Validate a parsed array config (as :func:`load_array_config`); data files are found
+    relative to ``path``'s folder and errors name ``path``."""
+    path = Path(path)
+    source = str(path)
     for table, body in data.items():
         if table not in SCHEMA:
             raise _unknown(source, "", table, SCHEMA)
@@ -289,6 +298,14 @@ def load_array_config(path: str | Path) -> ArrayConfig:
         )
 
     read = data.get("read")
+    if read is not None and "voltage_V" in read:
+        if "voltages_file" in read:
+            raise ConfigError("give either voltages_file or voltage_V, not both", source=source,
+                              field="read.voltage_V")
+        v0 = _number(source, "read", "voltage_V", read["voltage_V"])
+        resolved["read"] = {"voltage_V": v0}
+        return ArrayConfig(path=path, params=params, g_S=g, v_V=np.full((1, params.rows), v0),
+                           iv=iv, seed=seed, resolved=resolved, notes=tuple(notes))
     if read is None or "voltages_file" not in read:
         raise ConfigError("is required", source=source, field="read.voltages_file")
     if not isinstance(read["voltages_file"], str):

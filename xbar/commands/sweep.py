@@ -1,0 +1,131 @@
+"""``xbar sweep``: run a sweep of xbar jobs; ``xbar sweep plot``: draw and summarise one."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from xbar.commands.argtypes import positive_int
+from xbar.errors import ConfigError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``sweep`` to the ``xbar`` parser."""
+    p = subparsers.add_parser(
+        "sweep",
+        help="run a sweep of jobs over config fields and seeds (locally or on Dask)",
+        description="xbar sweep SWEEP.toml --out DIR runs every point of the sweep and writes "
+        "DIR/points/<id>.json as each finishes, DIR/results.csv, DIR/results.parquet, "
+        "DIR/summary.md and a figure; xbar sweep plot DIR draws a metric against an axis "
+        "(mean and 95 %% CI over seeds). Exit status: 0, or the number of failed points.",
+    )
+    p.add_argument("target", metavar="SWEEP|plot",
+                   help="a sweep TOML file, or 'plot' to draw an existing sweep folder")
+    p.add_argument("folder", nargs="?", type=Path, metavar="DIR",
+                   help="with 'plot': the sweep's output folder")
+    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (required to run)")
+    p.add_argument("--workers", type=positive_int, metavar="N",
+                   help=f"worker processes (default: the cores, {os.cpu_count()})")
+    p.add_argument("--scheduler", metavar="local|tcp://HOST:PORT",
+                   help="run on Dask: 'local' starts a LocalCluster, an address joins a "
+                   "running scheduler (default: local worker processes, no Dask)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the points already done in DIR and run the others")
+    p.add_argument("--x", metavar="AXIS", help="plot: the axis on the x axis")
+    p.add_argument("--y", metavar="METRIC", help="plot: the metric drawn")
+    p.add_argument("--hue", metavar="AXIS", help="plot: one line per value of this axis")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
+
+def _check_scheduler(s: str | None) -> None:
+    if s is None or s == "local":
+        return
+    from urllib.parse import urlparse
+
+    u = urlparse(s)
+    if u.scheme != "tcp" or not u.hostname or u.port is None:
+        raise ConfigError("must be 'local' or tcp://HOST:PORT", source="--scheduler", value=s)
+
+
+def _report(out: Path, table, spec_axes: list[str], kind: str, x=None, y=None, hue=None):
+    from xbar.sweeps import report
+
+    if table.empty or "status" not in table or not (table["status"] == "done").any():
+        return None
+    dx, dy, dh = report.default_plot_args(table, spec_axes, kind)
+    x, y = x or dx, y or dy
+    hue = hue if (x is not None and hue is not None) else (hue or dh)
+    if hue == x:
+        hue = None
+    png = report.plot(table, out / f"plot_{y}_vs_{x}.png", x=x, y=y, hue=hue, source=str(out))
+    metrics = [m for m in report.DEFAULT_METRICS[kind] if m in table.columns]
+    (out / "summary.md").write_text(report.summary_markdown(table, spec_axes, metrics or [y]),
+                                    encoding="utf-8")
+    return png
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Handler of ``xbar sweep``."""
+    _check_scheduler(args.scheduler)
+    if args.target == "plot":
+        return _cmd_plot(args)
+    if args.folder is not None:
+        raise ConfigError(f"unexpected argument {str(args.folder)!r}; the output folder goes "
+                          "after --out", source="xbar sweep")
+    if args.out is None:
+        raise ConfigError("--out DIR is required to run a sweep", source="xbar sweep")
+    from xbar.sweeps.engine import run_sweep
+    from xbar.sweeps.spec import load_sweep
+
+    spec = load_sweep(args.target)   # every point validated before anything is written
+    print(f"{Path(spec.source).name}: {len(spec.points)} points of kind {spec.kind} "
+          f"({spec.combine} over {', '.join(spec.axes)}) -> {args.out}", flush=True)
+    t0 = time.perf_counter()
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "sweep.json").write_text(json.dumps(
+        {"source": str(Path(spec.source).resolve()), "kind": spec.kind,
+         "axes": list(spec.axes), "points": len(spec.points)}, indent=1), encoding="utf-8")
+    table, n_failed = run_sweep(
+        spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+        progress=not args.no_progress and sys.stderr.isatty(),
+    )
+    png = _report(args.out, table, list(spec.axes), spec.kind)
+    n_done = int((table.drop_duplicates("point_id")["status"] == "done").sum()) \
+        if len(table) else 0
+    print(f"{n_done} of {len(spec.points)} points done, {n_failed} failed "
+          f"({time.perf_counter() - t0:.1f} s); wrote {args.out / 'results.csv'}, "
+          f"results.parquet" + (f", summary.md, {png.name}" if png else ""))
+    if n_failed:
+        failed = table[table["status"] == "failed"].drop_duplicates("point_id")
+        for _, r in failed.head(5).iterrows():
+            print(f"failed {r['point_id']}: {r['error']}", file=sys.stderr)
+    return min(n_failed, 100)
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    folder = args.folder
+    if folder is None:
+        raise ConfigError("xbar sweep plot needs the sweep's folder", source="xbar sweep plot")
+    path = folder / "results.parquet"
+    if not path.is_file():
+        raise ConfigError(f"no results.parquet in {folder}: is it a sweep's --out folder?",
+                          source=str(folder))
+    table = pd.read_parquet(path)
+    meta_path = folder / "sweep.json"
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        kind, axes = meta["kind"], list(meta["axes"])
+    except (OSError, ValueError, KeyError):
+        raise ConfigError(f"no readable sweep.json in {folder}", source=str(folder)) from None
+    png = _report(folder, table, axes, kind, x=args.x, y=args.y, hue=args.hue)
+    if png is None:
+        raise ConfigError("no finished point to draw", source=str(folder))
+    print(f"wrote {png} and {folder / 'summary.md'}")
+    return 0

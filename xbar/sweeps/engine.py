@@ -1,0 +1,240 @@
+"""Running a sweep: local worker processes or a Dask cluster, one atomic record per point.
+
+Each finished point is written at once to ``DIR/points/<point_id>.json`` (a temporary file
+renamed into place, so a killed sweep leaves whole records or none); ``DIR/results.csv`` and
+``DIR/results.parquet`` are rebuilt from the records as points finish and at the end.
+``resume`` skips the points whose record says ``done`` (failed points are run again).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+from xbar import __version__
+from xbar.errors import ConfigError
+from xbar.sweeps.jobs import execute
+from xbar.sweeps.spec import Point, SweepSpec
+
+#: Leading columns of the results table, before the axes and the metrics.
+ID_COLUMNS = ["point_id", "status", "error", "wall_s", "xbar_version", "git_commit"]
+
+
+def git_commit() -> str:
+    """The checkout's commit if xbar runs from a git checkout, else ``""``."""
+    here = Path(__file__).resolve().parents[2]
+    if not (here / ".git").exists():
+        return ""
+    try:
+        out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=5, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return out.stdout.strip() if out.returncode == 0 else ""
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def records_dir(out: Path) -> Path:
+    return out / "points"
+
+
+def read_records(out: Path) -> dict[str, dict]:
+    """Every whole point record under ``DIR/points`` (a damaged one is skipped)."""
+    recs = {}
+    folder = records_dir(out)
+    if not folder.is_dir():
+        return recs
+    for f in sorted(folder.glob("*.json")):
+        try:
+            rec = json.loads(f.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if isinstance(rec, dict) and "point_id" in rec:
+            recs[rec["point_id"]] = rec
+    return recs
+
+
+def _table(spec: SweepSpec, records: dict[str, dict]):
+    import pandas as pd
+
+    axes = list(spec.axes)
+    rows = []
+    for p in spec.points:
+        rec = records.get(p.point_id)
+        if rec is None:
+            continue
+        base = {"point_id": p.point_id, "status": rec["status"], "error": rec["error"],
+                "wall_s": rec["wall_s"], "xbar_version": rec["xbar_version"],
+                "git_commit": rec["git_commit"]}
+        base.update({a: p.values[a] for a in axes})
+        if not rec["rows"]:
+            rows.append(base)
+        for r in rec["rows"]:
+            row = dict(base)
+            for k, v in r.items():
+                row[k if k not in axes or k == "seed" else f"metric_{k}"] = v
+            rows.append(row)
+    table = pd.DataFrame(rows)
+    lead = [c for c in ID_COLUMNS + axes if c in table.columns]
+    return table[lead + [c for c in table.columns if c not in lead]]
+
+
+def write_tables(out: Path, spec: SweepSpec):
+    """``DIR/results.csv`` and ``DIR/results.parquet`` from every record; returns the table."""
+    table = _table(spec, read_records(out))
+    for name, write in (("results.csv", lambda t, p: t.to_csv(p, index=False)),
+                        ("results.parquet", lambda t, p: t.to_parquet(p, index=False))):
+        tmp = out / f".{name}.tmp"
+        write(table, tmp)
+        os.replace(tmp, out / name)
+    return table
+
+
+def _record(result: dict, commit: str) -> dict:
+    return {**result, "xbar_version": __version__, "git_commit": commit}
+
+
+def _local(points: list[Point], workers: int) -> Iterable[dict]:
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    if workers == 1:
+        for p in points:
+            yield {"started": p.point_id}
+            yield execute(p)
+        return
+    ctx = mp.get_context("spawn")   # no forked numba or tqdm threads
+    with ProcessPoolExecutor(workers, mp_context=ctx) as ex:
+        todo = iter(points)
+        running = {}
+        for p in todo:
+            running[ex.submit(execute, p)] = p
+            yield {"started": p.point_id}
+            if len(running) >= 2 * workers:
+                break
+        while running:
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for f in done:
+                p = running.pop(f)
+                try:
+                    yield f.result()
+                except Exception as exc:  # noqa: BLE001 - a dead worker process
+                    yield {"point_id": p.point_id, "rows": [], "status": "failed",
+                           "error": f"{type(exc).__name__}: {exc}"[:500], "wall_s": 0.0}
+                nxt = next(todo, None)
+                if nxt is not None:
+                    running[ex.submit(execute, nxt)] = nxt
+                    yield {"started": nxt.point_id}
+
+
+def _dask(points: list[Point], scheduler: str, workers: int) -> Iterable[dict]:
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ConfigError("Dask is not installed: pip install 'xbar[dask]'",
+                          source="--scheduler", value=scheduler) from None
+    cluster = None
+    if scheduler == "local":
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError(f"cannot reach the Dask scheduler: {exc}", source="--scheduler",
+                              value=scheduler) from None
+    try:
+        futures = [client.submit(execute, p, key=f"xbar-point-{p.point_id}", pure=False,
+                                 retries=2) for p in points]
+        for p in points:
+            yield {"started": p.point_id}
+        for fut in as_completed(futures):
+            try:
+                yield fut.result()
+            except Exception as exc:  # noqa: BLE001 - the worker died too often
+                pid = fut.key.removeprefix("xbar-point-")
+                yield {"point_id": pid, "rows": [], "status": "failed",
+                       "error": f"{type(exc).__name__}: {exc}"[:500], "wall_s": 0.0}
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
+              scheduler: str | None = None, resume: bool = False,
+              progress: bool = True, on_record: Callable[[dict], None] | None = None):
+    """Run every point of ``spec`` not already done; returns ``(table, n_failed)``.
+
+    Parameters
+    ----------
+    spec
+        From :func:`xbar.sweeps.spec.load_sweep`.
+    out
+        Output folder.
+    workers
+        Local worker processes (default: the machine's cores); with ``scheduler = "local"``
+        the number of Dask workers.
+    scheduler
+        ``None`` for local processes, ``"local"`` for a Dask ``LocalCluster``, or a Dask
+        scheduler address ``tcp://HOST:PORT``.
+    resume
+        Keep the points already done in ``out`` and run the rest.
+    """
+    out = Path(out)
+    workers = workers or os.cpu_count() or 1
+    folder = records_dir(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    done = {pid for pid, r in read_records(out).items() if r.get("status") == "done"} \
+        if resume else set()
+    if not resume:
+        for f in folder.glob("*.json"):
+            f.unlink()
+    todo = [p for p in spec.points if p.point_id not in done]
+    commit = git_commit()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(spec.points), initial=len(spec.points) - len(todo), unit="point",
+                   desc="sweep", leave=False)
+    stream = _local(todo, workers) if scheduler is None else _dask(todo, scheduler, workers)
+    running: set[str] = set()
+    n_failed = 0
+    last_table = time.monotonic()
+    try:
+        for ev in stream:
+            if "started" in ev:
+                running.add(ev["started"])
+            else:
+                running.discard(ev["point_id"])
+                rec = _record(ev, commit)
+                _atomic_write(folder / f"{rec['point_id']}.json", json.dumps(rec, default=str))
+                n_failed += rec["status"] != "done"
+                if on_record is not None:
+                    on_record(rec)
+                if bar is not None:
+                    bar.update(1)
+                if time.monotonic() - last_table > 5.0:
+                    write_tables(out, spec)
+                    last_table = time.monotonic()
+            if bar is not None:
+                bar.set_postfix_str(f"running {len(running)}, failed {n_failed}")
+    finally:
+        if bar is not None:
+            bar.close()
+        table = write_tables(out, spec)
+    return table, n_failed

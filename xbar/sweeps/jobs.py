@@ -1,0 +1,180 @@
+"""What one sweep point runs, and the metrics it returns.
+
+* ``run`` -- :func:`xbar.experiments.sequential.run_experiment` on the point's experiment
+  config (figures and pulse records off, in a scratch folder); one row per rule, seed and
+  synapses with every metric of the last task's row of ``metrics.csv``.
+* ``array`` -- every read of the point's array config by exact nodal analysis and ideally;
+  one row with the column-current error of the nodal read against the ideal one
+  (``max_rel_error``, ``mean_rel_error``), the mean column current and the solve time.
+* ``device`` -- ``xbar device simulate`` as a config (``[device] card, protocol, cells,
+  points, seed``); one row with the cells' conductance at the end (mean, spread) and the
+  mean response of each stimulus phase.
+
+:func:`execute` runs any of them and never raises: a failure is a row with ``status =
+"failed"`` and the error's first line, so a sweep goes on.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xbar.errors import ConfigError
+
+#: Columns of a ``run`` point's metrics that name the row rather than measure it.
+RUN_KEYS = ("rule", "seed", "synapses")
+
+
+def device_job_from_dict(doc: dict, *, source: str, base_dir: Path) -> dict[str, Any]:
+    """Validate a ``device`` job config; returns ``card, protocol, cells, points, seed``."""
+    from xbar.devices.cards import load_card
+    from xbar.devices.protocol import parse_protocol
+
+    for key in doc:
+        if key != "device":
+            raise ConfigError("unknown table; a device job has [device]", source=source,
+                              field=key)
+    dev = doc.get("device")
+    if not isinstance(dev, dict):
+        raise ConfigError("missing table [device]", source=source, field="device")
+    allowed = ("card", "protocol", "cells", "points", "seed")
+    for key in dev:
+        if key not in allowed:
+            raise ConfigError(f"unknown field; allowed: {', '.join(allowed)}", source=source,
+                              field=f"device.{key}")
+    for key in ("card", "protocol"):
+        if not isinstance(dev.get(key), str):
+            raise ConfigError("is required (a string)", source=source, field=f"device.{key}")
+    ints = {"cells": (1, 1_000_000, 16), "points": (2, 100_000, 60), "seed": (0, 2**63 - 1, 0)}
+    out: dict[str, Any] = {}
+    for key, (lo, hi, default) in ints.items():
+        v = dev.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise ConfigError(f"must be an integer in [{lo}, {hi}] (got {v!r})", source=source,
+                              field=f"device.{key}")
+        out[key] = v
+    card_ref = dev["card"]
+    local = (Path(base_dir) / card_ref)
+    card = load_card(str(local) if local.suffix == ".toml" and local.is_file() else card_ref)
+    out["card"] = card
+    out["protocol"] = dev["protocol"]
+    from xbar.devices.cells import CellArray
+
+    cells = CellArray.create(card, (1,), rng=0)
+    out["phases"] = parse_protocol(dev["protocol"], conditions=cells.conditions)
+    return out
+
+
+def _run_rows(doc: dict, base_dir: Path) -> list[dict]:
+    import dataclasses
+
+    from xbar.experiments.config import config_from_dict
+    from xbar.experiments.sequential import run_experiment
+
+    cfg = config_from_dict(doc, source=str(base_dir / "base.toml"), base_dir=base_dir)
+    cfg = dataclasses.replace(cfg, figures=False)
+    if cfg.synapses is not None and cfg.synapses.record_pulses:
+        cfg = dataclasses.replace(cfg, synapses=dataclasses.replace(cfg.synapses,
+                                                                    record_pulses=False))
+    with tempfile.TemporaryDirectory(prefix="xbar-sweep-") as tmp:
+        rows = run_experiment(cfg, tmp, progress=False)
+    last = len(cfg.tasks) - 1
+    out = []
+    for r in rows:
+        if r["task"] != last:
+            continue
+        row = {k: r[k] for k in RUN_KEYS if k in r}
+        for k, v in r.items():
+            if k in RUN_KEYS or k in ("task", "classes_seen"):
+                continue
+            row[k] = _number(v)
+        out.append(row)
+    return out
+
+
+def _number(v):
+    if v == "" or v is None:
+        return math.nan
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return v
+
+
+def _array_rows(doc: dict, base_dir: Path) -> list[dict]:
+    from xbar.array import CrossbarSolver
+    from xbar.array.config import array_config_from_dict
+    from xbar.array.nodal import ideal_element_read
+
+    cfg = array_config_from_dict(doc, path=base_dir / "base.toml")
+    t0 = time.perf_counter()
+    solver = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv)
+    actual = solver.read(cfg.v_V)
+    solve_s = time.perf_counter() - t0
+    ideal = ideal_element_read(cfg.params, cfg.g_S, cfg.v_V, cfg.iv)
+    scale = np.abs(ideal)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(scale > 0, np.abs(actual - ideal) / scale, 0.0)
+    return [{
+        "rows": cfg.params.rows,
+        "cols": cfg.params.cols,
+        "max_rel_error": float(rel.max()),
+        "mean_rel_error": float(rel.mean()),
+        "mean_current_A": float(np.mean(actual)),
+        "ideal_mean_current_A": float(np.mean(ideal)),
+        "solve_s": solve_s,
+    }]
+
+
+def _device_rows(doc: dict, base_dir: Path) -> list[dict]:
+    from xbar.devices.cells import CellArray
+    from xbar.devices.simulate import simulate_protocol
+
+    job = device_job_from_dict(doc, source=str(base_dir / "base.toml"), base_dir=base_dir)
+    cells = CellArray.create(job["card"], (job["cells"],), rng=job["seed"])
+    trace, cycles = simulate_protocol(cells, job["phases"], points_per_phase=job["points"])
+    g_end = cells.conductance().ravel()
+    row = {
+        "g_end_mean_S": float(g_end.mean()),
+        "g_end_std_S": float(g_end.std()),
+        "response_end_mean": float(trace.groupby("cell")["response"].last().mean()),
+    }
+    if len(cycles):
+        for ph, grp in cycles.groupby("phase"):
+            row[f"delta_phase{int(ph)}"] = float(grp["delta"].mean())
+    return [row]
+
+
+JOBS = {"run": _run_rows, "array": _array_rows, "device": _device_rows}
+
+
+def execute(point) -> dict:
+    """Run one point; returns ``{"point_id", "rows", "status", "error", "wall_s"}``.
+
+    Never raises for a failing job: ``status`` is ``"failed"`` and ``error`` the
+    exception's type and first line.
+    """
+    import warnings
+
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rows = JOBS[point.kind](point.doc, Path(point.base_dir))
+        status, error = "done", ""
+    except Exception as exc:  # noqa: BLE001 - a point's failure is a result
+        rows, status = [], "failed"
+        first = (str(exc).splitlines() or [""])[0]
+        error = f"{type(exc).__name__}: {first}"[:500]
+        if not isinstance(exc, ValueError):
+            tb = traceback.extract_tb(exc.__traceback__)
+            if tb:
+                error += f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})"
+    return {"point_id": point.point_id, "rows": rows, "status": status, "error": error,
+            "wall_s": time.perf_counter() - t0}

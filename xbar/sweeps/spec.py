@@ -1,0 +1,314 @@
+"""Sweep files: a base config, its job kind, and axes over its fields.
+
+::
+
+    [sweep]
+    base = "sequential_digits.toml"   # relative to the sweep file
+    kind = "run"                      # run | array | device
+    combine = "grid"                  # grid | zip | random (then samples = N, seed = S)
+    [axes]
+    seed = [0, 1, 2]
+    "network.n_exc" = [9, 18]
+    "asp.tau_leak_s" = { start = 1e2, stop = 1e5, num = 4, log = true }
+
+An axis is a dotted path into the base config (``seed`` runs the base with that one
+seed) and its values: a list, ``{start, stop, num[, log]}`` (``num`` values, linear or
+log-spaced, ends included) or ``{start, stop, step}`` (``stop`` included when on the
+grid).  Every point's config is built and validated by its job kind's own loader before
+anything runs, so a bad path or value is a :class:`ConfigError` naming the axis.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xbar.errors import ConfigError, InputError
+
+KINDS = ("run", "array", "device")
+COMBINES = ("grid", "zip", "random")
+MAX_POINTS = 100_000
+
+
+@dataclass(frozen=True)
+class Point:
+    """One job of a sweep: its kind, its full config document and the axis values that made it.
+
+    Attributes
+    ----------
+    point_id
+        Hash of the kind and the resolved document (16 hex digits): the same config, the
+        same id, in any sweep.
+    kind
+        ``run``, ``array`` or ``device``.
+    doc
+        The job's config, as a TOML document (a dict).
+    base_dir
+        The folder the base config's relative paths are read from.
+    values
+        ``{axis path: value}``.
+    """
+
+    point_id: str
+    kind: str
+    doc: dict = field(repr=False)
+    base_dir: str
+    values: dict
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed, validated sweep file."""
+
+    source: str
+    kind: str
+    base: str
+    combine: str
+    axes: dict[str, list]
+    points: tuple[Point, ...]
+
+
+def _axis_values(path: str, spec: Any, source: str) -> list:
+    where = f"axes.{path}"
+    if isinstance(spec, list):
+        if not spec:
+            raise ConfigError("must list at least one value", source=source, field=where)
+        return list(spec)
+    if isinstance(spec, dict):
+        keys = set(spec)
+        num_like = {"start", "stop", "num", "log"}
+        step_like = {"start", "stop", "step"}
+        for k in ("start", "stop"):
+            if k not in spec:
+                raise ConfigError(f"a range needs {k}", source=source, field=where)
+            v = spec[k]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"{k} must be a finite number (got {v!r})", source=source,
+                                  field=where)
+        start, stop = spec["start"], spec["stop"]
+        if "num" in spec and keys <= num_like:
+            num = spec["num"]
+            if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_POINTS:
+                raise ConfigError(f"num must be an integer in [1, {MAX_POINTS}] (got {num!r})",
+                                  source=source, field=where)
+            log = spec.get("log", False)
+            if not isinstance(log, bool):
+                raise ConfigError(f"log must be true or false (got {log!r})", source=source,
+                                  field=where)
+            if log:
+                if start <= 0 or stop <= 0:
+                    raise ConfigError("a log range needs start > 0 and stop > 0", source=source,
+                                      field=where)
+                vals = np.geomspace(start, stop, num)
+            else:
+                vals = np.linspace(start, stop, num)
+        elif "step" in spec and keys <= step_like:
+            step = spec["step"]
+            if isinstance(step, bool) or not isinstance(step, (int, float)) or step == 0 \
+                    or not math.isfinite(step) or (stop - start) / step < 0:
+                raise ConfigError(f"step must be a finite number that goes from start to stop "
+                                  f"(got {step!r})", source=source, field=where)
+            n = int(math.floor((stop - start) / step + 1e-9)) + 1
+            if n > MAX_POINTS:
+                raise ConfigError(f"gives {n} values; at most {MAX_POINTS}", source=source,
+                                  field=where)
+            vals = start + step * np.arange(n)
+        else:
+            raise ConfigError("a range is {start, stop, num[, log]} or {start, stop, step} "
+                              f"(got keys {', '.join(sorted(keys))})", source=source, field=where)
+        ints = all(isinstance(spec.get(k, 0), int) for k in ("start", "stop", "step"))
+        if ints and "num" not in spec:
+            return [int(round(v)) for v in vals]
+        return [float(v) for v in vals]
+    raise ConfigError(f"must be a list of values or a range table (got {spec!r})", source=source,
+                      field=where)
+
+
+def _set_path(doc: dict, path: str, value: Any, kind: str) -> None:
+    if path == "seed":
+        if kind == "run":
+            doc.setdefault("experiment", {})["seeds"] = [value]
+        elif kind == "array":
+            doc.setdefault("cells", {})["seed"] = value
+        else:
+            doc.setdefault("device", {})["seed"] = value
+        return
+    parts = path.split(".")
+    node = doc
+    for p in parts[:-1]:
+        nxt = node.setdefault(p, {})
+        if not isinstance(nxt, dict):
+            raise ConfigError(f"{p!r} is a value, not a table, in the base config",
+                              field=f"axes.{path}")
+        node = nxt
+    node[parts[-1]] = value
+
+
+def point_id(kind: str, doc: dict) -> str:
+    """16 hex digits of the SHA-256 of the kind and the canonical JSON of ``doc``."""
+    text = json.dumps({"kind": kind, "doc": doc}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _combine(axes: dict[str, list], how: str, samples: int | None, seed: int, source: str):
+    names = list(axes)
+    if how == "grid":
+        return [dict(zip(names, combo, strict=True))
+                for combo in itertools.product(*(axes[n] for n in names))]
+    if how == "zip":
+        lengths = {n: len(v) for n, v in axes.items()}
+        if len(set(lengths.values())) > 1:
+            raise ConfigError("zipped axes must have equal lengths (got "
+                              + ", ".join(f"{n}: {k}" for n, k in lengths.items()) + ")",
+                              source=source, field="axes")
+        return [dict(zip(names, combo, strict=True))
+                for combo in zip(*(axes[n] for n in names), strict=True)]
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(samples):
+        out.append({n: axes[n][int(rng.integers(len(axes[n])))] for n in names})
+    return out
+
+
+def _validator(kind: str):
+    if kind == "run":
+        from xbar.experiments.config import config_from_dict
+
+        def check(doc, base_dir, source):
+            config_from_dict(copy.deepcopy(doc), source=source, base_dir=base_dir)
+    elif kind == "array":
+        from xbar.array.config import array_config_from_dict
+
+        def check(doc, base_dir, source):
+            array_config_from_dict(copy.deepcopy(doc), path=base_dir / Path(source).name)
+    else:
+        from xbar.sweeps.jobs import device_job_from_dict
+
+        def check(doc, base_dir, source):
+            device_job_from_dict(doc, source=source, base_dir=base_dir)
+    return check
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read a sweep file, expand its points and validate every point's config.
+
+    Raises
+    ------
+    ConfigError
+        Naming the sweep field or axis (and the base config's field) that is wrong.
+    """
+    path = Path(path)
+    source = str(path)
+    if not path.is_file():
+        raise ConfigError(f"sweep file not found: {path}", source=source)
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"is not valid TOML: {str(exc).splitlines()[0]}",
+                          source=source) from None
+    for key in doc:
+        if key not in ("sweep", "axes"):
+            raise ConfigError("unknown table; a sweep file has [sweep] and [axes]",
+                              source=source, field=key)
+    sw = doc.get("sweep")
+    if not isinstance(sw, dict):
+        raise ConfigError("missing table [sweep]", source=source, field="sweep")
+    allowed = ("base", "kind", "combine", "samples", "seed")
+    for key in sw:
+        if key not in allowed:
+            raise ConfigError(f"unknown field; allowed: {', '.join(allowed)}", source=source,
+                              field=f"sweep.{key}")
+    kind = sw.get("kind", "run")
+    if kind not in KINDS:
+        raise ConfigError(f"must be one of {', '.join(map(repr, KINDS))} (got {kind!r})",
+                          source=source, field="sweep.kind")
+    combine = sw.get("combine", "grid")
+    if combine not in COMBINES:
+        raise ConfigError(f"must be one of {', '.join(map(repr, COMBINES))} (got {combine!r})",
+                          source=source, field="sweep.combine")
+    samples = sw.get("samples")
+    if combine == "random":
+        if isinstance(samples, bool) or not isinstance(samples, int) \
+                or not 1 <= samples <= MAX_POINTS:
+            raise ConfigError(f"combine = 'random' needs samples, an integer in "
+                              f"[1, {MAX_POINTS}] (got {samples!r})", source=source,
+                              field="sweep.samples")
+    elif samples is not None:
+        raise ConfigError("is only for combine = 'random'", source=source, field="sweep.samples")
+    rseed = sw.get("seed", 0)
+    if isinstance(rseed, bool) or not isinstance(rseed, int) or rseed < 0:
+        raise ConfigError(f"must be an integer >= 0 (got {rseed!r})", source=source,
+                          field="sweep.seed")
+    base = sw.get("base")
+    if not isinstance(base, str) or not base:
+        raise ConfigError("must name the base config file", source=source, field="sweep.base")
+    base_path = (path.resolve().parent / base).resolve()
+    if not base_path.is_file():
+        raise ConfigError(f"base config not found: {base_path}", source=source,
+                          field="sweep.base")
+    try:
+        base_doc = tomllib.loads(base_path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"is not valid TOML: {str(exc).splitlines()[0]}",
+                          source=str(base_path)) from None
+    axes_doc = doc.get("axes", {})
+    if not isinstance(axes_doc, dict) or not axes_doc:
+        raise ConfigError("needs at least one axis", source=source, field="axes")
+    axes = {p: _axis_values(p, v, source) for p, v in axes_doc.items()}
+    for p, vals in axes.items():
+        if p == "seed":
+            for v in vals:
+                if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                    raise ConfigError(f"seeds must be integers >= 0 (got {v!r})", source=source,
+                                      field="axes.seed")
+    combos = _combine(axes, combine, samples, rseed, source)
+    if len(combos) > MAX_POINTS:
+        raise ConfigError(f"gives {len(combos)} points; at most {MAX_POINTS}", source=source,
+                          field="axes")
+    check = _validator(kind)
+    base_dir = base_path.parent
+    points = []
+    seen: set[str] = set()
+    for values in combos:
+        pdoc = copy.deepcopy(base_doc)
+        for p, v in values.items():
+            try:
+                _set_path(pdoc, p, v, kind)
+            except ConfigError as exc:
+                raise ConfigError(exc.message, source=source, field=f"axes.{p}") from None
+        try:
+            check(pdoc, base_dir, str(base_path))
+        except InputError as exc:
+            bad = _axis_of(exc, values)
+            raise ConfigError(f"{bad} = {values.get(bad, '?')!r} gives an invalid "
+                              f"{kind} config: {exc}", source=source,
+                              field=f"axes.{bad}") from None
+        pid = point_id(kind, pdoc)
+        if pid in seen:
+            continue
+        seen.add(pid)
+        points.append(Point(pid, kind, pdoc, str(base_dir), dict(values)))
+    return SweepSpec(source, kind, str(base_path), combine, axes, tuple(points))
+
+
+def _axis_of(exc: InputError, values: dict) -> str:
+    """The axis the loader's complaint is about (its field), else the first axis."""
+    fld = getattr(exc, "field", None) or ""
+    for p in values:
+        if p == fld or fld.startswith(p + ".") or p.startswith(fld + ".") and fld:
+            return p
+        if p == "seed" and fld in ("experiment.seeds", "cells.seed", "device.seed"):
+            return p
+    for p in values:
+        if fld and p.split(".")[-1] == fld.split(".")[-1]:
+            return p
+    return next(iter(values))
