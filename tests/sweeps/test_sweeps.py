@@ -219,3 +219,19 @@ def test_summary_means_and_intervals_by_hand():
     half = stats.t.ppf(0.975, 2) * 0.1 / np.sqrt(3)
     assert f"| 1 | 0.2 ± {half:.2g} (3) |" in text
     assert "| 2 | 1 ± 0 (3) |" in text
+
+
+def test_overhead_benchmark_prints_its_line(capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("sweep_overhead",
+                                                  REPO / "benchmarks" / "sweep_overhead.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--points", "4", "--count", "5", "--n-exc", "3"]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    fields = dict(kv.split("=") for kv in line.split())
+    assert fields["points"] == "4" and fields["workers"] == "1,2"
+    w1, w2 = map(float, fields["wall_s"].split(","))
+    assert float(fields["speedup_2w"]) == pytest.approx(w2 / w1, abs=2e-3)
+    assert float(fields["overhead_per_point_s"]) >= 0

@@ -8,6 +8,7 @@ renamed into place, so a killed sweep leaves whole records or none); ``DIR/resul
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import subprocess
@@ -106,8 +107,53 @@ def _record(result: dict, commit: str) -> dict:
     return {**result, "xbar_version": __version__, "git_commit": commit}
 
 
-def _local(points: list[Point], workers: int) -> Iterable[dict]:
+def _one_thread() -> None:
+    """A worker process computes on one core: the workers, not threads inside each, share the
+    machine (numba's parallel kernels and BLAS would otherwise oversubscribe it)."""
+    try:
+        import numba
+
+        numba.set_num_threads(1)
+    except (ImportError, ValueError):
+        pass
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+    except ImportError:
+        pass
+
+
+def _numba_threads_started() -> bool:
+    try:
+        import numba
+
+        numba.threading_layer()   # raises until a parallel kernel has run in this process
+        return True
+    except ValueError:
+        return False
+    except ImportError:
+        return False
+
+
+def _start_method():
+    """How worker processes start: forked from this process while that is safe (no numba
+    OpenMP threads yet: a worker starts in milliseconds with xbar loaded), else forked from
+    a fork server that imports xbar once (about a second), else spawned."""
     import multiprocessing as mp
+
+    methods = mp.get_all_start_methods()
+    if "fork" in methods and not _numba_threads_started():
+        return mp.get_context("fork")
+    if "forkserver" in methods:
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["xbar.sweeps.jobs", "xbar.experiments.sequential",
+                                    "xbar.array.nodal", "xbar.devices.simulate"])
+        return ctx
+    return mp.get_context("spawn")
+
+
+def _local(points: list[Point], workers: int) -> Iterable[dict]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     if workers == 1:
@@ -115,13 +161,25 @@ def _local(points: list[Point], workers: int) -> Iterable[dict]:
             yield {"started": p.point_id}
             yield execute(p)
         return
-    ctx = mp.get_context("spawn")   # no forked numba or tqdm threads
-    with ProcessPoolExecutor(workers, mp_context=ctx) as ex:
+    ctx = _start_method()
+
+    def failed(p, exc):
+        return {"point_id": p.point_id, "rows": [], "status": "failed",
+                "error": f"{type(exc).__name__}: {exc}"[:500], "wall_s": 0.0}
+
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_one_thread) as ex:
         todo = iter(points)
         running = {}
+
+        def submit(p):
+            try:
+                running[ex.submit(execute, p)] = p
+                return {"started": p.point_id}
+            except Exception as exc:  # noqa: BLE001 - a broken pool: the point fails
+                return failed(p, exc)
+
         for p in todo:
-            running[ex.submit(execute, p)] = p
-            yield {"started": p.point_id}
+            yield submit(p)
             if len(running) >= 2 * workers:
                 break
         while running:
@@ -131,12 +189,10 @@ def _local(points: list[Point], workers: int) -> Iterable[dict]:
                 try:
                     yield f.result()
                 except Exception as exc:  # noqa: BLE001 - a dead worker process
-                    yield {"point_id": p.point_id, "rows": [], "status": "failed",
-                           "error": f"{type(exc).__name__}: {exc}"[:500], "wall_s": 0.0}
+                    yield failed(p, exc)
                 nxt = next(todo, None)
                 if nxt is not None:
-                    running[ex.submit(execute, nxt)] = nxt
-                    yield {"started": nxt.point_id}
+                    yield submit(nxt)
 
 
 def _dask(points: list[Point], scheduler: str, workers: int) -> Iterable[dict]:
@@ -205,13 +261,16 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
             f.unlink()
     todo = [p for p in spec.points if p.point_id not in done]
     commit = git_commit()
+    stream = _local(todo, workers) if scheduler is None else _dask(todo, scheduler, workers)
+    first = next(stream, None)   # the pool exists (and its first point is submitted) from here
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(spec.points), initial=len(spec.points) - len(todo), unit="point",
                    desc="sweep", leave=False)
-    stream = _local(todo, workers) if scheduler is None else _dask(todo, scheduler, workers)
+    if first is not None:
+        stream = itertools.chain([first], stream)
     running: set[str] = set()
     n_failed = 0
     last_table = time.monotonic()
