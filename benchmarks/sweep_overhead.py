@@ -1,19 +1,19 @@
 """What a sweep costs beyond its jobs, and what a second worker buys.
 
-    python benchmarks/sweep_overhead.py [--points 16] [--count 20]
+    python benchmarks/sweep_overhead.py [--points 16] [--count 140] [--n-exc 9]
 
 Runs a sweep of ``--points`` short jobs (Fig. 3 on the digits: 9 neurons, three tasks of
-``--count`` images, rules ASP and power-law STDP, one seed each: a fifth of a second) with one local worker
-process and then with two, each from a fresh folder, and prints::
+``--count`` images, rules ASP and power-law STDP, one seed each: a fifth of a second) with
+two local worker processes and then with one, each from a fresh folder, and prints::
 
     points=16 workers=1,2 wall_s=W1,W2 overhead_per_point_s=O speedup_2w=S
 
 ``overhead_per_point_s`` is the time not spent inside a job, per point: the one-worker
 sweep's wall time less the sum of its points' own run times, or, if larger, twice the
 two-worker wall time less theirs (workers' start-up, scheduling, results travelling back,
-writing each record and the tables); ``speedup_2w`` is W2 / W1 (smaller is better; 0.5 is perfect).  One worker runs
-the points in this process, where numba's parallel inference uses every core; each of two
-workers computes on one core.
+writing each record and the tables); ``speedup_2w`` is W2 / W1 (smaller is better; 0.5 is
+perfect).  One worker runs the points in this process, where numba's parallel inference
+uses every core; each of two workers computes on one core.
 """
 
 from __future__ import annotations
