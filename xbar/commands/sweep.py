@@ -62,7 +62,8 @@ def _report(out: Path, table, spec_axes: list[str], kind: str, x=None, y=None, h
     hue = hue if (x is not None and hue is not None) else (hue or dh)
     if hue == x:
         hue = None
-    png = report.plot(table, out / f"plot_{y}_vs_{x}.png", x=x, y=y, hue=hue, source=str(out))
+    name = f"plot_{y}_vs_{x}".replace(",", "+").replace("/", "_")
+    png = report.plot(table, out / f"{name}.png", x=x, y=y, hue=hue, source=str(out))
     metrics = [m for m in report.DEFAULT_METRICS[kind] if m in table.columns]
     (out / "summary.md").write_text(report.summary_markdown(table, spec_axes, metrics or [y]),
                                     encoding="utf-8")

@@ -69,7 +69,12 @@ def plot(table, out_png: Path, *, x: str, y: str, hue: str | None = None,
     fig, ax = plt.subplots(figsize=(6, 4))
     numeric_x = is_numeric_dtype(table[x])
     cats = sorted(table[x].dropna().unique(), key=str)
-    hues = [None] if hue is None else sorted(table[hue].dropna().unique(), key=str)
+    if hue is None:
+        hues = [None]
+    elif is_numeric_dtype(table[hue]):
+        hues = sorted(table[hue].dropna().unique())
+    else:
+        hues = sorted(table[hue].dropna().unique(), key=str)
     for h in hues:
         sub = table if h is None else table[table[hue] == h]
         g = groups(sub, [x], y)
@@ -90,7 +95,8 @@ def plot(table, out_png: Path, *, x: str, y: str, hue: str | None = None,
             ax.set_xscale("log")
     else:
         ax.set_xticks(range(len(cats)), [str(c) for c in cats])
-    ax.set(xlabel=x, ylabel=y, title=f"{y} against {x} (mean, 95 % CI)")
+    ax.set(xlabel=x, ylabel=y)
+    ax.set_title(f"{y} against {x}\n(mean and 95 % CI over seeds)", fontsize=10)
     if hue is not None:
         ax.legend(fontsize=8)
     fig.tight_layout()
@@ -109,7 +115,11 @@ def summary_markdown(table, axes: list[str], metrics: list[str]) -> str:
     lines = [head, "|" + "---|" * (len(keys) + len(metrics))]
     per = {m: {k: (mean, half, n) for k, mean, half, n in groups(table, keys, m)}
            for m in metrics}
-    for k in sorted(next(iter(per.values()), {}), key=lambda t: tuple(map(str, t))):
+    def order(t):
+        return tuple((0, float(v), "") if isinstance(v, (int, float, np.number))
+                     else (1, 0.0, str(v)) for v in t)
+
+    for k in sorted(next(iter(per.values()), {}), key=order):
         cells = [str(v) for v in k]
         for m in metrics:
             mean, half, n = per[m].get(k, (float("nan"), float("nan"), 0))

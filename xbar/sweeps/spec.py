@@ -12,10 +12,12 @@
     "asp.tau_leak_s" = { start = 1e2, stop = 1e5, num = 4, log = true }
 
 An axis is a dotted path into the base config (``seed`` runs the base with that one
-seed) and its values: a list, ``{start, stop, num[, log]}`` (``num`` values, linear or
-log-spaced, ends included) or ``{start, stop, step}`` (``stop`` included when on the
-grid).  Every point's config is built and validated by its job kind's own loader before
-anything runs, so a bad path or value is a :class:`ConfigError` naming the axis.
+seed), or several paths joined by commas that all take each value
+(``"array.rows,array.cols" = [64, 128]`` for square arrays), and its values: a list,
+``{start, stop, num[, log]}`` (``num`` values, linear or log-spaced, ends included) or
+``{start, stop, step}`` (``stop`` included when on the grid).  Every point's config is
+built and validated by its job kind's own loader before anything runs, so a bad path or
+value is a :class:`ConfigError` naming the axis.
 """
 
 from __future__ import annotations
@@ -134,6 +136,10 @@ def _axis_values(path: str, spec: Any, source: str) -> list:
 
 
 def _set_path(doc: dict, path: str, value: Any, kind: str) -> None:
+    if "," in path:   # a linked axis: every path gets the value
+        for part in path.split(","):
+            _set_path(doc, part.strip(), value, kind)
+        return
     if path == "seed":
         if kind == "run":
             doc.setdefault("experiment", {})["seeds"] = [value]
@@ -304,6 +310,9 @@ def _axis_of(exc: InputError, values: dict) -> str:
     """The axis the loader's complaint is about (its field), else the first axis."""
     fld = getattr(exc, "field", None) or ""
     for p in values:
+        if "," in p and any(fld == q.strip() or fld.startswith(q.strip() + ".")
+                            for q in p.split(",")):
+            return p
         if p == fld or fld.startswith(p + ".") or p.startswith(fld + ".") and fld:
             return p
         if p == "seed" and fld in ("experiment.seeds", "cells.seed", "device.seed"):
