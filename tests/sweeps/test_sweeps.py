@@ -235,3 +235,34 @@ def test_overhead_benchmark_prints_its_line(capsys):
     w1, w2 = map(float, fields["wall_s"].split(","))
     assert float(fields["speedup_2w"]) == pytest.approx(w2 / w1, rel=0.05)  # walls rounded
     assert float(fields["overhead_per_point_s"]) >= 0
+
+
+def test_linked_axes_set_every_path(tmp_path):
+    spec = load_sweep(_array_sweep(tmp_path, '"array.rows,array.cols" = [8, 16]\n'))
+    assert [(p.doc["array"]["rows"], p.doc["array"]["cols"]) for p in spec.points] == \
+        [(8, 8), (16, 16)]
+    with pytest.raises(ConfigError, match=r"axes\.array\.rows,array\.cols .*integer >= 1"):
+        load_sweep(_array_sweep(tmp_path, '"array.rows,array.cols" = [0]\n'))
+
+
+@pytest.mark.parametrize("name,n_points", [("sweep_wire.toml", 60),
+                                           ("sweep_variability.toml", 60)])
+def test_shipped_sweeps_load(name, n_points):
+    spec = load_sweep(REPO / "examples" / name)
+    assert len(spec.points) == n_points
+
+
+def test_shipped_wire_study_on_small_arrays(tmp_path):
+    sweep = tmp_path / "wire.toml"
+    sweep.write_text(f'[sweep]\nbase = "{REPO / "examples" / "sweeps" / "wire_array.toml"}"\n'
+                     'kind = "array"\n[axes]\n'
+                     '"array.r_wire_row,array.r_wire_col,array.r_driver,array.r_sense"'
+                     ' = [0.0, 1.0]\n'
+                     '"array.rows,array.cols" = [8, 32]\n')
+    table, failed = run_sweep(load_sweep(sweep), tmp_path / "o", workers=1, progress=False)
+    assert failed == 0
+    r = "array.r_wire_row,array.r_wire_col,array.r_driver,array.r_sense"
+    err = table.set_index([r, "array.rows,array.cols"])
+    err = err["max_rel_error"]
+    assert err[(0.0, 8)] < 1e-9 and err[(0.0, 32)] < 1e-9   # no resistance: the ideal read
+    assert err[(1.0, 32)] > err[(1.0, 8)] > 0               # IR drop grows with the size

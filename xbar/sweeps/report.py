@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -75,8 +76,14 @@ def plot(table, out_png: Path, *, x: str, y: str, hue: str | None = None,
         hues = sorted(table[hue].dropna().unique())
     else:
         hues = sorted(table[hue].dropna().unique(), key=str)
-    for h in hues:
+    split_rules = ("rule" in table.columns and hue != "rule" and x != "rule"
+                   and table["rule"].nunique() > 1)
+    rules = sorted(table["rule"].dropna().unique()) if split_rules else [None]
+    styles = ["-", "--", ":", "-."]
+    for h, r in itertools.product(hues, rules):
         sub = table if h is None else table[table[hue] == h]
+        if r is not None:
+            sub = sub[sub["rule"] == r]
         g = groups(sub, [x], y)
         if not g:
             continue
@@ -86,9 +93,12 @@ def plot(table, out_png: Path, *, x: str, y: str, hue: str | None = None,
         m = np.array([r[1] for r in g])
         half = np.array([r[2] for r in g])
         order = np.argsort(xs)
-        label = None if h is None else f"{hue} = {h}"
+        parts = ([] if h is None else [f"{hue} = {h}"]) + ([] if r is None else [str(r)])
+        label = ", ".join(parts) or None
+        color = f"C{hues.index(h) % 10}"
         ax.errorbar(xs[order], m[order], yerr=np.nan_to_num(half[order]), marker="o",
-                    capsize=3, label=label)
+                    capsize=3, label=label, color=color,
+                    linestyle=styles[rules.index(r) % len(styles)])
     if numeric_x:
         vals = table[x].dropna().to_numpy(dtype=float)
         if vals.size and vals.min() > 0 and vals.max() / vals.min() >= 100:
@@ -97,7 +107,7 @@ def plot(table, out_png: Path, *, x: str, y: str, hue: str | None = None,
         ax.set_xticks(range(len(cats)), [str(c) for c in cats])
     ax.set(xlabel=x, ylabel=y)
     ax.set_title(f"{y} against {x}\n(mean and 95 % CI over seeds)", fontsize=10)
-    if hue is not None:
+    if hue is not None or split_rules:
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out_png, dpi=110)

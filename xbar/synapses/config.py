@@ -176,6 +176,14 @@ class SynapseConfig:
         default=False,
         metadata=spec("Also run every rule and seed on ideal synapses, for comparison."),
     )
+    d2d_sigma: float | None = field(
+        default=None,
+        metadata=spec(
+            "Device-to-device spread (relative sigma, normal) of the card's window and rate "
+            "parameters (D2D_PATHS), replacing the card's own spreads; unset: the card's.",
+            lo=0,
+        ),
+    )
     source: str = field(default="", init=False, compare=False)
     card_path: str = field(default="", init=False, compare=False)
     loaded_card: Card | None = field(default=None, init=False, compare=False, repr=False)
@@ -192,9 +200,12 @@ class SynapseConfig:
 
     @property
     def card_record(self) -> Card:
-        """The loaded card."""
+        """The loaded card (with ``d2d_sigma`` applied)."""
         if self.loaded_card is None:
-            object.__setattr__(self, "loaded_card", load_card(self.card_path or self.card))
+            card = load_card(self.card_path or self.card)
+            if self.d2d_sigma is not None:
+                card = with_d2d_sigma(card, self.d2d_sigma)
+            object.__setattr__(self, "loaded_card", card)
         return self.loaded_card
 
     @property
@@ -206,9 +217,34 @@ class SynapseConfig:
         """The table as written to a resolved ``config.toml`` (card path made absolute)."""
         import dataclasses
 
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+               if f.init and getattr(self, f.name) is not None}
         out["card"] = self.card_path or self.card
         return out
+
+
+#: The parameters ``d2d_sigma`` spreads, per model: the conductance window and the rates of
+#: change (those present in the card).
+D2D_PATHS: dict[str, tuple[str, ...]] = {
+    "sno": ("sno.g_pristine_S", "sno.gate.k0_fast_per_s", "sno.gate.k0_slow_per_s",
+            "sno.gate.k_leak_per_s"),
+    "rram": ("rram.g_min_S", "rram.g_max_S", "rram.dg_pot_S", "rram.dg_dep_S"),
+    "spin": ("spin.g_p_S", "spin.g_ap_S", "spin.v_c_V"),
+}
+
+
+def with_d2d_sigma(card: Card, sigma: float) -> Card:
+    """``card`` whose device-to-device spreads are ``sigma`` (normal) on :data:`D2D_PATHS`
+    of its model, and on nothing else."""
+    import dataclasses
+
+    from xbar.devices.cards import Spread, parameter_table
+
+    present = set(parameter_table(card))
+    paths = [p for p in D2D_PATHS.get(card.model, ()) if p in present]
+    spread = {p: Spread(sigma=float(sigma)) for p in paths}
+    return dataclasses.replace(card, variability=dataclasses.replace(card.variability,
+                                                                     spread=spread))
 
 
 def synapse_config(
@@ -239,6 +275,8 @@ def synapse_config(
         if exc.field is None and not looks_like_path:
             raise ConfigError(exc.message, source=src, field="synapses.card", value=ref) from None
         raise
+    if cfg.d2d_sigma is not None:
+        card = with_d2d_sigma(card, cfg.d2d_sigma)
     object.__setattr__(cfg, "source", src)
     object.__setattr__(cfg, "card_path", path)
     object.__setattr__(cfg, "loaded_card", card)
