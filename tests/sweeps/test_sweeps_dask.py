@@ -32,7 +32,7 @@ def _free_port() -> int:
 
 def _dask_cli() -> list[str]:
     exe = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
-    return [exe] if exe else [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    return [exe] if exe else [sys.executable, "-m", "dask"]
 
 
 def _wait_port(port: int, timeout: float = 60.0) -> None:
