@@ -12,8 +12,7 @@ two local worker processes and then with one, each from a fresh folder, and prin
 sweep's wall time less the sum of its points' own run times, or, if larger, twice the
 two-worker wall time less theirs (workers' start-up, scheduling, results travelling back,
 writing each record and the tables); ``speedup_2w`` is W2 / W1 (smaller is better; 0.5 is
-perfect).  One worker runs the points in this process, where numba's parallel inference
-uses every core; each of two workers computes on one core.
+perfect).  Every worker, the single one in this process too, computes on one core.
 """
 
 from __future__ import annotations

@@ -156,10 +156,17 @@ def _start_method():
 def _local(points: list[Point], workers: int) -> Iterable[dict]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    if workers == 1:
-        for p in points:
-            yield {"started": p.point_id}
-            yield execute(p)
+    if workers == 1:   # in this process, on one core like any worker
+        import numba
+
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            for p in points:
+                yield {"started": p.point_id}
+                yield execute(p)
+        finally:
+            numba.set_num_threads(threads)
         return
     ctx = _start_method()
 
