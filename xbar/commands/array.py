@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from xbar import __version__
+from xbar.errors import ConfigError
 
 
 def register(subparsers) -> None:
@@ -227,6 +228,12 @@ def cmd_netlist(args: argparse.Namespace) -> int:
         return _schedule_netlist(args)
     cfg = _load(args)
     _check_read(cfg, args.read)
+    inputs = [Path(args.config)] + [Path(v) for tab in ("cells", "read")
+                                    for k, v in cfg.resolved.get(tab, {}).items()
+                                    if k.endswith("_file")]
+    if any(args.out.resolve() == p.resolve() for p in inputs):
+        raise ConfigError("--out would overwrite an input (the config or one of its data files)",
+                          source=str(args.out), field="--out")
     text = crossbar_netlist(cfg.params, cfg.g_S, cfg.v_V[args.read], iv=cfg.iv).render()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w", encoding="utf-8", newline="\n") as fh:

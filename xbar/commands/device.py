@@ -189,7 +189,14 @@ def cmd_pulses(args: argparse.Namespace) -> int:
 def cmd_fit(args: argparse.Namespace) -> int:
     """``xbar device fit``: a fitted card and its per-phase table."""
     from xbar.devices.fit import fit_relaxation, write_fit
+    from xbar.errors import ConfigError
 
+    fit_csv_path = args.out.with_name(args.out.stem + ".fit.csv")
+    for out in (args.out, fit_csv_path):
+        for inp in (args.data, Path(args.template) if args.template else None):
+            if inp is not None and Path(inp).exists() and out.resolve() == Path(inp).resolve():
+                raise ConfigError(f"--out would overwrite the input {inp}", source=str(args.out),
+                                  field="--out")
     template = load_card(args.template)
     result = fit_relaxation(args.data, template=template, name=args.out.stem)
     card_path, fit_csv = write_fit(result, args.out, data_name=args.data.name)

@@ -61,8 +61,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="keep the (rule, seed) runs already complete in DIR/metrics.csv",
     )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="remove an earlier run's results from DIR first (without --resume or --overwrite "
+        "a folder holding a run is refused)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+
+
+def _all_rows(cfg, out) -> list[dict]:
+    """Every row of ``OUT/metrics.csv``, numbers as numbers."""
+    from xbar.experiments.sequential import metric_columns, read_metrics
+
+    rows = read_metrics(out / "metrics.csv", metric_columns(cfg), len(cfg.tasks))
+    for r in rows:
+        for k, v in r.items():
+            if k in ("seed", "task"):
+                r[k] = int(v)
+            elif k not in ("rule", "synapses", "classes_seen") and v != "":
+                try:
+                    r[k] = float(v)
+                except ValueError:
+                    pass
+    return rows
 
 
 def read_transitions(out):
@@ -97,9 +120,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         flush=True,
     )
     t0 = time.perf_counter()
-    rows = run_experiment(
-        cfg, args.out, resume=args.resume, progress=not args.no_progress and sys.stderr.isatty()
+    run_experiment(
+        cfg,
+        args.out,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        progress=not args.no_progress and sys.stderr.isatty(),
     )
+    rows = _all_rows(cfg, args.out)   # every row of the run, a resume's kept ones too
     last = len(cfg.tasks) - 1
     device = cfg.synapses is not None
     name_w = max([9] + [len(_label(r)) + 1 for r in rows])

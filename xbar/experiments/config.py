@@ -154,6 +154,11 @@ def config_from_dict(doc: dict[str, Any], *, source: str | None = None,
         raise ConfigError("must be a non-empty list of integers", source=source,
                           field="experiment.seeds", value=seeds)
     seeds = tuple(_int(s, source, "experiment.seeds", 0) for s in seeds)
+    for what, values in (("seeds", seeds), ("rules", rules)):
+        dup = sorted({str(v) for v in values if list(values).count(v) > 1})
+        if dup:
+            raise ConfigError(f"lists {', '.join(dup)} more than once", source=source,
+                              field=f"experiment.{what}", value=list(values))
 
     data = doc.get("data", {})
     _unknown(data, ("source", "train_fraction", "assign_per_class", "test_per_class"), source,

@@ -13,6 +13,7 @@ import json
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -184,14 +185,159 @@ def _group_of(row: dict) -> tuple[str, int, str]:
     return row["rule"], int(row["seed"]), row.get("synapses", "")
 
 
-def _done_groups(path: Path, n_tasks: int) -> set[tuple[str, int, str]]:
-    if not path.is_file():
-        return set()
+def _done_groups(rows: list[dict], n_tasks: int) -> set[tuple[str, int, str]]:
     tasks: dict[tuple[str, int, str], set[int]] = {}
-    with open(path, newline="") as fh:
-        for row in csv.DictReader(fh):
-            tasks.setdefault(_group_of(row), set()).add(int(row["task"]))
+    for row in rows:
+        tasks.setdefault(_group_of(row), set()).add(int(row["task"]))
     return {k for k, v in tasks.items() if len(v) == n_tasks}
+
+
+#: What ``xbar run`` writes into its folder (removed by ``overwrite``).
+RUN_FILES = ("metrics.csv", "neurons.csv", "transitions.csv", "config.toml", "run.json",
+             "pulses.parquet", "weights_*.png", "weights_*.npy", "conductances_*.npz",
+             "conductances_*.png", "pulses_*.png")
+
+
+def read_metrics(path: Path, columns: list[str], n_tasks: int) -> list[dict]:
+    """The finished rows of an earlier run's ``metrics.csv``, checked.
+
+    A last line cut short by an interrupted write (no newline at its end) is not a finished
+    row and is left out; anything else wrong (not text, another header, a row with too few or
+    too many fields, a seed or task that is not an integer) raises :class:`DataError`, and the
+    file is not touched.
+    """
+    src = str(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise DataError("is not a text CSV file; move it away or use --overwrite",
+                        source=src) from None
+    if "\x00" in text:
+        raise DataError("is not a text CSV file; move it away or use --overwrite", source=src)
+    lines = text.split("\n")
+    cut = lines[-1] != ""          # no newline after the last line: an interrupted write
+    body = lines[:-1] if not cut else lines[:-1]
+    if not body:
+        return []
+    reader = list(csv.reader(body))
+    header = reader[0]
+    if header != columns:
+        raise DataError("has another header than this config writes (columns "
+                        f"{','.join(header[:6])}…); it holds another run; use --overwrite",
+                        source=src)
+    rows = []
+    for k, fields in enumerate(reader[1:], start=2):
+        if len(fields) != len(columns):
+            raise DataError(f"line {k} has {len(fields)} fields, not {len(columns)}: the file "
+                            "is damaged; move it away or use --overwrite", source=src)
+        row = dict(zip(columns, fields, strict=True))
+        for key in ("seed", "task"):
+            try:
+                int(row[key])
+            except ValueError:
+                raise DataError(f"line {k}: {key} {row[key][:20]!r} is not an integer; the file "
+                                "is damaged", source=src) from None
+        if not 0 <= int(row["task"]) < n_tasks:
+            raise DataError(f"line {k}: task {row['task']} is outside this config's "
+                            f"{n_tasks} tasks", source=src)
+        rows.append(row)
+    return rows
+
+
+def _comparable(doc: dict) -> dict:
+    """The resolved config without what a resume may change: the seeds, the rules and their
+    parameter tables (each (rule, seed) run is complete on its own)."""
+    from xbar.learning.rules import RULE_NAMES
+
+    out = {k: v for k, v in doc.items() if k not in RULE_NAMES and k != "run"}
+    out["experiment"] = {k: v for k, v in doc.get("experiment", {}).items()
+                         if k not in ("seeds", "rules")}
+    return out
+
+
+def _differences(a: Any, b: Any, path: str = "") -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for k in sorted(set(a) | set(b)):
+            out += _differences(a.get(k), b.get(k), f"{path}.{k}" if path else k)
+        return out
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b) \
+            and all(isinstance(x, dict) for x in a + b):
+        out = []
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            out += _differences(x, y, f"{path}[{i}]")
+        return out
+    return [] if a == b else [path]
+
+
+def config_hash(doc: dict) -> str:
+    """SHA-256 (16 hex digits) of the comparable part of a resolved config."""
+    import hashlib
+
+    return hashlib.sha256(json.dumps(_comparable(doc), sort_keys=True,
+                                     default=str).encode()).hexdigest()[:16]
+
+
+def prepare_folder(cfg: ExperimentConfig, out: Path, doc: dict, *, resume: bool,
+                   overwrite: bool) -> list[dict]:
+    """Check (and with ``overwrite`` clear) an output folder before a run writes into it;
+    returns the finished rows a resume keeps.
+
+    Raises
+    ------
+    ConfigError
+        The folder holds an earlier run and neither ``resume`` nor ``overwrite`` is given, or
+        ``resume`` is given and the earlier run's config differs (the fields are named).
+    DataError
+        ``resume`` is given and the earlier ``metrics.csv`` is damaged (left untouched).
+    """
+    from xbar.errors import ConfigError
+
+    metrics = out / "metrics.csv"
+    earlier = [n for n in ("metrics.csv", "config.toml", "run.json") if (out / n).exists()]
+    if not earlier:
+        return []
+    if resume and overwrite:
+        raise ConfigError("give --resume or --overwrite, not both", source=str(out))
+    if overwrite:
+        import shutil
+
+        for pattern in RUN_FILES:
+            for f in out.glob(pattern):
+                f.unlink()
+        shutil.rmtree(out / ".pulses", ignore_errors=True)
+        return []
+    if not resume:
+        raise ConfigError(f"holds an earlier run's results ({', '.join(earlier)}); use --resume "
+                          "to continue it or --overwrite to replace it", source=str(out))
+    old_doc = None
+    info = out / "run.json"
+    if info.is_file():
+        try:
+            old_doc = json.loads(info.read_text(encoding="utf-8")).get("config")
+        except (OSError, ValueError):
+            old_doc = None
+    if old_doc is None and (out / "config.toml").is_file():
+        import tomllib
+
+        try:
+            old_doc = tomllib.loads((out / "config.toml").read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError):
+            old_doc = None
+    if old_doc is None:
+        raise ConfigError("holds results whose config cannot be read (run.json, config.toml); "
+                          "use --overwrite", source=str(out))
+    new, old = json.loads(json.dumps(_comparable(doc), default=str)), \
+        json.loads(json.dumps(_comparable(old_doc), default=str))
+    diff = _differences(new, old)
+    if diff:
+        shown = ", ".join(diff[:8]) + (f" and {len(diff) - 8} more" if len(diff) > 8 else "")
+        raise ConfigError(f"--resume: the earlier run in this folder had another config "
+                          f"(differs in {shown}); use another --out or --overwrite",
+                          source=str(out))
+    if not metrics.is_file():
+        return []
+    return read_metrics(metrics, metric_columns(cfg), len(cfg.tasks))
 
 
 def _w_base(rule, column_total: float, n_inputs: int) -> float:
@@ -263,6 +409,7 @@ def run_experiment(
     out_dir: str | Path,
     *,
     resume: bool = False,
+    overwrite: bool = False,
     progress: bool = True,
     on_row: Callable[[dict], None] | None = None,
 ) -> list[dict]:
@@ -276,7 +423,11 @@ def run_experiment(
         Output folder (created).
     resume
         Keep the (rule, seed) runs already complete in ``out_dir/metrics.csv``
-        and run only the others (rows of an incomplete run are redone).
+        and run only the others (rows of an incomplete run are redone); the earlier run's
+        config must be this one (seeds and rules aside).
+    overwrite
+        Remove an earlier run's files from ``out_dir`` first.  Without ``resume`` or
+        ``overwrite`` a folder holding an earlier run is refused.
     progress
         Show a progress bar (tqdm, on stderr).
     on_row
@@ -323,20 +474,27 @@ def run_experiment(
         "column_total": resolved.column_total,
         "input_gain": resolved.input_gain,
     }
+    earlier_rows = prepare_folder(cfg, out, doc, resume=resume, overwrite=overwrite)
     (out / "config.toml").write_text(
         dumps(
             doc, header=f"Resolved config of {cfg.name}; rerun with: xbar run config.toml --out DIR"
         )
     )
+    (out / "run.json").write_text(json.dumps(
+        {"xbar_version": __version__, "config_hash": config_hash(doc), "config": doc,
+         "seeds": list(cfg.seeds), "rules": list(cfg.rules)}, indent=1, default=str))
 
     metrics_path = out / "metrics.csv"
     neurons_path = out / "neurons.csv"
-    done = _done_groups(metrics_path, len(cfg.tasks)) if resume else set()
+    done = _done_groups(earlier_rows, len(cfg.tasks)) if resume else set()
     for path, cols in ((metrics_path, columns), (neurons_path, neuron_columns(cfg))):
         kept: list[dict] = []
-        if resume and path.is_file():
+        if path is metrics_path:
+            kept = [r for r in earlier_rows if _group_of(r) in done]
+        elif resume and path.is_file():
             with open(path, newline="") as fh:
-                kept = [r for r in csv.DictReader(fh) if _group_of(r) in done]
+                kept = [r for r in csv.DictReader(fh)
+                        if None not in r.values() and _group_of(r) in done]
         with open(path, "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
             writer.writeheader()
@@ -493,12 +651,6 @@ def run_experiment(
         if record:
             _merge_pulses(out, cfg)
         write_transitions(out, cfg)
-    (out / "run.json").write_text(
-        json.dumps(
-            {"xbar_version": __version__, "seeds": list(cfg.seeds), "rules": list(cfg.rules)},
-            indent=1,
-        )
-    )
     return rows
 
 

@@ -1,0 +1,155 @@
+"""No result silently lost or mixed: resume checks its folder, a used folder is refused, no
+output overwrites an input.  Table-driven: each case, its command, the exit code and a
+fragment of the one-line message."""
+
+from __future__ import annotations
+
+import shutil
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from xbar.cli import main
+from xbar.tomlwrite import dumps
+
+REPO = Path(__file__).resolve().parents[2]
+SMALL = """
+[experiment]
+name = "small"
+rules = ["stdp"]
+seeds = [0]
+[data]
+source = "digits"
+assign_per_class = 5
+test_per_class = 5
+[network]
+n_exc = 3
+[[tasks]]
+classes = [0]
+count = 4
+[[tasks]]
+classes = [1]
+count = 4
+"""
+
+
+def _cfg(tmp: Path, name: str = "c.toml", **changes) -> Path:
+    doc = tomllib.loads(SMALL)
+    for path, value in changes.items():
+        node = doc
+        *head, last = path.split("__")
+        for p in head:
+            node = node[int(p)] if isinstance(node, list) else node[p]
+        node[last] = value
+    f = tmp / name
+    f.write_text(dumps(doc))
+    return f
+
+
+def _run(cfg: Path, out: Path, *extra: str) -> int:
+    return main(["run", str(cfg), "--out", str(out), "--no-progress", *extra])
+
+
+@pytest.fixture
+def done_run(tmp_path):
+    cfg = _cfg(tmp_path)
+    out = tmp_path / "out"
+    assert _run(cfg, out) == 0
+    return cfg, out
+
+
+@pytest.mark.parametrize("changes,fragment", [
+    ({"tasks__0__count": 5}, "differs in tasks[0].count"),
+    ({"tasks__1__classes": [2]}, "differs in tasks[1].classes"),
+    ({"network__n_exc": 4}, "differs in network.n_exc"),
+])
+def test_resume_refuses_another_config(tmp_path, capsys, done_run, changes, fragment):
+    _, out = done_run
+    before = (out / "metrics.csv").read_bytes()
+    capsys.readouterr()
+    assert _run(_cfg(tmp_path, "other.toml", **changes), out, "--resume") == 2
+    err = capsys.readouterr().err
+    assert fragment in err and err.count("\n") == 1
+    assert (out / "metrics.csv").read_bytes() == before
+
+
+def test_resume_may_add_seeds_and_rules_and_its_summary_covers_every_row(tmp_path, capsys,
+                                                                         done_run):
+    _, out = done_run
+    capsys.readouterr()
+    more = _cfg(tmp_path, "more.toml", experiment__seeds=[0, 1])
+    assert _run(more, out, "--resume") == 0
+    printed = capsys.readouterr().out
+    assert "stdp         0" in printed and "stdp         1" in printed   # both seeds shown
+
+
+@pytest.mark.parametrize("damage,fragment", [
+    (lambda t: t.replace("\n", "\n1,2,3\n", 2), "fields, not"),                # a cut row
+    (lambda t: "rule,seed,oops\n" + t.split("\n", 1)[1], "another header"),
+    (lambda t: t.replace("\nstdp,0,", "\nstdp,zero,", 1), "is not an integer"),
+    (lambda t: "\x00\x01\xff" + t, "not a text CSV file"),
+])
+def test_a_damaged_metrics_file_is_refused_and_left_alone(tmp_path, capsys, done_run, damage,
+                                                          fragment):
+    cfg, out = done_run
+    path = out / "metrics.csv"
+    text = path.read_text()
+    bad = damage(text)
+    path.write_bytes(bad.encode("latin-1") if "\xff" in bad else bad.encode())
+    before = path.read_bytes()
+    capsys.readouterr()
+    assert _run(cfg, out, "--resume") == 2
+    assert fragment in capsys.readouterr().err
+    assert path.read_bytes() == before
+
+
+def test_a_last_row_cut_by_an_interrupted_write_is_not_finished(tmp_path, done_run):
+    cfg, out = done_run
+    path = out / "metrics.csv"
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[:-1]) + lines[-1][:10])   # the last task's row half written
+    assert _run(cfg, out, "--resume") == 0
+    again = path.read_text().splitlines()
+    assert len(again) == len(lines) and again[-1] == lines[-1].rstrip("\n")   # redone
+
+
+def test_a_used_folder_needs_resume_or_overwrite(tmp_path, capsys, done_run):
+    cfg, out = done_run
+    stale = out / "weights_asp_task7.png"
+    stale.write_bytes(b"old")
+    capsys.readouterr()
+    assert _run(cfg, out) == 2
+    err = capsys.readouterr().err
+    assert "earlier run" in err and "--resume" in err and "--overwrite" in err
+    assert _run(cfg, out, "--resume", "--overwrite") == 2
+    assert _run(cfg, out, "--overwrite") == 0
+    assert not stale.exists()   # no stale weight map beside the new config
+
+
+@pytest.mark.parametrize("field,value,fragment", [
+    ("experiment__seeds", [0, 1, 0], "experiment.seeds lists 0 more than once"),
+    ("experiment__rules", ["stdp", "asp", "stdp"], "experiment.rules lists stdp more than once"),
+])
+def test_duplicate_seeds_or_rules_are_refused(tmp_path, capsys, field, value, fragment):
+    assert _run(_cfg(tmp_path, **{field: value}), tmp_path / "o") == 2
+    assert fragment in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_outputs_never_overwrite_inputs(tmp_path, capsys):
+    arrays = tmp_path / "arrays"
+    shutil.copytree(REPO / "examples" / "arrays", arrays)
+    cfg = arrays / "small_1r.toml"
+    g = arrays / "g_16x8.csv"
+    before = {p: p.read_bytes() for p in (cfg, g)}
+    for target in (cfg, g):
+        assert main(["netlist", str(cfg), "--out", str(target)]) == 2
+        assert "would overwrite an input" in capsys.readouterr().err
+    assert {p: p.read_bytes() for p in (cfg, g)} == before
+    data = tmp_path / "relax.csv"
+    data.write_text("time_s,condition,conductance_S\n0,h2,1e-5\n1,h2,0.9e-5\n")
+    kept = data.read_bytes()
+    assert main(["device", "fit", str(data), "--out", str(data)]) == 2
+    assert "would overwrite the input" in capsys.readouterr().err
+    assert data.read_bytes() == kept
