@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -192,11 +191,9 @@ def load_array_config(path: str | Path) -> ArrayConfig:
     source = str(path)
     if not path.is_file():
         raise ConfigError(f"config file not found: {path}", source=source)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"is not valid TOML: {exc}", source=source) from None
-    return array_config_from_dict(data, path=path)
+    from xbar.tomlread import read_toml
+
+    return array_config_from_dict(read_toml(path), path=path)
 
 
 def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:

@@ -19,7 +19,6 @@ A card has these tables::
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -390,12 +389,9 @@ def load_card(name_or_path: str | Path) -> Card:
     """
     path = resolve_card_path(name_or_path)
     source = str(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise CardError(f"is not valid TOML: {exc}", source=source) from None
-    except OSError as exc:
-        raise CardError(f"cannot be read: {exc.strerror}", source=source) from None
+    from xbar.tomlread import read_toml
+
+    data = read_toml(path, error=CardError)
     return card_from_mapping(data, source=source)
 
 

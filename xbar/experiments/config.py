@@ -25,11 +25,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -142,6 +137,14 @@ def config_from_dict(doc: dict[str, Any], *, source: str | None = None,
                      base_dir: Path | None = None) -> ExperimentConfig:
     """Validate a parsed TOML document and build an :class:`ExperimentConfig`."""
     _unknown(doc, _TOP, source, "")
+    for key, value in doc.items():
+        if key == "tasks":
+            if not isinstance(value, list) or not all(isinstance(t, dict) for t in value):
+                raise ConfigError("must be an array of tables ([[tasks]] with classes and "
+                                  "count)", source=source, field="tasks")
+        elif not isinstance(value, dict):
+            raise ConfigError(f"must be a table ([{key}]), not a {type(value).__name__}",
+                              source=source, field=key)
     exp = doc.get("experiment", {})
     _unknown(exp, ("name", "rules", "seeds"), source, "experiment.")
     name = str(exp.get("name", Path(source).stem if source else "experiment"))
@@ -230,11 +233,10 @@ def load_config(path: str | Path) -> ExperimentConfig:
     ConfigError
         If the file is missing, is not TOML, or has an unknown or out-of-range field.
     """
+    from xbar.tomlread import read_toml
+
     path = Path(path)
     if not path.is_file():
         raise ConfigError("config file not found", source=path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"not valid TOML: {exc}", source=path) from exc
+    doc = read_toml(path)
     return config_from_dict(doc, source=str(path), base_dir=path.parent)

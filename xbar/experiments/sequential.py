@@ -404,6 +404,32 @@ def device_store(
     )
 
 
+def memory_limit_bytes() -> int:
+    """Half this machine's physical memory (the most a run may plan to use)."""
+    import os
+
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2)
+    except (ValueError, OSError, AttributeError):
+        return 8 * 2**30
+
+
+def check_memory(cfg: ExperimentConfig, n_inputs: int) -> None:
+    """Refuse a network whose synapse arrays would not fit (estimate: the weights and their
+    working copies, 6 float64 arrays of inputs x neurons) before anything is written."""
+    from xbar.errors import ConfigError
+
+    need = 6 * 8 * n_inputs * cfg.network.n_exc
+    if cfg.synapses is not None:
+        need *= 6   # conductances, anchors, pulse counts and states of the device cells
+    limit = memory_limit_bytes()
+    if need > limit:
+        raise ConfigError(f"= {cfg.network.n_exc} is too large: with {n_inputs} inputs the "
+                          f"network needs about {need / 2**30:.3g} GiB; the limit is "
+                          f"{limit / 2**30:.3g} GiB (half this machine's memory)",
+                          field="network.n_exc", value=cfg.network.n_exc)
+
+
 def run_experiment(
     cfg: ExperimentConfig,
     out_dir: str | Path,
@@ -449,7 +475,6 @@ def run_experiment(
     of the pulses each cell took.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     data = load_dataset(cfg.data)
     train, test = split_by_index(data, cfg.train_fraction)
     for t in cfg.tasks:
@@ -464,6 +489,7 @@ def run_experiment(
     columns = metric_columns(cfg)
 
     resolved = cfg.network.resolve(data.n_pixels, data.mean_fill)
+    check_memory(cfg, data.n_pixels)
     doc = cfg.to_dict()
     doc["run"] = {
         "xbar_version": __version__,
@@ -475,6 +501,7 @@ def run_experiment(
         "input_gain": resolved.input_gain,
     }
     earlier_rows = prepare_folder(cfg, out, doc, resume=resume, overwrite=overwrite)
+    out.mkdir(parents=True, exist_ok=True)   # only now: a refused run leaves no folder
     (out / "config.toml").write_text(
         dumps(
             doc, header=f"Resolved config of {cfg.name}; rerun with: xbar run config.toml --out DIR"

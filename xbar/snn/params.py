@@ -9,6 +9,7 @@ intensity range; see ``docs/network.md``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,15 +105,20 @@ class NetworkParams:
         positive = ["dt_s", "t_present_s", "max_rate_Hz", "tau_exc_s", "t_ref_exc_s",
                     "tau_ge_s", "tau_gi_s", "tau_theta_s", "tau_inh_s", "t_ref_inh_s"]
         for f in positive:
-            if not getattr(self, f) > 0:
-                raise ConfigError(f"must be > 0 (got {getattr(self, f)})", source=source,
-                                  field=f"network.{f}", value=getattr(self, f))
+            if not 0 < getattr(self, f) < math.inf:
+                raise ConfigError(f"must be > 0 and finite (got {getattr(self, f)})",
+                                  source=source, field=f"network.{f}", value=getattr(self, f))
         nonneg = ["t_rest_s", "boost_rate_Hz", "theta_plus_V", "w_ei", "w_ie", "w_init_scale",
                   "w_init_offset"]
         for f in nonneg:
-            if not getattr(self, f) >= 0:
-                raise ConfigError(f"must be >= 0 (got {getattr(self, f)})", source=source,
-                                  field=f"network.{f}", value=getattr(self, f))
+            if not 0 <= getattr(self, f) < math.inf:
+                raise ConfigError(f"must be >= 0 and finite (got {getattr(self, f)})",
+                                  source=source, field=f"network.{f}", value=getattr(self, f))
+        steps = self.t_present_s / self.dt_s
+        if steps > 1e9:
+            raise ConfigError(f"t_present_s / dt_s = {steps:.3g} steps a presentation; at most "
+                              "1e9", source=source, field="network.t_present_s",
+                              value=self.t_present_s)
         for f in ("n_exc", "min_spikes", "max_boosts"):
             v = getattr(self, f)
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < (1 if f == "n_exc" else 0):

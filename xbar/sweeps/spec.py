@@ -27,7 +27,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from xbar.errors import ConfigError, InputError
+from xbar.tomlread import read_toml
 
 KINDS = ("run", "array", "device")
 COMBINES = ("grid", "zip", "random")
@@ -216,11 +216,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     source = str(path)
     if not path.is_file():
         raise ConfigError(f"sweep file not found: {path}", source=source)
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"is not valid TOML: {str(exc).splitlines()[0]}",
-                          source=source) from None
+    doc = read_toml(path)
     for key in doc:
         if key not in ("sweep", "axes"):
             raise ConfigError("unknown table; a sweep file has [sweep] and [axes]",
@@ -261,11 +257,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if not base_path.is_file():
         raise ConfigError(f"base config not found: {base_path}", source=source,
                           field="sweep.base")
-    try:
-        base_doc = tomllib.loads(base_path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"is not valid TOML: {str(exc).splitlines()[0]}",
-                          source=str(base_path)) from None
+    base_doc = read_toml(base_path)
     axes_doc = doc.get("axes", {})
     if not isinstance(axes_doc, dict) or not axes_doc:
         raise ConfigError("needs at least one axis", source=source, field="axes")

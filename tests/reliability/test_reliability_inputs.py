@@ -1,0 +1,82 @@
+"""Bad input is one line, exit 2, no traceback and no output folder: a table of cases.
+
+Each case writes its input files, runs one command and checks the exit code, a fragment of
+the message, that stderr is one line, and that the refused command left no ``out`` folder.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from xbar.cli import main
+
+TASKS = "[[tasks]]\nclasses = [0]\ncount = 2\n"
+
+
+def _utf16(text: str) -> bytes:
+    return text.encode("utf-16")
+
+
+CASES = [
+    # (id, {file: content}, command (OUT = the output folder), fragment)
+    ("config-utf16", {"c.toml": _utf16("[network]\nn_exc = 3\n" + TASKS)},
+     ["run", "c.toml", "--out", "OUT"], "is UTF-16 text; save it as UTF-8"),
+    ("config-latin1", {"c.toml": ("[network]\nn_exc = 3\n" + TASKS + "# caf\xe9\n")
+                       .encode("latin-1")},
+     ["run", "c.toml", "--out", "OUT"], "is not UTF-8 text (byte 0xe9"),
+    ("config-bad-toml", {"c.toml": "[network\n"}, ["run", "c.toml", "--out", "OUT"],
+     "is not valid TOML"),
+    ("table-given-a-scalar", {"c.toml": "experiment = 5\n" + TASKS},
+     ["run", "c.toml", "--out", "OUT"], "experiment must be a table"),
+    ("tasks-given-numbers", {"c.toml": "tasks = [1, 2]\n"}, ["run", "c.toml", "--out", "OUT"],
+     "tasks must be an array of tables"),
+    ("t-present-inf", {"c.toml": "[network]\nt_present_s = inf\n" + TASKS},
+     ["run", "c.toml", "--out", "OUT"], "network.t_present_s must be > 0 and finite"),
+    ("n-exc-float", {"c.toml": "[network]\nn_exc = 1e10\n" + TASKS},
+     ["run", "c.toml", "--out", "OUT"], "network.n_exc must be an integer >= 1"),
+    ("n-exc-huge", {"c.toml": "[network]\nn_exc = 10000000000\n" + TASKS},
+     ["run", "c.toml", "--out", "OUT"], "network.n_exc = 10000000000 is too large"),
+    ("unknown-field", {"c.toml": "[network]\nn_ex = 3\n" + TASKS},
+     ["run", "c.toml", "--out", "OUT"], "did you mean 'n_exc'"),
+    ("unknown-rule", {"c.toml": "[experiment]\nrules = ['stpd']\n" + TASKS},
+     ["run", "c.toml", "--out", "OUT"], "did you mean 'stdp'"),
+    ("duplicate-seeds", {"c.toml": "[experiment]\nseeds = [1, 1]\n" + TASKS},
+     ["run", "c.toml", "--out", "OUT"], "experiment.seeds lists 1 more than once"),
+    ("array-utf16", {"a.toml": _utf16("[array]\nrows = 2\ncols = 2\n")},
+     ["array", "solve", "a.toml", "--out", "OUT"], "is UTF-16 text"),
+    ("array-missing-table", {"a.toml": "[array]\nrows = 2\ncols = 2\n"},
+     ["array", "solve", "a.toml", "--out", "OUT"], "missing table [cells]"),
+    ("card-utf16", {"k.toml": _utf16('[card]\nname = "x"\n')},
+     ["device", "simulate", "k.toml", "--protocol", "h2:1s", "--out", "OUT"], "is UTF-16 text"),
+    ("card-unknown", {}, ["device", "simulate", "no_such_card", "--protocol", "h2:1s", "--out",
+                          "OUT"], "no_such_card"),
+    ("sweep-bad-axis", {"b.toml": "[network]\nn_exc = 3\n" + TASKS,
+                        "s.toml": '[sweep]\nbase = "b.toml"\n[axes]\n"network.n_exx" = [3]\n'},
+     ["sweep", "s.toml", "--out", "OUT"], "axes.network.n_exx"),
+    ("sweep-bad-scheduler", {"b.toml": "[network]\nn_exc = 3\n" + TASKS,
+                             "s.toml": '[sweep]\nbase = "b.toml"\n[axes]\nseed = [0]\n'},
+     ["sweep", "s.toml", "--out", "OUT", "--scheduler", "http://x"],
+     "must be 'local' or tcp://HOST:PORT"),
+]
+
+
+@pytest.mark.parametrize("files,command,fragment", [c[1:] for c in CASES],
+                         ids=[c[0] for c in CASES])
+def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch, files,
+                                                   command, fragment):
+    monkeypatch.chdir(tmp_path)
+    for name, content in files.items():
+        path = Path(name)
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            path.write_text(content)
+    out = tmp_path / "out"
+    argv = [str(out) if a == "OUT" else a for a in command]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert fragment in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists()
