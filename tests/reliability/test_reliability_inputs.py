@@ -52,6 +52,14 @@ CASES = [
      ["device", "simulate", "k.toml", "--protocol", "h2:1s", "--out", "OUT"], "is UTF-16 text"),
     ("card-unknown", {}, ["device", "simulate", "no_such_card", "--protocol", "h2:1s", "--out",
                           "OUT"], "no_such_card"),
+    ("device-cells-huge", {}, ["device", "simulate", "sno_gas", "--protocol", "h2:1s",
+                               "--cells", "1000000000", "--out", "OUT"],
+     "--cells: 1000000000 cells would need about"),
+    ("device-points-huge", {}, ["device", "simulate", "sno_gas", "--protocol", "h2:1s",
+                                "--points", "1000000000", "--out", "OUT"],
+     "1000000000 points would need about"),
+    ("device-pulses-huge", {}, ["device", "pulses", "rram", "--potentiate", "1000000000",
+                                "--depress", "1", "--out", "OUT"], "pulses would need about"),
     ("sweep-bad-axis", {"b.toml": "[network]\nn_exc = 3\n" + TASKS,
                         "s.toml": '[sweep]\nbase = "b.toml"\n[axes]\n"network.n_exx" = [3]\n'},
      ["sweep", "s.toml", "--out", "OUT"], "axes.network.n_exx"),
@@ -80,3 +88,15 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch,
     assert fragment in err, err
     assert err.count("\n") == 1 and "Traceback" not in err
     assert not out.exists()
+
+
+def test_a_device_run_into_a_used_folder_needs_overwrite(tmp_path, capsys):
+    out = tmp_path / "d"
+    cmd = ["device", "simulate", "sno_gas", "--protocol", "h2:10s", "--out", str(out)]
+    assert main(cmd) == 0
+    first = (out / "trace.csv").read_bytes()
+    capsys.readouterr()
+    assert main(cmd) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert (out / "trace.csv").read_bytes() == first
+    assert main(cmd + ["--overwrite"]) == 0

@@ -56,6 +56,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="K",
         help="linear samples per phase in trace.csv (default 60)",
     )
+    sim.add_argument("--overwrite", action="store_true",
+                     help="replace an earlier device run's results in DIR")
     sim.set_defaults(func=cmd_simulate)
 
     pul = sub.add_parser("pulses", help="apply P potentiating then D depressing pulses")
@@ -65,6 +67,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     pul.add_argument("--out", required=True, type=Path, metavar="DIR")
     pul.add_argument("--cells", type=positive_int, metavar="N")
     pul.add_argument("--seed", type=non_negative_int, default=0, metavar="S")
+    pul.add_argument("--overwrite", action="store_true",
+                     help="replace an earlier device run's results in DIR")
     pul.set_defaults(func=cmd_pulses)
 
     fit = sub.add_parser("fit", help="fit relaxation data to the SNO kinetics and write a card")
@@ -107,6 +111,40 @@ def _cells_for(card: Card, n: int | None, seed: int) -> CellArray:
     return CellArray.create(card, (n,), rng=seed)
 
 
+#: What ``xbar device simulate`` and ``xbar device pulses`` write into their folder.
+DEVICE_RUN_FILES = ("trace.csv", "cycles.csv", "trace.png", "pulses.csv", "pulses.png",
+                    "run.toml", "card.toml")
+
+
+def _prepare_out(out: Path, overwrite: bool) -> None:
+    """Refuse a folder holding an earlier device run unless ``overwrite`` (then remove that
+    run's files)."""
+    from xbar.errors import ConfigError
+
+    earlier = [n for n in DEVICE_RUN_FILES if (out / n).exists()]
+    if not earlier:
+        return
+    if not overwrite:
+        raise ConfigError(f"holds an earlier run's results ({', '.join(earlier[:3])}); use "
+                          "another --out or --overwrite to replace them", source=str(out))
+    for n in earlier:
+        (out / n).unlink()
+
+
+def _check_size(n_values: float, what: str, field: str) -> None:
+    """Refuse a table of ``n_values`` float64 values (times a few working copies) that would
+    not fit in half this machine's memory."""
+    from xbar.errors import ConfigError
+    from xbar.experiments.sequential import memory_limit_bytes
+
+    need = 8 * 8 * n_values
+    limit = memory_limit_bytes()
+    if need > limit:
+        raise ConfigError(f"{what} would need about {need / 2**30:.3g} GiB; the limit is "
+                          f"{limit / 2**30:.3g} GiB (half this machine's memory)",
+                          source=field)
+
+
 def _write_run_info(out: Path, card: Card, argv: list[str], **fields) -> None:
     info = {
         "xbar": {"version": __version__, "command": shlex.join(["xbar", *argv])},
@@ -122,8 +160,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from xbar.devices.simulate import simulate_protocol
 
     card = load_card(args.card)
+    n_cells = args.cells or 1
+    _check_size(float(n_cells) * 40, f"{n_cells} cells", "--cells")
     cells = _cells_for(card, args.cells, args.seed)
     phases = parse_protocol(args.protocol, conditions=cells.conditions)
+    _check_size(float(n_cells) * len(phases) * (args.points + 20) * 6,
+                f"{n_cells} cells x {len(phases)} phases x {args.points} points", "--points")
+    _prepare_out(args.out, args.overwrite)
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     trace, cycles = simulate_protocol(cells, phases, points_per_phase=args.points)
@@ -161,8 +204,12 @@ def cmd_pulses(args: argparse.Namespace) -> int:
     from xbar.devices.simulate import pulse_train
 
     card = load_card(args.card)
+    n_cells = args.cells or 1
+    _check_size(float(n_cells) * (args.potentiate + args.depress + 1) * 6,
+                f"{n_cells} cells x {args.potentiate + args.depress} pulses", "--potentiate")
     cells = _cells_for(card, args.cells, args.seed)
     cells.require_pulses()
+    _prepare_out(args.out, args.overwrite)
     args.out.mkdir(parents=True, exist_ok=True)
     table = pulse_train(cells, args.potentiate, args.depress)
     plot_pulses(table, args.out / "pulses.png", title=card.name)
