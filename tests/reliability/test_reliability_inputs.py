@@ -13,6 +13,8 @@ import pytest
 from xbar.cli import main
 
 TASKS = "[[tasks]]\nclasses = [0]\ncount = 2\n"
+ARRAY = ("[array]\nrows = 4\ncols = 3\nr_wire_row = WIRE\nr_wire_col = 1.0\n"
+         '[cells]\ncard = "rram"\nstate = "random"\nseed = 0\n[read]\nvoltage_V = 0.2\n')
 
 
 def _utf16(text: str) -> bytes:
@@ -48,6 +50,13 @@ CASES = [
      ["array", "solve", "a.toml", "--out", "OUT"], "is UTF-16 text"),
     ("array-missing-table", {"a.toml": "[array]\nrows = 2\ncols = 2\n"},
      ["array", "solve", "a.toml", "--out", "OUT"], "missing table [cells]"),
+    ("array-wire-1e-300", {"a.toml": ARRAY.replace("WIRE", "1e-300")},
+     ["array", "solve", "a.toml", "--out", "OUT"],
+     "array.r_wire_row = 1e-300 ohm is outside the supported range"),
+    ("array-wire-1e-20", {"a.toml": ARRAY.replace("WIRE", "1e-20")},
+     ["array", "solve", "a.toml", "--out", "OUT"], "outside the supported range"),
+    ("array-volts-1e300", {"a.toml": ARRAY.replace("WIRE", "1.0").replace("0.2", "1e300")},
+     ["array", "solve", "a.toml", "--out", "OUT"], "= 1e+300 V at [0, 0] is outside"),
     ("card-utf16", {"k.toml": _utf16('[card]\nname = "x"\n')},
      ["device", "simulate", "k.toml", "--protocol", "h2:1s", "--out", "OUT"], "is UTF-16 text"),
     ("card-unknown", {}, ["device", "simulate", "no_such_card", "--protocol", "h2:1s", "--out",
@@ -100,3 +109,17 @@ def test_a_device_run_into_a_used_folder_needs_overwrite(tmp_path, capsys):
     assert "--overwrite" in capsys.readouterr().err
     assert (out / "trace.csv").read_bytes() == first
     assert main(cmd + ["--overwrite"]) == 0
+
+
+def test_a_huge_cell_conductance_is_refused_by_the_solver():
+    import numpy as np
+
+    from xbar.array import CrossbarSolver
+    from xbar.array.params import CrossbarParams
+    from xbar.errors import DataError
+
+    p = CrossbarParams(rows=2, cols=2, r_wire_row_ohm=1.0, r_wire_col_ohm=1.0)
+    g = np.full((2, 2), 1e-5)
+    g[0, 0] = 1e16
+    with pytest.raises(DataError, match=r"= 1e\+16 S at \[0, 0\] is outside the supported range"):
+        CrossbarSolver(p, g)

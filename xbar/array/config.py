@@ -33,7 +33,12 @@ from typing import Any
 import numpy as np
 
 from xbar.array.iv import OhmicIV, SinhIV, iv_from_card
-from xbar.array.params import TOPOLOGIES, CrossbarParams
+from xbar.array.params import (
+    MAX_RESISTANCE_OHM,
+    MIN_RESISTANCE_OHM,
+    TOPOLOGIES,
+    CrossbarParams,
+)
 from xbar.errors import ConfigError, InputError
 
 #: Allowed keys of each table, with their meaning (used for hints and docs).
@@ -235,17 +240,15 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
             raise ConfigError(
                 f"must be >= 0 ohm (got {val!r})", source=source, field=f"array.{key}"
             )
+        if 0 < val < MIN_RESISTANCE_OHM or val > MAX_RESISTANCE_OHM:
+            raise ConfigError(
+                f"= {val!r} ohm is outside the supported range: 0 (none), or "
+                f"{MIN_RESISTANCE_OHM:g} to {MAX_RESISTANCE_OHM:g} ohm",
+                source=source,
+                field=f"array.{key}",
+            )
         res[key] = val
-    params = CrossbarParams(
-        rows=arr["rows"],
-        cols=arr["cols"],
-        topology=topology,
-        r_wire_row_ohm=res["r_wire_row"],
-        r_wire_col_ohm=res["r_wire_col"],
-        r_driver_ohm=res["r_driver"],
-        r_sense_ohm=res["r_sense"],
-        r_access_on_ohm=res["r_access_on"],
-    )
+    params = _params(arr, topology, res)
     resolved: dict[str, Any] = {
         "array": {"rows": params.rows, "cols": params.cols, "topology": topology, **res}
     }
@@ -328,6 +331,19 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
         seed=seed,
         resolved=resolved,
         notes=tuple(notes),
+    )
+
+
+def _params(arr: dict, topology: str, res: dict[str, float]) -> CrossbarParams:
+    return CrossbarParams(
+        rows=arr["rows"],
+        cols=arr["cols"],
+        topology=topology,
+        r_wire_row_ohm=res["r_wire_row"],
+        r_wire_col_ohm=res["r_wire_col"],
+        r_driver_ohm=res["r_driver"],
+        r_sense_ohm=res["r_sense"],
+        r_access_on_ohm=res["r_access_on"],
     )
 
 

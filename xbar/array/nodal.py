@@ -72,7 +72,7 @@ from xbar.array import _lines
 from xbar.array import network as _net
 from xbar.array.errors import ConvergenceError
 from xbar.array.iv import OhmicIV, SeriesIV
-from xbar.array.params import CrossbarParams
+from xbar.array.params import MAX_CONDUCTANCE_S, MAX_VOLTAGE_V, CrossbarParams
 from xbar.errors import DataError
 
 _log = logging.getLogger(__name__)
@@ -102,6 +102,10 @@ def check_conductances(params: CrossbarParams, g_S: np.ndarray, *, name: str = "
     if (g < 0).any():
         i, j = np.argwhere(g < 0)[0]
         raise DataError(f"must be >= 0 S (got {g[i, j]} at [{i}, {j}])", field=name, value=g[i, j])
+    if (g > MAX_CONDUCTANCE_S).any():
+        i, j = np.argwhere(g > MAX_CONDUCTANCE_S)[0]
+        raise DataError(f"= {float(g[i, j]):g} S at [{i}, {j}] is outside the supported range "
+                        f"0 to {MAX_CONDUCTANCE_S:g} S", field=name, value=float(g[i, j]))
     return g
 
 
@@ -119,6 +123,11 @@ def check_voltages(params: CrossbarParams, v_V: np.ndarray, *, name: str = "v_V"
     if not np.isfinite(v).all():
         k, i = np.argwhere(~np.isfinite(v))[0]
         raise DataError(f"must be finite (got {v[k, i]} at [{k}, {i}])", field=name, value=v[k, i])
+    if (np.abs(v) > MAX_VOLTAGE_V).any():
+        k, i = np.argwhere(np.abs(v) > MAX_VOLTAGE_V)[0]
+        raise DataError(f"= {float(v[k, i]):g} V at [{k}, {i}] is outside the supported range "
+                        f"-{MAX_VOLTAGE_V:g} to {MAX_VOLTAGE_V:g} V", field=name,
+                        value=float(v[k, i]))
     return v
 
 

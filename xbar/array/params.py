@@ -11,6 +11,16 @@ from xbar.errors import ConfigError
 TOPOLOGIES: tuple[str, ...] = ("1R", "1T1R")
 
 
+#: The range of wire, driver, sense and access resistances a user may give (array configs,
+#: [synapses]): below 1 nOhm a segment's conductance (> 1e9 S) swamps every cell's in double
+#: precision.  (The solvers themselves use tiny resistances internally.)
+MIN_RESISTANCE_OHM = 1e-9
+MAX_RESISTANCE_OHM = 1e12
+#: The cell conductances and read voltages the solvers support.
+MAX_CONDUCTANCE_S = 1e3
+MAX_VOLTAGE_V = 1e6
+
+
 @dataclass(frozen=True)
 class CrossbarParams:
     """Geometry and parasitic resistances of a crossbar.
