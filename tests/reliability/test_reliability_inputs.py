@@ -21,6 +21,12 @@ def _utf16(text: str) -> bytes:
     return text.encode("utf-16")
 
 
+def _cut_gzip() -> bytes:
+    import gzip
+
+    return gzip.compress(b"\x00\x00\x08\x03" + bytes(1000))[:40]
+
+
 CASES = [
     # (id, {file: content}, command (OUT = the output folder), fragment)
     ("config-utf16", {"c.toml": _utf16("[network]\nn_exc = 3\n" + TASKS)},
@@ -69,6 +75,14 @@ CASES = [
      "1000000000 points would need about"),
     ("device-pulses-huge", {}, ["device", "pulses", "rram", "--potentiate", "1000000000",
                                 "--depress", "1", "--out", "OUT"], "pulses would need about"),
+    ("mnist-cut-gzip", {"mn/t10k-images-idx3-ubyte.gz": _cut_gzip(),
+                        "mn/t10k-labels-idx1-ubyte.gz": _cut_gzip(),
+                        "c.toml": '[data]\nsource = "mnist:mn"\n' + TASKS},
+     ["run", "c.toml", "--out", "OUT"], "t10k-"),
+    ("fetch-malformed-url", {}, ["data", "fetch", "mnist", "OUT", "--base-url", "http://[::1"],
+     "base URL is malformed"),
+    ("fetch-refused", {}, ["data", "fetch", "mnist", "OUT", "--base-url", "http://127.0.0.1:1/"],
+     "Connection refused"),
     ("sweep-bad-axis", {"b.toml": "[network]\nn_exc = 3\n" + TASKS,
                         "s.toml": '[sweep]\nbase = "b.toml"\n[axes]\n"network.n_exx" = [3]\n'},
      ["sweep", "s.toml", "--out", "OUT"], "axes.network.n_exx"),
@@ -86,6 +100,7 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch,
     monkeypatch.chdir(tmp_path)
     for name, content in files.items():
         path = Path(name)
+        path.parent.mkdir(parents=True, exist_ok=True)
         if isinstance(content, bytes):
             path.write_bytes(content)
         else:

@@ -77,8 +77,29 @@ def fetch_files(
         raise DataError(
             "base URL must start with http://, https:// or file://", field="base_url", value=base_url
         )
+    import urllib.parse
+
+    try:
+        parsed = urllib.parse.urlsplit(base_url)
+        if parsed.scheme != "file" and not parsed.hostname:
+            raise ValueError("no host name")
+        parsed.port  # noqa: B018 - raises ValueError for a malformed port
+    except ValueError as exc:
+        raise DataError(f"base URL is malformed ({exc})", field="base_url",
+                        value=base_url) from None
     dest = Path(dest)
+    created = not dest.exists()
     dest.mkdir(parents=True, exist_ok=True)
+    try:
+        return _fetch_into(dest, checksums, base_url, force=force, timeout_s=timeout_s)
+    except BaseException:
+        if created and dest.is_dir() and not any(dest.iterdir()):
+            dest.rmdir()   # a failed fetch leaves no empty folder
+        raise
+
+
+def _fetch_into(dest: Path, checksums: dict[str, str], base_url: str, *, force: bool,
+                timeout_s: float) -> list[Path]:
     paths = []
     for name, expected in checksums.items():
         target = dest / name
@@ -91,9 +112,12 @@ def fetch_files(
             with urllib.request.urlopen(url, timeout=timeout_s) as resp, open(part, "wb") as out:
                 for block in iter(lambda: resp.read(1 << 20), b""):
                     out.write(block)
-        except (urllib.error.URLError, OSError) as exc:
+        except (urllib.error.URLError, OSError, ValueError) as exc:
             part.unlink(missing_ok=True)
-            raise DataError(f"download of {url} failed: {exc}", source=url) from exc
+            raise DataError(f"download of {url} failed: {exc}", source=url) from None
+        except BaseException:   # an interrupt: no half-written file is left
+            part.unlink(missing_ok=True)
+            raise
         got = sha256_file(part)
         if got != expected:
             part.unlink(missing_ok=True)

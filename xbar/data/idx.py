@@ -7,6 +7,7 @@ An IDX file starts with a 4-byte magic number ``0x00 0x00 TYPE NDIM``, then
 from __future__ import annotations
 
 import gzip
+import math
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +34,8 @@ def _open_bytes(path: Path) -> bytes:
                 return fh.read()
         return path.read_bytes()
     except (OSError, EOFError) as exc:
-        raise DataError(f"cannot read IDX data: {exc}", source=path) from exc
+        what = "is a damaged gzip file" if head == b"\x1f\x8b" else "cannot be read"
+        raise DataError(f"{what} ({exc})", source=path) from None
 
 
 def read_idx(path: str | Path) -> np.ndarray:
@@ -69,7 +71,7 @@ def read_idx(path: str | Path) -> np.ndarray:
         raise DataError("IDX header is truncated", source=path)
     shape = tuple(int(s) for s in np.frombuffer(raw, dtype=">u4", count=ndim, offset=4))
     dtype = np.dtype(IDX_DTYPES[type_code])
-    expected = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+    expected = math.prod(shape) * dtype.itemsize   # Python ints: no overflow
     if len(raw) - header_len != expected:
         raise DataError(
             f"IDX data size {len(raw) - header_len} bytes does not match header shape {shape} "
