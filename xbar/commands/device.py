@@ -181,7 +181,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         phases,
         stimulus,
         args.out / "trace.png",
-        title=f"{card.name}: {args.protocol}",
+        title=f"{card.name}: " + (args.protocol if len(args.protocol) <= 80
+                                  else args.protocol[:77] + "..."),
     )
     _write_run_info(
         args.out, card, args.argv, protocol=args.protocol, cells=args.cells, seed=args.seed
@@ -194,7 +195,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if len(cycles):
         first = cycles[cycles.get("cell", 0) == 0] if "cell" in cycles else cycles
         deltas = np.round(first["delta"].to_numpy(), 4)
-        print(f"response per {stimulus} phase: {' '.join(map(str, deltas))}")
+        shown = " ".join(map(str, deltas[:20])) + (f" ... ({len(deltas)} phases, all in "
+                                                   "cycles.csv)" if len(deltas) > 20 else "")
+        print(f"response per {stimulus} phase: {shown}")
     return 0
 
 
