@@ -248,7 +248,10 @@ def cmd_fit(args: argparse.Namespace) -> int:
                 raise ConfigError(f"--out would overwrite the input {inp}", source=str(args.out),
                                   field="--out")
     template = load_card(args.template)
-    result = fit_relaxation(args.data, template=template, name=args.out.stem)
+    import sys
+
+    result = fit_relaxation(args.data, template=template, name=args.out.stem,
+                            progress=sys.stderr.isatty())
     card_path, fit_csv = write_fit(result, args.out, data_name=args.data.name)
     print(
         f"fitted {len(result.phases)} phases, RMS response residual "

@@ -73,6 +73,11 @@ class FitResult:
         return {k: v for k, v in self.rate_rel_errors.items() if not v <= WELL_DETERMINED}
 
 
+
+def _show(value) -> str:
+    """A cell of the user's table as text, without NumPy's type wrappers."""
+    return repr(value.item()) if hasattr(value, "item") else repr(value)
+
 def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.DataFrame:
     """Read and check a measurement CSV (``time_s,condition,conductance_S``).
 
@@ -110,7 +115,7 @@ def check_relaxation_frame(
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise DataError(
-                f"must be finite numbers (row {row + 2} has {df[col].iloc[row]!r})",
+                f"must be finite numbers (row {row + 2} has {_show(df[col].iloc[row])})",
                 source=source,
                 field=col,
             )
@@ -123,8 +128,8 @@ def check_relaxation_frame(
     if np.any(dt <= 0):
         row = int(np.flatnonzero(dt <= 0)[0]) + 1
         raise DataError(
-            f"must increase strictly (row {row + 2}: {df['time_s'].iloc[row]!r} after "
-            f"{df['time_s'].iloc[row - 1]!r})",
+            f"must increase strictly (row {row + 2}: {_show(df['time_s'].iloc[row])} after "
+            f"{_show(df['time_s'].iloc[row - 1])})",
             source=source,
             field="time_s",
         )
@@ -212,7 +217,11 @@ def fit_double_exponential(t_s: np.ndarray, r: np.ndarray) -> tuple[float, ...]:
 
 
 def fit_relaxation(
-    data: str | Path | pd.DataFrame, *, template: Card | str = "sno_gas", name: str = "fitted"
+    data: str | Path | pd.DataFrame,
+    *,
+    template: Card | str = "sno_gas",
+    name: str = "fitted",
+    progress: bool = False,
 ) -> FitResult:
     """Fit relaxation data and return per-phase fits and a fitted card.
 
@@ -224,6 +233,8 @@ def fit_relaxation(
         The card whose structure, targets and untouched conditions the result keeps.
     name
         ``card.name`` of the result.
+    progress
+        Show a progress bar over the phases (tqdm, on stderr).
 
     Raises
     ------
@@ -256,7 +267,14 @@ def fit_relaxation(
         )
     runs = split_phases(df)
     phase_fits: list[PhaseFit] = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(runs), unit="phase", desc="fit", leave=False)
     for i, (cond, idx) in enumerate(runs):
+        if bar is not None:
+            bar.update(1)
         if idx.size < MIN_POINTS_PER_PHASE:
             raise DataError(
                 f"phase {i} ({cond!r}, rows {idx[0] + 2}-{idx[-1] + 2}) has {idx.size} points; "
@@ -269,6 +287,8 @@ def fit_relaxation(
         except DataError as exc:
             raise DataError(f"phase {i} ({cond!r}): {exc.message}", source=source) from None
         phase_fits.append(PhaseFit(i, cond, *fit))
+    if bar is not None:
+        bar.close()
     card, rms, rel_err = _fit_card(tmpl, t, g, runs, phase_fits, name=name, source=source)
     return FitResult(phase_fits, card, rms, rel_err)
 
