@@ -60,8 +60,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    import warnings
+
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            if not args.debug:   # numpy/matplotlib warnings are not the user's to read
+                warnings.simplefilter("ignore")
+            return int(args.func(args) or 0)
     except InputError as exc:
         if args.debug:
             raise

@@ -49,7 +49,9 @@ class InputError(ValueError):
             where = f"{_short(self.source)}: "
         elif self.field:
             where = f"{self.field} "
-        return f"{where}{self.message}"
+        text = f"{where}{self.message}"
+        # one line, whatever a value echoed into the message held
+        return text.replace("\r", "\\r").replace("\n", "\\n")
 
 
 def _short(source: str) -> str:

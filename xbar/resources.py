@@ -1,4 +1,5 @@
-"""Where the shipped data folders (``device_models/``, ``circuits/``) are.
+"""Where the shipped data folders (``device_models/``, ``circuits/``) are, and how much memory
+a command may plan to use.
 
 In a wheel they are copied inside the package (``xbar/device_models``); in an
 editable checkout they sit at the repository root beside ``xbar/``.  Both are
@@ -41,3 +42,14 @@ def device_models_dir() -> Path:
 def circuits_dir() -> Path:
     """The folder holding the shipped SPICE libraries."""
     return data_dir("circuits")
+
+
+def memory_limit_bytes() -> int:
+    """Half this machine's physical memory: the most one command plans to use before it
+    refuses a size (8 GiB where the memory cannot be read)."""
+    import os
+
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2)
+    except (ValueError, OSError, AttributeError):
+        return 8 * 2**30

@@ -63,6 +63,9 @@ CASES = [
      ["array", "solve", "a.toml", "--out", "OUT"], "outside the supported range"),
     ("array-volts-1e300", {"a.toml": ARRAY.replace("WIRE", "1.0").replace("0.2", "1e300")},
      ["array", "solve", "a.toml", "--out", "OUT"], "= 1e+300 V at [0, 0] is outside"),
+    ("array-huge", {"a.toml": ARRAY.replace("WIRE", "1.0").replace("rows = 4", "rows = 1000000")
+                    .replace("cols = 3", "cols = 1000000")},
+     ["array", "solve", "a.toml", "--out", "OUT"], "array.rows rows x cols = 1000000 x 1000000"),
     ("card-utf16", {"k.toml": _utf16('[card]\nname = "x"\n')},
      ["device", "simulate", "k.toml", "--protocol", "h2:1s", "--out", "OUT"], "is UTF-16 text"),
     ("card-unknown", {}, ["device", "simulate", "no_such_card", "--protocol", "h2:1s", "--out",
@@ -138,3 +141,10 @@ def test_a_huge_cell_conductance_is_refused_by_the_solver():
     g[0, 0] = 1e16
     with pytest.raises(DataError, match=r"= 1e\+16 S at \[0, 0\] is outside the supported range"):
         CrossbarSolver(p, g)
+
+
+def test_messages_stay_on_one_line_whatever_a_value_holds():
+    from xbar.errors import ConfigError
+
+    text = str(ConfigError("unknown rule\nrm -rf /", source="c.toml", field="rules"))
+    assert "\n" not in text and "\\n" in text

@@ -135,7 +135,7 @@ def _check_size(n_values: float, what: str, field: str) -> None:
     """Refuse a table of ``n_values`` float64 values (times a few working copies) that would
     not fit in half this machine's memory."""
     from xbar.errors import ConfigError
-    from xbar.experiments.sequential import memory_limit_bytes
+    from xbar.resources import memory_limit_bytes
 
     need = 8 * 8 * n_values
     limit = memory_limit_bytes()

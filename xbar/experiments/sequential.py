@@ -31,6 +31,7 @@ from xbar.experiments.retention import (
 from xbar.snn.evaluation import assign_labels, class_accuracies, forgetting, predict
 from xbar.snn.network import Network
 from xbar.snn.synapses import IdealWeights
+from xbar.resources import memory_limit_bytes
 from xbar.tomlwrite import dumps
 
 BASE_COLUMNS = ["rule", "seed", "task", "classes_seen", "acc_seen", "acc_latest", "forgetting"]
@@ -402,16 +403,6 @@ def device_store(
         w_base=_w_base(rule, resolved.column_total, n_inputs),
         rng=device_ss,
     )
-
-
-def memory_limit_bytes() -> int:
-    """Half this machine's physical memory (the most a run may plan to use)."""
-    import os
-
-    try:
-        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2)
-    except (ValueError, OSError, AttributeError):
-        return 8 * 2**30
 
 
 def check_memory(cfg: ExperimentConfig, n_inputs: int) -> None:
