@@ -70,7 +70,7 @@ from scipy.linalg import lapack as _lapack
 
 from xbar.array import _lines
 from xbar.array import network as _net
-from xbar.array.errors import ConvergenceError
+from xbar.array.errors import ConvergenceError, SolverError
 from xbar.array.iv import OhmicIV, SeriesIV
 from xbar.array.params import MAX_CONDUCTANCE_S, MAX_VOLTAGE_V, CrossbarParams
 from xbar.errors import DataError
@@ -771,6 +771,14 @@ class CrossbarSolver:
                     self._net, self.g_S, self.law, v, zeros, **self.newton
                 )
             i_out = i_term[:, R:]
+        if self.params.all_resistive:
+            bad = self._kcl_violation(v, w, b)
+            if bad is not None:
+                if self.method == "lines":
+                    self._fall_back_to_sparse(ConvergenceError(bad))
+                    return self.solve(v)
+                raise SolverError(f"the nodal solution does not meet KCL: {bad}; the inputs are "
+                                  "beyond what double precision resolves")
         cell_v = _cell_voltage(self.law, self.g_S, w - b)
         return NodalResult(
             currents_A=i_out,
@@ -780,6 +788,33 @@ class CrossbarSolver:
             iterations=its,
             method=self.method_used,
         )
+
+    #: A solve is accepted when every node's net current is below this share of the largest
+    #: current through any element at that read (plus the rounding floor of the check).
+    KCL_RTOL = 1e-8
+
+    def _kcl_violation(self, v, w, b) -> str | None:
+        """``None`` if the node voltages ``w, b`` meet KCL to :attr:`KCL_RTOL` of the read's
+        largest element current, else what is wrong."""
+        fw, fb = _kcl_terms(self.params, self.law, self.g_S, v, w, b)
+        if not (np.isfinite(fw).all() and np.isfinite(fb).all()):
+            return "non-finite node voltages"
+        i_cell = np.abs(self.law.current(self.g_S, w - b))
+        gd = 1 / self.params.r_driver_ohm
+        scale = np.maximum(i_cell.max(axis=(-2, -1)), gd * np.abs(w[..., 0] - v).max(axis=-1))
+        resid = np.maximum(np.abs(fw).max(axis=(-2, -1)), np.abs(fb).max(axis=(-2, -1)))
+        # evaluating KCL itself rounds: each term is a conductance times a voltage difference
+        # of nearly equal voltages, good to about eps of the conductance times the voltage
+        p = self.params
+        g_node = (1 / p.r_wire_row_ohm + 1 / p.r_wire_col_ohm + gd + 1 / p.r_sense_ohm
+                  + float(self.g_S.max(initial=0.0)))
+        floor = 64 * np.finfo(float).eps * g_node * np.abs(v).max(axis=-1)
+        allowed = self.KCL_RTOL * scale + floor + 1e-300
+        worst = int(np.argmax(resid / allowed))
+        if resid[worst] <= allowed[worst]:
+            return None
+        return (f"a node's net current is {resid[worst]:.3g} A against element currents of "
+                f"{scale[worst]:.3g} A (read {worst}; tolerance {self.KCL_RTOL:g} of them)")
 
     def transfer_matrix(self) -> np.ndarray:
         """The exact ``(rows, cols)`` transfer matrix ``T`` (``I = V @ T``), cached.
