@@ -88,6 +88,17 @@ def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.
         increasing, non-positive conductance, or a condition not in ``conditions``.
     """
     source = str(path)
+    from xbar.resources import memory_limit_bytes
+
+    try:
+        size = Path(path).stat().st_size
+    except OSError:
+        size = 0
+    if 6 * size > memory_limit_bytes():   # a parsed row takes a few times its text
+        raise DataError(f"is {size / 2**30:.3g} GiB: reading it would need about "
+                        f"{6 * size / 2**30:.3g} GiB, over the limit of "
+                        f"{memory_limit_bytes() / 2**30:.3g} GiB (half this machine's memory)",
+                        source=source)
     try:
         df = pd.read_csv(path, index_col=False, dtype={"condition": str})
     except OSError as exc:
