@@ -267,3 +267,15 @@ def test_shipped_wire_study_on_small_arrays(tmp_path):
     err = err["max_rel_error"]
     assert err[(0.0, 8)] < 1e-9 and err[(0.0, 32)] < 1e-9   # no resistance: the ideal read
     assert err[(1.0, 32)] > err[(1.0, 8)] > 0               # IR drop grows with the size
+
+
+def test_a_used_sweep_folder_needs_resume_or_overwrite(tmp_path, capsys):
+    path = _array_sweep(tmp_path, 'seed = [0, 1]\n')
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    kept = {f.name: f.read_text() for f in (out / "points").glob("*.json")}
+    capsys.readouterr()
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert {f.name: f.read_text() for f in (out / "points").glob("*.json")} == kept
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--overwrite"]) == 0

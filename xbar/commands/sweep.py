@@ -35,6 +35,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "running scheduler (default: local worker processes, no Dask)")
     p.add_argument("--resume", action="store_true",
                    help="keep the points already done in DIR and run the others")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier sweep's records in DIR (without --resume or "
+                   "--overwrite a used folder is refused)")
     p.add_argument("--x", metavar="AXIS", help="plot: the axis on the x axis")
     p.add_argument("--y", metavar="METRIC", help="plot: the metric drawn")
     p.add_argument("--hue", metavar="AXIS", help="plot: one line per value of this axis")
@@ -87,13 +90,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"{Path(spec.source).name}: {len(spec.points)} points of kind {spec.kind} "
           f"({spec.combine} over {', '.join(spec.axes)}) -> {args.out}", flush=True)
     t0 = time.perf_counter()
+    from xbar.sweeps.engine import records_dir
+
+    if any(records_dir(args.out).glob("*.json")) and not (args.resume or args.overwrite):
+        raise ConfigError("holds an earlier sweep's records (points/); use --resume to continue "
+                          "it or --overwrite to replace it", source=str(args.out))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "sweep.json").write_text(json.dumps(
         {"source": str(Path(spec.source).resolve()), "kind": spec.kind,
          "axes": list(spec.axes), "points": len(spec.points)}, indent=1), encoding="utf-8")
     table, n_failed = run_sweep(
         spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-        progress=not args.no_progress and sys.stderr.isatty(),
+        overwrite=args.overwrite, progress=not args.no_progress and sys.stderr.isatty(),
     )
     png = _report(args.out, table, list(spec.axes), spec.kind)
     n_done = int((table.drop_duplicates("point_id")["status"] == "done").sum()) \

@@ -238,7 +238,7 @@ def _dask(points: list[Point], scheduler: str, workers: int) -> Iterable[dict]:
 
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
-              scheduler: str | None = None, resume: bool = False,
+              scheduler: str | None = None, resume: bool = False, overwrite: bool = False,
               progress: bool = True, on_record: Callable[[dict], None] | None = None):
     """Run every point of ``spec`` not already done; returns ``(table, n_failed)``.
 
@@ -256,14 +256,23 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         scheduler address ``tcp://HOST:PORT``.
     resume
         Keep the points already done in ``out`` and run the rest.
+    overwrite
+        Remove an earlier sweep's records and tables from ``out`` first.  Without ``resume``
+        or ``overwrite`` a folder holding an earlier sweep's records is refused.
     """
     out = Path(out)
     workers = workers or os.cpu_count() or 1
     folder = records_dir(out)
+    earlier = folder.is_dir() and any(folder.glob("*.json"))
+    if resume and overwrite:
+        raise ConfigError("give --resume or --overwrite, not both", source=str(out))
+    if earlier and not (resume or overwrite):
+        raise ConfigError("holds an earlier sweep's records (points/); use --resume to continue "
+                          "it or --overwrite to replace it", source=str(out))
     folder.mkdir(parents=True, exist_ok=True)
     done = {pid for pid, r in read_records(out).items() if r.get("status") == "done"} \
         if resume else set()
-    if not resume:
+    if overwrite:
         for f in folder.glob("*.json"):
             f.unlink()
     todo = [p for p in spec.points if p.point_id not in done]
