@@ -8,6 +8,7 @@ exits with status 2; library users can catch ``ValueError`` as usual.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -50,8 +51,13 @@ class InputError(ValueError):
         elif self.field:
             where = f"{self.field} "
         text = f"{where}{self.message}"
+        # numbers as a user wrote them, not NumPy's reprs (np.float64(0.5) -> 0.5)
+        text = _NUMPY_REPR.sub(r"\1", text)
         # one line, whatever a value echoed into the message held
         return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
+_NUMPY_REPR = re.compile(r"np\.(?:float|int|uint|complex)\d*\(([^()]*)\)")
 
 
 def _short(source: str) -> str:

@@ -148,3 +148,12 @@ def test_messages_stay_on_one_line_whatever_a_value_holds():
 
     text = str(ConfigError("unknown rule\nrm -rf /", source="c.toml", field="rules"))
     assert "\n" not in text and "\\n" in text
+
+
+def test_messages_show_numbers_not_numpy_reprs():
+    import numpy as np
+
+    from xbar.errors import DataError
+
+    text = str(DataError(f"got {np.float64(0.18)!r} after {np.int64(3)!r}", source="t.csv"))
+    assert text == "t.csv: got 0.18 after 3"

@@ -317,7 +317,8 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
                  else f"cell {int(leak['row'])}:{int(leak['col'])}")
         net.comments.append(
             f"not driven: SNO gate leak of {where} at "
-            f"t = {leak['time_s']!r} s, bias {leak['amplitude_V']!r} V for {leak['width_s']!r} s")
+            f"t = {float(leak['time_s'])!r} s, bias {float(leak['amplitude_V'])!r} V for "
+            f"{float(leak['width_s'])!r} s")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(net.render())
