@@ -20,6 +20,8 @@ from xbar.units import parse_duration_s
 
 #: Most phases a protocol may expand to (a guard against typos like 10000000*(...)).
 MAX_PHASES = 100_000
+#: Deepest nesting of N*(...) repetitions a protocol may have.
+MAX_NESTING = 50
 
 #: What a condition name may look like (cards are checked against it too).
 CONDITION_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
@@ -103,7 +105,7 @@ def _tokenize(text: str, source: str) -> list[tuple[str, int, str]]:
     return tokens
 
 
-def _parse_items(tokens, i, text, source) -> tuple[list[Phase], int]:
+def _parse_items(tokens, i, text, source, depth: int = 0) -> tuple[list[Phase], int]:
     phases: list[Phase] = []
     expect_item = True
     while i < len(tokens):
@@ -122,7 +124,9 @@ def _parse_items(tokens, i, text, source) -> tuple[list[Phase], int]:
                     _fail(text, pos, "repeat count must be >= 1", source)
                 if i + 1 >= len(tokens) or tokens[i + 1][0] != "open":
                     _fail(text, pos, "expected '(' after 'N*'", source)
-                inner, j = _parse_items(tokens, i + 2, text, source)
+                if depth >= MAX_NESTING:
+                    _fail(text, pos, f"nests repetitions more than {MAX_NESTING} deep", source)
+                inner, j = _parse_items(tokens, i + 2, text, source, depth + 1)
                 if j >= len(tokens) or tokens[j][0] != "close":
                     _fail(text, len(text), "missing ')'", source)
                 if not inner:
