@@ -160,3 +160,26 @@ def test_messages_show_numbers_not_numpy_reprs():
 
     text = str(DataError(f"got {np.float64(0.18)!r} after {np.int64(3)!r}", source="t.csv"))
     assert text == "t.csv: got 0.18 after 3"
+
+
+def test_an_interrupted_fetch_leaves_no_part_file_and_no_empty_folder(tmp_path, monkeypatch):
+    import urllib.request
+
+    from xbar.data import fetch
+
+    class Stalled:
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def read(self, n):
+            raise KeyboardInterrupt   # the user presses ^C mid-download
+
+    monkeypatch.setattr(urllib.request, "urlopen", lambda url, timeout: Stalled())
+    dest = tmp_path / "mnist"
+    with pytest.raises(KeyboardInterrupt):
+        fetch.fetch_mnist(dest, base_url="http://127.0.0.1:9/")
+    assert not dest.exists()
+    assert not list(tmp_path.rglob("*.part"))
