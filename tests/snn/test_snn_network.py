@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-import math
-
 import numpy as np
 import pytest
 from snn_harness import Hand
@@ -108,9 +105,9 @@ def test_same_seed_same_result_and_inference_is_batched():
         net = Network(NetworkParams(n_exc=5), 64, 16.0, STDPParams(), rng=rng, mean_fill=0.3)
         c = net.train(imgs, rng=rng)
         outs.append((c, net.weights(), net.respond(imgs, rng=np.random.default_rng(3))))
-    for a, b in zip(outs[0], outs[1]):
+    for a, b in zip(outs[0], outs[1], strict=True):
         assert np.array_equal(a, b)
-    assert outs[0][0].sum(axis=1).min() >= 5 or True  # boosts make most images reach 5
+    assert outs[0][0].sum(axis=1).min() >= 5  # the boost brings every image to min_spikes
     # batch size does not matter for a given stream layout: each batch draws its own events,
     # so compare statistics only
     r1 = net.respond(imgs, rng=np.random.default_rng(3), batch_size=7)

@@ -268,12 +268,6 @@ class LineSolver:
         _lines.get("solve_rows")(self.winv, self.we, rhs, out)
         return out
 
-    def _schur(self, p: np.ndarray) -> np.ndarray:
-        q = np.empty_like(p)
-        pq = np.empty(p.shape[:2])
-        _lines.get("schur_matvec")(self.winv, self.we, self.g, self.db, self.g_b, p, q, pq)
-        return q
-
     def _schur_difference(self, x: np.ndarray) -> np.ndarray:
         """``S·x`` with every wire term in difference form, for the refinement residuals.
 

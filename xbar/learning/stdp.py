@@ -12,10 +12,8 @@ where ``post2_before`` is the post trace just before this spike's reset.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from xbar.errors import ConfigError
@@ -67,17 +65,3 @@ def stdp_window(delta_t_s: np.ndarray, params: STDPParams = STDPParams()) -> np.
         params.eta_post * np.exp(-np.abs(dt) / params.tau_pre_s),
         -params.eta_pre * np.exp(-np.abs(dt) / params.tau_post1_s),
     )
-
-
-@numba.njit(cache=True, inline="always")
-def on_pre(w_row, post1, eta_pre, w_max):
-    """Depress the synapses of one input (``w_row``, over post neurons) at its spike."""
-    for j in range(w_row.shape[0]):
-        x = w_row[j] - eta_pre * post1[j]
-        w_row[j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
-
-
-@numba.njit(cache=True, inline="always")
-def pre_trace(t, t_last, tau):
-    """Pre trace set to 1 at ``t_last`` and decayed to ``t`` (0 if never spiked)."""
-    return math.exp(-(t - t_last) / tau)
