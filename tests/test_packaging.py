@@ -30,6 +30,10 @@ def test_wheel_ships_the_cards_and_finds_them_when_installed(repo_root, tmp_path
     assert "xbar/device_models/sno_gas.toml" in names
     assert "xbar/device_models/rram.toml" in names
     assert any(n.startswith("xbar/circuits/") for n in names)
+    assert "xbar/py.typed" in names   # typed package
+    import xbar
+
+    assert wheel.name.startswith(f"xbar-{xbar.__version__}-")   # one version, from __init__
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
     code = ("import xbar.resources as r, xbar.devices as d; "
