@@ -15,7 +15,7 @@ from xbar.tomlwrite import dumps
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((REPO / "examples").glob("*.toml"))
-SNN_EXAMPLES = [p for p in EXAMPLES if p.name.startswith(("sequential", "mnist"))]
+SNN_EXAMPLES = [p for p in EXAMPLES if p.name.startswith(("sequential", "shuffled", "mnist"))]
 
 
 def _small(path: Path, tmp: Path, count: int = 12, n_exc: int | None = None) -> Path:
@@ -40,10 +40,10 @@ def _small(path: Path, tmp: Path, count: int = 12, n_exc: int | None = None) -> 
 
 
 @pytest.mark.parametrize("example", SNN_EXAMPLES, ids=lambda p: p.name)
-def test_example_config_runs_small(example, tmp_path, shared_dir, capsys):
+def test_example_config_runs_small(example, tmp_path, capsys):
     cfg = load_config(example)  # the shipped file itself validates
     if cfg.data.startswith("mnist:") and not Path(cfg.data[6:]).is_dir():
-        pytest.skip(f"{cfg.data} not present")
+        pytest.skip(f"{cfg.data} not present (the examples on the embedded digits still run)")
     small = _small(example, tmp_path, n_exc=20)
     out = tmp_path / "out"
     assert main(["run", str(small), "--out", str(out), "--no-progress"]) == 0
