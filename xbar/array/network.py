@@ -28,7 +28,7 @@ from xbar.array.params import CrossbarParams
 
 
 @dataclass(frozen=True)
-class Network:
+class ResistorNetwork:
     """A crossbar mapped to free nodes, terminals and branches.
 
     Attributes
@@ -81,7 +81,7 @@ def build_network(
     drive_rows: np.ndarray | None = None,
     sense_cols: np.ndarray | None = None,
     cell_mask: np.ndarray | None = None,
-) -> Network:
+) -> ResistorNetwork:
     """Number the nodes of a crossbar and list its linear branches.
 
     Parameters
@@ -99,7 +99,7 @@ def build_network(
 
     Returns
     -------
-    Network
+    ResistorNetwork
     """
     R, C = params.rows, params.cols
     drive_rows = np.ones(R, bool) if drive_rows is None else np.asarray(drive_rows, bool)
@@ -194,7 +194,7 @@ def build_network(
                 f"sense terminal): {_describe(bad, word_f, bit_f)}",
                 nodes=tuple(_names(bad, word_f, bit_f)),
             )
-    return Network(
+    return ResistorNetwork(
         params=params,
         word_id=word_f,
         bit_id=bit_f,
@@ -226,7 +226,8 @@ def _describe(ids: np.ndarray, word: np.ndarray, bit: np.ndarray) -> str:
 
 
 class SparseSystem:
-    """The assembled, factored linear system of a :class:`Network` for given cell conductances.
+    """The assembled, factored linear system of a :class:`ResistorNetwork` for given cell
+    conductances.
 
     Parameters
     ----------
@@ -237,7 +238,7 @@ class SparseSystem:
         pair), S, >= 0; masked-off cells are ignored.
     """
 
-    def __init__(self, net: Network, g_cell_S: np.ndarray) -> None:
+    def __init__(self, net: ResistorNetwork, g_cell_S: np.ndarray) -> None:
         self.net = net
         m = net.cell_mask
         a = np.concatenate([net.lin_a, net.word_id[m]])
@@ -285,7 +286,7 @@ class SparseSystem:
         return np.concatenate([x, v_term_V], axis=1)
 
 
-def terminal_currents(net: Network, x: np.ndarray, a, b, i_branch) -> np.ndarray:
+def terminal_currents(net: ResistorNetwork, x: np.ndarray, a, b, i_branch) -> np.ndarray:
     """Current flowing *into* each terminal from the network: ``(n, rows + cols)``.
 
     ``a, b`` are branch ends and ``i_branch`` ``(n, n_branches)`` the current
@@ -301,13 +302,13 @@ def terminal_currents(net: Network, x: np.ndarray, a, b, i_branch) -> np.ndarray
     return out
 
 
-def grid_voltages(net: Network, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def grid_voltages(net: ResistorNetwork, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Word-node and bit-node voltages ``(n, rows, cols)`` from the id-indexed vector ``x``."""
     return x[:, net.word_id], x[:, net.bit_id]
 
 
 def solve_linear(
-    net: Network, g_cell_S: np.ndarray, v_rows_V: np.ndarray, v_cols_V: np.ndarray
+    net: ResistorNetwork, g_cell_S: np.ndarray, v_rows_V: np.ndarray, v_cols_V: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Solve an ohmic network.
 
@@ -335,7 +336,7 @@ def _norm(f: np.ndarray) -> float:
 
 
 def solve_nonlinear(
-    net: Network,
+    net: ResistorNetwork,
     g_S: np.ndarray,
     iv,
     v_rows_V: np.ndarray,

@@ -617,7 +617,7 @@ class CrossbarSolver:
         rows_on: np.ndarray | None = None,
     ) -> None:
         self.params = params
-        self.rows_on = _check_rows_on(params, rows_on)
+        self.rows_on = check_rows_on(params, rows_on)
         self.g_S = check_conductances(params, g_S).copy()
         self.g_S[~self.rows_on] = 0.0
         self.iv = OhmicIV() if iv is None else iv
@@ -773,7 +773,7 @@ class CrossbarSolver:
                     return self.solve(v)
                 raise SolverError(f"the nodal solution does not meet KCL: {bad}; the inputs are "
                                   "beyond what double precision resolves")
-        cell_v = _cell_voltage(self.law, self.g_S, w - b)
+        cell_v = cell_voltage(self.law, self.g_S, w - b)
         return NodalResult(
             currents_A=i_out,
             w_V=w,
@@ -956,7 +956,8 @@ def _kcl_terms(params: CrossbarParams, law, g_S, v, w, b):
     return fw, fb
 
 
-def _check_rows_on(params: CrossbarParams, rows_on) -> np.ndarray:
+def check_rows_on(params: CrossbarParams, rows_on) -> np.ndarray:
+    """The boolean mask of driven word lines (all when ``rows_on`` is ``None``), checked."""
     if rows_on is None:
         return np.ones(params.rows, bool)
     mask = np.asarray(rows_on)
@@ -972,7 +973,9 @@ def _check_rows_on(params: CrossbarParams, rows_on) -> np.ndarray:
     return mask
 
 
-def _cell_voltage(law, g_S: np.ndarray, v_elem: np.ndarray) -> np.ndarray:
+def cell_voltage(law, g_S: np.ndarray, v_elem: np.ndarray) -> np.ndarray:
+    """The voltage across each cell from the voltage across its element (cell and access
+    device in series for 1T1R)."""
     if isinstance(law, SeriesIV):
         return law.cell_voltage(g_S, v_elem)
     return v_elem

@@ -22,7 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from xbar.array.errors import SolverError
-from xbar.array.nodal import NodalResult, _check_rows_on, check_conductances, check_voltages
+from xbar.array.nodal import (
+    NodalResult,
+    check_conductances,
+    check_rows_on,
+    check_voltages,
+)
 from xbar.array.params import CrossbarParams
 from xbar.spice.crossbar import crossbar_netlist, node_names
 from xbar.spice.raw import read_raw
@@ -251,7 +256,7 @@ def solve_ngspice(
         ``currents_A`` from ``i(vsense_<j>)``, node voltages from ``v(wl_…)``, ``v(bl_…)``.
     """
     g = check_conductances(params, g_S).copy()
-    g[~_check_rows_on(params, rows_on)] = 0.0
+    g[~check_rows_on(params, rows_on)] = 0.0
     v = check_voltages(params, v_V)
     R, C = params.shape
     word, bit = node_names(params)
@@ -269,10 +274,10 @@ def solve_ngspice(
             B[k] = _lookup(vec, bit)
         except KeyError as exc:
             raise NgspiceError(f"ngspice result lacks the vector {exc}") from None
-    from xbar.array.nodal import _cell_voltage, element_law
+    from xbar.array.nodal import cell_voltage, element_law
 
     law = element_law(params, iv)
-    return NodalResult(currents_A=cur, w_V=W, b_V=B, cell_v_V=_cell_voltage(law, g, W - B))
+    return NodalResult(currents_A=cur, w_V=W, b_V=B, cell_v_V=cell_voltage(law, g, W - B))
 
 
 def _lookup(vec: dict[str, np.ndarray], names: np.ndarray) -> np.ndarray:
