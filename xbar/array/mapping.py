@@ -23,7 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xbar.devices.variability import quantize
 from xbar.errors import ConfigError, DataError
+
+__all__ = ["ADC", "DAC", "DifferentialMapping", "ReferenceMapping", "quantize"]
 
 
 def _check_window(g_min_S: float, g_max_S: float, levels: int, w_max: float) -> None:
@@ -56,16 +59,6 @@ def _check_weights(w: np.ndarray) -> np.ndarray:
     if not np.isfinite(w).all():
         raise DataError("weights must be finite", field="w")
     return w
-
-
-def quantize(g_S: np.ndarray, g_min_S: float, g_max_S: float, levels: int) -> np.ndarray:
-    """Clip conductances to the window and snap them to ``levels`` equal steps (0: continuous)."""
-    g = np.clip(np.asarray(g_S, float), g_min_S, g_max_S)
-    if levels:
-        step = (g_max_S - g_min_S) / (levels - 1)
-        g = g_min_S + np.round((g - g_min_S) / step) * step
-        g = np.clip(g, g_min_S, g_max_S)
-    return g
 
 
 @dataclass(frozen=True)

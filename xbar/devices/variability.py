@@ -149,11 +149,14 @@ def pulse_noise(card: Card, shape: tuple[int, ...], *, rng: np.random.Generator)
 
 
 def quantize(g_S: np.ndarray, g_min_S, g_max_S, levels: int) -> np.ndarray:
-    """Round conductances to ``levels`` evenly spaced values in ``[g_min_S, g_max_S]``."""
+    """Clip conductances to ``[g_min_S, g_max_S]`` and round them to ``levels`` evenly spaced
+    values there (``levels = 0``: continuous, clipped only).  The one quantizer of device
+    levels and of the weight mappings."""
+    g = np.clip(np.asarray(g_S, float), g_min_S, g_max_S)
     if levels == 0:
-        return g_S
+        return g
     step = (g_max_S - g_min_S) / (levels - 1)
-    k = np.clip(np.rint((g_S - g_min_S) / step), 0, levels - 1)
+    k = np.clip(np.rint((g - g_min_S) / step), 0, levels - 1)
     return g_min_S + k * step
 
 
