@@ -372,8 +372,8 @@ def _cells_from_card(cells: dict, params: CrossbarParams, folder: Path, source: 
     candidate = folder / ref
     is_path = "/" in ref or ref.endswith(".toml")
     card_ref = str(candidate.resolve()) if is_path else ref
-    from xbar.devices.variability import quantize
     from xbar.devices import CellArray, load_card  # the device layer, below this one
+    from xbar.devices.variability import quantize
 
     if is_path and not candidate.is_file():
         raise ConfigError(
