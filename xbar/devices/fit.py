@@ -33,6 +33,7 @@ import pandas as pd
 from scipy.optimize import least_squares
 
 from xbar.devices.cards import Card, SnoCondition, card_from_mapping, load_card
+from xbar.devices.sno import relax_reservoir
 from xbar.errors import DataError
 from xbar.schema import to_mapping
 from xbar.tomlwrite import dumps
@@ -361,8 +362,9 @@ def _fit_card(tmpl, t, g, runs, phase_fits, *, name, source):
         for (_, idx), ts, ci in zip(runs, seg_t0, seg_cond, strict=True):
             dt = t[idx] - ts
             tf, tsl = targets[ci]
-            xf_t = tf + (xf - tf) * np.exp(-k[ci, 0] * dt)
-            xs_t = tsl + (xs - tsl) * np.exp(-k[ci, 1] * dt)
+            # the card's own kinetics (sno.relax's per-reservoir law), on the phase's times
+            xf_t = relax_reservoir(xf, tf, k[ci, 0], dt)
+            xs_t = relax_reservoir(xs, tsl, k[ci, 1], dt)
             rho[idx] = x[0] * xf_t + x[1] * xs_t
             xf, xs = xf_t[-1], xs_t[-1]
         return np.exp(x[2]) * (1.0 - rho)

@@ -101,6 +101,11 @@ def _relax_u(x, target, k_per_s, dt_s):  # pragma: no cover - compiled
     return relax_cell(x, target, k_per_s, dt_s)
 
 
+#: One reservoir's exact first-order relaxation toward ``target`` over ``dt_s``, element-wise
+#: (the law :func:`relax` applies; :mod:`xbar.devices.fit` fits with it).
+relax_reservoir = _relax_u
+
+
 @numba.vectorize(["f8(f8, f8, f8, f8, f8)"], cache=True)
 def _pulse_u(x, polarity, k_per_s, width_s, noise):  # pragma: no cover - compiled
     return pulse_cell(x, polarity, k_per_s, width_s, noise)
