@@ -248,14 +248,10 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
                 field=f"array.{key}",
             )
         res[key] = val
-    cells_n = arr["rows"] * arr["cols"]
-    from xbar.resources import memory_limit_bytes
+    from xbar.resources import check_fits
 
-    need, limit = 30 * 8 * cells_n, memory_limit_bytes()   # ~30 float64 arrays of the cells
-    if need > limit:
-        raise ConfigError(f"rows x cols = {arr['rows']} x {arr['cols']} needs about "
-                          f"{need / 2**30:.3g} GiB; the limit is {limit / 2**30:.3g} GiB (half "
-                          "this machine's memory)", source=source, field="array.rows")
+    check_fits(30 * 8 * arr["rows"] * arr["cols"],   # ~30 float64 arrays of the cells
+               f"rows x cols = {arr['rows']} x {arr['cols']}", source=source, field="array.rows")
     params = _params(arr, topology, res)
     resolved: dict[str, Any] = {
         "array": {"rows": params.rows, "cols": params.cols, "topology": topology, **res}

@@ -131,18 +131,12 @@ def _prepare_out(out: Path, overwrite: bool) -> None:
         (out / n).unlink()
 
 
-def _check_size(n_values: float, what: str, field: str) -> None:
+def _check_size(n_values: float, what: str, option: str) -> None:
     """Refuse a table of ``n_values`` float64 values (times a few working copies) that would
-    not fit in half this machine's memory."""
-    from xbar.errors import ConfigError
-    from xbar.resources import memory_limit_bytes
+    not fit in memory."""
+    from xbar.resources import check_fits
 
-    need = 8 * 8 * n_values
-    limit = memory_limit_bytes()
-    if need > limit:
-        raise ConfigError(f"{what} would need about {need / 2**30:.3g} GiB; the limit is "
-                          f"{limit / 2**30:.3g} GiB (half this machine's memory)",
-                          source=field)
+    check_fits(8 * 8 * n_values, f"simulating {what}", source=option)
 
 
 def _write_run_info(out: Path, card: Card, argv: list[str], **fields) -> None:

@@ -61,8 +61,7 @@ def _report(out: Path, table, spec_axes: list[str], kind: str, x=None, y=None, h
     if table.empty or "status" not in table or not (table["status"] == "done").any():
         return None
     dx, dy, dh = report.default_plot_args(table, spec_axes, kind)
-    x, y = x or dx, y or dy
-    hue = hue if (x is not None and hue is not None) else (hue or dh)
+    x, y, hue = x or dx, y or dy, hue or dh
     if hue == x:
         hue = None
     name = f"plot_{y}_vs_{x}".replace(",", "+").replace("/", "_")
@@ -90,15 +89,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"{Path(spec.source).name}: {len(spec.points)} points of kind {spec.kind} "
           f"({spec.combine} over {', '.join(spec.axes)}) -> {args.out}", flush=True)
     t0 = time.perf_counter()
-    from xbar.sweeps.engine import records_dir
-
-    if any(records_dir(args.out).glob("*.json")) and not (args.resume or args.overwrite):
-        raise ConfigError("holds an earlier sweep's records (points/); use --resume to continue "
-                          "it or --overwrite to replace it", source=str(args.out))
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "sweep.json").write_text(json.dumps(
-        {"source": str(Path(spec.source).resolve()), "kind": spec.kind,
-         "axes": list(spec.axes), "points": len(spec.points)}, indent=1), encoding="utf-8")
     table, n_failed = run_sweep(
         spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
         overwrite=args.overwrite, progress=not args.no_progress and sys.stderr.isatty(),

@@ -28,10 +28,10 @@ from xbar.experiments.retention import (
     pattern_classes,
     transition_table,
 )
+from xbar.resources import check_fits
 from xbar.snn.evaluation import assign_labels, class_accuracies, forgetting, predict
 from xbar.snn.network import Network
 from xbar.snn.synapses import IdealWeights
-from xbar.resources import memory_limit_bytes
 from xbar.tomlwrite import dumps
 
 BASE_COLUMNS = ["rule", "seed", "task", "classes_seen", "acc_seen", "acc_latest", "forgetting"]
@@ -215,9 +215,9 @@ def read_metrics(path: Path, columns: list[str], n_tasks: int) -> list[dict]:
                         source=src) from None
     if "\x00" in text:
         raise DataError("is not a text CSV file; move it away or use --overwrite", source=src)
-    lines = text.split("\n")
-    cut = lines[-1] != ""          # no newline after the last line: an interrupted write
-    body = lines[:-1] if not cut else lines[:-1]
+    # the text after the last newline is "" for a whole file, or a row an interrupted write
+    # cut short: either way it is not a finished row
+    body = text.split("\n")[:-1]
     if not body:
         return []
     reader = list(csv.reader(body))
@@ -408,17 +408,11 @@ def device_store(
 def check_memory(cfg: ExperimentConfig, n_inputs: int) -> None:
     """Refuse a network whose synapse arrays would not fit (estimate: the weights and their
     working copies, 6 float64 arrays of inputs x neurons) before anything is written."""
-    from xbar.errors import ConfigError
-
     need = 6 * 8 * n_inputs * cfg.network.n_exc
     if cfg.synapses is not None:
         need *= 6   # conductances, anchors, pulse counts and states of the device cells
-    limit = memory_limit_bytes()
-    if need > limit:
-        raise ConfigError(f"= {cfg.network.n_exc} is too large: with {n_inputs} inputs the "
-                          f"network needs about {need / 2**30:.3g} GiB; the limit is "
-                          f"{limit / 2**30:.3g} GiB (half this machine's memory)",
-                          field="network.n_exc", value=cfg.network.n_exc)
+    check_fits(need, f"= {cfg.network.n_exc} is too large: with {n_inputs} inputs the network",
+               field="network.n_exc")
 
 
 def run_experiment(

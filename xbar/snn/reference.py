@@ -47,7 +47,7 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
     counts[:] = 0
     asp_decay = learn and rule == RULE_ASP and rc[7] > 0.0
     if asp_decay:
-        post_start = (st.post2 if rc[A.RC_SLOW] else st.post1).copy()
+        post_start = A.recency_trace(rc, st.post1, st.post2)[0].copy()
         pre_active = np.zeros(n_in, dtype=bool)
         pre_active[ev_inp[ev_ptr[0]:ev_ptr[n_steps]]] = True
     spikes = np.zeros(n_in)
@@ -123,7 +123,7 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
         st.last_i[fire_i] = s
     if asp_decay:
         leak = np.zeros(n_exc)
-        tau_r = rc[A.RC_TAU_RECENCY] if rc[A.RC_SLOW] else rc[A.RC_TAU_POST]
+        tau_r = A.recency_trace(rc, 0.0, 0.0)[1]
         for j in np.flatnonzero(counts == 0):
             leak[j] = A.neuron_leak_exponent(rc, post_start[j], tau_r, st.theta[j], n_steps * dt)
         store.decay(n_steps * dt, leak, w_base=rc[A.RC_W_BASE], rows=~pre_active, t_s=s0 * dt)

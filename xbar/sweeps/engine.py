@@ -242,6 +242,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
               progress: bool = True, on_record: Callable[[dict], None] | None = None):
     """Run every point of ``spec`` not already done; returns ``(table, n_failed)``.
 
+    Writes ``out/sweep.json`` (the sweep file, kind and axes: what ``xbar sweep plot`` reads),
+    a record per point and the tables.
+
     Parameters
     ----------
     spec
@@ -270,6 +273,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         raise ConfigError("holds an earlier sweep's records (points/); use --resume to continue "
                           "it or --overwrite to replace it", source=str(out))
     folder.mkdir(parents=True, exist_ok=True)
+    (out / "sweep.json").write_text(json.dumps(
+        {"source": str(Path(spec.source).resolve()), "kind": spec.kind,
+         "axes": list(spec.axes), "points": len(spec.points)}, indent=1), encoding="utf-8")
     done = {pid for pid, r in read_records(out).items() if r.get("status") == "done"} \
         if resume else set()
     if overwrite:

@@ -301,15 +301,13 @@ def load_sweep(path: str | Path) -> SweepSpec:
 def _axis_of(exc: InputError, values: dict) -> str:
     """The axis the loader's complaint is about (its field), else the first axis."""
     fld = getattr(exc, "field", None) or ""
+    seed_fields = ("experiment.seeds", "cells.seed", "device.seed")
     for p in values:
-        if "," in p and any(fld == q.strip() or fld.startswith(q.strip() + ".")
-                            for q in p.split(",")):
+        paths = [q.strip() for q in p.split(",")]
+        if any(fld == q or fld.startswith(q + ".") for q in paths) or \
+                (p == "seed" and fld in seed_fields):
             return p
-        if p == fld or fld.startswith(p + ".") or p.startswith(fld + ".") and fld:
-            return p
-        if p == "seed" and fld in ("experiment.seeds", "cells.seed", "device.seed"):
-            return p
-    for p in values:
+    for p in values:   # a loader that names the field without its table
         if fld and p.split(".")[-1] == fld.split(".")[-1]:
             return p
     return next(iter(values))
