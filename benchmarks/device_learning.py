@@ -42,8 +42,9 @@ NODAL = {"read": "nodal", "r_wire_row": 2.5, "r_wire_col": 2.5, "r_driver": 1.0,
          "r_sense": 1.0, "refresh": "image"}
 
 
-def rate(kind: str, images: np.ndarray, data, n_exc: int, seed: int) -> float:
-    """Training images per second of one configuration (after a one-image warm-up)."""
+def rate(kind: str, images: np.ndarray, data, n_exc: int, seed: int) -> tuple[float, float]:
+    """Training images per second of one configuration (after a one-image warm-up), and the
+    programming pulses per timed image (0 on ideal synapses)."""
     params = NetworkParams(n_exc=n_exc)
     resolved = params.resolve(data.n_pixels, data.mean_fill)
     w0 = IdealWeights.random(data.n_pixels, n_exc, rng=np.random.default_rng(seed)).weights()
@@ -60,9 +61,14 @@ def rate(kind: str, images: np.ndarray, data, n_exc: int, seed: int) -> float:
                   rng=np.random.default_rng(seed), store=store, mean_fill=data.mean_fill)
     rng = np.random.default_rng(seed + 1)
     net.train(images[:1], rng=rng)  # compile
+    before = store.counters() if kind != "ideal" else None
     t0 = time.perf_counter()
     net.train(images[1:], rng=rng)
-    return (len(images) - 1) / (time.perf_counter() - t0)
+    per_s = (len(images) - 1) / (time.perf_counter() - t0)
+    if before is None:
+        return per_s, 0.0
+    d = store.counters().minus(before)
+    return per_s, (d.pulses_program + d.pulses_decay) / (len(images) - 1)
 
 
 def main(argv=None) -> int:
@@ -83,14 +89,15 @@ def main(argv=None) -> int:
     if args.repeats < 1:
         ap.error(f"--repeats must be >= 1, got {args.repeats}")
     r_ideal = r_device = 0.0
+    train = images[: args.n_train + 1]
     for _ in range(args.repeats):
-        r_ideal = max(r_ideal, rate("ideal", images[: args.n_train + 1], data, args.n_exc,
-                                    args.seed))
-        r_device = max(r_device, rate("device", images[: args.n_train + 1], data, args.n_exc,
-                                      args.seed))
-    r_nodal = rate("device_nodal", images[: args.n_nodal + 1], data, args.n_exc, args.seed)
+        r_ideal = max(r_ideal, rate("ideal", train, data, args.n_exc, args.seed)[0])
+        r, pulses = rate("device", train, data, args.n_exc, args.seed)
+        r_device = max(r_device, r)
+    r_nodal = rate("device_nodal", images[: args.n_nodal + 1], data, args.n_exc, args.seed)[0]
     print(f"images_per_s ideal={r_ideal:.1f} device={r_device:.1f} device_nodal={r_nodal:.2f} "
           f"ratio_device={r_device / r_ideal:.3f}")
+    print(f"pulses_per_image device={pulses:.0f}")
     return 0
 
 

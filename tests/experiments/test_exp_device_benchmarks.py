@@ -35,6 +35,7 @@ def test_device_learning_script_small(shared_dir, capsys):
     args = ["--n-train", "3", "--n-nodal", "2", "--n-exc", "6", "--repeats", "2",
             "--mnist", str(shared_dir / "data" / "mnist")]
     assert _script("device_learning").main(args) == 0
-    line = capsys.readouterr().out.strip().splitlines()[-1]
+    speed, pulses = capsys.readouterr().out.strip().splitlines()[-2:]
     assert re.fullmatch(r"images_per_s ideal=\S+ device=\S+ device_nodal=\S+ "
-                        r"ratio_device=\S+", line)
+                        r"ratio_device=\S+", speed)
+    assert re.fullmatch(r"pulses_per_image device=\d+", pulses) and int(pulses.split("=")[1]) > 0

@@ -247,7 +247,8 @@ def test_linked_axes_set_every_path(tmp_path):
 
 @pytest.mark.parametrize("name,n_points", [("sweep_wire.toml", 60),
                                            ("sweep_variability.toml", 60),
-                                           ("sweep_wire_accuracy.toml", 25)])
+                                           ("sweep_wire_accuracy.toml", 25),
+                                           ("sweep_mnist_read.toml", 2)])
 def test_shipped_sweeps_load(name, n_points):
     spec = load_sweep(REPO / "examples" / name)
     assert len(spec.points) == n_points
