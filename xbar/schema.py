@@ -7,9 +7,20 @@ field on the way and raising :class:`xbar.errors.CardError` (or the error type
 the caller asks for) that names the file, the dotted field path, the value and
 the rule.  Unknown keys get a "did you mean" hint.
 
-Supported field types: ``float``, ``int``, ``bool``, ``str``, a nested record
-dataclass, ``Optional[record]`` (an optional table), and ``dict[str, record]``
-(a table of named sub-tables, e.g. the conditions of a card).
+Supported field types: ``float``, ``int``, ``bool``, ``str``, each optionally
+``| None`` (a field that may be left out, default ``None``), a nested record
+dataclass, ``Optional[record]`` (an optional table), ``tuple[scalar, ...]`` (a
+TOML array; the field's rule applies to every element), ``tuple[record, ...]``
+(an array of tables, e.g. ``[[tasks]]``), and ``dict[str, record]`` (a table of
+named sub-tables, e.g. the conditions of a card).
+
+A record may define ``check(self) -> list[tuple[str, str]]`` for rules that tie
+fields together: it returns ``(field name, message)`` problems, and
+:func:`build` raises the first one with the field's dotted path.
+
+:func:`validate` applies the same checks to a record built in Python, and
+:func:`reference` writes every field of a record as a Markdown table (the
+generated ``docs/config-reference.md``).
 """
 
 from __future__ import annotations
@@ -87,18 +98,61 @@ def spec(
     hi_open: bool = False,
     choices: tuple[str, ...] | None = None,
     allow_inf: bool = False,
+    min_items: int = 0,
+    unique: bool = False,
+    default_text: str = "",
 ) -> dict[str, Any]:
     """Field metadata: documentation, unit and allowed range.
 
     Use as ``x_S: float = field(metadata=spec("...", unit="S", lo=0, lo_open=True))``.
-    ``allow_inf`` admits ``inf`` (e.g. an infinite retention time).
+    ``allow_inf`` admits ``inf`` (e.g. an infinite retention time).  For a tuple
+    field, ``min_items`` is the least number of elements and ``unique`` refuses
+    repeated ones; the bounds and choices apply to each element.
+    ``default_text`` describes a default computed at run time (shown in the
+    reference instead of ``None``).
     """
     return {
         "doc": doc,
         "unit": unit,
         "rule": Rule(lo, hi, lo_open, hi_open, choices),
         "allow_inf": allow_inf,
+        "min_items": min_items,
+        "unique": unique,
+        "default_text": default_text,
     }
+
+
+def closest(key: str, allowed: Any) -> str:
+    """A ``"; did you mean 'x'?"`` hint for a misspelt ``key`` (empty when nothing is close)."""
+    close = difflib.get_close_matches(str(key), [str(a) for a in allowed], n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def check_keys(
+    data: Mapping[str, Any],
+    allowed: Any,
+    *,
+    source: str | None,
+    prefix: str = "",
+    error: type[InputError] = CardError,
+    what: str = "field",
+) -> None:
+    """Refuse a key of ``data`` that is not in ``allowed``, with a close-match hint.
+
+    Raises
+    ------
+    InputError
+        (of type ``error``) naming the dotted path of the first unknown key and
+        listing the allowed ones.
+    """
+    allowed = list(allowed)
+    for key in data:
+        if key not in allowed:
+            raise error(
+                f"unknown {what}{closest(key, allowed)} (allowed here: {', '.join(allowed)})",
+                source=source,
+                field=_path(prefix, str(key)),
+            )
 
 
 def _is_record(tp: Any) -> bool:
@@ -152,16 +206,7 @@ def build(
         )
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    for key in data:
-        if key not in fields:
-            close = difflib.get_close_matches(str(key), list(fields), n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            allowed = ", ".join(fields)
-            raise error(
-                f"unknown field{hint} (allowed here: {allowed})",
-                source=source,
-                field=_path(prefix, str(key)),
-            )
+    check_keys(data, fields, source=source, prefix=prefix, error=error)
     values: dict[str, Any] = {}
     for name, f in fields.items():
         path = _path(prefix, name)
@@ -172,7 +217,35 @@ def build(
                 raise error(f"is required{what}", source=source, field=path)
             continue
         values[name] = _convert(hints[name], f, data[name], source=source, path=path, error=error)
-    return cls(**values)
+    record = cls(**values)
+    check = getattr(record, "check", None)
+    if callable(check):
+        for name, message in check() or ():
+            raise error(
+                message,
+                source=source,
+                field=_path(prefix, name),
+                value=getattr(record, name, None),
+            )
+    return record
+
+
+def validate(
+    record: Any,
+    *,
+    source: str | None = None,
+    prefix: str = "",
+    error: type[InputError] = CardError,
+) -> None:
+    """Check a record built in Python by the rules :func:`build` applies to a file.
+
+    Raises
+    ------
+    InputError
+        (of type ``error``) naming the first field that breaks its rule.
+    """
+    build(type(record), to_mapping(record), source=source or "<python>", prefix=prefix,
+          error=error)
 
 
 def _unit(f: dataclasses.Field) -> str:
@@ -193,7 +266,11 @@ def _convert(
     if inner is not None:
         tp = inner
     if _is_record(tp):
+        if dataclasses.is_dataclass(value) and isinstance(value, tp):
+            value = to_mapping(value)
         return build(tp, value, source=source, prefix=path, error=error)
+    if typing.get_origin(tp) is tuple:
+        return _sequence(tp, f, value, source=source, path=path, error=error)
     if typing.get_origin(tp) is dict:
         _, vtype = typing.get_args(tp)
         if not isinstance(value, Mapping):
@@ -211,6 +288,49 @@ def _convert(
                 out[str(key)] = _scalar(vtype, f, sub, source=source, path=sub_path, error=error)
         return out
     return _scalar(tp, f, value, source=source, path=path, error=error)
+
+
+def _sequence(
+    tp: Any,
+    f: dataclasses.Field,
+    value: Any,
+    *,
+    source: str,
+    path: str,
+    error: type[InputError],
+) -> tuple:
+    args = typing.get_args(tp)
+    etype = args[0]
+    if not isinstance(value, (list, tuple)):
+        raise error(
+            f"must be an array [...] (got {value!r})", source=source, field=path, value=value
+        )
+    n_min = f.metadata.get("min_items", 0)
+    if len(value) < n_min:
+        raise error(
+            f"must list at least {n_min} item{'s' if n_min > 1 else ''} (got {len(value)})",
+            source=source,
+            field=path,
+            value=value,
+        )
+    out = []
+    for i, item in enumerate(value):
+        sub = f"{path}[{i}]"
+        if _is_record(etype):
+            if dataclasses.is_dataclass(item):
+                item = to_mapping(item)
+            out.append(build(etype, item, source=source, prefix=sub, error=error))
+        else:
+            out.append(_scalar(etype, f, item, source=source, path=sub, error=error))
+    if f.metadata.get("unique"):
+        seen: list[Any] = []
+        for item in out:
+            if item in seen:
+                raise error(
+                    f"lists {item!r} more than once", source=source, field=path, value=value
+                )
+            seen.append(item)
+    return tuple(out)
 
 
 def _scalar(
@@ -300,10 +420,113 @@ def to_mapping(record: Any) -> dict[str, Any]:
             continue
         if dataclasses.is_dataclass(value):
             out[f.name] = to_mapping(value)
+        elif isinstance(value, tuple):
+            out[f.name] = [to_mapping(v) if dataclasses.is_dataclass(v) else v for v in value]
         elif isinstance(value, dict):
             out[f.name] = {
                 k: (to_mapping(v) if dataclasses.is_dataclass(v) else v) for k, v in value.items()
             }
         else:
             out[f.name] = value
+    return out
+
+
+def _type_name(tp: Any) -> str:
+    inner = _optional_inner(tp)
+    if inner is not None:
+        return _type_name(inner)
+    if typing.get_origin(tp) is tuple:
+        return f"array of {_type_name(typing.get_args(tp)[0])}"
+    if typing.get_origin(tp) is dict:
+        return f"table of {_type_name(typing.get_args(tp)[1])}"
+    if _is_record(tp):
+        return "table"
+    return {float: "number", int: "integer", bool: "boolean", str: "string"}.get(tp, str(tp))
+
+
+def _default_text(f: dataclasses.Field) -> str:
+    if f.default is not dataclasses.MISSING:
+        value = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        value = f.default_factory()
+    else:
+        return "required"
+    if f.metadata.get("default_text"):
+        return str(f.metadata["default_text"])
+    if value is None:
+        return "(none)"
+    if dataclasses.is_dataclass(value):
+        return "(table)"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_default_text_value(v) for v in value) + "]"
+    return _default_text_value(value)
+
+
+def _default_text_value(value: Any) -> str:
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def reference(cls: type, table: str) -> str:
+    """Every field of record ``cls`` (and its nested tables) as Markdown.
+
+    Parameters
+    ----------
+    cls
+        A record dataclass.
+    table
+        Its TOML table name as a user writes it (e.g. ``"network"``, ``"[tasks]"``).
+
+    Returns
+    -------
+    str
+        One section per table: a heading and a table of key, type, default, unit,
+        allowed values and meaning.
+    """
+    hints = typing.get_type_hints(cls)
+    rows = []
+    nested: list[tuple[type, str]] = []
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        tp = hints[f.name]
+        base = _optional_inner(tp) or tp
+        meta = f.metadata
+        rule: Rule | None = meta.get("rule")
+        allowed = ""
+        if rule is not None and base is not bool:
+            allowed = rule.describe()
+            if allowed == "any finite value" and base is str:
+                allowed = "any text"
+        if meta.get("min_items"):
+            allowed = (allowed + "; " if allowed else "") + f"at least {meta['min_items']} item(s)"
+        if meta.get("unique"):
+            allowed = (allowed + "; " if allowed else "") + "no repeats"
+        doc = " ".join(str(meta.get("doc", "")).split()).replace("|", "\\|")
+        rows.append(
+            f"| `{f.name}` | {_type_name(tp)} | {_default_text(f)} | {meta.get('unit', '')} "
+            f"| {allowed} | {doc} |"
+        )
+        if _is_record(base):
+            nested.append((base, f"{table}.{f.name}"))
+        elif typing.get_origin(base) is dict and _is_record(typing.get_args(base)[1]):
+            nested.append((typing.get_args(base)[1], f"{table}.{f.name}.NAME"))
+        elif typing.get_origin(base) is tuple and _is_record(typing.get_args(base)[0]):
+            nested.append((typing.get_args(base)[0], f"[{table}.{f.name}]"))
+    title = table if table.startswith("[") else f"[{table}]"
+    doc = (cls.__doc__ or "").strip().split("\n\n")[0]
+    lines = [f"### `{title}`", "", " ".join(doc.split()), ""]
+    if rows:
+        lines += ["| key | type | default | unit | allowed | meaning |",
+                  "|---|---|---|---|---|---|", *rows, ""]
+    out = "\n".join(lines)
+    for sub, name in nested:
+        out += "\n" + reference(sub, name)
     return out
