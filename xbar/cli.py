@@ -17,6 +17,7 @@ import sys
 from collections.abc import Sequence
 
 from xbar import __version__
+from xbar.commands.argtypes import HelpParser
 from xbar.errors import InputError
 
 #: Modules of :mod:`xbar.commands` whose ``register`` adds subcommands, in help order.
@@ -30,16 +31,25 @@ COMMAND_MODULES: tuple[str, ...] = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """Build the argument parser with every subcommand registered."""
-    parser = argparse.ArgumentParser(
+    """Build the argument parser with every subcommand registered.
+
+    Every subcommand's parser is a :class:`xbar.commands.argtypes.HelpParser`, so its
+    help states each option's default.
+    """
+    parser = HelpParser(
         prog="xbar",
-        description="Spiking neural networks on memristive crossbars, at device level.",
+        description="Spiking neural networks on memristive crossbars, at device level. "
+        "Run `xbar COMMAND -h` for a command's options; each option's help states its default.",
     )
-    parser.add_argument("--version", action="version", version=f"xbar {__version__}")
+    parser.add_argument("--version", action="version", version=f"xbar {__version__}",
+                        help="print the xbar version and exit")
     parser.add_argument(
-        "--debug", action="store_true", help="show full tracebacks instead of one-line errors"
+        "--debug", action="store_true",
+        help="show full tracebacks and numpy/matplotlib warnings instead of one-line errors "
+        "(default: off)",
     )
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND",
+                                       parser_class=HelpParser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(subparsers)
     return parser

@@ -52,7 +52,7 @@ def test_simulate_writes_the_three_files_with_the_exact_columns(tmp_path):
     assert cycles.phase.tolist() == [0, 2] and cycles.start_s.tolist() == [0, 2400]
     np.testing.assert_allclose(cycles.delta, cycles.response_end - cycles.response_start)
     assert (out / "trace.png").stat().st_size > 10_000
-    assert "seed" in (out / "run.toml").read_text() and (out / "card.toml").exists()
+    assert "seed" in (out / "run.json").read_text() and (out / "config.toml").exists()
 
 
 def test_simulate_with_cells_samples_variability(tmp_path):
@@ -92,7 +92,8 @@ def test_pulses_writes_ltp_ltd_table(tmp_path):
 def test_devices_lists_one_line_per_card(capsys):
     assert run_cli("devices") == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) == len(shipped_cards()) and lines[0].split()[0] == "rram"
+    assert len(lines) == 1 + len(shipped_cards()) and lines[0].split()[0] == "CARD"
+    assert lines[1].split()[0] == "rram"
 
 
 def test_console_script_runs():
@@ -233,5 +234,7 @@ def test_run_record_holds_the_exact_command(tmp_path):
     out = tmp_path / "with space"
     assert run_cli("device", "simulate", "sno_gas", "--protocol", "h2:1min", "--out", out,
                    "--seed", "7") == 0
-    text = (out / "run.toml").read_text()
-    assert "--out '" in text and "seed = 7" in text
+    import json
+
+    info = json.loads((out / "run.json").read_text())
+    assert "--out '" in info["command"] and info["seed"] == 7

@@ -1,102 +1,190 @@
-"""``xbar devices`` and ``xbar device simulate|pulses|fit``."""
+"""``xbar devices`` and ``xbar device simulate|pulses|fit``.
+
+``simulate`` and ``pulses`` leave the project's run record in ``--out DIR``
+(:mod:`xbar.records`): ``config.toml`` is the card used, as a TOML card that the
+same command takes back, and ``run.json`` the command line, version, hash and the
+run's options (protocol, cells, seed, ...).
+"""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import shlex
 import time
 from pathlib import Path
 
 import numpy as np
 
-from xbar import __version__
-from xbar.commands.argtypes import non_negative_int, positive_int
+from xbar.commands.argtypes import (
+    ACTION_METAVAR,
+    non_negative_int,
+    positive_int,
+    positive_seconds,
+)
 from xbar.devices.cards import Card, Variability, load_card, shipped_cards
-from xbar.devices.cells import CellArray
+from xbar.devices.cells import KERNELS, CellArray
 from xbar.devices.protocol import parse_protocol
 from xbar.errors import CardError
-from xbar.tomlwrite import dumps
+from xbar.records import RECORD_FILES, read_record, write_record
 
 FLOAT_FORMAT = "%.15g"
+#: Where ``xbar device pulses`` starts: ``--start`` choices.
+START_CHOICES = ("auto", "initial", "mid")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``devices`` and ``device ...`` to the ``xbar`` parser."""
-    p = subparsers.add_parser("devices", help="list the shipped device model cards")
+    p = subparsers.add_parser(
+        "devices",
+        help="list the shipped device model cards: model, conditions, whether they take pulses",
+        description="One row per shipped card: its name, model, the conditions `xbar device "
+        "simulate --protocol` accepts, whether `xbar device pulses` can drive it, and its "
+        "description.",
+    )
     p.set_defaults(func=cmd_devices)
 
     dev = subparsers.add_parser("device", help="simulate, pulse and fit device cells")
-    sub = dev.add_subparsers(dest="device_command", metavar="ACTION")
+    sub = dev.add_subparsers(dest="device_command", metavar=ACTION_METAVAR)
     dev.set_defaults(func=lambda args: (dev.print_help(), 2)[1])
 
-    sim = sub.add_parser("simulate", help="run a condition protocol on cells of a card")
-    sim.add_argument("card", metavar="CARD", help="shipped card name (see `xbar devices`) or path")
+    sim = sub.add_parser(
+        "simulate",
+        help="run a condition protocol on cells of a card",
+        description="Run a condition protocol on one nominal cell (or --cells N sampled cells) "
+        "of CARD; write DIR/trace.csv, DIR/cycles.csv, DIR/trace.png and the run record "
+        "DIR/config.toml (the card) and DIR/run.json.",
+    )
+    sim.add_argument("card", metavar="CARD",
+                     help="shipped card name (see `xbar devices`) or a card file")
     sim.add_argument(
         "--protocol",
         required=True,
         metavar="SPEC",
         help="comma-separated CONDITION:DURATION items (ms, s, min, h) and N*(...), "
-        "e.g. '15*(h2:30min,air:10min)'",
+        "e.g. '15*(h2:30min,air:10min)'; required",
     )
-    sim.add_argument("--out", required=True, type=Path, metavar="DIR")
+    sim.add_argument("--out", required=True, type=Path, metavar="DIR",
+                     help="output folder (created); required")
     sim.add_argument(
         "--cells",
         type=positive_int,
         metavar="N",
-        help="simulate N cells sampled with the card's variability (default: one nominal cell)",
+        help="simulate N cells sampled with the card's variability; trace.csv gets a cell "
+        "column (default: one nominal cell, no cell column)",
     )
-    sim.add_argument(
-        "--seed", type=non_negative_int, default=0, metavar="S", help="random seed (default 0)"
-    )
+    sim.add_argument("--seed", type=non_negative_int, default=0, metavar="SEED",
+                     help="random seed of the sampled cells")
     sim.add_argument(
         "--points",
         type=positive_int,
         default=60,
         metavar="K",
-        help="linear samples per phase in trace.csv (default 60)",
+        help="linear samples per phase in trace.csv (log-spaced early samples are added)",
     )
     sim.add_argument("--overwrite", action="store_true",
-                     help="replace an earlier device run's results in DIR")
+                     help="replace an earlier device run's results in DIR (default: refuse a "
+                     "folder holding one)")
     sim.set_defaults(func=cmd_simulate)
 
-    pul = sub.add_parser("pulses", help="apply P potentiating then D depressing pulses")
-    pul.add_argument("card", metavar="CARD")
-    pul.add_argument("--potentiate", required=True, type=non_negative_int, metavar="P")
-    pul.add_argument("--depress", required=True, type=non_negative_int, metavar="D")
-    pul.add_argument("--out", required=True, type=Path, metavar="DIR")
-    pul.add_argument("--cells", type=positive_int, metavar="N")
-    pul.add_argument("--seed", type=non_negative_int, default=0, metavar="S")
+    pul = sub.add_parser(
+        "pulses",
+        help="apply P potentiating then D depressing pulses",
+        description="Apply P potentiating then D depressing gate/programming pulses to one "
+        "nominal cell (or --cells N sampled cells) of CARD, with --interval seconds under the "
+        "card's rest condition between pulses; write DIR/pulses.csv, DIR/pulses.png and the "
+        "run record DIR/config.toml (the card) and DIR/run.json.",
+    )
+    pul.add_argument("card", metavar="CARD",
+                     help="shipped card name (see `xbar devices`) or a card file")
+    pul.add_argument("--potentiate", required=True, type=non_negative_int, metavar="P",
+                     help="number of potentiating (conductance up) pulses, applied first; "
+                     "required")
+    pul.add_argument("--depress", required=True, type=non_negative_int, metavar="D",
+                     help="number of depressing (conductance down) pulses, applied after; "
+                     "required")
+    pul.add_argument("--out", required=True, type=Path, metavar="DIR",
+                     help="output folder (created); required")
+    pul.add_argument("--cells", type=positive_int, metavar="N",
+                     help="pulse N cells sampled with the card's variability; pulses.csv gets "
+                     "a cell column (default: one nominal cell, no cell column)")
+    pul.add_argument("--seed", type=non_negative_int, default=0, metavar="SEED",
+                     help="random seed of the sampled cells and the cycle noise")
+    pul.add_argument("--interval", type=positive_seconds, metavar="SECONDS",
+                     help="time between one pulse's end and the next pulse, spent relaxing "
+                     "under the card's rest condition; seconds (0.002) or with a unit (2ms), "
+                     "> 0 (default: none, pulses back to back)")
+    pul.add_argument("--start", choices=START_CHOICES, default="auto", metavar="WHERE",
+                     help="the state the train starts from: 'initial' (the card's initial "
+                     "state), 'mid' (driven by pulses to the middle of the conductance window "
+                     "first) or 'auto' (mid when the initial state is at the top of the "
+                     "window, where potentiating pulses cannot act, e.g. a pristine sno_gated "
+                     "cell; else initial); default: auto")
     pul.add_argument("--overwrite", action="store_true",
-                     help="replace an earlier device run's results in DIR")
+                     help="replace an earlier device run's results in DIR (default: refuse a "
+                     "folder holding one)")
     pul.set_defaults(func=cmd_pulses)
 
-    fit = sub.add_parser("fit", help="fit relaxation data to the SNO kinetics and write a card")
+    fit = sub.add_parser(
+        "fit",
+        help="fit relaxation data to the SNO kinetics and write a card",
+        description="Fit measured relaxation data (time_s,condition,conductance_S) to the "
+        "two-reservoir SNO kinetics of the template card; write the fitted card CARD.toml and "
+        "CARD.fit.csv (one double-exponential fit per phase). Data with a cell column (the "
+        "trace.csv of `xbar device simulate --cells N`) are fitted cell by cell, each cell "
+        "being one device: CARD.cell<K>.toml and CARD.cell<K>.fit.csv per cell, and "
+        "CARD.cells.csv with one row of fitted values per cell (the device-to-device spread); "
+        "CARD.toml itself is not written then. A mean trace is not fitted: the mean of cells "
+        "with different rates follows no one device's kinetics.",
+    )
     fit.add_argument(
         "data",
         type=Path,
-        metavar="DATA.csv",
-        help="CSV with columns time_s,condition,conductance_S in time order",
+        metavar="DATA",
+        help="CSV with columns time_s,condition,conductance_S in time order (and optionally "
+        "cell: then one fit per cell)",
     )
-    fit.add_argument("--out", required=True, type=Path, metavar="CARD.toml")
+    fit.add_argument("--out", required=True, type=Path, metavar="CARD_TOML",
+                     help="the fitted card's file (CARD.toml; beside it CARD.fit.csv); required")
     fit.add_argument(
         "--template",
         default="sno_gas",
         metavar="CARD",
-        help="card whose conditions and targets to keep (default sno_gas)",
+        help="card whose conditions, targets and structure the fitted card keeps",
     )
     fit.set_defaults(func=cmd_fit)
 
 
-def cmd_devices(args: argparse.Namespace) -> int:
-    """Print one line per shipped card."""
-    for path in shipped_cards():
+def card_summary(card: Card) -> tuple[str, str]:
+    """``(conditions, takes pulses)`` of a card as table text: ``"h2, air"``, ``"yes"``/``"no"``."""
+    kernel = KERNELS[card.model]
+    try:
+        kernel.check_pulses(card)
+        pulses = "yes"
+    except CardError:
+        pulses = "no"
+    return ", ".join(kernel.conditions(card)), pulses
+
+
+def devices_table(paths: list[Path]) -> list[str]:
+    """The lines of ``xbar devices``: a header and one aligned row per card file."""
+    rows = [("CARD", "MODEL", "CONDITIONS", "PULSES", "DESCRIPTION")]
+    for path in paths:
         try:
             card = load_card(path)
         except CardError as exc:
-            print(f"{path.stem:<12} INVALID: {exc}")
+            rows.append((path.stem, "?", "-", "-", f"INVALID: {exc}"))
             continue
-        print(f"{card.name:<12} {card.model:<5} {card.card.description}")
+        conds, pulses = card_summary(card)
+        rows.append((card.name, card.model, conds, pulses, card.card.description))
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    return ["  ".join(c.ljust(w) for c, w in zip(r[:4], widths, strict=True)) + "  " + r[4]
+            for r in rows]
+
+
+def cmd_devices(args: argparse.Namespace) -> int:
+    """Print a table of the shipped cards."""
+    for line in devices_table(shipped_cards()):
+        print(line.rstrip())
     return 0
 
 
@@ -113,17 +201,22 @@ def _cells_for(card: Card, n: int | None, seed: int) -> CellArray:
 
 #: What ``xbar device simulate`` and ``xbar device pulses`` write into their folder.
 DEVICE_RUN_FILES = ("trace.csv", "cycles.csv", "trace.png", "pulses.csv", "pulses.png",
-                    "run.toml", "card.toml")
+                    *RECORD_FILES)
 
 
 def _prepare_out(out: Path, overwrite: bool) -> None:
-    """Refuse a folder holding an earlier device run unless ``overwrite`` (then remove that
-    run's files)."""
+    """Refuse a folder holding an earlier run unless ``overwrite`` and that run was a device
+    run (then remove its files); another command's record is never removed."""
     from xbar.errors import ConfigError
 
     earlier = [n for n in DEVICE_RUN_FILES if (out / n).exists()]
     if not earlier:
         return
+    record = read_record(out) or {}
+    command = str(record.get("command", ""))
+    if command and not command.startswith("xbar device "):
+        raise ConfigError(f"holds the results of another command (`{command}`); use another "
+                          "--out", source=str(out))
     if not overwrite:
         raise ConfigError(f"holds an earlier run's results ({', '.join(earlier[:3])}); use "
                           "another --out or --overwrite to replace them", source=str(out))
@@ -139,17 +232,24 @@ def _check_size(n_values: float, what: str, option: str) -> None:
     check_fits(8 * 8 * n_values, f"simulating {what}", source=option)
 
 
-def _write_run_info(out: Path, card: Card, argv: list[str], **fields) -> None:
-    info = {
-        "xbar": {"version": __version__, "command": shlex.join(["xbar", *argv])},
-        "run": {"card": card.source, **{k: v for k, v in fields.items() if v is not None}},
-    }
-    (out / "run.toml").write_text(dumps(info, header="How these results were made."), "utf-8")
-    (out / "card.toml").write_text(Path(card.source).read_text("utf-8"), "utf-8")
+def _write_record(out: Path, card: Card, args: argparse.Namespace, **fields) -> None:
+    """The run record: ``config.toml`` is the card, ``run.json`` the command and ``fields``."""
+    from xbar.schema import to_mapping
+
+    write_record(
+        out,
+        to_mapping(card),
+        header=f"The card {card.name} as used (from {card.source}); give this file back as "
+        f"CARD to rerun: {' '.join(['xbar', 'device', args.device_command])} "
+        f"{out / 'config.toml'} ...",
+        argv=args.argv,
+        card=card.source,
+        **fields,
+    )
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    """``xbar device simulate``: trace.csv, cycles.csv, trace.png."""
+    """``xbar device simulate``: trace.csv, cycles.csv, trace.png and the run record."""
     from xbar.devices.plots import plot_trace
     from xbar.devices.simulate import simulate_protocol
 
@@ -178,10 +278,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         title=f"{card.name}: " + (args.protocol if len(args.protocol) <= 80
                                   else args.protocol[:77] + "..."),
     )
-    _write_run_info(
-        args.out, card, args.argv, protocol=args.protocol, cells=args.cells, seed=args.seed
-    )
-    n_cells = args.cells or 1
+    _write_record(args.out, card, args, protocol=args.protocol, cells=args.cells,
+                  seed=args.seed, points=args.points)
     print(
         f"{card.name}: {len(phases)} phases, {sum(p.duration_s for p in phases):g} s, "
         f"{n_cells} cell(s) in {time.perf_counter() - t0:.2f} s -> {args.out}"
@@ -196,7 +294,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_pulses(args: argparse.Namespace) -> int:
-    """``xbar device pulses``: pulses.csv and pulses.png."""
+    """``xbar device pulses``: pulses.csv, pulses.png and the run record."""
     from xbar.devices.plots import plot_pulses
     from xbar.devices.simulate import pulse_train
 
@@ -208,49 +306,76 @@ def cmd_pulses(args: argparse.Namespace) -> int:
     cells.require_pulses()
     _prepare_out(args.out, args.overwrite)
     args.out.mkdir(parents=True, exist_ok=True)
-    table = pulse_train(cells, args.potentiate, args.depress)
+    start = args.start
+    if start == "auto":
+        g, (_, g_hi) = cells.conductance(), cells.window_S
+        start = "mid" if np.all(g >= np.asarray(g_hi) * (1 - 1e-9)) else "initial"
+    table = pulse_train(cells, args.potentiate, args.depress, interval_s=args.interval,
+                        start=start)
     plot_pulses(table, args.out / "pulses.png", title=card.name)
     if args.cells is None:
         table = table.drop(columns="cell")
     table.to_csv(args.out / "pulses.csv", index=False, float_format=FLOAT_FORMAT)
-    _write_run_info(
-        args.out,
-        card,
-        args.argv,
-        potentiate=args.potentiate,
-        depress=args.depress,
-        cells=args.cells,
-        seed=args.seed,
-    )
+    _write_record(args.out, card, args, potentiate=args.potentiate, depress=args.depress,
+                  cells=args.cells, seed=args.seed, interval_s=args.interval, start=start)
     g = table["conductance_S"].to_numpy()
+    where = ("from mid-window" if start == "mid" else "from the initial state")
     print(
-        f"{card.name}: {args.potentiate} + {args.depress} pulses, conductance "
-        f"{g.min():.4g} .. {g.max():.4g} S -> {args.out}"
+        f"{card.name}: {args.potentiate} + {args.depress} pulses {where}"
+        + (f", {args.interval:g} s apart" if args.interval else "")
+        + f", conductance {g.min():.4g} .. {g.max():.4g} S -> {args.out}"
     )
     return 0
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    """``xbar device fit``: a fitted card and its per-phase table."""
-    from xbar.devices.fit import fit_relaxation, write_fit
+    """``xbar device fit``: a fitted card and its per-phase table (per cell with a cell column)."""
+    import sys
+
+    from xbar.devices.fit import (
+        cell_table,
+        fit_relaxation,
+        fit_relaxation_cells,
+        has_cell_column,
+        write_fit,
+    )
     from xbar.errors import ConfigError
 
-    fit_csv_path = args.out.with_name(args.out.stem + ".fit.csv")
-    for out in (args.out, fit_csv_path):
+    per_cell = has_cell_column(args.data)
+    stem = args.out.stem
+    outs = [args.out.with_name(stem + ".fit.csv"), args.out.with_name(stem + ".cells.csv")]
+    outs.append(args.out)
+    for out in outs:
         for inp in (args.data, Path(args.template) if args.template else None):
             if inp is not None and Path(inp).exists() and out.resolve() == Path(inp).resolve():
                 raise ConfigError(f"--out would overwrite the input {inp}", source=str(args.out),
                                   field="--out")
     template = load_card(args.template)
-    import sys
+    if not per_cell:
+        result = fit_relaxation(args.data, template=template, name=stem,
+                                progress=sys.stderr.isatty())
+        card_path, fit_csv = write_fit(result, args.out, data_name=args.data.name)
+        print(
+            f"fitted {len(result.phases)} phases, RMS response residual "
+            f"{result.rms_residual:.3g} -> {card_path}, {fit_csv}"
+        )
+        _print_fit(result)
+        return 0
+    results = fit_relaxation_cells(args.data, template=template, name=stem,
+                                   progress=sys.stderr.isatty())
+    for cell, result in results.items():
+        card_path, _ = write_fit(result, args.out.with_name(f"{stem}.cell{cell}.toml"),
+                                 data_name=f"{args.data.name} (cell {cell})")
+        print(f"cell {cell}: fitted {len(result.phases)} phases, RMS response residual "
+              f"{result.rms_residual:.3g} -> {card_path}")
+        _print_fit(result)
+    summary = args.out.with_name(stem + ".cells.csv")
+    cell_table(results).to_csv(summary, index=False, float_format="%.10g")
+    print(f"{len(results)} cells fitted one by one; fitted values per cell -> {summary}")
+    return 0
 
-    result = fit_relaxation(args.data, template=template, name=args.out.stem,
-                            progress=sys.stderr.isatty())
-    card_path, fit_csv = write_fit(result, args.out, data_name=args.data.name)
-    print(
-        f"fitted {len(result.phases)} phases, RMS response residual "
-        f"{result.rms_residual:.3g} -> {card_path}, {fit_csv}"
-    )
+
+def _print_fit(result) -> None:
     for cond, c in result.card.sno.conditions.items():
         print(f"  {cond}: k_fast = {c.k_fast_per_s:.4g} /s, k_slow = {c.k_slow_per_s:.4g} /s")
     for key, err in result.poorly_determined.items():
@@ -258,4 +383,3 @@ def cmd_fit(args: argparse.Namespace) -> int:
             f"  note: {key} is poorly determined by these data (relative standard error "
             f"{100 * err:.3g}%); longer phases of that condition would pin it down"
         )
-    return 0

@@ -88,6 +88,11 @@ def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.
         Missing columns, non-numeric or non-finite values, time not strictly
         increasing, non-positive conductance, or a condition not in ``conditions``.
     """
+    return check_relaxation_frame(_read_csv(path), conditions=conditions, source=str(path))
+
+
+def _read_csv(path: str | Path) -> pd.DataFrame:
+    """The CSV as read (memory and format checked, contents not)."""
     source = str(path)
     from xbar.resources import memory_limit_bytes
 
@@ -101,12 +106,35 @@ def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.
                         f"{memory_limit_bytes() / 2**30:.3g} GiB (half this machine's memory)",
                         source=source)
     try:
-        df = pd.read_csv(path, index_col=False, dtype={"condition": str})
+        return pd.read_csv(path, index_col=False, dtype={"condition": str})
     except OSError as exc:
         raise DataError(f"cannot be read ({exc.strerror or exc})", source=source) from None
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
         raise DataError(f"is not a readable CSV ({exc})", source=source) from None
-    return check_relaxation_frame(df, conditions=conditions, source=source)
+
+
+def has_cell_column(path: str | Path) -> bool:
+    """Whether the CSV's header names a ``cell`` column (a multi-cell trace)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            header = fh.readline()
+    except OSError:
+        return False
+    return "cell" in [c.strip() for c in header.strip().split(",")]
+
+
+def split_cells(df: pd.DataFrame, *, source: str = "<data>") -> dict[int, pd.DataFrame]:
+    """The rows of each cell of a multi-cell trace (column ``cell``, integers >= 0), in the
+    order of the file, keyed by cell."""
+    cells = pd.to_numeric(df["cell"], errors="coerce").to_numpy(dtype=float)
+    bad = ~np.isfinite(cells) | (cells < 0) | (cells != np.round(cells))
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise DataError(f"must be integers >= 0 (row {row + 2} has "
+                        f"{_show(df['cell'].iloc[row])})", source=source, field="cell")
+    keys = cells.astype(np.int64)
+    return {int(c): df[keys == c].drop(columns="cell").reset_index(drop=True)
+            for c in np.unique(keys)}
 
 
 def check_relaxation_frame(
@@ -303,6 +331,71 @@ def fit_relaxation(
         bar.close()
     card, rms, rel_err = _fit_card(tmpl, t, g, runs, phase_fits, name=name, source=source)
     return FitResult(phase_fits, card, rms, rel_err)
+
+
+def fit_relaxation_cells(
+    data: str | Path | pd.DataFrame,
+    *,
+    template: Card | str = "sno_gas",
+    name: str = "fitted",
+    progress: bool = False,
+) -> dict[int, FitResult]:
+    """Fit each cell of a multi-cell trace on its own (one fitted card per cell).
+
+    Each cell is one device, so each gets its own :func:`fit_relaxation`; the mean
+    trace of cells with different rates follows no one device's kinetics and is not fitted.
+
+    Parameters
+    ----------
+    data
+        A CSV path or a DataFrame with ``time_s, condition, conductance_S, cell``: each
+        cell's rows in time order (as ``xbar device simulate --cells N`` writes them,
+        the cells interleaved).
+    template, progress
+        As for :func:`fit_relaxation`.
+    name
+        Stem of the cards' names: cell ``k``'s card is ``{name}.cell{k}``.
+
+    Returns
+    -------
+    dict
+        The fit of each cell, keyed by cell, in increasing order.
+
+    Raises
+    ------
+    DataError
+        No ``cell`` column, a cell that is not an integer >= 0, or a cell's data
+        unusable (the message names the cell).
+    """
+    source = "<data>" if isinstance(data, pd.DataFrame) else str(data)
+    df = data if isinstance(data, pd.DataFrame) else _read_csv(data)
+    if "cell" not in df.columns:
+        raise DataError("has no cell column: fit it with fit_relaxation", source=source)
+    results = {}
+    for cell, rows in split_cells(df, source=source).items():
+        try:
+            results[cell] = fit_relaxation(rows, template=template, name=f"{name}.cell{cell}",
+                                           progress=progress)
+        except DataError as exc:
+            raise DataError(f"cell {cell}: {exc.message}", source=source,
+                            field=exc.field) from None
+    return results
+
+
+def cell_table(results: dict[int, FitResult]) -> pd.DataFrame:
+    """One row per cell of :func:`fit_relaxation_cells`: ``cell, rms_residual,
+    g_pristine_S, amp_fast, amp_slow`` and each condition's ``<c>.k_fast_per_s``,
+    ``<c>.k_slow_per_s``."""
+    rows = []
+    for cell, res in results.items():
+        sno = res.card.sno
+        row = {"cell": cell, "rms_residual": res.rms_residual, "g_pristine_S": sno.g_pristine_S,
+               "amp_fast": sno.amp_fast, "amp_slow": sno.amp_slow}
+        for cond, c in sno.conditions.items():
+            row[f"{cond}.k_fast_per_s"] = c.k_fast_per_s
+            row[f"{cond}.k_slow_per_s"] = c.k_slow_per_s
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 # Whole-trace parameter vector: [amp_fast, amp_slow, log g_pristine, log k_fast(c0), log k_slow(c0),

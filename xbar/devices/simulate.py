@@ -90,6 +90,38 @@ def simulate_protocol(
     return trace, cycles
 
 
+#: Most pulses :func:`drive_to_mid` applies before giving up on a cell.
+MID_START_MAX_PULSES = 10_000
+
+
+def drive_to_mid(cells: CellArray, *, max_pulses: int = MID_START_MAX_PULSES) -> np.ndarray:
+    """Pulse every cell toward the middle of its conductance window until it crosses it.
+
+    Cells above the middle get depressing pulses, cells below potentiating ones, one
+    pulse at a time across all cells at once; a cell stops at the first pulse that
+    takes it to or past the middle (stuck cells, and cells still short of it after
+    ``max_pulses``, stay where they are).
+
+    Returns
+    -------
+    ndarray of int
+        Pulses applied to each cell, shape ``cells.shape``.
+    """
+    g_lo, g_hi = cells.window_S
+    g_mid = 0.5 * (np.asarray(g_lo) + np.asarray(g_hi))
+    side = np.sign(cells.conductance() - g_mid)          # +1 above: depress
+    polarity = np.broadcast_to(-side, cells.shape).astype(int)
+    frozen = cells.stuck_on | cells.stuck_off
+    count = np.zeros(cells.shape, np.int64)
+    for _ in range(max_pulses):
+        todo = (np.sign(cells.conductance() - g_mid) == side) & (side != 0) & ~frozen
+        if not todo.any():
+            break
+        cells.apply_pulses(todo.astype(np.int64), polarity)
+        count += todo
+    return count
+
+
 def pulse_train(
     cells: CellArray,
     potentiate: int,
@@ -97,19 +129,56 @@ def pulse_train(
     *,
     amplitude_V: float | None = None,
     width_s: float | None = None,
+    interval_s: float | None = None,
+    start: str = "initial",
 ) -> pd.DataFrame:
     """Apply ``potentiate`` then ``depress`` single pulses and record the conductance.
+
+    Parameters
+    ----------
+    cells
+        The cells, any shape (flattened in the table); advanced in place.
+    potentiate, depress
+        Numbers of potentiating (+1) then depressing (-1) pulses.
+    amplitude_V, width_s
+        Pulse amplitude and width; ``None`` takes the card's ``[pulse]`` values.
+    interval_s
+        Time from one pulse's end to the next pulse, s (> 0), spent relaxing under the
+        card's rest condition (:meth:`CellArray.relax`); ``None``: back to back.  Each
+        row's conductance is read right after its pulse.
+    start
+        ``"initial"``: the cells as given; ``"mid"``: first driven to mid-window by
+        :func:`drive_to_mid` (then rested for ``interval_s``), so that both
+        potentiating and depressing pulses act.
 
     Returns
     -------
     DataFrame
-        ``pulse, polarity, conductance_S, cell``; pulse 0 (polarity 0) is the initial state.
+        ``pulse, polarity, conductance_S, cell``; pulse 0 (polarity 0) is the start state.
+
+    Raises
+    ------
+    InputError
+        For an ``interval_s`` that is not a finite number > 0, or an unknown ``start``.
     """
+    from xbar.errors import InputError
+
+    if interval_s is not None and not (np.isfinite(interval_s) and interval_s > 0):
+        raise InputError(f"must be a finite duration > 0 s (got {interval_s!r})",
+                         field="interval_s")
+    if start not in ("initial", "mid"):
+        raise InputError(f"must be 'initial' or 'mid' (got {start!r})", field="start")
+    if start == "mid":
+        drive_to_mid(cells)
+        if interval_s is not None:
+            cells.relax(interval_s)
     n = cells.size
     pols = np.concatenate([np.ones(potentiate, int), -np.ones(depress, int)])
     g = np.empty((pols.size + 1, n))
     g[0] = cells.conductance().reshape(n)
     for k, pol in enumerate(pols, start=1):
+        if interval_s is not None and k > 1:
+            cells.relax(interval_s)
         cells.apply_pulses(1, pol, amplitude_V, width_s)
         g[k] = cells.conductance().reshape(n)
     pulse = np.arange(pols.size + 1)
