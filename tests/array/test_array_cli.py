@@ -69,8 +69,12 @@ def test_solve_nodal_and_ideal(cfg, tmp_path, capsys, monkeypatch):
     np.testing.assert_allclose(
         _currents(tmp_path / "out_nodal" / "currents.csv"), CrossbarSolver(p, g).read(v), rtol=1e-15
     )
-    resolved = (tmp_path / "out_nodal" / "config.resolved.toml").read_text()
-    assert "xbar_version" in resolved and str(path.parent / "g.csv") in resolved
+    import json
+
+    resolved = (tmp_path / "out_nodal" / "config.toml").read_text()
+    assert str(path.parent / "g.csv") in resolved
+    info = json.loads((tmp_path / "out_nodal" / "run.json").read_text())
+    assert info["xbar_version"] and info["backend"] == "nodal"
     assert main(["array", "solve", str(path), "--backend", "ideal", "--out", "out_ideal"]) == 0
     np.testing.assert_allclose(
         _currents(tmp_path / "out_ideal" / "currents.csv"), v @ g, rtol=1e-15
@@ -104,7 +108,7 @@ def test_irdrop_writes_csv_and_heatmaps(cfg, tmp_path):
     for j, r in enumerate(rows):
         assert float(r["ideal_A"]) == pytest.approx(ideal[j], rel=1e-14)
         assert -0.2 < float(r["rel_error"]) < 0
-    for png in ("cell_voltage.png", "column_error.png"):
+    for png in ("ir_drop.png", "column_error.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -1,8 +1,10 @@
 """``xbar array solve``, ``xbar array irdrop`` and ``xbar netlist``.
 
 Each reads an array config (see :mod:`xbar.array.config`).  ``--out DIR`` also
-gets ``config.resolved.toml``: the config with absolute paths, the seed and the
-xbar version, so a result can be reproduced from its folder.  Exit status: 0 on
+gets the run record (:mod:`xbar.records`): ``config.toml``, the resolved array
+config (absolute paths, the seed), which the same command takes back, and
+``run.json`` (version, command line, hash, seed and the command's options), so a
+result can be reproduced from its folder.  Exit status: 0 on
 success, 2 for a bad config (one line on stderr), 1 when a solve fails
 (ngspice missing or failing, Newton not converging).
 """
@@ -16,27 +18,42 @@ from pathlib import Path
 
 import numpy as np
 
-from xbar import __version__
+from xbar.commands.argtypes import ACTION_METAVAR
 from xbar.errors import ConfigError
 
 
 def register(subparsers) -> None:
     """Add the ``array`` group and the ``netlist`` command."""
     arr = subparsers.add_parser("array", help="crossbar array reads: nodal, ngspice or ideal")
-    sub = arr.add_subparsers(dest="array_command", metavar="SUBCOMMAND")
+    sub = arr.add_subparsers(dest="array_command", metavar=ACTION_METAVAR)
 
-    solve = sub.add_parser("solve", help="solve every read of a config; write DIR/currents.csv")
-    solve.add_argument("config", type=Path, help="array config (TOML)")
-    solve.add_argument("--backend", choices=("nodal", "ngspice", "ideal"), default="nodal")
-    solve.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    solve = sub.add_parser(
+        "solve", help="solve every read of a config; write DIR/currents.csv",
+        description="Solve every read of the array CONFIG; write DIR/currents.csv "
+        "(read,col,current_A) and the run record DIR/config.toml + DIR/run.json.")
+    solve.add_argument("config", type=Path, metavar="CONFIG", help="array config (TOML)")
+    solve.add_argument("--backend", choices=("nodal", "ngspice", "ideal"), default="nodal",
+                       metavar="BACKEND",
+                       help="'nodal' (the wire network solved here), 'ngspice' (the same "
+                       "netlist in ngspice) or 'ideal' (no wires: I = V G)")
+    solve.add_argument("--out", type=Path, required=True, metavar="DIR",
+                       help="output folder (created); required")
     solve.set_defaults(func=cmd_solve)
 
     ir = sub.add_parser(
-        "irdrop", help="IR-drop heatmaps and per-column error against the ideal read"
+        "irdrop", help="IR-drop map (V_in - V_cell per cell) and per-column error against "
+        "the ideal read",
+        description="Solve read K of the array CONFIG and map the IR drop of every cell, "
+        "V_in - V_cell (the word line's input voltage minus the voltage the cell sees): "
+        "DIR/ir_drop.csv (row,col,v_in_V,v_cell_V,drop_V) and DIR/ir_drop.png; the column "
+        "currents against the ideal read (no wires): DIR/irdrop.csv and DIR/column_error.png; "
+        "and the run record DIR/config.toml + DIR/run.json.",
     )
-    ir.add_argument("config", type=Path, help="array config (TOML)")
-    ir.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    ir.add_argument("--read", type=int, default=0, metavar="K", help="read to analyse (default 0)")
+    ir.add_argument("config", type=Path, metavar="CONFIG", help="array config (TOML)")
+    ir.add_argument("--out", type=Path, required=True, metavar="DIR",
+                    help="output folder (created); required")
+    ir.add_argument("--read", type=int, default=0, metavar="K",
+                    help="the read (row of the voltages file, from 0) to analyse")
     ir.set_defaults(func=cmd_irdrop)
 
     arr.set_defaults(func=lambda args: (arr.print_help(), 2)[1])
@@ -49,21 +66,26 @@ def register(subparsers) -> None:
         "the transient netlist of a device run's crossbar (CONFIG is the run's config.toml): "
         "the conductances as replayed up to --from, and the pulses of --cells between --from "
         "and --to as PWL word-line sources (netlist time 0 is --from).")
-    net.add_argument("config", type=Path, help="array config, or a device run's config.toml")
-    net.add_argument("--out", type=Path, required=True, metavar="FILE.cir", help="netlist file")
-    net.add_argument("--read", type=int, default=0, metavar="K", help="read to export (default 0)")
-    net.add_argument("--schedule", type=Path, metavar="PULSES.parquet",
-                     help="a device run's pulses.parquet: write a transient netlist")
-    net.add_argument("--cells", metavar="R:C,...", help="with --schedule: the cells whose "
-                     "pulses drive the netlist (row:column of the physical array)")
+    net.add_argument("config", type=Path, metavar="CONFIG",
+                     help="array config, or a device run's config.toml")
+    net.add_argument("--out", type=Path, required=True, metavar="FILE",
+                     help="netlist file to write (e.g. read.cir); required")
+    net.add_argument("--read", type=int, default=0, metavar="K",
+                     help="the read (row of the voltages file, from 0) to export")
+    net.add_argument("--schedule", type=Path, metavar="PULSES",
+                     help="a device run's pulses.parquet: write a transient netlist (default: "
+                     "none, a DC read)")
+    net.add_argument("--cells", metavar="CELLS", help="with --schedule: the cells whose "
+                     "pulses drive the netlist, R:C,... (row:column of the physical array); "
+                     "required with --schedule")
     net.add_argument("--from", dest="t_from", type=float, default=0.0, metavar="T0",
                      help="with --schedule: window start, s of network time (default 0)")
     net.add_argument("--to", dest="t_to", type=float, metavar="T1",
                      help="with --schedule: window end, s (default: the last pulse + 1 ms)")
-    net.add_argument("--rule", help="with --schedule: the run's rule (default: the first in "
-                     "the schedule)")
-    net.add_argument("--seed", type=int, help="with --schedule: the run's seed (default: the "
-                     "first in the schedule)")
+    net.add_argument("--rule", metavar="RULE", help="with --schedule: the run's rule (default: "
+                     "the first in the schedule)")
+    net.add_argument("--seed", type=int, metavar="SEED", help="with --schedule: the run's seed "
+                     "(default: the first in the schedule)")
     net.set_defaults(func=cmd_netlist)
 
 
@@ -88,15 +110,20 @@ def _check_read(cfg, k: int) -> None:
         )
 
 
-def _write_resolved(cfg, out: Path, extra: dict | None = None) -> None:
-    from xbar.tomlwrite import dumps
+def _write_record(cfg, args: argparse.Namespace, **fields) -> None:
+    """The run record of an array command: ``config.toml`` is the resolved config."""
+    from xbar.records import write_record
 
-    data = dict(cfg.resolved)
-    data["run"] = {"xbar_version": __version__, "config": str(cfg.path.resolve()), **(extra or {})}
-    if cfg.seed is not None:
-        data["run"]["seed"] = cfg.seed
-    (out / "config.resolved.toml").write_text(
-        dumps(data, header="resolved array config written by xbar"), encoding="utf-8"
+    write_record(
+        args.out,
+        cfg.resolved,
+        header=f"resolved array config written by xbar from {cfg.path.resolve()}; give it "
+        f"back as CONFIG to rerun: xbar array {args.array_command} "
+        f"{args.out / 'config.toml'} ...",
+        argv=args.argv,
+        config_file=str(cfg.path.resolve()),
+        seed=cfg.seed,
+        **fields,
     )
 
 
@@ -151,12 +178,36 @@ def cmd_solve(args: argparse.Namespace) -> int:
         fh.write("read,col,current_A\n")
         for r, j, i in zip(rows, cols, currents.ravel(), strict=True):
             fh.write(f"{r},{j},{float(i)!r}\n")
-    _write_resolved(cfg, out, {"backend": args.backend, "solve_s": elapsed})
+    _write_record(cfg, args, backend=args.backend, solve_s=elapsed)
     print(
         f"solved {n} read(s) of a {cfg.params.rows}x{cfg.params.cols} {cfg.params.topology} array "
         f"with the {args.backend} backend in {elapsed:.6f} s; wrote {out / 'currents.csv'}"
     )
     return 0
+
+
+def ir_drop_V(v_in_V: np.ndarray, cell_v_V: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The IR drop of each cell of one read: ``V_in - V_cell``.
+
+    Parameters
+    ----------
+    v_in_V
+        The read's input voltages, shape ``(rows,)``, V.
+    cell_v_V
+        The voltage across each cell, shape ``(rows, cols)``, V.
+
+    Returns
+    -------
+    v_in, v_cell, drop : ndarray
+        Each ``(rows, cols)``: the row's input, the cell's voltage and their difference, V.
+    """
+    v_in_V = np.asarray(v_in_V, float)
+    cell_v_V = np.asarray(cell_v_V, float)
+    if v_in_V.ndim != 1 or cell_v_V.shape[:1] != v_in_V.shape:
+        raise ValueError(f"need v_in_V (rows,) and cell_v_V (rows, cols); got "
+                         f"{v_in_V.shape} and {cell_v_V.shape}")
+    v_in = np.broadcast_to(v_in_V[:, None], cell_v_V.shape)
+    return v_in, cell_v_V, v_in - cell_v_V
 
 
 def cmd_irdrop(args: argparse.Namespace) -> int:
@@ -192,12 +243,21 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
         for j in range(cfg.params.cols):
             fh.write(f"{j},{float(ideal[0, j])!r},{float(actual[0, j])!r},{float(rel[0, j])!r}\n")
 
+    v_in, v_cell, drop = ir_drop_V(v_k[0], res.cell_v_V[0])
+    rows_i, cols_j = np.indices(drop.shape)
+    with open(out / "ir_drop.csv", "w", encoding="utf-8", newline="\n") as fh:
+        fh.write("row,col,v_in_V,v_cell_V,drop_V\n")
+        for i, j, a, b, d in zip(rows_i.ravel(), cols_j.ravel(), v_in.ravel(), v_cell.ravel(),
+                                 drop.ravel(), strict=True):
+            fh.write(f"{i},{j},{float(a)!r},{float(b)!r},{float(d)!r}\n")
+
     fig, ax = plt.subplots(figsize=(6, 5))
-    im = ax.imshow(res.cell_v_V[0], aspect="auto", cmap="viridis", interpolation="nearest")
-    ax.set(xlabel="column (bit line)", ylabel="row (word line)", title=f"cell voltage, read {k}")
-    fig.colorbar(im, ax=ax, label="V")
+    im = ax.imshow(1e3 * drop, aspect="auto", cmap="magma", interpolation="nearest")
+    ax.set(xlabel="column (bit line)", ylabel="row (word line)",
+           title=f"IR drop V_in - V_cell, read {k}")
+    fig.colorbar(im, ax=ax, label="drop, mV")
     fig.tight_layout()
-    fig.savefig(out / "cell_voltage.png", dpi=100)
+    fig.savefig(out / "ir_drop.png", dpi=100)
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6, 3))
@@ -211,11 +271,12 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
     fig.tight_layout()
     fig.savefig(out / "column_error.png", dpi=100)
     plt.close(fig)
-    _write_resolved(cfg, out, {"read": k})
+    _write_record(cfg, args, read=k)
     worst = float(np.nanmax(np.abs(rel[0][np.isfinite(rel[0])]), initial=0.0))
     print(
-        f"read {k}: worst column error {100 * worst:.3f} % against the ideal read; wrote "
-        f"{out / 'irdrop.csv'}, cell_voltage.png, column_error.png"
+        f"read {k}: largest IR drop {1e3 * float(np.max(np.abs(drop), initial=0.0)):.4g} mV, "
+        f"worst column error {100 * worst:.3f} % against the ideal read; wrote "
+        f"{out / 'ir_drop.csv'}, ir_drop.png, irdrop.csv, column_error.png"
     )
     return 0
 
