@@ -5,15 +5,10 @@ Layers: imports :mod:`xbar.devices` (optionally, for cards) and nothing above it
 
 from xbar.array.errors import ConvergenceError, FloatingNodeError, SolverError
 from xbar.array.iv import OhmicIV, SeriesIV, SinhIV, iv_from_card
-from xbar.array.nodal import (
-    CrossbarSolver,
-    LineSolver,
-    NodalResult,
-    effective_conductance,
-    ideal_read,
-    kcl_residual,
-)
+from xbar.array.linesolver import LineSolver
+from xbar.array.nodal import CrossbarSolver, NodalResult
 from xbar.array.params import TOPOLOGIES, CrossbarParams
+from xbar.array.reads import effective_conductance, ideal_read, kcl_residual
 
 __all__ = [
     "TOPOLOGIES",

@@ -95,7 +95,7 @@ def solve_rows(
 
 
 # ---------------------------------------------------------------------------
-# Fused kernels of the Schur-complement PCG (see xbar.array.nodal)
+# Fused kernels of the Schur-complement PCG (see xbar.array.linesolver)
 # ---------------------------------------------------------------------------
 
 
