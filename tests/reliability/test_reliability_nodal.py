@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 
 from xbar.array import CrossbarSolver
 from xbar.array.errors import SolverError
-from xbar.array.nodal import kcl_residual
 from xbar.array.params import CrossbarParams
+from xbar.array.reads import kcl_residual
 
 
 def _log_uniform(lo: float, hi: float):

@@ -26,9 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from xbar.array import network as _net
+from xbar.array.checks import check_conductances
 from xbar.array.iv import OhmicIV
-from xbar.array.nodal import check_conductances, element_law
 from xbar.array.params import CrossbarParams
+from xbar.array.reads import element_law
 from xbar.errors import InputError
 
 SCHEMES: tuple[str, ...] = ("floating", "v/2", "v/3")
@@ -135,7 +136,7 @@ def read_cell(
         mask &= on
     net = _net.build_network(params, drive_rows=drive, sense_cols=sense, cell_mask=mask)
     if getattr(law, "linear", True):
-        from xbar.array.nodal import effective_conductance
+        from xbar.array.reads import effective_conductance
 
         w, b, i_term = _net.solve_linear(net, effective_conductance(params, g), v_rows, v_cols)
     else:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from xbar import __version__
-from xbar.array.nodal import check_conductances, check_voltages
+from xbar.array.checks import check_conductances, check_voltages
 from xbar.array.params import CrossbarParams
 from xbar.resources import circuits_dir
 from xbar.spice.netlist import Netlist

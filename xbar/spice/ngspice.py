@@ -21,13 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from xbar.array.checks import check_conductances, check_rows_on, check_voltages
 from xbar.array.errors import SolverError
-from xbar.array.nodal import (
-    NodalResult,
-    check_conductances,
-    check_rows_on,
-    check_voltages,
-)
+from xbar.array.nodal import NodalResult
 from xbar.array.params import CrossbarParams
 from xbar.spice.crossbar import crossbar_netlist, node_names
 from xbar.spice.raw import read_raw
@@ -274,7 +270,7 @@ def solve_ngspice(
             B[k] = _lookup(vec, bit)
         except KeyError as exc:
             raise NgspiceError(f"ngspice result lacks the vector {exc}") from None
-    from xbar.array.nodal import cell_voltage, element_law
+    from xbar.array.reads import cell_voltage, element_law
 
     law = element_law(params, iv)
     return NodalResult(currents_A=cur, w_V=W, b_V=B, cell_v_V=cell_voltage(law, g, W - B))

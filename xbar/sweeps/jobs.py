@@ -110,7 +110,7 @@ def _number(v):
 def _array_rows(doc: dict, base_dir: Path) -> list[dict]:
     from xbar.array import CrossbarSolver
     from xbar.array.config import array_config_from_dict
-    from xbar.array.nodal import ideal_element_read
+    from xbar.array.reads import ideal_element_read
 
     cfg = array_config_from_dict(doc, path=base_dir / "base.toml")
     t0 = time.perf_counter()
