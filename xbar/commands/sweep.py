@@ -21,27 +21,35 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="xbar sweep SWEEP.toml --out DIR runs every point of the sweep and writes "
         "DIR/points/<id>.json as each finishes, DIR/results.csv, DIR/results.parquet, "
         "DIR/summary.md and a figure; xbar sweep plot DIR draws a metric against an axis "
-        "(mean and 95 %% CI over seeds). Exit status: 0, or the number of failed points.",
+        "(mean and 95 % CI over seeds). Exit status: 0, or the number of failed points.",
     )
-    p.add_argument("target", metavar="SWEEP|plot",
-                   help="a sweep TOML file, or 'plot' to draw an existing sweep folder")
+    p.add_argument("target", metavar="SWEEP",
+                   help="a sweep TOML file, or the word 'plot' to draw an existing sweep folder")
     p.add_argument("folder", nargs="?", type=Path, metavar="DIR",
-                   help="with 'plot': the sweep's output folder")
-    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (required to run)")
+                   help="with 'plot': the sweep's output folder (default: none)")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="output folder (required to run; default: none)")
     p.add_argument("--workers", type=positive_int, metavar="N",
                    help=f"worker processes (default: the cores, {os.cpu_count()})")
-    p.add_argument("--scheduler", metavar="local|tcp://HOST:PORT",
-                   help="run on Dask: 'local' starts a LocalCluster, an address joins a "
-                   "running scheduler (default: local worker processes, no Dask)")
+    p.add_argument("--scheduler", metavar="SCHEDULER",
+                   help="run on Dask: 'local' starts a LocalCluster, an address "
+                   "tcp://HOST:PORT joins a running scheduler (default: local worker "
+                   "processes, no Dask)")
     p.add_argument("--resume", action="store_true",
-                   help="keep the points already done in DIR and run the others")
+                   help="keep the points already done in DIR and run the others (default: off)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an earlier sweep's records in DIR (without --resume or "
                    "--overwrite a used folder is refused)")
-    p.add_argument("--x", metavar="AXIS", help="plot: the axis on the x axis")
-    p.add_argument("--y", metavar="METRIC", help="plot: the metric drawn")
-    p.add_argument("--hue", metavar="AXIS", help="plot: one line per value of this axis")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--x", metavar="AXIS",
+                   help="plot: the axis on the x axis (default: the sweep's first numeric axis "
+                   "other than seed)")
+    p.add_argument("--y", metavar="METRIC",
+                   help="plot: the metric drawn (default: the sweep kind's main metric)")
+    p.add_argument("--hue", metavar="AXIS",
+                   help="plot: one line per value of this axis (default: another axis of the "
+                   "sweep, or the rule when there are several)")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (default: a bar on a terminal)")
     p.set_defaults(func=cmd_sweep)
 
 

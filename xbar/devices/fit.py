@@ -377,7 +377,7 @@ def fit_relaxation_cells(
             results[cell] = fit_relaxation(rows, template=template, name=f"{name}.cell{cell}",
                                            progress=progress)
         except DataError as exc:
-            raise DataError(f"cell {cell}: {exc.message}", source=source,
+            raise DataError(exc.message, source=f"{source}, cell {cell}",
                             field=exc.field) from None
     return results
 
