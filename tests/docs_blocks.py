@@ -181,3 +181,32 @@ def usage_to_argv(argv: tuple[str, ...]) -> list[str]:
 def is_placeholder_path(text: str) -> bool:
     """Whether a path is a placeholder (``DIR/config.toml``, ``DATA.csv``, ``CARD``)."""
     return any(_PLACEHOLDER.match(Path(part).stem) for part in Path(text).parts)
+
+
+_CODE_SPAN = re.compile(r"`([^`]+)`")
+_FENCED = re.compile(r"(?ms)^[ \t]*(`{3,}|~{3,}).*?^[ \t]*\1[ \t]*$")
+
+
+def inline_commands(path: Path, root: Path) -> list[tuple[str, Command]]:
+    """The command lines written as inline code in ``path``'s prose: ``(path, command)``.
+
+    A code span counts as a command line when it is an ``xbar`` command with its
+    ``--out`` (``xbar run CONFIG --out DIR``; ``xbar sweep`` or ``xbar netlist
+    --schedule`` is only a mention) or runs a script (``python benchmarks/...``).
+    A span may wrap over lines; the command's line is where it starts.
+    """
+    rel = path.relative_to(root).as_posix()
+    text = path.read_text(encoding="utf-8")
+    text = _FENCED.sub(lambda m: "\n" * m[0].count("\n"), text)   # keep the line numbers
+    out = []
+    for m in _CODE_SPAN.finditer(text):
+        words = m[1].split()
+        if not words:
+            continue
+        is_xbar = words[0] == "xbar" and "--out" in words
+        is_script = words[0] == "python" and len(words) > 1 and words[1].endswith(".py")
+        if is_xbar or is_script:
+            line = text.count("\n", 0, m.start()) + 1
+            argv = tuple(shlex.split(" ".join(words).replace("$(", "").replace(")", "")))
+            out.append((rel, Command(argv, line, (), _is_usage(list(argv)))))
+    return out

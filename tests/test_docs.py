@@ -42,6 +42,7 @@ import pytest
 from docs_blocks import (
     Block,
     Command,
+    inline_commands,
     is_placeholder_path,
     read_blocks,
     shell_commands,
@@ -342,6 +343,31 @@ def test_shell_block_commands_parse_and_the_quick_ones_run(block: Block, tmp_pat
                                                            capsys):
     monkeypatch.chdir(_workspace(tmp_path))
     _check_shell_block(block, capsys)
+
+
+INLINE = [c for f in DOC_FILES for c in inline_commands(f, REPO)]
+
+
+def _page_outputs(path: str) -> list[Path]:
+    """The ``--out`` of every xbar command of a page, in its blocks and its prose."""
+    commands = [c for b in BLOCKS if b.path == path and b.lang in SHELL_LANGS
+                for c in shell_commands(b)] + [c for p, c in INLINE if p == path]
+    return [Path(c.argv[k + 1]) for c in commands if c.argv[0] == "xbar"
+            for k, w in enumerate(c.argv[:-1]) if w == "--out"]
+
+
+@pytest.mark.parametrize("path, cmd", [pytest.param(p, c, id=f"{p}:{c.line}")
+                                       for p, c in INLINE])
+def test_inline_command_lines_parse(path: str, cmd: Command, capsys):
+    """Command lines in the prose (inline code) are parsed and their inputs exist (or are written
+    by a command the page shows); none is run."""
+    where = f"{path}:{cmd.line}"
+    if cmd.argv[0] == "python":
+        _check_python(cmd, where)
+        return
+    ns = _parse_xbar(usage_to_argv(cmd.argv) if cmd.usage else list(cmd.argv), where, capsys)
+    if ns is not None:
+        _check_inputs(ns, where, _page_outputs(path))
 
 
 def _block(lang: str, text: str) -> Block:
