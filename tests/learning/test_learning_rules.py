@@ -218,7 +218,7 @@ def test_asp_decay_phase_over_a_presentation_only_for_silent_synapses():
     ks = IdealWeights(h.w).kernel_state()
     K.run_image(h.w, ptr, inp, 0, n, 0, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e,
                 s.theta, s.last_e, s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2,
-                s.pre_last, s.pre_acc, s.pre_acc_s, counts, np.zeros(2), np.zeros(2, bool),
+                s.pre_last, s.pre_acc, s.pre_acc_step, counts, np.zeros(2), np.zeros(2, bool),
                 False, ks.syn)
     assert counts.tolist()[0] == 0 and counts[1] > 0
     f = math.exp(-leak_exponent(0.5, n * DT, rule.tau_post_s, 2.0, 1.0, 0.05, 1.0))
@@ -261,7 +261,7 @@ def test_asp_slow_trace_jumps_at_a_post_spike_and_eta_still_reads_post():
         ks = IdealWeights(h.w).kernel_state()
         K.run_image(h.w, ptr, inp, 0, 60, 0, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e,
                     s.gi_e, s.theta, s.last_e, s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1,
-                    s.post2, s.pre_last, s.pre_acc, s.pre_acc_s, counts, np.zeros(1),
+                    s.post2, s.pre_last, s.pre_acc, s.pre_acc_step, counts, np.zeros(1),
                     np.zeros(2, bool), False, ks.syn)
         assert counts[0] >= 1
         out[recency] = (h.w.copy(), s.post1.copy(), s.post2.copy(), counts[0])

@@ -90,7 +90,7 @@ class Hand:
             K.run_image(self.w, sub_ptr, sub_inp, 0, 1, s.step, self.nc, self.code, self.rc,
                         self.learn, self.adapt, s.v_e, s.ge_e, s.gi_e, s.theta, s.last_e,
                         s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2, s.pre_last,
-                        s.pre_acc, s.pre_acc_s, counts, post_start, pre_active, False, ks.syn)
+                        s.pre_acc, s.pre_acc_step, counts, post_start, pre_active, False, ks.syn)
             raster[n] = counts
             s.step += 1
         return raster

@@ -44,51 +44,69 @@ been erased is not left silent behind the high threshold of what it forgot.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
+import numpy as np
 
-from xbar.errors import ConfigError
+from xbar.learning.terms import NetworkTerms
+from xbar.schema import spec
+
+#: The traces ``tau_leak`` may read as recency (:attr:`ASPParams.recency`).
+RECENCY = ("post", "slow")
+#: What ``tau_leak`` may read as significance (:attr:`ASPParams.significance`).
+SIGNIFICANCE = ("theta", "none")
 
 
 @dataclass(frozen=True)
 class ASPParams:
-    """Parameters of ASP.  The paper gives none of these values; see docs/network.md."""
+    """Parameters of ASP.  The paper gives none of these values; see docs/network.md.
 
-    tau_rec_s: float = 0.050
-    """Recent pre trace time constant (s), > 0; ``tau_acc = 10 tau_rec``, ``tau_post = 2 tau_acc``."""
-    eta0: float = 0.02
-    """Recovery learning rate at ``Post = 1`` (``eta = eta0 / Post``), >= 0."""
-    offset: float = 0.55
-    """Offset subtracted from ``Pre_rec`` in eq. 4, in [0, 1]."""
-    k_const: float = 1e-4
-    """Significance-dependent depression ``k / 2**Pre_acc`` of eq. 4, >= 0."""
-    alpha: float = 1.0
-    """Decay constant of eq. 5, >= 0 (0 switches the decay phase off)."""
-    tau_leak_s: float = 2000.0
-    """Leak time constant of a neuron whose recency trace is 1 (and ``theta = 0``, where
-    ``significance = "theta"``) (s), > 0.  A neuron neither recent (trace 0) nor significant
-    leaks with time constant ``tau_leak_s * post_eps`` (100 s): 50 % of its distance from
-    baseline over a 140-image task (70 s)."""
-    post_eps: float = 0.05
-    """Regularisation added to ``Post`` in ``tau_leak`` (bounds a silent neuron's leak), > 0."""
-    w_base: float | None = None
-    """Baseline weight the decay phase leaks toward; ``None``: the flat weight
-    ``column_total / n_inputs`` of the normalised network."""
-    w_max: float = 1.0
-    """Upper weight bound, > 0."""
-    recency: str = "slow"
-    """The trace ``tau_leak`` reads as recency: ``"post"`` (the paper's ``Post``) or
-    ``"slow"`` (a second post trace, ``+= 1`` at a post spike, time constant
-    ``tau_recency_s``, read only by ``tau_leak``: ``eta = eta0 / Post`` is unchanged)."""
-    tau_recency_s: float = 60.0
-    """Time constant of the slow recency trace (s), > 0; used with ``recency = "slow"``."""
-    significance: str = "none"
-    """What ``tau_leak`` reads as significance: ``"theta"`` (the factor
-    ``(V_th_rel + theta) / V_th_rel``, the paper's) or ``"none"`` (factor 1, the default)."""
-    forget_theta: bool = True
-    """The decay phase also relaxes the neuron's adaptive threshold: over a leak of
-    exponent ``Lambda``, ``theta -> theta exp(-Lambda)`` (a forgotten neuron may fire again)."""
+    Each field's meaning, unit and allowed range are in its ``metadata``
+    (:func:`xbar.schema.spec`); the one rule between fields (``w_base <= w_max``) is
+    :meth:`check`.
+    """
+
+    tau_rec_s: float = field(default=0.050, metadata=spec(
+        "Recent pre trace time constant; ``tau_acc = 10 tau_rec``, ``tau_post = 2 tau_acc``.",
+        unit="s", lo=0, lo_open=True))
+    eta0: float = field(default=0.02, metadata=spec(
+        "Recovery learning rate at ``Post = 1`` (``eta = eta0 / Post``).", lo=0))
+    offset: float = field(default=0.55, metadata=spec(
+        "Offset subtracted from ``Pre_rec`` in eq. 4.", lo=0, hi=1))
+    k_const: float = field(default=1e-4, metadata=spec(
+        "Significance-dependent depression ``k / 2**Pre_acc`` of eq. 4.", lo=0))
+    alpha: float = field(default=1.0, metadata=spec(
+        "Decay constant of eq. 5 (0 switches the decay phase off).", lo=0))
+    tau_leak_s: float = field(default=2000.0, metadata=spec(
+        "Leak time constant of a neuron whose recency trace is 1 (and ``theta = 0``, where "
+        "``significance = \"theta\"``).  A neuron neither recent (trace 0) nor significant "
+        "leaks with time constant ``tau_leak_s * post_eps`` (100 s): 50 % of its distance "
+        "from baseline over a 140-image task (70 s).", unit="s", lo=0, lo_open=True))
+    post_eps: float = field(default=0.05, metadata=spec(
+        "Regularisation added to ``Post`` in ``tau_leak`` (bounds a silent neuron's leak).",
+        lo=0, lo_open=True))
+    w_base: float | None = field(default=None, metadata=spec(
+        "Baseline weight the decay phase leaks toward, at most ``w_max``; absent (``None``): "
+        "the flat weight ``column_total / n_inputs`` of the normalised network.", lo=0))
+    w_max: float = field(default=1.0, metadata=spec(
+        "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True))
+    recency: str = field(default="slow", metadata=spec(
+        "The trace ``tau_leak`` reads as recency: ``\"post\"`` (the paper's ``Post``) or "
+        "``\"slow\"`` (a second post trace, ``+= 1`` at a post spike, time constant "
+        "``tau_recency_s``, read only by ``tau_leak``: ``eta = eta0 / Post`` is unchanged).",
+        choices=RECENCY))
+    tau_recency_s: float = field(default=60.0, metadata=spec(
+        "Time constant of the slow recency trace; used with ``recency = \"slow\"``.",
+        unit="s", lo=0, lo_open=True))
+    significance: str = field(default="none", metadata=spec(
+        "What ``tau_leak`` reads as significance: ``\"theta\"`` (the factor "
+        "``(V_th_rel + theta) / V_th_rel``, the paper's) or ``\"none\"`` (factor 1).",
+        choices=SIGNIFICANCE))
+    forget_theta: bool = field(default=True, metadata=spec(
+        "The decay phase also relaxes the neuron's adaptive threshold: over a leak of "
+        "exponent ``Lambda``, ``theta -> theta exp(-Lambda)`` (a forgotten neuron may fire "
+        "again)."))
 
     name = "asp"
 
@@ -102,37 +120,12 @@ class ASPParams:
         """Post trace time constant, ``2 tau_acc``."""
         return 2.0 * self.tau_acc_s
 
-    def validate(self, source: str | None = None) -> None:
-        """Raise :class:`ConfigError` naming the first out-of-range field."""
-        checks = [
-            ("tau_rec_s", self.tau_rec_s > 0, "> 0"),
-            ("eta0", self.eta0 >= 0, ">= 0"),
-            ("offset", 0 <= self.offset <= 1, "in [0, 1]"),
-            ("k_const", self.k_const >= 0, ">= 0"),
-            ("alpha", self.alpha >= 0, ">= 0"),
-            ("tau_leak_s", self.tau_leak_s > 0, "> 0"),
-            ("post_eps", self.post_eps > 0, "> 0"),
-            ("w_max", self.w_max > 0, "> 0"),
-        ]
-        for f, allowed in (("recency", RECENCY), ("significance", SIGNIFICANCE)):
-            v = getattr(self, f)
-            if v not in allowed:
-                raise ConfigError(f"must be one of {', '.join(map(repr, allowed))} (got {v!r})",
-                                  source=source, field=f"asp.{f}", value=v)
-        if not isinstance(self.forget_theta, bool):
-            raise ConfigError(f"must be true or false (got {self.forget_theta!r})",
-                              source=source, field="asp.forget_theta", value=self.forget_theta)
-        checks.append(("tau_recency_s", self.tau_recency_s > 0, "> 0"))
-        if self.w_base is not None:
-            checks.append(("w_base", 0 <= self.w_base <= self.w_max, "in [0, w_max]"))
-        for f, ok, rule in checks:
-            if not ok:
-                raise ConfigError(f"must be {rule} (got {getattr(self, f)})", source=source,
-                                  field=f"asp.{f}", value=getattr(self, f))
+    def check(self) -> list[tuple[str, str]]:
+        """Problems between fields, as ``(field name, message)`` pairs (none: ``[]``)."""
+        if self.w_base is not None and not self.w_base <= self.w_max:
+            return [("w_base", f"must be <= w_max = {self.w_max:g} (got {self.w_base:g})")]
+        return []
 
-
-RECENCY = ("post", "slow")
-SIGNIFICANCE = ("theta", "none")
 
 # Named places in ASP's constant vector (``rc``) of the compiled loop, built by
 # :func:`asp_constants`.
@@ -142,21 +135,39 @@ RC_SLOW, RC_TAU_RECENCY, RC_THETA_SIG, RC_FORGET_THETA = 12, 13, 14, 15
 N_RC = 16
 
 
-def asp_constants(rule: ASPParams, w_base: float, v_th_rel_V: float):
-    """ASP's constant vector for the compiled loop (indices ``RC_*``)."""
-    import numpy as np
+def asp_constants(params: ASPParams, net: NetworkTerms) -> np.ndarray:
+    """ASP's constant vector for the compiled loop (indices ``RC_*``).
 
+    Parameters
+    ----------
+    params
+        The rule's parameters.
+    net
+        The network's flat weight (the baseline where ``params.w_base`` is ``None``) and
+        threshold above rest (the significance factor's ``V_th_rel``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N_RC,)`` float64; the string and boolean choices as 0.0 / 1.0 flags.
+    """
     rc = np.zeros(N_RC)
-    rc[RC_TAU_REC], rc[RC_TAU_ACC] = rule.tau_rec_s, rule.tau_acc_s
-    rc[RC_TAU_POST] = rule.tau_post_s
-    rc[RC_ETA0], rc[RC_OFFSET], rc[RC_K_CONST], rc[RC_W_MAX] = (rule.eta0, rule.offset,
-                                                               rule.k_const, rule.w_max)
-    rc[RC_ALPHA], rc[RC_TAU_LEAK], rc[RC_POST_EPS] = rule.alpha, rule.tau_leak_s, rule.post_eps
-    rc[RC_W_BASE], rc[RC_V_TH_REL] = w_base, v_th_rel_V
-    rc[RC_SLOW] = 1.0 if rule.recency == "slow" else 0.0
-    rc[RC_TAU_RECENCY] = rule.tau_recency_s
-    rc[RC_THETA_SIG] = 1.0 if rule.significance == "theta" else 0.0
-    rc[RC_FORGET_THETA] = 1.0 if rule.forget_theta else 0.0
+    rc[RC_TAU_REC] = params.tau_rec_s
+    rc[RC_TAU_ACC] = params.tau_acc_s
+    rc[RC_TAU_POST] = params.tau_post_s
+    rc[RC_ETA0] = params.eta0
+    rc[RC_OFFSET] = params.offset
+    rc[RC_K_CONST] = params.k_const
+    rc[RC_W_MAX] = params.w_max
+    rc[RC_ALPHA] = params.alpha
+    rc[RC_TAU_LEAK] = params.tau_leak_s
+    rc[RC_POST_EPS] = params.post_eps
+    rc[RC_W_BASE] = net.w_flat if params.w_base is None else params.w_base
+    rc[RC_V_TH_REL] = net.v_th_rel_V
+    rc[RC_SLOW] = 1.0 if params.recency == "slow" else 0.0
+    rc[RC_TAU_RECENCY] = params.tau_recency_s
+    rc[RC_THETA_SIG] = 1.0 if params.significance == "theta" else 0.0
+    rc[RC_FORGET_THETA] = 1.0 if params.forget_theta else 0.0
     return rc
 
 
@@ -183,14 +194,16 @@ def leak_exponent(post0, duration_s, tau_post_s, tau_leak_s, alpha, post_eps, th
     With ``Post(t) = P e^{-t/tau_post}`` and ``tau_leak = tau_leak_s (Post + eps) s``
     (``s`` = ``thresh_scale`` = ``(V_th_rel + theta) / V_th_rel``)::
 
-        Lambda = alpha / (tau_leak_s s eps) * [T + tau_post ln((P e^{-T/tau_post} + eps) / (P + eps))]
+        Lambda = alpha / (tau_leak_s s eps)
+                 * [T + tau_post ln((P e^{-T/tau_post} + eps) / (P + eps))]
 
     so that ``w(T) - w_base = (w(0) - w_base) exp(-Lambda)`` exactly.
     """
     if duration_s <= 0.0 or alpha == 0.0:
         return 0.0
     p_end = post0 * math.exp(-duration_s / tau_post_s)
-    integral = (duration_s + tau_post_s * math.log((p_end + post_eps) / (post0 + post_eps))) / post_eps
+    log_ratio = math.log((p_end + post_eps) / (post0 + post_eps))
+    integral = (duration_s + tau_post_s * log_ratio) / post_eps
     return alpha * integral / (tau_leak_s * thresh_scale)
 
 

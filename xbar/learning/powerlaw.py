@@ -15,43 +15,66 @@ depressed, which disconnects pixels that rarely precede a post spike.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
+import numpy as np
 
-from xbar.errors import ConfigError
+from xbar.learning.terms import NetworkTerms
+from xbar.schema import spec
 
 
 @dataclass(frozen=True)
 class PowerLawParams:
-    """Parameters of power-law weight-dependent STDP."""
+    """Parameters of power-law weight-dependent STDP.
 
-    tau_pre_s: float = 0.020
-    """Pre trace time constant (s), > 0."""
-    eta_post: float = 1e-2
-    """Learning rate at a post spike, >= 0."""
-    x_tar: float = 0.4
-    """Target pre trace (the offset of Diehl & Cook's code, ``STDP_offset``), >= 0."""
-    mu: float = 0.2
-    """Weight-dependence exponent (``exp_ee_post`` of the reference code), >= 0."""
-    w_max: float = 1.0
-    """Upper weight bound, > 0."""
+    Each field's meaning, unit and allowed range are in its ``metadata``
+    (:func:`xbar.schema.spec`).
+    """
+
+    tau_pre_s: float = field(default=0.020, metadata=spec(
+        "Pre trace time constant.", unit="s", lo=0, lo_open=True))
+    eta_post: float = field(default=1e-2, metadata=spec(
+        "Learning rate at a post spike.", lo=0))
+    x_tar: float = field(default=0.4, metadata=spec(
+        "Target pre trace (the offset of Diehl & Cook's code, ``STDP_offset``).", lo=0))
+    mu: float = field(default=0.2, metadata=spec(
+        "Weight-dependence exponent (``exp_ee_post`` of the reference code).", lo=0))
+    w_max: float = field(default=1.0, metadata=spec(
+        "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True))
 
     name = "powerlaw"
 
-    def validate(self, source: str | None = None) -> None:
-        """Raise :class:`ConfigError` naming the first out-of-range field."""
-        checks = [
-            ("tau_pre_s", self.tau_pre_s > 0, "> 0"),
-            ("eta_post", self.eta_post >= 0, ">= 0"),
-            ("x_tar", self.x_tar >= 0, ">= 0"),
-            ("mu", self.mu >= 0, ">= 0"),
-            ("w_max", self.w_max > 0, "> 0"),
-        ]
-        for f, ok, rule in checks:
-            if not ok:
-                raise ConfigError(f"must be {rule} (got {getattr(self, f)})", source=source,
-                                  field=f"powerlaw.{f}", value=getattr(self, f))
+
+# Named places in the power-law rule's constant vector (``rc``) of the compiled loop, built
+# by :func:`powerlaw_constants`.
+RC_TAU_PRE, RC_ETA_POST, RC_X_TAR, RC_MU, RC_W_MAX = 0, 1, 2, 3, 4
+N_RC = 5
+
+
+def powerlaw_constants(params: PowerLawParams, net: NetworkTerms | None = None) -> np.ndarray:
+    """The power-law rule's constant vector for the compiled loop (indices ``RC_*``).
+
+    Parameters
+    ----------
+    params
+        The rule's parameters.
+    net
+        Unused (the rule reads nothing of the network); accepted so that every rule's
+        constants function has one signature.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N_RC,)`` float64.
+    """
+    rc = np.zeros(N_RC)
+    rc[RC_TAU_PRE] = params.tau_pre_s
+    rc[RC_ETA_POST] = params.eta_post
+    rc[RC_X_TAR] = params.x_tar
+    rc[RC_MU] = params.mu
+    rc[RC_W_MAX] = params.w_max
+    return rc
 
 
 @numba.njit(cache=True, inline="always")

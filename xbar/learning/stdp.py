@@ -12,42 +12,71 @@ where ``post2_before`` is the post trace just before this spike's reset.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from xbar.errors import ConfigError
+from xbar.learning.terms import NetworkTerms
+from xbar.schema import spec
 
 
 @dataclass(frozen=True)
 class STDPParams:
-    """Parameters of trace STDP (Diehl & Cook 2015 reference code)."""
+    """Parameters of trace STDP (Diehl & Cook 2015 reference code).
 
-    tau_pre_s: float = 0.020
-    """Pre-synaptic trace time constant (s), > 0."""
-    tau_post1_s: float = 0.020
-    """Post trace time constant used for depression at pre spikes (s), > 0."""
-    tau_post2_s: float = 0.040
-    """Post trace time constant used for potentiation at post spikes (s), > 0."""
-    eta_pre: float = 1e-4
-    """Depression step at a pre spike, per unit post1 trace, >= 0."""
-    eta_post: float = 1e-2
-    """Potentiation step at a post spike, per unit pre trace, >= 0."""
-    w_max: float = 1.0
-    """Upper weight bound, > 0 (lower bound is 0)."""
+    Each field's meaning, unit and allowed range are in its ``metadata``
+    (:func:`xbar.schema.spec`); :func:`xbar.learning.rules.rule_from_dict` checks a
+    config table against them.
+    """
+
+    tau_pre_s: float = field(default=0.020, metadata=spec(
+        "Pre-synaptic trace time constant.", unit="s", lo=0, lo_open=True))
+    tau_post1_s: float = field(default=0.020, metadata=spec(
+        "Post trace time constant used for depression at pre spikes.", unit="s", lo=0,
+        lo_open=True))
+    tau_post2_s: float = field(default=0.040, metadata=spec(
+        "Post trace time constant used for potentiation at post spikes.", unit="s", lo=0,
+        lo_open=True))
+    eta_pre: float = field(default=1e-4, metadata=spec(
+        "Depression step at a pre spike, per unit post1 trace.", lo=0))
+    eta_post: float = field(default=1e-2, metadata=spec(
+        "Potentiation step at a post spike, per unit pre trace.", lo=0))
+    w_max: float = field(default=1.0, metadata=spec(
+        "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True))
 
     name = "stdp"
 
-    def validate(self, source: str | None = None) -> None:
-        """Raise :class:`ConfigError` naming the first out-of-range field."""
-        for f in ("tau_pre_s", "tau_post1_s", "tau_post2_s", "w_max"):
-            if not getattr(self, f) > 0:
-                raise ConfigError(f"must be > 0 (got {getattr(self, f)})", source=source,
-                                  field=f"stdp.{f}", value=getattr(self, f))
-        for f in ("eta_pre", "eta_post"):
-            if not getattr(self, f) >= 0:
-                raise ConfigError(f"must be >= 0 (got {getattr(self, f)})", source=source,
-                                  field=f"stdp.{f}", value=getattr(self, f))
+
+# Named places in trace STDP's constant vector (``rc``) of the compiled loop, built by
+# :func:`stdp_constants`.
+RC_TAU_PRE, RC_TAU_POST1, RC_TAU_POST2, RC_ETA_PRE, RC_ETA_POST, RC_W_MAX = 0, 1, 2, 3, 4, 5
+N_RC = 6
+
+
+def stdp_constants(params: STDPParams, net: NetworkTerms | None = None) -> np.ndarray:
+    """Trace STDP's constant vector for the compiled loop (indices ``RC_*``).
+
+    Parameters
+    ----------
+    params
+        The rule's parameters.
+    net
+        Unused (the rule reads nothing of the network); accepted so that every rule's
+        constants function has one signature.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N_RC,)`` float64.
+    """
+    rc = np.zeros(N_RC)
+    rc[RC_TAU_PRE] = params.tau_pre_s
+    rc[RC_TAU_POST1] = params.tau_post1_s
+    rc[RC_TAU_POST2] = params.tau_post2_s
+    rc[RC_ETA_PRE] = params.eta_pre
+    rc[RC_ETA_POST] = params.eta_post
+    rc[RC_W_MAX] = params.w_max
+    return rc
 
 
 def stdp_window(delta_t_s: np.ndarray, params: STDPParams = STDPParams()) -> np.ndarray:

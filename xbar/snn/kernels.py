@@ -20,7 +20,9 @@ import numpy as np
 
 from xbar.devices import xoshiro as X
 from xbar.learning import asp as A
+from xbar.learning import powerlaw as PW
 from xbar.learning import programming as P
+from xbar.learning import stdp as S
 from xbar.learning.asp import recovery_dw
 from xbar.learning.powerlaw import powerlaw_dw, powerlaw_step
 from xbar.learning.rules import RULE_ASP, RULE_POWERLAW, RULE_STDP
@@ -32,11 +34,9 @@ TAU_I, EREST_I, EEXC_I, EINH_I, VTH_I, VRESET_I, REF_I = 12, 13, 14, 15, 16, 17,
 W_EI, W_IE, GAIN = 19, 20, 21
 N_NC = 22
 
-# indices into the rule-constant vector ``rc``
-# stdp: tau_pre, tau_post1, tau_post2, eta_pre, eta_post, w_max
-# powerlaw: tau_pre, eta_post, x_tar, mu, w_max
-# asp: tau_rec, tau_acc, tau_post, eta0, offset, k_const, w_max, alpha, tau_leak, post_eps, w_base,
-#      v_th_rel
+# The rule-constant vector ``rc`` is read only through the rule's own named places:
+# ``S.RC_*`` (trace STDP), ``PW.RC_*`` (power law), ``A.RC_*`` (ASP); the registry
+# :data:`xbar.learning.rules.REGISTRY` builds it.
 
 NEVER = -(10**15)  # "last spike" step of a neuron or input that never spiked
 
@@ -62,7 +62,7 @@ def _v_step(v, ge, gi, e_rest, e_exc, e_inh, dt_over_tau):
 def _post_trace_decay(rule, rc, t):
     """Decay factors over time ``t`` of the two post-synaptic traces a rule keeps."""
     if rule == RULE_STDP:
-        return math.exp(-t / rc[1]), math.exp(-t / rc[2])
+        return math.exp(-t / rc[S.RC_TAU_POST1]), math.exp(-t / rc[S.RC_TAU_POST2])
     if rule == RULE_ASP:
         return math.exp(-t / rc[A.RC_TAU_POST]), A.slow_trace_decay(rc, t)
     return 1.0, 1.0
@@ -95,7 +95,7 @@ def _adc(x, bits, full_scale):
 @numba.njit(cache=True)
 def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt,
               v_e, ge_e, gi_e, theta, last_e, v_i, ge_i, gi_i, last_i,
-              post1, post2, pre_last, pre_acc, pre_acc_s, counts, post_start, pre_active,
+              post1, post2, pre_last, pre_acc, pre_acc_step, counts, post_start, pre_active,
               device, syn):
     """Present one image for steps ``n_from .. n_steps - 1``, the image starting at global step
     ``s0``; returns the next step to run (``n_steps`` when the presentation is done).
@@ -125,7 +125,7 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
     dp1, dp2 = _post_trace_decay(rule, rc, dt)
     spk_e = np.empty(n_exc, dtype=np.int64)
     spk_i = np.empty(n_exc, dtype=np.int64)
-    asp_decay = learn and rule == RULE_ASP and rc[7] > 0.0
+    asp_decay = learn and rule == RULE_ASP and rc[A.RC_ALPHA] > 0.0
     if n_from == 0:
         for j in range(n_exc):
             counts[j] = 0
@@ -199,8 +199,8 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
                 if device:
                     sf[P.A_E_READ] += e_read_unit * rr[i, 1]
                 if rule == RULE_STDP:
-                    eta_pre = rc[3]
-                    w_max = rc[5]
+                    eta_pre = rc[S.RC_ETA_PRE]
+                    w_max = rc[S.RC_W_MAX]
                     if device:
                         for j in range(n_exc):
                             dw_row[j] = -eta_pre * post1[j]
@@ -210,11 +210,13 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
                             x = row[j] - eta_pre * post1[j]
                             row[j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
                 elif rule == RULE_ASP:
-                    pre_acc[i] = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[1]) + 1.0
-                    pre_acc_s[i] = s
+                    pre_acc[i] = pre_acc[i] * math.exp(
+                        -(s - pre_acc_step[i]) * dt / rc[A.RC_TAU_ACC]) + 1.0
+                    pre_acc_step[i] = s
                 elif rule == RULE_POWERLAW:
-                    pre_acc[i] = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[0]) + 1.0
-                    pre_acc_s[i] = s
+                    pre_acc[i] = pre_acc[i] * math.exp(
+                        -(s - pre_acc_step[i]) * dt / rc[PW.RC_TAU_PRE]) + 1.0
+                    pre_acc_step[i] = s
                 pre_last[i] = s
         if per_step and ev_ptr[n + 1] > ev_ptr[n]:
             _device_read(si, sf, syn[P.SYN_WV], rr, syn[P.SYN_RNG], ev_inp, ev_ptr[n],
@@ -228,9 +230,9 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
             counts[j] += 1
             if learn:
                 if rule == RULE_STDP:
-                    tau_pre = rc[0]
-                    eta_post = rc[4]
-                    w_max = rc[5]
+                    tau_pre = rc[S.RC_TAU_PRE]
+                    eta_post = rc[S.RC_ETA_POST]
+                    w_max = rc[S.RC_W_MAX]
                     p2 = post2[j]
                     if device:
                         for i in range(n_in):
@@ -245,34 +247,44 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
                     post1[j] = 1.0
                     post2[j] = 1.0
                 elif rule == RULE_POWERLAW:
+                    tau_pre = rc[PW.RC_TAU_PRE]
+                    eta_post = rc[PW.RC_ETA_POST]
+                    x_tar = rc[PW.RC_X_TAR]
+                    mu = rc[PW.RC_MU]
+                    w_max = rc[PW.RC_W_MAX]
                     if device:
-                        w_max = rc[4]
                         for i in range(n_in):
-                            pre = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[0])
+                            pre = pre_acc[i] * math.exp(-(s - pre_acc_step[i]) * dt / tau_pre)
                             wc = w_dev[i, j]
                             wc = 0.0 if wc < 0.0 else (w_max if wc > w_max else wc)
-                            dw_col[i] = powerlaw_step(wc, pre, rc[1], rc[2], rc[3], w_max)
+                            dw_col[i] = powerlaw_step(wc, pre, eta_post, x_tar, mu, w_max)
                         P.program_column(syn, j, dw_col, t_s, P.PHASE_RECOVERY)
                     else:
                         for i in range(n_in):
-                            pre = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[0])
-                            w[i, j] = powerlaw_dw(w[i, j], pre, rc[1], rc[2], rc[3], rc[4])
+                            pre = pre_acc[i] * math.exp(-(s - pre_acc_step[i]) * dt / tau_pre)
+                            w[i, j] = powerlaw_dw(w[i, j], pre, eta_post, x_tar, mu, w_max)
                 elif rule == RULE_ASP:
                     post1[j] += 1.0
                     if rc[A.RC_SLOW] != 0.0:
                         post2[j] += 1.0
-                    w_max = rc[6]
+                    tau_rec = rc[A.RC_TAU_REC]
+                    tau_acc = rc[A.RC_TAU_ACC]
+                    eta0 = rc[A.RC_ETA0]
+                    offset = rc[A.RC_OFFSET]
+                    k_const = rc[A.RC_K_CONST]
+                    w_max = rc[A.RC_W_MAX]
                     if device:
                         for i in range(n_in):
-                            pre_rec = math.exp(-(s - pre_last[i]) * dt / rc[0])
-                            acc = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[1])
-                            dw_col[i] = recovery_dw(pre_rec, acc, post1[j], rc[3], rc[4], rc[5])
+                            pre_rec = math.exp(-(s - pre_last[i]) * dt / tau_rec)
+                            acc = pre_acc[i] * math.exp(-(s - pre_acc_step[i]) * dt / tau_acc)
+                            dw_col[i] = recovery_dw(pre_rec, acc, post1[j], eta0, offset, k_const)
                         P.program_column(syn, j, dw_col, t_s, P.PHASE_RECOVERY)
                     else:
                         for i in range(n_in):
-                            pre_rec = math.exp(-(s - pre_last[i]) * dt / rc[0])
-                            acc = pre_acc[i] * math.exp(-(s - pre_acc_s[i]) * dt / rc[1])
-                            x = w[i, j] + recovery_dw(pre_rec, acc, post1[j], rc[3], rc[4], rc[5])
+                            pre_rec = math.exp(-(s - pre_last[i]) * dt / tau_rec)
+                            acc = pre_acc[i] * math.exp(-(s - pre_acc_step[i]) * dt / tau_acc)
+                            x = w[i, j] + recovery_dw(pre_rec, acc, post1[j], eta0, offset,
+                                                      k_const)
                             w[i, j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
         # inh -> every other exc
         for q in range(ni):

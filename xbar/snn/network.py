@@ -12,10 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from xbar.errors import ConfigError, DataError
-from xbar.learning.asp import ASPParams, asp_constants
-from xbar.learning.powerlaw import PowerLawParams
-from xbar.learning.rules import RULE_ASP, RULE_NONE, RULE_POWERLAW, RULE_STDP, RuleParams
-from xbar.learning.stdp import STDPParams
+from xbar.learning import asp as A
+from xbar.learning.rules import RuleParams, kernel_rule
+from xbar.learning.terms import NetworkTerms
 from xbar.snn import kernels as K
 from xbar.snn.encoding import poisson_events, poisson_events_batch, rates_Hz
 from xbar.snn.params import NetworkParams
@@ -44,33 +43,46 @@ def neuron_constants(p: NetworkParams) -> np.ndarray:
 
 def rule_constants(rule: RuleParams | None, p: NetworkParams,
                    n_inputs: int) -> tuple[int, np.ndarray]:
-    """The compiled loop's rule code and constant vector for ``rule``."""
-    if rule is None:
-        return RULE_NONE, np.zeros(1)
-    if isinstance(rule, STDPParams):
-        return RULE_STDP, np.array([rule.tau_pre_s, rule.tau_post1_s, rule.tau_post2_s,
-                                    rule.eta_pre, rule.eta_post, rule.w_max])
-    if isinstance(rule, PowerLawParams):
-        return RULE_POWERLAW, np.array([rule.tau_pre_s, rule.eta_post, rule.x_tar, rule.mu,
-                                        rule.w_max])
-    if isinstance(rule, ASPParams):
-        w_base = rule.w_base
-        if w_base is None:
-            w_base = p.column_total / n_inputs
-        return RULE_ASP, asp_constants(rule, w_base, p.v_thresh_exc_V - p.e_rest_exc_V)
-    raise ConfigError(f"unknown rule parameters {type(rule).__name__}")
+    """The compiled loop's rule code and constant vector for ``rule``
+    (:func:`xbar.learning.rules.kernel_rule` with this network's terms).
+
+    Parameters
+    ----------
+    rule
+        The rule's parameters, or ``None`` for no learning.
+    p
+        Resolved network parameters (``column_total`` set).
+    n_inputs
+        Number of inputs.
+    """
+    net = NetworkTerms(w_flat=p.column_total / n_inputs,
+                       v_th_rel_V=p.v_thresh_exc_V - p.e_rest_exc_V)
+    return kernel_rule(rule, net)
 
 
 @dataclass
 class NetworkState:
     """Mutable state of the neurons and traces (arrays of the excitatory/input size).
 
-    ``post1``/``post2`` are the rule's post traces (trace STDP: its two; ASP:
-    ``post1`` is ``Post``).  ``pre_last`` is each input's last spike step (the
-    set-to-1 pre traces follow from it); ``pre_acc`` with its update step
-    ``pre_acc_s`` is the accumulating pre trace: ASP's ``Pre_acc`` or the
-    power-law rule's ``x_pre``, whichever the network's one rule uses.  Steps
-    count presentations and rests alike.
+    ``pre_last`` is each input's last spike step (the set-to-1 pre traces follow
+    from it).  ``pre_acc`` is an accumulating pre trace (``+= 1`` at a pre spike)
+    as it was at step ``pre_acc_step`` (it is decayed when next read).  Steps count
+    presentations and rests alike.  What the rule-dependent traces hold:
+
+    ==========  ============================  ==============================  ===================
+    rule        ``post1`` (per neuron)        ``post2`` (per neuron)          ``pre_acc``
+    ==========  ============================  ==============================  ===================
+    stdp        depression trace, set to 1    potentiation trace, set to 1    unused
+                at a post spike,              at a post spike,
+                ``tau_post1_s``               ``tau_post2_s``
+    powerlaw    unused                        unused                          ``x_pre``,
+                                                                              ``tau_pre_s``
+    asp         ``Post``, ``+= 1`` at a post  the slow recency trace, ``+=    ``Pre_acc``,
+                spike, ``tau_post_s``         1`` at a post spike,            ``tau_acc_s``
+                                              ``tau_recency_s`` (kept only
+                                              with ``recency = "slow"``)
+    none        unused                        unused                          unused
+    ==========  ============================  ==============================  ===================
     """
 
     v_e: np.ndarray
@@ -86,7 +98,7 @@ class NetworkState:
     post2: np.ndarray
     pre_last: np.ndarray
     pre_acc: np.ndarray
-    pre_acc_s: np.ndarray
+    pre_acc_step: np.ndarray
     step: int = 0
 
     @classmethod
@@ -100,7 +112,7 @@ class NetworkState:
             last_i=np.full(n, K.NEVER, dtype=np.int64),
             post1=np.zeros(n), post2=np.zeros(n),
             pre_last=np.full(n_inputs, K.NEVER, dtype=np.int64),
-            pre_acc=np.zeros(n_inputs), pre_acc_s=np.zeros(n_inputs, dtype=np.int64),
+            pre_acc=np.zeros(n_inputs), pre_acc_step=np.zeros(n_inputs, dtype=np.int64),
         )
 
 
@@ -194,7 +206,7 @@ class Network:
                 n = K.run_image(ks.w, ptr, inp, n, p.n_steps, s.step, self._nc, self._rule_code,
                                 self._rc, learn, True, s.v_e, s.ge_e, s.gi_e, s.theta,
                                 s.last_e, s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2,
-                                s.pre_last, s.pre_acc, s.pre_acc_s, counts, self._post_start,
+                                s.pre_last, s.pre_acc, s.pre_acc_step, counts, self._post_start,
                                 self._pre_active, ks.device, ks.syn)
                 if n < p.n_steps:
                     store.resume((s.step + n) * p.dt_s)
@@ -222,8 +234,8 @@ class Network:
                                   p.t_rest_s,
                                   self._leak)
             if self._leak.any():
-                self.store.decay(p.t_rest_s, self._leak, w_base=float(self._rc[10]),
-                                 t_s=s.step * p.dt_s)
+                self.store.decay(p.t_rest_s, self._leak,
+                                 w_base=float(self._rc[A.RC_W_BASE]), t_s=s.step * p.dt_s)
         K.rest(self._no_rows, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True,
                s.v_e, s.ge_e, s.gi_e, s.theta, s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
 

@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from xbar.learning import asp as A
+from xbar.learning import powerlaw as PW
+from xbar.learning import stdp as S
 from xbar.learning.rules import RULE_ASP, RULE_POWERLAW, RULE_STDP
 from xbar.snn import kernels as K
 from xbar.snn.synapses import WeightStore
@@ -39,13 +41,13 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
     dth = np.exp(-dt / nc[K.TAU_THETA])
     ref_e, ref_i = int(nc[K.REF_E]), int(nc[K.REF_I])
     if rule == RULE_STDP:
-        dp1, dp2 = np.exp(-dt / rc[1]), np.exp(-dt / rc[2])
+        dp1, dp2 = np.exp(-dt / rc[S.RC_TAU_POST1]), np.exp(-dt / rc[S.RC_TAU_POST2])
     elif rule == RULE_ASP:
         dp1, dp2 = np.exp(-dt / rc[A.RC_TAU_POST]), A.slow_trace_decay(rc, dt)
     else:
         dp1 = dp2 = 1.0
     counts[:] = 0
-    asp_decay = learn and rule == RULE_ASP and rc[7] > 0.0
+    asp_decay = learn and rule == RULE_ASP and rc[A.RC_ALPHA] > 0.0
     if asp_decay:
         post_start = A.recency_trace(rc, st.post1, st.post2)[0].copy()
         pre_active = np.zeros(n_in, dtype=bool)
@@ -78,14 +80,14 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
                 rows = np.unique(idx)
                 if rule == RULE_STDP:
                     dw = np.zeros((n_in, n_exc))
-                    dw[rows] = -rc[3] * st.post1[None, :]
+                    dw[rows] = -rc[S.RC_ETA_PRE] * st.post1[None, :]
                     store.update(dw, t_s=s * dt)
                 elif rule in (RULE_ASP, RULE_POWERLAW):
                     # accumulating pre trace: ASP's Pre_acc, the power-law rule's x_pre
-                    tau_acc = rc[1] if rule == RULE_ASP else rc[0]
+                    tau_acc = rc[A.RC_TAU_ACC] if rule == RULE_ASP else rc[PW.RC_TAU_PRE]
                     st.pre_acc[rows] = st.pre_acc[rows] * np.exp(
-                        -(s - st.pre_acc_s[rows]) * dt / tau_acc) + 1.0
-                    st.pre_acc_s[rows] = s
+                        -(s - st.pre_acc_step[rows]) * dt / tau_acc) + 1.0
+                    st.pre_acc_step[rows] = s
                 st.pre_last[rows] = s
         if fire_e.size:
             st.ge_i[fire_e] += nc[K.W_EI]
@@ -93,23 +95,25 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
             if learn and rule in (RULE_STDP, RULE_POWERLAW, RULE_ASP):
                 dw = np.zeros((n_in, n_exc))
                 if rule == RULE_STDP:
-                    pre = np.exp(-(s - st.pre_last) * dt / rc[0])
-                    dw[:, fire_e] = rc[4] * pre[:, None] * st.post2[fire_e][None, :]
+                    pre = np.exp(-(s - st.pre_last) * dt / rc[S.RC_TAU_PRE])
+                    dw[:, fire_e] = rc[S.RC_ETA_POST] * pre[:, None] * st.post2[fire_e][None, :]
                     st.post1[fire_e] = 1.0
                     st.post2[fire_e] = 1.0
                 elif rule == RULE_POWERLAW:
-                    pre = st.pre_acc * np.exp(-(s - st.pre_acc_s) * dt / rc[0])
+                    pre = st.pre_acc * np.exp(-(s - st.pre_acc_step) * dt / rc[PW.RC_TAU_PRE])
                     w = store.weights()[:, fire_e]
-                    room = np.maximum(rc[4] - w, 0.0)   # none at or above w_max
-                    dw[:, fire_e] = rc[1] * (pre[:, None] - rc[2]) * room ** rc[3]
+                    room = np.maximum(rc[PW.RC_W_MAX] - w, 0.0)   # none at or above w_max
+                    dw[:, fire_e] = (rc[PW.RC_ETA_POST] * (pre[:, None] - rc[PW.RC_X_TAR])
+                                     * room ** rc[PW.RC_MU])
                 else:
                     st.post1[fire_e] += 1.0
                     if rc[A.RC_SLOW]:
                         st.post2[fire_e] += 1.0
-                    pre_rec = np.exp(-(s - st.pre_last) * dt / rc[0])
-                    acc = st.pre_acc * np.exp(-(s - st.pre_acc_s) * dt / rc[1])
-                    dw[:, fire_e] = (rc[3] / st.post1[fire_e][None, :] * (pre_rec[:, None] - rc[4])
-                                     - rc[5] / 2.0 ** acc[:, None])
+                    pre_rec = np.exp(-(s - st.pre_last) * dt / rc[A.RC_TAU_REC])
+                    acc = st.pre_acc * np.exp(-(s - st.pre_acc_step) * dt / rc[A.RC_TAU_ACC])
+                    dw[:, fire_e] = (rc[A.RC_ETA0] / st.post1[fire_e][None, :]
+                                     * (pre_rec[:, None] - rc[A.RC_OFFSET])
+                                     - rc[A.RC_K_CONST] / 2.0 ** acc[:, None])
                 store.update(dw, t_s=s * dt)
         if fire_i.size:
             inh = np.zeros(n_exc)
