@@ -441,43 +441,58 @@ def rest(w, duration_s, nc, rule, rc, learn, adapt,
             post2[j] *= f2
 
 
-def _infer(w, ev_ptr, ev_inp, n_images, n_steps, nc, theta, counts, device, syn):
-    """Present ``n_images`` images independently (no learning, frozen ``theta``).
+@numba.njit(cache=True)
+def _infer_image(w, ev_ptr, ev_inp, b, n_steps, nc, theta, counts, device, syn):
+    """Image ``b`` of a batch from rest (no learning, frozen ``theta``) into ``counts[b]``."""
+    n_in, n_exc = w.shape
+    v_e = np.full(n_exc, nc[EREST_E])
+    ge_e = np.zeros(n_exc)
+    gi_e = np.zeros(n_exc)
+    th = theta.copy()
+    last_e = np.full(n_exc, NEVER, dtype=np.int64)
+    v_i = np.full(n_exc, nc[EREST_I])
+    ge_i = np.zeros(n_exc)
+    gi_i = np.zeros(n_exc)
+    last_i = np.full(n_exc, NEVER, dtype=np.int64)
+    p1 = np.zeros(n_exc)
+    p2 = np.zeros(n_exc)
+    pl = np.zeros(1, dtype=np.int64)
+    pa = np.zeros(1)
+    pas = np.zeros(1, dtype=np.int64)
+    c = np.zeros(n_exc, dtype=np.int64)
+    ps = np.zeros(1)
+    pact = np.zeros(1, dtype=np.bool_)
+    lo = b * n_steps
+    run_image(w, ev_ptr[lo:lo + n_steps + 1], ev_inp, 0, n_steps, 0, nc, 0, np.zeros(1),
+              False, False, v_e, ge_e, gi_e, th, last_e, v_i, ge_i, gi_i, last_i,
+              p1, p2, pl, pa, pas, c, ps, pact, device, syn)
+    for j in range(n_exc):
+        counts[b, j] = c[j]
+
+
+# The batched inference kernels.  Each is its own top-level function (not one Python
+# function compiled twice): numba's cache index is keyed by the function's name, source
+# line and signature, not by ``parallel``, so twins of one function would load each
+# other's machine code from the cache.
+
+
+@numba.njit(cache=True, parallel=True)
+def infer_batch(w, ev_ptr, ev_inp, n_images, n_steps, nc, theta, counts, device, syn):
+    """Present ``n_images`` images independently and in parallel (no learning, frozen
+    ``theta``); for reads that draw no random numbers.
 
     ``ev_ptr`` has ``n_images * n_steps + 1`` entries: the events of image
     ``b`` at step ``n`` are ``ev_inp[ev_ptr[b*n_steps+n]:ev_ptr[b*n_steps+n+1]]``.
     Each image starts from rest.  ``counts`` is ``(n_images, n_exc)``.  With
     ``device`` the reads go through the synapse state ``syn`` (read noise, ADC).
     """
-    n_in, n_exc = w.shape
-    dummy_rc = np.zeros(1)
     for b in numba.prange(n_images):
-        v_e = np.full(n_exc, nc[EREST_E])
-        ge_e = np.zeros(n_exc)
-        gi_e = np.zeros(n_exc)
-        th = theta.copy()
-        last_e = np.full(n_exc, NEVER, dtype=np.int64)
-        v_i = np.full(n_exc, nc[EREST_I])
-        ge_i = np.zeros(n_exc)
-        gi_i = np.zeros(n_exc)
-        last_i = np.full(n_exc, NEVER, dtype=np.int64)
-        p1 = np.zeros(n_exc)
-        p2 = np.zeros(n_exc)
-        pl = np.zeros(1, dtype=np.int64)
-        pa = np.zeros(1)
-        pas = np.zeros(1, dtype=np.int64)
-        c = np.zeros(n_exc, dtype=np.int64)
-        ps = np.zeros(1)
-        pact = np.zeros(1, dtype=np.bool_)
-        lo = b * n_steps
-        run_image(w, ev_ptr[lo:lo + n_steps + 1], ev_inp, 0, n_steps, 0, nc, 0, dummy_rc,
-                  False, False, v_e, ge_e, gi_e, th, last_e, v_i, ge_i, gi_i, last_i,
-                  p1, p2, pl, pa, pas, c, ps, pact, device, syn)
-        for j in range(n_exc):
-            counts[b, j] = c[j]
+        _infer_image(w, ev_ptr, ev_inp, b, n_steps, nc, theta, counts, device, syn)
 
 
-#: Batched inference, images in parallel (reads that draw no random numbers).
-infer_batch = numba.njit(cache=True, parallel=True)(_infer)
-#: The same, one image after another (reads with read noise draw from one generator).
-infer_serial = numba.njit(cache=True)(_infer)
+@numba.njit(cache=True)
+def infer_serial(w, ev_ptr, ev_inp, n_images, n_steps, nc, theta, counts, device, syn):
+    """:func:`infer_batch` one image after another (reads with read noise draw from one
+    generator, so their order is fixed)."""
+    for b in range(n_images):
+        _infer_image(w, ev_ptr, ev_inp, b, n_steps, nc, theta, counts, device, syn)
