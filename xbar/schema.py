@@ -343,25 +343,33 @@ def _scalar(
     error: type[InputError],
 ) -> Any:
     rule: Rule | None = f.metadata.get("rule")
+    if hasattr(value, "dtype") and getattr(value, "shape", None) == ():
+        value = value.item()  # a NumPy scalar (e.g. from a sweep's grid) as its Python value
     if tp is bool:
         if not isinstance(value, bool):
             raise error(f"must be true or false (got {value!r})", source=source, field=path)
         return value
+    bounds = ""
+    if rule is not None and rule.choices is None and (rule.lo is not None or rule.hi is not None):
+        bounds = " " + rule.describe()
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise error(f"must be an integer (got {value!r})", source=source, field=path)
+            raise error(f"must be an integer{bounds} (got {value!r})", source=source, field=path)
     elif tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise error(f"must be a number (got {value!r})", source=source, field=path)
+            raise error(f"must be a number{bounds}{_unit(f)} (got {value!r})", source=source,
+                        field=path)
         value = float(value)
         if math.isnan(value) or (math.isinf(value) and not f.metadata.get("allow_inf")):
-            raise error(f"must be finite (got {value!r})", source=source, field=path)
+            raise error(f"must be finite{bounds and ' and' + bounds}{_unit(f)} (got {value!r})",
+                        source=source, field=path)
     elif tp is str:
         if not isinstance(value, str):
             raise error(f"must be a string (got {value!r})", source=source, field=path)
     if rule is not None and not rule.admits(value):
+        hint = closest(value, rule.choices) if rule.choices and isinstance(value, str) else ""
         raise error(
-            f"must be {rule.describe()}{_unit(f)} (got {value!r})",
+            f"must be {rule.describe()}{_unit(f)} (got {value!r}){hint}",
             source=source,
             field=path,
             value=value,

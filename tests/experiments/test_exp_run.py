@@ -100,12 +100,21 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
 @pytest.mark.parametrize("doc,field", [
     ({"tasks": []}, "tasks"),
     ({"tasks": [{"classes": [0], "count": 0}]}, "tasks[0].count"),
-    ({"tasks": [{"classes": ["a"], "count": 2}]}, "tasks[0].classes"),
+    ({"tasks": [{"classes": ["a"], "count": 2}]}, "tasks[0].classes[0]"),
+    ({"tasks": [{"classes": [], "count": 2}]}, "tasks[0].classes"),
+    ({"tasks": [{"classes": [0], "count": 2, "ordr": "index"}]}, "tasks[0].ordr"),
+    ({"tasks": [{"classes": [0], "count": 2}], "experiment": {"rules": ["stdp", "stdp"]}},
+     "experiment.rules"),
+    ({"tasks": [{"classes": [0], "count": 2}], "experiment": {"rules": ["stpd"]}},
+     "experiment.rules[0]"),
+    ({"tasks": [{"classes": [0], "count": 2}], "netwrok": {}}, "netwrok"),
+    ({"tasks": [{"classes": [0], "count": 2}], "network": {"v_reset_exc_V": -0.01}},
+     "network.v_reset_exc_V"),
     ({"tasks": [{"classes": [0], "count": 2}], "data": {"train_fraction": 1.5}},
      "data.train_fraction"),
     ({"tasks": [{"classes": [0], "count": 2}], "asp": {"post_eps": 0}}, "asp.post_eps"),
     ({"tasks": [{"classes": [0], "count": 2}], "experiment": {"seeds": [-1]}},
-     "experiment.seeds"),
+     "experiment.seeds[0]"),
 ])
 def test_config_validation_names_the_field(doc, field):
     with pytest.raises(ConfigError) as exc:

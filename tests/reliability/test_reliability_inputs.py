@@ -41,7 +41,7 @@ CASES = [
     ("tasks-given-numbers", {"c.toml": "tasks = [1, 2]\n"}, ["run", "c.toml", "--out", "OUT"],
      "tasks must be an array of tables"),
     ("t-present-inf", {"c.toml": "[network]\nt_present_s = inf\n" + TASKS},
-     ["run", "c.toml", "--out", "OUT"], "network.t_present_s must be > 0 and finite"),
+     ["run", "c.toml", "--out", "OUT"], "network.t_present_s must be finite and > 0"),
     ("n-exc-float", {"c.toml": "[network]\nn_exc = 1e10\n" + TASKS},
      ["run", "c.toml", "--out", "OUT"], "network.n_exc must be an integer >= 1"),
     ("n-exc-huge", {"c.toml": "[network]\nn_exc = 10000000000\n" + TASKS},

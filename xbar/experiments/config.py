@@ -24,13 +24,14 @@ A relative ``mnist:DIR`` is resolved against the config file's folder.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from xbar import schema
 from xbar.errors import ConfigError
 from xbar.learning.rules import RULE_NAMES, RuleParams, rule_from_dict
+from xbar.schema import spec
 from xbar.snn.params import NetworkParams
 from xbar.synapses.config import SynapseConfig, synapse_config
 
@@ -40,15 +41,77 @@ _TOP = ("experiment", "data", "network", "tasks", "output", "run", "synapses", *
 
 
 @dataclass(frozen=True)
+class ExperimentTable:
+    """What the experiment is called and which rules and seeds it runs."""
+
+    name: str | None = field(
+        default=None,
+        metadata=spec("Name of the experiment (titles of figures and tables).",
+                      default_text="the config file's name"),
+    )
+    rules: tuple[str, ...] = field(
+        default=("stdp", "asp"),
+        metadata=spec("Learning rules; each runs on every seed.", choices=RULE_NAMES,
+                      min_items=1, unique=True),
+    )
+    seeds: tuple[int, ...] = field(
+        default=(0,),
+        metadata=spec("Seeds; one seed fixes every random draw of a run.", lo=0, min_items=1,
+                      unique=True),
+    )
+
+
+@dataclass(frozen=True)
+class DataTable:
+    """The images and how they are split into training and test sets."""
+
+    source: str = field(
+        default="digits",
+        metadata=spec('"digits" (the embedded 8 x 8 digits) or "mnist:DIR" (MNIST IDX files in '
+                      "DIR; a relative DIR is relative to the config file's folder)."),
+    )
+    train_fraction: float = field(
+        default=0.8,
+        metadata=spec("The first this fraction of the images (by index) train, the rest test.",
+                      lo=0, hi=1, lo_open=True, hi_open=True),
+    )
+    assign_per_class: int = field(
+        default=100,
+        metadata=spec("Labelled training images per class used to assign neurons their class "
+                      "after each task.", lo=1),
+    )
+    test_per_class: int = field(
+        default=0,
+        metadata=spec("Test images per class after each task (0: all).", lo=0),
+    )
+
+
+@dataclass(frozen=True)
 class TaskSpec:
     """One task of a continual-learning run."""
 
-    classes: tuple[int, ...]
-    """Classes whose training images the task shows."""
-    count: int
-    """Number of images shown, >= 1."""
-    order: str = "index"
-    """``"index"`` (data order) or ``"shuffle"`` (seeded)."""
+    classes: tuple[int, ...] = field(
+        metadata=spec("Classes whose training images the task shows.", lo=0, min_items=1,
+                      unique=True),
+    )
+    count: int = field(
+        metadata=spec("Number of images shown (cycled if the classes have fewer).", lo=1),
+    )
+    order: str = field(
+        default="index",
+        metadata=spec('"index" (data order) or "shuffle" (seeded by the run\'s seed).',
+                      choices=("index", "shuffle")),
+    )
+
+
+@dataclass(frozen=True)
+class OutputTable:
+    """What a run writes besides its tables."""
+
+    figures: bool = field(
+        default=True,
+        metadata=spec("Write the accuracy figure and the weight maps (PNG)."),
+    )
 
 
 @dataclass(frozen=True)
@@ -117,112 +180,71 @@ class ExperimentConfig:
         return doc
 
 
-def _unknown(keys, allowed, source, prefix):
-    for k in keys:
-        if k not in allowed:
-            hint = difflib.get_close_matches(k, list(allowed), n=1)
-            raise ConfigError("unknown field" + (f" (did you mean {hint[0]!r}?)" if hint else
-                                                 f"; allowed: {', '.join(allowed)}"),
-                              source=source, field=f"{prefix}{k}")
-
-
-def _int(v, source, fld, lo):
-    if not isinstance(v, int) or isinstance(v, bool) or v < lo:
-        raise ConfigError(f"must be an integer >= {lo} (got {v!r})", source=source, field=fld,
-                          value=v)
-    return v
+def _table(doc: dict[str, Any], key: str, cls: type, source: str) -> Any:
+    return schema.build(cls, doc.get(key, {}), source=source, prefix=key, error=ConfigError)
 
 
 def config_from_dict(doc: dict[str, Any], *, source: str | None = None,
                      base_dir: Path | None = None) -> ExperimentConfig:
-    """Validate a parsed TOML document and build an :class:`ExperimentConfig`."""
-    _unknown(doc, _TOP, source, "")
+    """Validate a parsed TOML document and build an :class:`ExperimentConfig`.
+
+    Every table goes through :mod:`xbar.schema` (``docs/config-reference.md`` lists
+    every field); a relative ``mnist:DIR`` is resolved against ``base_dir`` (the
+    config file's folder).
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and the dotted field of the first problem.
+    """
+    src = source or "<config>"
+    schema.check_keys(doc, _TOP, source=src, error=ConfigError, what="table")
     for key, value in doc.items():
         if key == "tasks":
             if not isinstance(value, list) or not all(isinstance(t, dict) for t in value):
                 raise ConfigError("must be an array of tables ([[tasks]] with classes and "
-                                  "count)", source=source, field="tasks")
+                                  "count)", source=src, field="tasks")
         elif not isinstance(value, dict):
             raise ConfigError(f"must be a table ([{key}]), not a {type(value).__name__}",
-                              source=source, field=key)
-    exp = doc.get("experiment", {})
-    _unknown(exp, ("name", "rules", "seeds"), source, "experiment.")
-    name = str(exp.get("name", Path(source).stem if source else "experiment"))
-    rules = exp.get("rules", ["stdp", "asp"])
-    if isinstance(rules, str) or not isinstance(rules, list) or not rules:
-        raise ConfigError("must be a non-empty list of rule names", source=source,
-                          field="experiment.rules", value=rules)
-    seeds = exp.get("seeds", [0])
-    if not isinstance(seeds, list) or not seeds:
-        raise ConfigError("must be a non-empty list of integers", source=source,
-                          field="experiment.seeds", value=seeds)
-    seeds = tuple(_int(s, source, "experiment.seeds", 0) for s in seeds)
-    for what, values in (("seeds", seeds), ("rules", rules)):
-        dup = sorted({str(v) for v in values if list(values).count(v) > 1})
-        if dup:
-            raise ConfigError(f"lists {', '.join(dup)} more than once", source=source,
-                              field=f"experiment.{what}", value=list(values))
-
-    data = doc.get("data", {})
-    _unknown(data, ("source", "train_fraction", "assign_per_class", "test_per_class"), source,
-             "data.")
-    data_src = str(data.get("source", "digits"))
+                              source=src, field=key)
+    exp = _table(doc, "experiment", ExperimentTable, src)
+    name = exp.name if exp.name is not None else (Path(source).stem if source else "experiment")
+    data = _table(doc, "data", DataTable, src)
+    data_src = data.source
     if data_src.startswith("mnist:") and base_dir is not None:
         d = Path(data_src[len("mnist:"):])
         if not d.is_absolute():
             data_src = "mnist:" + str((base_dir / d).resolve())
-    tf = data.get("train_fraction", 0.8)
-    if not isinstance(tf, (int, float)) or not 0 < tf < 1:
-        raise ConfigError(f"must be in (0, 1) (got {tf!r})", source=source,
-                          field="data.train_fraction", value=tf)
-    assign = _int(data.get("assign_per_class", 100), source, "data.assign_per_class", 1)
-    test_pc = _int(data.get("test_per_class", 0), source, "data.test_per_class", 0)
-
-    net_tab = doc.get("network", {})
-    try:
-        network = NetworkParams.from_dict(net_tab, source=source)
-    except TypeError as exc:
-        raise ConfigError(str(exc), source=source, field="network") from exc
+    network = NetworkParams.from_dict(doc.get("network", {}), source=src)
     rule_params = {}
     for r in RULE_NAMES:
-        if r in doc or r in rules:
-            rule_params[r] = rule_from_dict(r, doc.get(r, {}), source=source)
-    for r in rules:
-        if r not in RULE_NAMES:
-            rule_from_dict(r, {}, source=source)  # raises with a hint
-
-    tasks_raw = doc.get("tasks")
-    if not isinstance(tasks_raw, list) or not tasks_raw:
-        raise ConfigError("at least one [[tasks]] table is required", source=source,
-                          field="tasks")
-    tasks = []
-    for k, t in enumerate(tasks_raw):
-        _unknown(t, ("classes", "count", "order"), source, f"tasks[{k}].")
-        cls = t.get("classes")
-        if not isinstance(cls, list) or not cls or not all(
-                isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in cls):
-            raise ConfigError("must be a non-empty list of class labels (integers >= 0)",
-                              source=source, field=f"tasks[{k}].classes", value=cls)
-        count = _int(t.get("count"), source, f"tasks[{k}].count", 1)
-        order = t.get("order", "index")
-        if order not in ("index", "shuffle"):
-            raise ConfigError("must be 'index' or 'shuffle'", source=source,
-                              field=f"tasks[{k}].order", value=order)
-        tasks.append(TaskSpec(tuple(cls), count, order))
-    out = doc.get("output", {})
-    _unknown(out, ("figures",), source, "output.")
-    figures = out.get("figures", True)
-    if not isinstance(figures, bool):
-        raise ConfigError("must be true or false", source=source, field="output.figures",
-                          value=figures)
+        if r in doc or r in exp.rules:
+            rule_params[r] = rule_from_dict(r, doc.get(r, {}), source=src)
+    if not doc.get("tasks"):
+        raise ConfigError("at least one [[tasks]] table is required", source=src, field="tasks")
+    tasks = tuple(schema.build(TaskSpec, t, source=src, prefix=f"tasks[{k}]", error=ConfigError)
+                  for k, t in enumerate(doc["tasks"]))
+    out = _table(doc, "output", OutputTable, src)
     synapses = None
     if "synapses" in doc:
         synapses = synapse_config(doc["synapses"], source=source, base_dir=base_dir)
-    return ExperimentConfig(name=name, data=data_src, rules=tuple(rules), seeds=seeds,
-                            network=network, rule_params=rule_params, tasks=tuple(tasks),
-                            train_fraction=float(tf), assign_per_class=assign,
-                            test_per_class=test_pc, figures=figures, synapses=synapses,
-                            source=source)
+    return ExperimentConfig(name=name, data=data_src, rules=exp.rules, seeds=exp.seeds,
+                            network=network, rule_params=rule_params, tasks=tasks,
+                            train_fraction=data.train_fraction,
+                            assign_per_class=data.assign_per_class,
+                            test_per_class=data.test_per_class, figures=out.figures,
+                            synapses=synapses, source=source)
+
+
+#: The tables of an experiment config and the record behind each, in the order the
+#: reference lists them (``[synapses]`` and the rule tables have their own records).
+TABLES: dict[str, type] = {
+    "experiment": ExperimentTable,
+    "data": DataTable,
+    "network": NetworkParams,
+    "tasks": TaskSpec,
+    "output": OutputTable,
+}
 
 
 def load_config(path: str | Path) -> ExperimentConfig:
