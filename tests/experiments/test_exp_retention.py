@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from xbar.data import load_dataset
-from xbar.experiments import sequential
+from xbar.experiments import runner, sequential
 from xbar.experiments.config import config_from_dict
 from xbar.experiments.retention import (
     NEURON_COLUMNS,
@@ -97,7 +97,7 @@ def test_continual_readout_never_sees_a_finished_task_s_images(tmp_path, monkeyp
     seen_by = {"cl": [], "refit": []}
     state = {"in_cl": False, "task": None}
     real_respond = Network.respond
-    real_cl = sequential.evaluate_continual
+    real_cl = runner.evaluate_continual
 
     def spy_respond(self, images, **kw):
         classes = {label_of[np.asarray(img).tobytes()] for img in images}
@@ -112,7 +112,7 @@ def test_continual_readout_never_sees_a_finished_task_s_images(tmp_path, monkeyp
             state["in_cl"] = False
 
     monkeypatch.setattr(Network, "respond", spy_respond)
-    monkeypatch.setattr(sequential, "evaluate_continual", spy_cl)
+    monkeypatch.setattr(runner, "evaluate_continual", spy_cl)
     sequential.run_experiment(cfg, tmp_path, progress=False)
     assert len(seen_by["cl"]) == 3 * len(cfg.rules) * len(cfg.seeds)
     for task, classes in seen_by["cl"]:
