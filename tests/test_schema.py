@@ -48,13 +48,14 @@ def test_defaults_and_conversion():
     assert d.items == (Item(2, "index"),)
     assert d.total == 5.0 and isinstance(d.total, float)
     assert build({}).total is None
+    assert build({"total": None}) == build({})  # a mapping built in Python may say None
 
 
 @pytest.mark.parametrize(
     ("table", "path", "words"),
     [
         ({"t_z": 1.0}, "doc.t_z", "did you mean 't_s'"),
-        ({"t_s": 0.0}, "doc.t_s", "> 0, unit s"),
+        ({"t_s": 0.0}, "doc.t_s", "must be > 0 s (got 0.0)"),
         ({"t_s": "1"}, "doc.t_s", "must be a number"),
         ({"seeds": []}, "doc.seeds", "at least 1 item"),
         ({"seeds": [1, 1]}, "doc.seeds", "more than once"),

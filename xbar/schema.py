@@ -210,10 +210,12 @@ def build(
     values: dict[str, Any] = {}
     for name, f in fields.items():
         path = _path(prefix, name)
-        if name not in data:
+        if data.get(name) is None:  # absent (a mapping built in Python may say None)
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
                 rule = f.metadata.get("rule")
                 what = f" ({rule.describe()}{_unit(f)})" if rule else ""
+                if _is_record(hints[name]):
+                    what = f": a table [{path}]"
                 raise error(f"is required{what}", source=source, field=path)
             continue
         values[name] = _convert(hints[name], f, data[name], source=source, path=path, error=error)
@@ -249,8 +251,13 @@ def validate(
 
 
 def _unit(f: dataclasses.Field) -> str:
+    """The field's unit as a suffix: ``" s"`` after a bound, ``" (V)"`` otherwise."""
     unit = f.metadata.get("unit", "")
-    return f", unit {unit}" if unit else ""
+    if not unit:
+        return ""
+    rule = f.metadata.get("rule")
+    bounded = rule is not None and (rule.lo is not None or rule.hi is not None)
+    return f" {unit}" if bounded else f" ({unit})"
 
 
 def _convert(
@@ -327,7 +334,7 @@ def _sequence(
         for item in out:
             if item in seen:
                 raise error(
-                    f"lists {item!r} more than once", source=source, field=path, value=value
+                    f"lists {item} more than once", source=source, field=path, value=value
                 )
             seen.append(item)
     return tuple(out)
@@ -368,8 +375,9 @@ def _scalar(
             raise error(f"must be a string (got {value!r})", source=source, field=path)
     if rule is not None and not rule.admits(value):
         hint = closest(value, rule.choices) if rule.choices and isinstance(value, str) else ""
+        kind = "an integer " if tp is int else ""
         raise error(
-            f"must be {rule.describe()}{_unit(f)} (got {value!r}){hint}",
+            f"must be {kind}{rule.describe()}{_unit(f)} (got {value!r}){hint}",
             source=source,
             field=path,
             value=value,

@@ -101,7 +101,7 @@ def test_axes_lists_ranges_and_combinations(tmp_path):
 
 
 @pytest.mark.parametrize("axes,combine,match", [
-    ('"array.rws" = [4]\n', "", r"axes\.array\.rws .*unknown key; did you mean 'rows'"),
+    ('"array.rws" = [4]\n', "", r"axes\.array\.rws .*unknown field; did you mean 'rows'"),
     ('"array.rows" = ["a"]\n', "", r"axes\.array\.rows .*must be an integer >= 1"),
     ('"array.r_wire_row" = [-1.0]\n', "", r"axes\.array\.r_wire_row .*must be >= 0 ohm"),
     ('seed = [-1]\n', "", r"axes\.seed seeds must be integers >= 0"),

@@ -23,8 +23,6 @@ Relative paths resolve against the config file's folder.  Every problem is a
 
 from __future__ import annotations
 
-import difflib
-import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from xbar import schema
 from xbar.array.iv import OhmicIV, SinhIV, iv_from_card
 from xbar.array.params import (
     MAX_RESISTANCE_OHM,
@@ -40,32 +39,107 @@ from xbar.array.params import (
     CrossbarParams,
 )
 from xbar.errors import ConfigError, InputError
-
-#: Allowed keys of each table, with their meaning (used for hints and docs).
-SCHEMA: dict[str, dict[str, str]] = {
-    "array": {
-        "rows": "word lines (inputs), integer >= 1",
-        "cols": "bit lines (outputs), integer >= 1",
-        "topology": "'1R' or '1T1R'",
-        "r_wire_row": "ohm per word-line segment, >= 0",
-        "r_wire_col": "ohm per bit-line segment, >= 0",
-        "r_driver": "ohm at each word line's driven end, >= 0",
-        "r_sense": "ohm from each bit line's end to virtual ground, >= 0",
-        "r_access_on": "ohm, access transistor on-resistance (1T1R), >= 0",
-    },
-    "cells": {
-        "conductance_file": "rows x cols conductances in S (.npy or .csv)",
-        "card": "device card name or path (with state and seed)",
-        "state": "'random' (uniform in the card's window) or 'initial'",
-        "seed": "integer seed of the random state",
-    },
-    "read": {
-        "voltages_file": "reads x rows word-line voltages in V (.npy or .csv)",
-        "voltage_V": "one read with every word line at this voltage (V), instead of a file",
-    },
-}
+from xbar.schema import spec
 
 _RESISTANCES = ("r_wire_row", "r_wire_col", "r_driver", "r_sense", "r_access_on")
+
+
+def _resistance(doc: str) -> Any:
+    return field(default=0.0, metadata=spec(doc, unit="ohm", lo=0))
+
+
+@dataclass(frozen=True)
+class ArrayTable:
+    """The array: its size, topology and parasitic resistances."""
+
+    rows: int = field(metadata=spec("Word lines (inputs).", lo=1))
+    cols: int = field(metadata=spec("Bit lines (outputs).", lo=1))
+    topology: str = field(
+        default="1R",
+        metadata=spec('"1R" (a cell at each crossing) or "1T1R" (an access transistor in series).',
+                      choices=TOPOLOGIES),
+    )
+    r_wire_row: float = _resistance("Resistance of each word-line segment between two cells.")
+    r_wire_col: float = _resistance("Resistance of each bit-line segment between two cells.")
+    r_driver: float = _resistance("Resistance at each word line's driven end.")
+    r_sense: float = _resistance("Resistance from each bit line's end to virtual ground.")
+    r_access_on: float = _resistance("Access transistor on-resistance (1T1R only).")
+
+    def check(self) -> list[tuple[str, str]]:
+        """Each resistance is 0 (none) or inside the range the solvers support."""
+        for key in _RESISTANCES:
+            val = getattr(self, key)
+            if 0 < val < MIN_RESISTANCE_OHM or val > MAX_RESISTANCE_OHM:
+                return [(key, f"= {val!r} ohm is outside the supported range: 0 (none), or "
+                              f"{MIN_RESISTANCE_OHM:g} to {MAX_RESISTANCE_OHM:g} ohm")]
+        return []
+
+
+@dataclass(frozen=True)
+class CellsTable:
+    """The cells' conductances: from a file, or drawn from a device card."""
+
+    conductance_file: str | None = field(
+        default=None,
+        metadata=spec("rows x cols conductances in S (.npy or .csv), relative to the config "
+                      "file's folder; or instead give card."),
+    )
+    card: str | None = field(
+        default=None,
+        metadata=spec("Device card name (see xbar devices) or path (relative to the config "
+                      "file's folder)."),
+    )
+    state: str = field(
+        default="random",
+        metadata=spec('With card: "random" (uniform in the card\'s window, snapped to its '
+                      'levels) or "initial" (each cell\'s initial state).',
+                      choices=("random", "initial")),
+    )
+    seed: int = field(
+        default=0,
+        metadata=spec("With card: seed of the device-to-device spread and the random state.",
+                      lo=0),
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        """Exactly one of conductance_file and card."""
+        if self.conductance_file is not None and self.card is not None:
+            return [("card", "give either conductance_file or card, not both")]
+        if self.conductance_file is None and self.card is None:
+            return [("conductance_file", "is required (or card, with state and seed)")]
+        return []
+
+
+@dataclass(frozen=True)
+class ReadTable:
+    """The word-line voltages of the reads."""
+
+    voltages_file: str | None = field(
+        default=None,
+        metadata=spec("reads x rows word-line voltages in V (.npy or .csv), relative to the "
+                      "config file's folder; or instead give voltage_V."),
+    )
+    voltage_V: float | None = field(
+        default=None,
+        metadata=spec("One read with every word line at this voltage.", unit="V"),
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        """Exactly one of voltages_file and voltage_V."""
+        if self.voltages_file is not None and self.voltage_V is not None:
+            return [("voltage_V", "give either voltages_file or voltage_V, not both")]
+        if self.voltages_file is None and self.voltage_V is None:
+            return [("voltages_file", "is required (or voltage_V)")]
+        return []
+
+
+@dataclass(frozen=True)
+class ArrayFile:
+    """An array config file: ``[array]``, ``[cells]`` and ``[read]``."""
+
+    array: ArrayTable = field(metadata=spec("The array."))
+    cells: CellsTable = field(metadata=spec("The cells."))
+    read: ReadTable = field(metadata=spec("The reads."))
 
 
 @dataclass(frozen=True)
@@ -101,23 +175,6 @@ class ArrayConfig:
     seed: int | None = None
     resolved: dict[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
-
-
-def _unknown(source: str, table: str, key: str, allowed) -> ConfigError:
-    close = difflib.get_close_matches(key, list(allowed), n=1)
-    hint = f"; did you mean {close[0]!r}?" if close else f"; allowed: {', '.join(allowed)}"
-    where = f"{table}.{key}" if table else key
-    return ConfigError(f"unknown key{hint}", source=source, field=where, value=key)
-
-
-def _number(source: str, table: str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(
-            f"must be a number (got {value!r})", source=source, field=f"{table}.{key}"
-        )
-    if not math.isfinite(value):
-        raise ConfigError(f"must be finite (got {value!r})", source=source, field=f"{table}.{key}")
-    return float(value)
 
 
 def load_matrix(path: Path, *, source: str, field: str) -> np.ndarray:
@@ -206,52 +263,15 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
     relative to ``path``'s folder and errors name ``path``."""
     path = Path(path)
     source = str(path)
-    for table, body in data.items():
-        if table not in SCHEMA:
-            raise _unknown(source, "", table, SCHEMA)
-        if not isinstance(body, dict):
-            raise ConfigError("must be a table", source=source, field=table)
-        for key in body:
-            if key not in SCHEMA[table]:
-                raise _unknown(source, table, key, SCHEMA[table])
+    doc = schema.build(ArrayFile, data, source=source, error=ConfigError)
     folder = path.resolve().parent
-    arr = data.get("array")
-    if arr is None:
-        raise ConfigError("missing table [array]", source=source, field="array")
-    for key in ("rows", "cols"):
-        if key not in arr:
-            raise ConfigError("is required", source=source, field=f"array.{key}")
-        v = arr[key]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise ConfigError(
-                f"must be an integer >= 1 (got {v!r})", source=source, field=f"array.{key}"
-            )
-    topology = arr.get("topology", "1R")
-    if topology not in TOPOLOGIES:
-        raise ConfigError(
-            f"must be one of {', '.join(repr(t) for t in TOPOLOGIES)} (got {topology!r})",
-            source=source,
-            field="array.topology",
-        )
-    res = {}
-    for key in _RESISTANCES:
-        val = _number(source, "array", key, arr.get(key, 0.0))
-        if val < 0:
-            raise ConfigError(
-                f"must be >= 0 ohm (got {val!r})", source=source, field=f"array.{key}"
-            )
-        if 0 < val < MIN_RESISTANCE_OHM or val > MAX_RESISTANCE_OHM:
-            raise ConfigError(
-                f"= {val!r} ohm is outside the supported range: 0 (none), or "
-                f"{MIN_RESISTANCE_OHM:g} to {MAX_RESISTANCE_OHM:g} ohm",
-                source=source,
-                field=f"array.{key}",
-            )
-        res[key] = val
+    arr = doc.array
+    topology = arr.topology
+    res = {key: getattr(arr, key) for key in _RESISTANCES}
     from xbar.resources import check_fits
 
-    check_fits(30 * 8 * arr["rows"] * arr["cols"],   # ~30 float64 arrays of the cells
-               f"rows x cols = {arr['rows']} x {arr['cols']}", source=source, field="array.rows")
+    check_fits(30 * 8 * arr.rows * arr.cols,   # ~30 float64 arrays of the cells
+               f"rows x cols = {arr.rows} x {arr.cols}", source=source, field="array.rows")
     params = _params(arr, topology, res)
     resolved: dict[str, Any] = {
         "array": {"rows": params.rows, "cols": params.cols, "topology": topology, **res}
@@ -263,19 +283,11 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
             "topology '1R' has no access transistors"
         )
 
-    cells = data.get("cells")
-    if cells is None:
-        raise ConfigError("missing table [cells]", source=source, field="cells")
+    cells = doc.cells
     iv: OhmicIV | SinhIV = OhmicIV()
     seed = None
-    if "conductance_file" in cells:
-        if "card" in cells:
-            raise ConfigError(
-                "give either conductance_file or card, not both", source=source, field="cells.card"
-            )
-        if not isinstance(cells["conductance_file"], str):
-            raise ConfigError("must be a file name", source=source, field="cells.conductance_file")
-        gpath = (folder / cells["conductance_file"]).resolve()
+    if cells.conductance_file is not None:
+        gpath = (folder / cells.conductance_file).resolve()
         g = load_matrix(gpath, source=source, field="cells.conductance_file")
         if g.shape != params.shape:
             raise ConfigError(
@@ -293,28 +305,17 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
                 field="cells.conductance_file",
             )
         resolved["cells"] = {"conductance_file": str(gpath)}
-    elif "card" in cells:
-        g, iv, seed, card_ref = _cells_from_card(cells, params, folder, source)
-        resolved["cells"] = {"card": card_ref, "state": cells.get("state", "random"), "seed": seed}
     else:
-        raise ConfigError(
-            "needs conductance_file, or card with state and seed", source=source, field="cells"
-        )
+        g, iv, seed, card_ref = _cells_from_card(cells, params, folder, source)
+        resolved["cells"] = {"card": card_ref, "state": cells.state, "seed": seed}
 
-    read = data.get("read")
-    if read is not None and "voltage_V" in read:
-        if "voltages_file" in read:
-            raise ConfigError("give either voltages_file or voltage_V, not both", source=source,
-                              field="read.voltage_V")
-        v0 = _number(source, "read", "voltage_V", read["voltage_V"])
+    read = doc.read
+    if read.voltage_V is not None:
+        v0 = read.voltage_V
         resolved["read"] = {"voltage_V": v0}
         return ArrayConfig(path=path, params=params, g_S=g, v_V=np.full((1, params.rows), v0),
                            iv=iv, seed=seed, resolved=resolved, notes=tuple(notes))
-    if read is None or "voltages_file" not in read:
-        raise ConfigError("is required", source=source, field="read.voltages_file")
-    if not isinstance(read["voltages_file"], str):
-        raise ConfigError("must be a file name", source=source, field="read.voltages_file")
-    vpath = (folder / read["voltages_file"]).resolve()
+    vpath = (folder / read.voltages_file).resolve()
     v = load_matrix(vpath, source=source, field="read.voltages_file")
     if v.shape[1] != params.rows and v.shape[0] == params.rows and v.shape[1] == 1:
         v = v.T  # a single read written as a column
@@ -338,10 +339,10 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
     )
 
 
-def _params(arr: dict, topology: str, res: dict[str, float]) -> CrossbarParams:
+def _params(arr: ArrayTable, topology: str, res: dict[str, float]) -> CrossbarParams:
     return CrossbarParams(
-        rows=arr["rows"],
-        cols=arr["cols"],
+        rows=arr.rows,
+        cols=arr.cols,
         topology=topology,
         r_wire_row_ohm=res["r_wire_row"],
         r_wire_col_ohm=res["r_wire_col"],
@@ -351,20 +352,8 @@ def _params(arr: dict, topology: str, res: dict[str, float]) -> CrossbarParams:
     )
 
 
-def _cells_from_card(cells: dict, params: CrossbarParams, folder: Path, source: str):
-    ref = cells["card"]
-    if not isinstance(ref, str):
-        raise ConfigError("must be a card name or path", source=source, field="cells.card")
-    state = cells.get("state", "random")
-    if state not in ("random", "initial"):
-        raise ConfigError(
-            f"must be 'random' or 'initial' (got {state!r})", source=source, field="cells.state"
-        )
-    seed = cells.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(
-            f"must be an integer >= 0 (got {seed!r})", source=source, field="cells.seed"
-        )
+def _cells_from_card(cells: CellsTable, params: CrossbarParams, folder: Path, source: str):
+    ref, state, seed = cells.card, cells.state, cells.seed
     candidate = folder / ref
     is_path = "/" in ref or ref.endswith(".toml")
     card_ref = str(candidate.resolve()) if is_path else ref
