@@ -91,7 +91,7 @@ def test_no_rule_and_an_unregistered_one():
 def test_rules_built_in_python_keep_working_and_are_checked_before_a_run():
     assert asp.ASPParams(tau_leak_s=10.0) == rule_from_dict("asp", {"tau_leak_s": 10})
     assert stdp.STDPParams(eta_pre=0.0).eta_pre == 0.0
-    with pytest.raises(ConfigError, match=r"stdp\.tau_pre_s must be > 0, unit s"):
+    with pytest.raises(ConfigError, match=r"stdp\.tau_pre_s must be > 0 s"):
         kernel_rule(stdp.STDPParams(tau_pre_s=-1.0), NET)
     with pytest.raises(ConfigError, match=r"asp\.w_base must be <= w_max"):
         kernel_rule(asp.ASPParams(w_base=1.5), NET)
@@ -113,12 +113,12 @@ def test_a_typo_in_a_rule_table_names_the_field_and_the_hint(name, typo, hint):
 
 
 @pytest.mark.parametrize(("name", "field", "value", "rule"), [
-    ("stdp", "tau_post2_s", "0.0", "> 0, unit s"),
+    ("stdp", "tau_post2_s", "0.0", "> 0 s"),
     ("stdp", "eta_pre", "-1e-4", ">= 0"),
-    ("powerlaw", "tau_pre_s", "-0.02", "> 0, unit s"),
+    ("powerlaw", "tau_pre_s", "-0.02", "> 0 s"),
     ("powerlaw", "mu", "-0.2", ">= 0"),
     ("asp", "offset", "1.5", "in [0, 1]"),
-    ("asp", "tau_recency_s", "0", "> 0, unit s"),
+    ("asp", "tau_recency_s", "0", "> 0 s"),
     ("asp", "w_base", "-0.1", ">= 0"),
 ])
 def test_an_out_of_range_value_names_the_range_and_the_unit(name, field, value, rule):

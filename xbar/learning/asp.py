@@ -88,7 +88,8 @@ class ASPParams:
         lo=0, lo_open=True))
     w_base: float | None = field(default=None, metadata=spec(
         "Baseline weight the decay phase leaks toward, at most ``w_max``; absent (``None``): "
-        "the flat weight ``column_total / n_inputs`` of the normalised network.", lo=0))
+        "the flat weight ``column_total / n_inputs`` of the normalised network.", lo=0,
+        default_text="column_total / n_inputs"))
     w_max: float = field(default=1.0, metadata=spec(
         "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True))
     recency: str = field(default="slow", metadata=spec(
