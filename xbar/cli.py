@@ -27,6 +27,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "xbar.commands.run",
     "xbar.commands.sweep",
     "xbar.commands.data",
+    "xbar.commands.config",
 )
 
 

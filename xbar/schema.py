@@ -522,7 +522,9 @@ def reference(cls: type, table: str) -> str:
             if allowed == "any finite value" and base is str:
                 allowed = "any text"
         if meta.get("min_items"):
-            allowed = (allowed + "; " if allowed else "") + f"at least {meta['min_items']} item(s)"
+            n_min = meta["min_items"]
+            least = "not empty" if n_min == 1 else f"at least {n_min} items"
+            allowed = (allowed + "; " if allowed else "") + least
         if meta.get("unique"):
             allowed = (allowed + "; " if allowed else "") + "no repeats"
         doc = " ".join(str(meta.get("doc", "")).split()).replace("|", "\\|")

@@ -25,7 +25,7 @@ from typing import Any
 
 from xbar.errors import CardError
 from xbar.resources import device_models_dir
-from xbar.schema import build, field_rule, numeric_paths, spec
+from xbar.schema import build, closest, field_rule, numeric_paths, spec
 
 MODELS = ("sno", "rram", "spin")
 
@@ -452,12 +452,8 @@ def _check_cross_fields(card: Card, source: str) -> None:
                 field=f"variability.spread.{key}",
             )
         if key not in paths:
-            import difflib
-
-            close = difflib.get_close_matches(key, list(paths), n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
             raise CardError(
-                f"names no numeric parameter of this card{hint}",
+                f"names no numeric parameter of this card{closest(key, paths)}",
                 source=source,
                 field=f"variability.spread.{key}",
             )

@@ -33,7 +33,9 @@ from typing import Any
 
 import numpy as np
 
+from xbar import schema
 from xbar.errors import ConfigError, InputError
+from xbar.schema import spec
 from xbar.tomlread import read_toml
 
 KINDS = ("run", "array", "device")
@@ -68,6 +70,46 @@ class Point:
 
 
 @dataclass(frozen=True)
+class SweepTable:
+    """What a sweep varies: its base config, the kind of job and how axes combine."""
+
+    base: str = field(
+        metadata=spec("The base config every point starts from (relative to the sweep file's "
+                      "folder): an experiment config (kind run), an array config (array) or a "
+                      "device card (device)."),
+    )
+    kind: str = field(
+        default="run",
+        metadata=spec("The job of each point: an xbar run, an array solve, or a device "
+                      "simulation.", choices=KINDS),
+    )
+    combine: str = field(
+        default="grid",
+        metadata=spec('How the axes combine: every combination ("grid"), element by element '
+                      '("zip", equal lengths), or "samples" random draws ("random").',
+                      choices=COMBINES),
+    )
+    samples: int | None = field(
+        default=None,
+        metadata=spec('With combine = "random": the number of points.', lo=1, hi=MAX_POINTS),
+    )
+    seed: int = field(
+        default=0, metadata=spec('With combine = "random": the seed of the draws.', lo=0)
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        """``samples`` is given exactly when ``combine = "random"``; ``base`` is not empty."""
+        if not self.base:
+            return [("base", "must name the base config file")]
+        if self.combine == "random" and self.samples is None:
+            return [("samples", f"combine = 'random' needs samples, an integer in "
+                                f"[1, {MAX_POINTS}]")]
+        if self.combine != "random" and self.samples is not None:
+            return [("samples", "is only for combine = 'random'")]
+        return []
+
+
+@dataclass(frozen=True)
 class SweepSpec:
     """A parsed, validated sweep file."""
 
@@ -79,30 +121,30 @@ class SweepSpec:
     points: tuple[Point, ...]
 
 
-def _axis_values(path: str, spec: Any, source: str) -> list:
+def _axis_values(path: str, axis: Any, source: str) -> list:
     where = f"axes.{path}"
-    if isinstance(spec, list):
-        if not spec:
+    if isinstance(axis, list):
+        if not axis:
             raise ConfigError("must list at least one value", source=source, field=where)
-        return list(spec)
-    if isinstance(spec, dict):
-        keys = set(spec)
+        return list(axis)
+    if isinstance(axis, dict):
+        keys = set(axis)
         num_like = {"start", "stop", "num", "log"}
         step_like = {"start", "stop", "step"}
         for k in ("start", "stop"):
-            if k not in spec:
+            if k not in axis:
                 raise ConfigError(f"a range needs {k}", source=source, field=where)
-            v = spec[k]
+            v = axis[k]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"{k} must be a finite number (got {v!r})", source=source,
                                   field=where)
-        start, stop = spec["start"], spec["stop"]
-        if "num" in spec and keys <= num_like:
-            num = spec["num"]
+        start, stop = axis["start"], axis["stop"]
+        if "num" in axis and keys <= num_like:
+            num = axis["num"]
             if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_POINTS:
                 raise ConfigError(f"num must be an integer in [1, {MAX_POINTS}] (got {num!r})",
                                   source=source, field=where)
-            log = spec.get("log", False)
+            log = axis.get("log", False)
             if not isinstance(log, bool):
                 raise ConfigError(f"log must be true or false (got {log!r})", source=source,
                                   field=where)
@@ -113,8 +155,8 @@ def _axis_values(path: str, spec: Any, source: str) -> list:
                 vals = np.geomspace(start, stop, num)
             else:
                 vals = np.linspace(start, stop, num)
-        elif "step" in spec and keys <= step_like:
-            step = spec["step"]
+        elif "step" in axis and keys <= step_like:
+            step = axis["step"]
             if isinstance(step, bool) or not isinstance(step, (int, float)) or step == 0 \
                     or not math.isfinite(step) or (stop - start) / step < 0:
                 raise ConfigError(f"step must be a finite number that goes from start to stop "
@@ -127,11 +169,11 @@ def _axis_values(path: str, spec: Any, source: str) -> list:
         else:
             raise ConfigError("a range is {start, stop, num[, log]} or {start, stop, step} "
                               f"(got keys {', '.join(sorted(keys))})", source=source, field=where)
-        ints = all(isinstance(spec.get(k, 0), int) for k in ("start", "stop", "step"))
-        if ints and "num" not in spec:
+        ints = all(isinstance(axis.get(k, 0), int) for k in ("start", "stop", "step"))
+        if ints and "num" not in axis:
             return [int(round(v)) for v in vals]
         return [float(v) for v in vals]
-    raise ConfigError(f"must be a list of values or a range table (got {spec!r})", source=source,
+    raise ConfigError(f"must be a list of values or a range table (got {axis!r})", source=source,
                       field=where)
 
 
@@ -217,42 +259,11 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if not path.is_file():
         raise ConfigError(f"sweep file not found: {path}", source=source)
     doc = read_toml(path)
-    for key in doc:
-        if key not in ("sweep", "axes"):
-            raise ConfigError("unknown table; a sweep file has [sweep] and [axes]",
-                              source=source, field=key)
-    sw = doc.get("sweep")
-    if not isinstance(sw, dict):
-        raise ConfigError("missing table [sweep]", source=source, field="sweep")
-    allowed = ("base", "kind", "combine", "samples", "seed")
-    for key in sw:
-        if key not in allowed:
-            raise ConfigError(f"unknown field; allowed: {', '.join(allowed)}", source=source,
-                              field=f"sweep.{key}")
-    kind = sw.get("kind", "run")
-    if kind not in KINDS:
-        raise ConfigError(f"must be one of {', '.join(map(repr, KINDS))} (got {kind!r})",
-                          source=source, field="sweep.kind")
-    combine = sw.get("combine", "grid")
-    if combine not in COMBINES:
-        raise ConfigError(f"must be one of {', '.join(map(repr, COMBINES))} (got {combine!r})",
-                          source=source, field="sweep.combine")
-    samples = sw.get("samples")
-    if combine == "random":
-        if isinstance(samples, bool) or not isinstance(samples, int) \
-                or not 1 <= samples <= MAX_POINTS:
-            raise ConfigError(f"combine = 'random' needs samples, an integer in "
-                              f"[1, {MAX_POINTS}] (got {samples!r})", source=source,
-                              field="sweep.samples")
-    elif samples is not None:
-        raise ConfigError("is only for combine = 'random'", source=source, field="sweep.samples")
-    rseed = sw.get("seed", 0)
-    if isinstance(rseed, bool) or not isinstance(rseed, int) or rseed < 0:
-        raise ConfigError(f"must be an integer >= 0 (got {rseed!r})", source=source,
-                          field="sweep.seed")
-    base = sw.get("base")
-    if not isinstance(base, str) or not base:
-        raise ConfigError("must name the base config file", source=source, field="sweep.base")
+    schema.check_keys(doc, ("sweep", "axes"), source=source, error=ConfigError, what="table")
+    if "sweep" not in doc:
+        raise ConfigError("is required: a table [sweep]", source=source, field="sweep")
+    sw = schema.build(SweepTable, doc["sweep"], source=source, prefix="sweep", error=ConfigError)
+    kind, combine, samples, rseed, base = sw.kind, sw.combine, sw.samples, sw.seed, sw.base
     base_path = (path.resolve().parent / base).resolve()
     if not base_path.is_file():
         raise ConfigError(f"base config not found: {base_path}", source=source,
