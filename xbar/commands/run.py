@@ -3,16 +3,57 @@
 from __future__ import annotations
 
 import argparse
-import difflib
 import sys
+import textwrap
 import time
 from pathlib import Path
 
 import numpy as np
 
-from xbar.commands.argtypes import non_negative_int
-from xbar.errors import ConfigError
-from xbar.learning.rules import RULE_NAMES
+from xbar.commands.argtypes import DefaultsFormatter, non_negative_int
+from xbar.learning.rules import RULE_NAMES, rule_from_dict
+
+#: What the columns ``xbar run`` prints and writes mean (the help's epilog).
+METRICS_HELP = """\
+metrics (DIR/metrics.csv holds a row per rule, seed and task; the summary
+printed at the end shows the last task's):
+  acc_seen       fraction of the test images of every class seen so far
+                 classified right; the neurons' labels are assigned again
+                 after each task from training images of all those classes
+  acc_seen after task 0
+                 only task 0's classes are seen yet; with one class per task
+                 every answered image gets that class, so it is 1 unless no
+                 labelled neuron answers: it says that the network responds,
+                 not what it learnt
+  acc_latest     the same on the test images of the latest task's classes
+                 only
+  forgetting     mean over the classes seen before this task of (best
+                 accuracy on the class after an earlier task - accuracy now);
+                 0 after task 0, negative when a class got better
+  acc_seen_cl    acc_seen with the continual-learning readout: each neuron's
+                 label is given at the end of a task from that task's
+                 training images only and kept, so no finished task's images
+                 are shown again
+  forgetting_cl  forgetting on the continual-learning readout
+  acc_<c>, acc_cl_<c>
+                 per class, on the two readouts (empty before class c is
+                 seen)
+  n_pattern_<c>  neurons whose weight map looks most like class c's mean
+                 image
+  pulses/image, energy/image (device runs)
+                 programming and decay pulses, and programming and read
+                 energy, per training image of the whole run
+"""
+
+
+class _RunHelp(DefaultsFormatter):
+    """States defaults like every ``xbar`` command; keeps the lines of a text that has them
+    (the metrics epilog) and wraps the others."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if "\n" not in text:
+            return super()._fill_text(text, width, indent)
+        return textwrap.indent(text, indent)
 
 
 def _rules(text: str) -> tuple[str, ...]:
@@ -34,46 +75,59 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "run",
         help="run an experiment config (SNN training and continual-learning metrics)",
         description="Train the spiking network of CONFIG task after task with each rule and "
-        "seed; write DIR/metrics.csv (a row per rule, seed and task, as each task "
-        "finishes), DIR/weights_<rule>_task<k>.png and DIR/config.toml.",
+        "seed; write DIR/metrics.csv (a row per rule, seed and task, as each task finishes), "
+        "DIR/neurons.csv, DIR/transitions.csv, the first seed's DIR/weights_<rule>_task<k>.png "
+        "and the run record DIR/config.toml and DIR/run.json; then print the last task's "
+        "metrics.",
+        epilog=METRICS_HELP,
+        formatter_class=_RunHelp,
     )
     p.add_argument(
         "config",
         type=Path,
         metavar="CONFIG",
-        help="experiment TOML, e.g. examples/sequential_digits.toml",
+        help="experiment TOML, e.g. examples/sequential_digits.toml, or a run's "
+        "DIR/config.toml",
     )
-    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR",
+                   help="output folder (created); required")
     p.add_argument(
         "--data",
         metavar="SPEC",
-        help="data set: 'digits' (embedded) or 'mnist:DIR' (IDX files); overrides [data].source",
+        help="data set: 'digits' (embedded 8x8 digits) or 'mnist:DIR' (IDX files in DIR) "
+        "(default: CONFIG's [data].source, itself 'digits' when not given)",
     )
-    p.add_argument("--seed", type=non_negative_int, metavar="S", help="run this one seed only")
+    p.add_argument("--seed", type=non_negative_int, metavar="SEED",
+                   help="run this one seed only, an integer >= 0 (default: every seed of "
+                   "CONFIG's [experiment].seeds)")
     p.add_argument(
         "--rules",
         type=_rules,
-        metavar="R1,R2",
-        help=f"comma-separated rules ({', '.join(RULE_NAMES)}); overrides [experiment].rules",
+        metavar="RULES",
+        help=f"comma-separated learning rules, of {', '.join(RULE_NAMES)}, e.g. 'stdp,asp' "
+        "(default: CONFIG's [experiment].rules)",
     )
     p.add_argument(
         "--resume",
         action="store_true",
-        help="keep the (rule, seed) runs already complete in DIR/metrics.csv",
+        help="keep the (rule, seed) runs already complete in DIR/metrics.csv and run the "
+        "others; the earlier run's config must be CONFIG's, seeds and rules aside (default: "
+        "off)",
     )
     p.add_argument(
         "--overwrite",
         action="store_true",
-        help="remove an earlier run's results from DIR first (without --resume or --overwrite "
-        "a folder holding a run is refused)",
+        help="remove an earlier run's results from DIR first (default: off; without --resume "
+        "or --overwrite a folder holding a run is refused)",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (default: a bar on stderr when it is a terminal)")
     p.set_defaults(func=cmd_run)
 
 
 def _all_rows(cfg, out) -> list[dict]:
     """Every row of ``OUT/metrics.csv``, numbers as numbers."""
-    from xbar.experiments.sequential import metric_columns, read_metrics
+    from xbar.experiments.results import metric_columns, read_metrics
 
     rows = read_metrics(out / "metrics.csv", metric_columns(cfg), len(cfg.tasks))
     for r in rows:
@@ -103,16 +157,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from xbar.experiments.sequential import run_experiment
 
     cfg = load_config(args.config)
-    if args.rules:
-        for r in args.rules:
-            if r not in RULE_NAMES:
-                hint = difflib.get_close_matches(r, RULE_NAMES, n=1)
-                raise ConfigError(
-                    f"unknown rule {r!r}; choose from {', '.join(RULE_NAMES)}"
-                    + (f" (did you mean {hint[0]!r}?)" if hint else ""),
-                    source="--rules",
-                    value=r,
-                )
+    for r in args.rules or ():
+        rule_from_dict(r, source="--rules")   # an unknown name: ConfigError with a close match
     cfg = cfg.with_overrides(data=args.data, seed=args.seed, rules=args.rules)
     print(
         f"{cfg.name}: rules {','.join(cfg.rules)}, seeds {' '.join(map(str, cfg.seeds))}, "
@@ -126,6 +172,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         resume=args.resume,
         overwrite=args.overwrite,
         progress=not args.no_progress and sys.stderr.isatty(),
+        argv=getattr(args, "argv", None),
     )
     rows = _all_rows(cfg, args.out)   # every row of the run, a resume's kept ones too
     last = len(cfg.tasks) - 1
