@@ -518,3 +518,21 @@ def test_singular_sparse_factor_is_a_solver_error(monkeypatch):
     p = _params(3, 2, rw=0.0)
     with pytest.raises(SolverError, match="sparse LU factorisation failed"):
         net_mod.SparseSystem(net_mod.build_network(p), np.full((3, 2), 1e-5))
+
+
+def test_parallel_twins_are_cached_under_their_own_name(monkeypatch):
+    # numba names a cache index by qualified name and first line: a parallel build of the
+    # serial function itself would share the serial build's index and load its code
+    from xbar.array import _lines
+
+    monkeypatch.setattr(_lines, "_PARALLEL_ON", True)
+    monkeypatch.setattr(_lines, "_PARALLEL", {})
+    par = _lines.get("solve_rows")
+    ser = _lines.solve_rows
+    assert par is not ser
+    assert par.py_func.__qualname__ == ser.py_func.__qualname__ + "_parallel"
+    assert par.py_func.__code__ is ser.py_func.__code__
+    assert par.targetoptions.get("parallel") and par._cache._enabled
+    # numba internals: the index file each build is saved under
+    index = par._cache._cache_file._index_name, ser._cache._cache_file._index_name
+    assert index[0] != index[1] and index[0].startswith("_lines.solve_rows_parallel-")

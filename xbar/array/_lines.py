@@ -65,8 +65,26 @@ def get(name: str):
     if not parallel_enabled():
         return serial
     if name not in _PARALLEL:
-        _PARALLEL[name] = njit(parallel=True)(serial.py_func)
+        _PARALLEL[name] = njit(cache=True, parallel=True)(_twin(serial.py_func, "_parallel"))
     return _PARALLEL[name]
+
+
+def _twin(fn, suffix: str):
+    """A copy of ``fn`` under the name ``fn.__name__ + suffix``.
+
+    numba's on-disk cache names a kernel's index by the function's qualified name
+    and first line; compiled twice from one function (serial and parallel) the
+    two builds would share one index and load each other's code.  The twin has
+    its own name, so each build is cached on its own.
+    """
+    import types
+
+    twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + suffix,
+                              fn.__defaults__, fn.__closure__)
+    twin.__qualname__ = fn.__qualname__ + suffix
+    twin.__module__ = fn.__module__
+    twin.__doc__ = fn.__doc__
+    return twin
 
 
 # ---------------------------------------------------------------------------
