@@ -12,7 +12,6 @@ docstring of :class:`xbar.snn.network.NetworkState`.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -89,10 +88,9 @@ def rule_from_dict(name: str, values: dict[str, Any] | None = None, *,
         naming ``<rule>.<field>``.
     """
     if name not in REGISTRY:
-        hint = difflib.get_close_matches(name, RULE_NAMES, n=1)
         raise ConfigError(
             f"unknown rule {name!r}; choose from {', '.join(RULE_NAMES)}"
-            + (f" (did you mean {hint[0]!r}?)" if hint else ""),
+            + schema.closest(name, RULE_NAMES),
             source=source, field="rules", value=name,
         )
     return schema.build(REGISTRY[name].params, values or {}, source=source or "",
