@@ -31,7 +31,7 @@ def main() -> None:
     a = ap.parse_args()
 
     import brian2 as b2
-    from brian2 import Hz, ms, mV, second
+    from brian2 import mV, second
 
     z = np.load(a.inp)
     P = json.loads(str(z["params"]))
@@ -106,9 +106,9 @@ def main() -> None:
         # itself runs once per image, at its first step, before any synaptic event.
         S.run_regularly("w = w * total / sum_w_post", dt=period, when="groups", order=10)
     extra = []
-    S_ei = b2.Synapses(Ge, Gi, on_pre="ge_post += %r" % P["w_ei"])
+    S_ei = b2.Synapses(Ge, Gi, on_pre=f"ge_post += {P['w_ei']!r}")
     S_ei.connect(j="i")
-    S_ie = b2.Synapses(Gi, Ge, on_pre="gi_post += %r" % P["w_ie"])
+    S_ie = b2.Synapses(Gi, Ge, on_pre=f"gi_post += {P['w_ie']!r}")
     S_ie.connect(condition="i != j")
     mon = b2.SpikeMonitor(Ge)
     net = b2.Network(Ge, Gi, inp, S, S_ei, S_ie, mon, *extra)

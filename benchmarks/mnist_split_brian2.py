@@ -9,7 +9,8 @@ standalone run); then each trained network (weights and adaptive thresholds) is
 evaluated by the same frozen-network evaluator (xbar's batched inference, which
 reproduces Brian2's dynamics): labels assigned from the training images'
 responses, accuracy on the last 2,000 images; the evaluator shows an image
-again with a boosted rate while it draws fewer than 5 spikes, as Diehl & Cook do.  Brian2 runs in cpp_standalone
+again with a boosted rate while it draws fewer than 5 spikes, as Diehl & Cook do.
+Brian2 runs in cpp_standalone
 mode in the benchmark's virtual environment (see snn_vs_brian2.py).
 """
 

@@ -25,5 +25,7 @@ def repo_root() -> Path:
 def shared_dir() -> Path:
     """``../shared`` beside the repository; skips the test when it is absent."""
     if not SHARED_DIR.is_dir():
-        pytest.skip(f"shared data folder not found at {SHARED_DIR} (expected ../shared beside the repo)")
+        pytest.skip(
+            f"shared data folder not found at {SHARED_DIR} (expected ../shared beside the repo)"
+        )
     return SHARED_DIR

@@ -13,7 +13,8 @@ from xbar.resources import circuits_dir, device_models_dir
 
 
 def test_checkout_finds_the_data_folders(repo_root):
-    assert device_models_dir() in (repo_root / "device_models", repo_root / "xbar" / "device_models")
+    shipped = (repo_root / "device_models", repo_root / "xbar" / "device_models")
+    assert device_models_dir() in shipped
     assert (device_models_dir() / "sno_gas.toml").is_file()
     assert circuits_dir().is_dir()
 

@@ -4,7 +4,8 @@ Runs 15 H2/air cycles on N cells drawn from ``sno_gas_variable.toml`` (lognormal
 bulk rates and of the bulk amplitude) and prints the distribution of the habituation ratio
 (response of the 15th exposure / the first) and of the recovery after a 12 h rest.
 
-    python examples/devices/habituation_variability.py --cells 500 --seed 1 --out results/variability
+    python examples/devices/habituation_variability.py --cells 500 --seed 1 \
+        --out results/variability
 """
 
 from __future__ import annotations

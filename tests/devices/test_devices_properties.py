@@ -41,8 +41,10 @@ def test_sno_relaxation_does_not_depend_on_how_time_is_split(durations, conditio
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.sampled_from(["rram", "spin_dw"]))
 def test_pulses_are_counted_the_same_in_one_call_or_many(tmp_path_factory, seed, name):
-    """Stochastic switching and per-pulse cycle noise draw the same way however pulses are batched."""
+    """Stochastic switching and per-pulse cycle noise draw the same way, however pulses are
+    batched."""
     from helpers_devices import shipped_text, write_card
+
     from xbar.devices import load_card
 
     text = shipped_text(name).replace("[variability]", "[variability]\ncycle_noise = 0.2")

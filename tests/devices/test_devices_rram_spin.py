@@ -1,4 +1,5 @@
-"""RRAM and spin cells: window, nonlinearity, asymmetry, abrupt set, I-V, retention, stochasticity."""
+"""RRAM and spin cells: window, nonlinearity, asymmetry, abrupt set, I-V, retention and
+stochasticity."""
 
 from __future__ import annotations
 

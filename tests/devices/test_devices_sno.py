@@ -1,4 +1,5 @@
-"""SNO cell: the closed form within a phase and the paper's five behaviours (Fig. 2, S2, Supp. I)."""
+"""SNO cell: the closed form within a phase, and the paper's five behaviours (Fig. 2, S2,
+Supp. I)."""
 
 from __future__ import annotations
 

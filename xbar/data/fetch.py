@@ -21,8 +21,8 @@ MNIST_BASE_URL = "https://ossci-datasets.s3.amazonaws.com/mnist/"
 
 #: SHA-256 of the four original MNIST files as distributed by the mirror.
 MNIST_SHA256: dict[str, str] = {
-    "train-images-idx3-ubyte.gz": "440fcabf73cc546fa21475e81ea370265605f56be210a4024d2ca8f203523609",
-    "train-labels-idx1-ubyte.gz": "3552534a0a558bbed6aed32b30c495cca23d567ec52cac8be1a0730e8010255c",
+    "train-images-idx3-ubyte.gz": "440fcabf73cc546fa21475e81ea370265605f56be210a4024d2ca8f203523609",  # noqa: E501
+    "train-labels-idx1-ubyte.gz": "3552534a0a558bbed6aed32b30c495cca23d567ec52cac8be1a0730e8010255c",  # noqa: E501
     "t10k-images-idx3-ubyte.gz": "8d422c7b0a1c1c79245a5bcf07fe86e33eeafee792b84584aec276f5a2dbc4e6",
     "t10k-labels-idx1-ubyte.gz": "f7ae60f92e00ec6debd23a6088c31dbd2371eca3ffa0defaefb259924204aec6",
 }
@@ -75,7 +75,9 @@ def fetch_files(
         base_url += "/"
     if not base_url.startswith(("http://", "https://", "file://")):
         raise DataError(
-            "base URL must start with http://, https:// or file://", field="base_url", value=base_url
+            "base URL must start with http://, https:// or file://",
+            field="base_url",
+            value=base_url,
         )
     import urllib.parse
 

@@ -124,14 +124,17 @@ def poisson_events(rates: np.ndarray, n_steps: int, dt_s: float, *,
 
 @numba.njit(cache=True, parallel=True)
 def _events_parallel(p, n_steps, seeds):
+    # np.random.* inside a numba kernel is numba's own per-thread generator (numba has no
+    # Generator objects in parallel loops); each image seeds it from the run's SeedSequence,
+    # so the draws do not depend on thread scheduling.
     n_img, n_in = p.shape
     counts = np.zeros(n_img, dtype=np.int64)
     for b in numba.prange(n_img):
-        np.random.seed(seeds[b])
+        np.random.seed(seeds[b])  # noqa: NPY002 (numba's in-kernel generator)
         c = 0
         for i in range(n_in):
             if p[b, i] > 0.0:
-                c += np.random.binomial(n_steps, p[b, i])
+                c += np.random.binomial(n_steps, p[b, i])  # noqa: NPY002
         counts[b] = c
     start = np.zeros(n_img + 1, dtype=np.int64)
     for b in range(n_img):
@@ -140,12 +143,12 @@ def _events_parallel(p, n_steps, seeds):
     inputs = np.empty(start[n_img], dtype=np.int64)
     for b in numba.prange(n_img):
         # the same stream again: the same counts, then the steps
-        np.random.seed(seeds[b])
+        np.random.seed(seeds[b])  # noqa: NPY002 (numba's in-kernel generator)
         k_in = np.empty(counts[b], dtype=np.int64)
         q = 0
         for i in range(n_in):
             if p[b, i] > 0.0:
-                k = np.random.binomial(n_steps, p[b, i])
+                k = np.random.binomial(n_steps, p[b, i])  # noqa: NPY002
                 for _ in range(k):
                     k_in[q] = i
                     q += 1
@@ -153,9 +156,9 @@ def _events_parallel(p, n_steps, seeds):
         hist = np.zeros(n_steps + 1, dtype=np.int64)
         owner = np.full(n_steps, -1, dtype=np.int64)  # input that last took each step
         for q in range(counts[b]):
-            st = np.random.randint(0, n_steps)
+            st = np.random.randint(0, n_steps)  # noqa: NPY002
             while owner[st] == k_in[q]:                # one spike per input and step
-                st = np.random.randint(0, n_steps)
+                st = np.random.randint(0, n_steps)  # noqa: NPY002
             owner[st] = k_in[q]
             steps[q] = st
             hist[st + 1] += 1
