@@ -87,8 +87,11 @@ def _run(job):
         rows = run_experiment(cfg, tmp, progress=False)
         neurons = pd.read_csv(Path(tmp) / "neurons.csv").assign(rule=name)
     last = len(cfg.tasks) - 1
-    return data, {(name, r["seed"]): (r["acc_seen"], r["acc_seen_cl"])
-                  for r in rows if r["task"] == last}, neurons
+    return (
+        data,
+        {(name, r["seed"]): (r["acc_seen"], r["acc_seen_cl"]) for r in rows if r["task"] == last},
+        neurons,
+    )
 
 
 def _paired(margins: list[float]) -> tuple[float, float, float]:
@@ -98,8 +101,11 @@ def _paired(margins: list[float]) -> tuple[float, float, float]:
 
     d = np.asarray(margins, dtype=float)
     mean = float(d.mean())
-    half = (float(stats.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size))
-            if d.size > 1 else float("nan"))
+    half = (
+        float(stats.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size))
+        if d.size > 1
+        else float("nan")
+    )
     return mean, mean - half, mean + half
 
 
@@ -110,9 +116,11 @@ def _paired_summary(margins: list[float], baseline: str = "stdp", name: str = "a
     mean, lo, hi = _paired(margins)
     won, lost = sum(d > 0 for d in margins), sum(d < 0 for d in margins)
     p = stats.binomtest(won, won + lost).pvalue if won + lost else float("nan")
-    return (f"mean margin {name}-{baseline} {mean:+.3f}, "
-            f"95% CI [{lo:+.3f}, {hi:+.3f}] over {len(margins)} seeds; "
-            f"wins {won}, losses {lost}, sign test p = {p:.3g}")
+    return (
+        f"mean margin {name}-{baseline} {mean:+.3f}, "
+        f"95% CI [{lo:+.3f}, {hi:+.3f}] over {len(margins)} seeds; "
+        f"wins {won}, losses {lost}, sign test p = {p:.3g}"
+    )
 
 
 def _fig3_summary(neurons, cfg) -> str:
@@ -132,22 +140,32 @@ def _fig3_summary(neurons, cfg) -> str:
             continue
         m = {(r.from_class, r.to_class): r.mean_count for r in t.itertuples()}
         held = {c: sum(v for (a, _), v in m.items() if a == c) for c in (c0, c1)}
-        out.append(f"{'pattern':>5}: {name}: after task {k1} {held[c0]:.2f} {c0}-neurons and "
-                   f"{held[c1]:.2f} {c1}-neurons; after task {k2} {m.get((c0, c2), 0.0):.2f} "
-                   f"of the {c0}s are {c2}s, {m.get((c0, c0), 0.0):.2f} still {c0}s; "
-                   f"{m.get((c1, c1), 0.0):.2f} of the {c1}s still {c1}s, "
-                   f"{m.get((c1, c2), 0.0):.2f} {c2}s")
+        out.append(
+            f"{'pattern':>5}: {name}: after task {k1} {held[c0]:.2f} {c0}-neurons and "
+            f"{held[c1]:.2f} {c1}-neurons; after task {k2} {m.get((c0, c2), 0.0):.2f} "
+            f"of the {c0}s are {c2}s, {m.get((c0, c0), 0.0):.2f} still {c0}s; "
+            f"{m.get((c1, c1), 0.0):.2f} of the {c1}s still {c1}s, "
+            f"{m.get((c1, c2), 0.0):.2f} {c2}s"
+        )
     return "\n".join(out)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--config", type=Path, default=REPO / "examples" / "sequential_digits.toml")
-    ap.add_argument("--data", action="append", default=None,
-                    help="data set (repeatable; default: digits and ../shared's MNIST)")
+    ap.add_argument(
+        "--data",
+        action="append",
+        default=None,
+        help="data set (repeatable; default: digits and ../shared's MNIST)",
+    )
     ap.add_argument("--seeds", type=int, nargs="+", default=list(range(40)))
-    ap.add_argument("--held-out-from", type=int, default=20,
-                    help="seeds from this one on are reported apart, as held out (default 20)")
+    ap.add_argument(
+        "--held-out-from",
+        type=int,
+        default=20,
+        help="seeds from this one on are reported apart, as held out (default 20)",
+    )
     ap.add_argument("--set", action="append", default=[], metavar="TABLE.FIELD=VALUE")
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     ap.add_argument("--csv", type=Path, default=None, help="write every accuracy to this file")
@@ -155,8 +173,12 @@ def main(argv=None) -> int:
     datas = a.data or ["digits", "mnist:" + str(REPO.parent / "shared" / "data" / "mnist")]
     base = _apply(load_config(a.config), a.set)
     chunk = max(1, len(a.seeds) // max(1, a.workers))
-    jobs = [(base, d, name, a.seeds[i:i + chunk]) for d in datas for name in RUNS
-            for i in range(0, len(a.seeds), chunk)]
+    jobs = [
+        (base, d, name, a.seeds[i : i + chunk])
+        for d in datas
+        for name in RUNS
+        for i in range(0, len(a.seeds), chunk)
+    ]
     import pandas as pd
 
     acc: dict[str, dict] = {d: {} for d in datas}
@@ -174,22 +196,32 @@ def main(argv=None) -> int:
             w = csv.writer(fh)
             w.writerow(["data", "run", "seed", "acc_seen", "acc_seen_cl"])
             for d in datas:
-                for (name, s), (x, y) in sorted(acc[d].items(),
-                                                key=lambda kv: (kv[0][1], kv[0][0])):
+                for (name, s), (x, y) in sorted(
+                    acc[d].items(), key=lambda kv: (kv[0][1], kv[0][0])
+                ):
                     w.writerow([d, name, s, x, y])
-    groups = [("seeds " + f"{min(g)}-{max(g)}" + (" (held out)" if g[0] >= a.held_out_from else ""),
-               g) for g in ([s for s in a.seeds if s < a.held_out_from],
-                            [s for s in a.seeds if s >= a.held_out_from]) if g]
+    groups = [
+        ("seeds " + f"{min(g)}-{max(g)}" + (" (held out)" if g[0] >= a.held_out_from else ""), g)
+        for g in (
+            [s for s in a.seeds if s < a.held_out_from],
+            [s for s in a.seeds if s >= a.held_out_from],
+        )
+        if g
+    ]
     ok_all = True
     verdicts = []
     for d in datas:
         A = acc[d]
-        print(f"{base.name} on {d}: acc_seen after the last task (refitted readout / "
-              "continual-learning readout)")
+        print(
+            f"{base.name} on {d}: acc_seen after the last task (refitted readout / "
+            "continual-learning readout)"
+        )
         print("seed " + " ".join(f"{n:>15}" for n in RUNS))
         for s in a.seeds:
-            print(f"{s:>4} " + " ".join(f"{f'{A[(n, s)][0]:.3f}/{A[(n, s)][1]:.3f}':>15}"
-                                        for n in RUNS))
+            print(
+                f"{s:>4} "
+                + " ".join(f"{f'{A[(n, s)][0]:.3f}/{A[(n, s)][1]:.3f}':>15}" for n in RUNS)
+            )
         for label, seeds in groups:
             print(f"-- {label}")
             for k, (readout, _) in enumerate(READOUTS):
@@ -206,7 +238,8 @@ def main(argv=None) -> int:
                 verdicts.append(
                     f"{'PASS' if ok else 'FAIL'}: {d}, {label}: decay phase on the continual-"
                     f"learning readout CI lower end {lo_decay:+.3f}, ASP - power law on the "
-                    f"refitted readout CI lower end {lo_pl:+.3f} (both must be > 0)")
+                    f"refitted readout CI lower end {lo_pl:+.3f} (both must be > 0)"
+                )
         print()
     print("\n".join(verdicts))
     return 0 if ok_all else 1

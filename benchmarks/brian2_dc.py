@@ -49,17 +49,29 @@ def main() -> None:
     b2.defaultclock.dt = P["dt_s"] * second
 
     ns = dict(
-        v_rest_e=P["e_rest_exc_V"] * 1e3 * mV, v_reset_e=P["v_reset_exc_V"] * 1e3 * mV,
-        v_thresh_e=P["v_thresh_exc_V"] * 1e3 * mV, E_exc=P["e_exc_V"] * 1e3 * mV,
-        E_inh_e=P["e_inh_exc_V"] * 1e3 * mV, tau_e=P["tau_exc_s"] * second,
-        tau_ge=P["tau_ge_s"] * second, tau_gi=P["tau_gi_s"] * second,
-        theta_plus=P["theta_plus_V"] * 1e3 * mV, tau_theta=P["tau_theta_s"] * second,
-        v_rest_i=P["e_rest_inh_V"] * 1e3 * mV, v_reset_i=P["v_reset_inh_V"] * 1e3 * mV,
-        v_thresh_i=P["v_thresh_inh_V"] * 1e3 * mV, E_inh_i=P["e_inh_inh_V"] * 1e3 * mV,
+        v_rest_e=P["e_rest_exc_V"] * 1e3 * mV,
+        v_reset_e=P["v_reset_exc_V"] * 1e3 * mV,
+        v_thresh_e=P["v_thresh_exc_V"] * 1e3 * mV,
+        E_exc=P["e_exc_V"] * 1e3 * mV,
+        E_inh_e=P["e_inh_exc_V"] * 1e3 * mV,
+        tau_e=P["tau_exc_s"] * second,
+        tau_ge=P["tau_ge_s"] * second,
+        tau_gi=P["tau_gi_s"] * second,
+        theta_plus=P["theta_plus_V"] * 1e3 * mV,
+        tau_theta=P["tau_theta_s"] * second,
+        v_rest_i=P["e_rest_inh_V"] * 1e3 * mV,
+        v_reset_i=P["v_reset_inh_V"] * 1e3 * mV,
+        v_thresh_i=P["v_thresh_inh_V"] * 1e3 * mV,
+        E_inh_i=P["e_inh_inh_V"] * 1e3 * mV,
         tau_i=P["tau_inh_s"] * second,
-        tau_pre=P["tau_pre_s"] * second, tau_post1=P["tau_post1_s"] * second,
-        tau_post2=P["tau_post2_s"] * second, eta_pre=P["eta_pre"], eta_post=P["eta_post"],
-        wmax=P["w_max"], gain=P["input_gain"], total=P["column_total"],
+        tau_pre=P["tau_pre_s"] * second,
+        tau_post1=P["tau_post1_s"] * second,
+        tau_post2=P["tau_post2_s"] * second,
+        eta_pre=P["eta_pre"],
+        eta_post=P["eta_post"],
+        wmax=P["w_max"],
+        gain=P["input_gain"],
+        total=P["column_total"],
     )
     eqs_e = """
     dv/dt = ((v_rest_e - v) + ge*(E_exc - v) + gi*(E_inh_e - v)) / tau_e : volt (unless refractory)
@@ -73,29 +85,45 @@ def main() -> None:
     dge/dt = -ge/tau_ge : 1
     dgi/dt = -gi/tau_gi : 1
     """
-    Ge = b2.NeuronGroup(n_e, eqs_e, threshold="v > v_thresh_e + theta",
-                        reset="v = v_reset_e; theta += theta_plus",
-                        refractory=P["t_ref_exc_s"] * second, method="exponential_euler",
-                        namespace=ns)
-    Gi = b2.NeuronGroup(n_e, eqs_i, threshold="v > v_thresh_i", reset="v = v_reset_i",
-                        refractory=P["t_ref_inh_s"] * second, method="exponential_euler",
-                        namespace=ns)
+    Ge = b2.NeuronGroup(
+        n_e,
+        eqs_e,
+        threshold="v > v_thresh_e + theta",
+        reset="v = v_reset_e; theta += theta_plus",
+        refractory=P["t_ref_exc_s"] * second,
+        method="exponential_euler",
+        namespace=ns,
+    )
+    Gi = b2.NeuronGroup(
+        n_e,
+        eqs_i,
+        threshold="v > v_thresh_i",
+        reset="v = v_reset_i",
+        refractory=P["t_ref_inh_s"] * second,
+        method="exponential_euler",
+        namespace=ns,
+    )
     Ge.v = ns["v_rest_e"]
     Gi.v = ns["v_rest_i"]
     inp = b2.SpikeGeneratorGroup(n_in, z["spike_i"], z["spike_t"] * second)
-    S = b2.Synapses(inp, Ge, model="""
+    S = b2.Synapses(
+        inp,
+        Ge,
+        model="""
         w : 1
         dpre/dt = -pre/tau_pre : 1 (event-driven)
         dpost1/dt = -post1/tau_post1 : 1 (event-driven)
         dpost2/dt = -post2/tau_post2 : 1 (event-driven)
-        """ + ("sum_w_post = w : 1 (summed)\n" if P["normalise"] else ""),
+        """
+        + ("sum_w_post = w : 1 (summed)\n" if P["normalise"] else ""),
         on_pre="""ge_post += gain*w
         pre = 1.
         w = clip(w - eta_pre*post1, 0, wmax)""",
         on_post="""w = clip(w + eta_post*pre*post2, 0, wmax)
         post1 = 1.
         post2 = 1.""",
-        namespace=ns)
+        namespace=ns,
+    )
     ii, jj = np.meshgrid(np.arange(n_in), np.arange(n_e), indexing="ij")
     S.connect(i=ii.ravel(), j=jj.ravel())
     S.w = W0.ravel()
@@ -138,10 +166,18 @@ def main() -> None:
     # spikes during the presentation only (xbar's rest is closed form and does not spike)
     in_present = (st - img * float(period / second)) < P["t_present_s"] - 1e-9
     counts_present = np.bincount(img[in_present], minlength=n_img)
-    json.dump({"mode": a.mode, "n_images": n_img, "run_s": t_run, "compile_s": t_compile,
-               "spikes_per_image": counts_present.tolist(),
-               "spikes_per_image_with_rest": counts.tolist(), "brian2": b2.__version__},
-              open(a.out, "w"))
+    json.dump(
+        {
+            "mode": a.mode,
+            "n_images": n_img,
+            "run_s": t_run,
+            "compile_s": t_compile,
+            "spikes_per_image": counts_present.tolist(),
+            "spikes_per_image_with_rest": counts.tolist(),
+            "brian2": b2.__version__,
+        },
+        open(a.out, "w"),
+    )
 
 
 if __name__ == "__main__":

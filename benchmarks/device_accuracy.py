@@ -42,8 +42,14 @@ sys.path.insert(0, str(REPO))
 EXAMPLES = REPO / "examples"
 RULES = ("stdp", "powerlaw", "asp")
 VARIABLE_CARD = str(EXAMPLES / "devices" / "sno_synapse_variable.toml")
-WIRES = {"read": "nodal", "r_wire_row": 2.5, "r_wire_col": 2.5, "r_driver": 1.0,
-         "r_sense": 1.0, "refresh": "image"}
+WIRES = {
+    "read": "nodal",
+    "r_wire_row": 2.5,
+    "r_wire_col": 2.5,
+    "r_driver": 1.0,
+    "r_sense": 1.0,
+    "refresh": "image",
+}
 SYNAPSES: dict[str, tuple[str, dict]] = {
     "ideal": ("sequential_digits.toml", {}),
     "sno": ("sequential_digits_sno.toml", {}),
@@ -62,8 +68,9 @@ def _config(kind: str, rule: str, seed: int, data: str, count: int | None = None
     cfg = load_config(EXAMPLES / name).with_overrides(data=data, seed=seed, rules=(rule,))
     cfg = dataclasses.replace(cfg, figures=False)
     if count is not None:
-        cfg = dataclasses.replace(cfg, tasks=tuple(dataclasses.replace(t, count=count)
-                                                   for t in cfg.tasks))
+        cfg = dataclasses.replace(
+            cfg, tasks=tuple(dataclasses.replace(t, count=count) for t in cfg.tasks)
+        )
     if cfg.synapses is not None:
         table = cfg.synapses.to_dict()
         table.update(changes, record_pulses=False, compare_ideal=False)
@@ -98,20 +105,31 @@ def paired(a: np.ndarray, b: np.ndarray) -> str:
     n = d.size
     half = float(stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / np.sqrt(n)) if n > 1 else np.nan
     m = float(d.mean())
-    return (f"{m:+.3f} [{m - half:+.3f}, {m + half:+.3f}], wins {int((d > 0).sum())}, "
-            f"losses {int((d < 0).sum())}")
+    return (
+        f"{m:+.3f} [{m - half:+.3f}, {m + half:+.3f}], wins {int((d > 0).sum())}, "
+        f"losses {int((d < 0).sum())}"
+    )
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", action="append", type=_seeds, default=None,
-                    help="a seed set, e.g. 0-19 (repeatable; default 0-19 and 20-39)")
+    ap.add_argument(
+        "--seeds",
+        action="append",
+        type=_seeds,
+        default=None,
+        help="a seed set, e.g. 0-19 (repeatable; default 0-19 and 20-39)",
+    )
     ap.add_argument("--synapses", nargs="+", default=list(SYNAPSES), choices=list(SYNAPSES))
     ap.add_argument("--rules", nargs="+", default=list(RULES), choices=list(RULES))
     ap.add_argument("--data", default="digits")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--count", type=int, default=None,
-                    help="images per task (default: the config's 140; for a quick look)")
+    ap.add_argument(
+        "--count",
+        type=int,
+        default=None,
+        help="images per task (default: the config's 140; for a quick look)",
+    )
     ap.add_argument("--out", type=Path, default=REPO / "results" / "device_accuracy.csv")
     a = ap.parse_args(argv)
     seed_sets = a.seeds or [_seeds("0-19"), _seeds("20-39")]
@@ -122,8 +140,13 @@ def main(argv=None) -> int:
         with open(a.out, newline="") as fh:
             for r in csv.DictReader(fh):
                 done[(r["synapses"], r["rule"], int(r["seed"]))] = float(r["acc_seen"])
-    jobs = [(k, r, s, a.data, a.count) for k in a.synapses for r in a.rules for s in all_seeds
-            if (k, r, s) not in done]
+    jobs = [
+        (k, r, s, a.data, a.count)
+        for k in a.synapses
+        for r in a.rules
+        for s in all_seeds
+        if (k, r, s) not in done
+    ]
     new = not a.out.is_file()
     with open(a.out, "a", newline="") as fh:
         writer = csv.writer(fh)
@@ -139,8 +162,10 @@ def main(argv=None) -> int:
             if pool is not None:
                 pool.shutdown()
     for seeds in seed_sets:
-        print(f"\nseeds {seeds[0]}-{seeds[-1]} ({len(seeds)}), data {a.data}, acc_seen after "
-              "the last task")
+        print(
+            f"\nseeds {seeds[0]}-{seeds[-1]} ({len(seeds)}), data {a.data}, acc_seen after "
+            "the last task"
+        )
 
         def acc(k, r, seeds=seeds):
             return np.array([done[(k, r, s)] for s in seeds])

@@ -38,8 +38,14 @@ from xbar.learning import ASPParams  # noqa: E402
 from xbar.snn import IdealWeights, Network, NetworkParams  # noqa: E402
 from xbar.synapses import DeviceSynapses, synapse_config  # noqa: E402
 
-NODAL = {"read": "nodal", "r_wire_row": 2.5, "r_wire_col": 2.5, "r_driver": 1.0,
-         "r_sense": 1.0, "refresh": "image"}
+NODAL = {
+    "read": "nodal",
+    "r_wire_row": 2.5,
+    "r_wire_col": 2.5,
+    "r_driver": 1.0,
+    "r_sense": 1.0,
+    "refresh": "image",
+}
 
 
 def rate(kind: str, images: np.ndarray, data, n_exc: int, seed: int) -> tuple[float, float]:
@@ -55,10 +61,16 @@ def rate(kind: str, images: np.ndarray, data, n_exc: int, seed: int) -> tuple[fl
         if kind == "device_nodal":
             table.update(NODAL)
         cfg = synapse_config(table, source="device_learning.py", base_dir=None)
-        store = DeviceSynapses(cfg, w0, w_base=resolved.column_total / data.n_pixels,
-                               rng=seed)
-    net = Network(params, data.n_pixels, data.max_intensity, ASPParams(),
-                  rng=np.random.default_rng(seed), store=store, mean_fill=data.mean_fill)
+        store = DeviceSynapses(cfg, w0, w_base=resolved.column_total / data.n_pixels, rng=seed)
+    net = Network(
+        params,
+        data.n_pixels,
+        data.max_intensity,
+        ASPParams(),
+        rng=np.random.default_rng(seed),
+        store=store,
+        mean_fill=data.mean_fill,
+    )
     rng = np.random.default_rng(seed + 1)
     net.train(images[:1], rng=rng)  # compile
     before = store.counters() if kind != "ideal" else None
@@ -77,8 +89,12 @@ def main(argv=None) -> int:
     ap.add_argument("--n-nodal", type=int, default=20, help="images for device_nodal")
     ap.add_argument("--n-exc", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--repeats", type=int, default=3,
-                    help="alternating ideal/device runs; the best of each is reported")
+    ap.add_argument(
+        "--repeats",
+        type=int,
+        default=3,
+        help="alternating ideal/device runs; the best of each is reported",
+    )
     ap.add_argument("--mnist", type=Path, default=REPO.parent / "shared" / "data" / "mnist")
     args = ap.parse_args(argv)
     if not args.mnist.is_dir():
@@ -95,8 +111,10 @@ def main(argv=None) -> int:
         r, pulses = rate("device", train, data, args.n_exc, args.seed)
         r_device = max(r_device, r)
     r_nodal = rate("device_nodal", images[: args.n_nodal + 1], data, args.n_exc, args.seed)[0]
-    print(f"images_per_s ideal={r_ideal:.1f} device={r_device:.1f} device_nodal={r_nodal:.2f} "
-          f"ratio_device={r_device / r_ideal:.3f}")
+    print(
+        f"images_per_s ideal={r_ideal:.1f} device={r_device:.1f} device_nodal={r_nodal:.2f} "
+        f"ratio_device={r_device / r_ideal:.3f}"
+    )
     print(f"pulses_per_image device={pulses:.0f}")
     return 0
 

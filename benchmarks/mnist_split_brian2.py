@@ -58,16 +58,18 @@ def main(argv=None) -> int:
     order = np.random.default_rng(order_ss).permutation(train_idx)
     params = NetworkParams(n_exc=a.n_exc, min_spikes=0)
     rule = STDPParams()
-    net = Network(params, data.n_pixels, data.max_intensity, rule,
-                  rng=np.random.default_rng(init_ss))
+    net = Network(
+        params, data.n_pixels, data.max_intensity, rule, rng=np.random.default_rng(init_ss)
+    )
     p = net.params
     w0 = net.weights()
     rng = np.random.default_rng(spike_ss)
     events, sp_i, sp_t = [], [], []
     period = p.t_present_s + p.t_rest_s
     for b, k in enumerate(order):
-        ptr, inp = poisson_events(rates_Hz(data.images[k], 255.0, p.max_rate_Hz), p.n_steps,
-                                  p.dt_s, rng=rng)
+        ptr, inp = poisson_events(
+            rates_Hz(data.images[k], 255.0, p.max_rate_Hz), p.n_steps, p.dt_s, rng=rng
+        )
         steps = np.repeat(np.arange(p.n_steps), np.diff(ptr))
         key = np.unique(steps * data.n_pixels + inp)  # one spike per input and step, as Brian2
         ptr2 = np.zeros(p.n_steps + 1, dtype=np.int64)
@@ -81,16 +83,36 @@ def main(argv=None) -> int:
     trained = {"xbar": (net.weights(), net.state.theta.copy())}
     py = brian2_python(a.venv)
     with tempfile.TemporaryDirectory() as tmp:
-        np.savez(Path(tmp) / "in.npz", w0=w0, n_images=a.n_train,
-                 params=json.dumps(dataclasses.asdict(p) | dataclasses.asdict(rule)),
-                 spike_i=np.concatenate(sp_i), spike_t=np.concatenate(sp_t))
-        subprocess.run([str(py), str(HERE / "brian2_dc.py"), "--mode", "standalone", "--inp",
-                        str(Path(tmp) / "in.npz"), "--out", str(Path(tmp) / "out.json"),
-                        "--save-weights", str(Path(tmp) / "w.npy")], check=True, cwd=tmp)
+        np.savez(
+            Path(tmp) / "in.npz",
+            w0=w0,
+            n_images=a.n_train,
+            params=json.dumps(dataclasses.asdict(p) | dataclasses.asdict(rule)),
+            spike_i=np.concatenate(sp_i),
+            spike_t=np.concatenate(sp_t),
+        )
+        subprocess.run(
+            [
+                str(py),
+                str(HERE / "brian2_dc.py"),
+                "--mode",
+                "standalone",
+                "--inp",
+                str(Path(tmp) / "in.npz"),
+                "--out",
+                str(Path(tmp) / "out.json"),
+                "--save-weights",
+                str(Path(tmp) / "w.npy"),
+            ],
+            check=True,
+            cwd=tmp,
+        )
         res = json.loads((Path(tmp) / "out.json").read_text())
         trained["brian2"] = (np.load(Path(tmp) / "w.npy"), np.load(Path(tmp) / "w_theta.npy"))
-    print(f"training: xbar {a.n_train / t_x:.0f} img/s, brian2 cpp_standalone "
-          f"{res['n_images'] / res['run_s']:.0f} img/s (compile {res['compile_s']:.0f} s)")
+    print(
+        f"training: xbar {a.n_train / t_x:.0f} img/s, brian2 cpp_standalone "
+        f"{res['n_images'] / res['run_s']:.0f} img/s (compile {res['compile_s']:.0f} s)"
+    )
     classes = np.arange(10)
     # evaluation with Diehl & Cook's boosted repetition (fewer than 5 spikes: show again)
     p_eval = dataclasses.replace(p, min_spikes=5)
@@ -100,8 +122,10 @@ def main(argv=None) -> int:
         assign = assign_labels(ca, data.labels[train_idx], classes, rng=r)
         ct = respond(w, theta, data.images[test_idx], p_eval, 255.0, rng=r)
         acc = float(np.mean(predict(ct, assign, classes, rng=r) == data.labels[test_idx]))
-        print(f"{name}: accuracy on the last 2000 images {acc:.3f} "
-              f"(trained on the first {a.n_train}, N={a.n_exc})")
+        print(
+            f"{name}: accuracy on the last 2000 images {acc:.3f} "
+            f"(trained on the first {a.n_train}, N={a.n_exc})"
+        )
     return 0
 
 

@@ -51,8 +51,9 @@ def brian2_python(venv: Path) -> Path:
     if not py.exists():
         print(f"creating {venv} with brian2 (numpy<2.4) ...", file=sys.stderr, flush=True)
         subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-        subprocess.run([str(py), "-m", "pip", "install", "-q", "brian2>=2.9", "numpy<2.4"],
-                       check=True)
+        subprocess.run(
+            [str(py), "-m", "pip", "install", "-q", "brian2>=2.9", "numpy<2.4"], check=True
+        )
     return py
 
 
@@ -66,22 +67,26 @@ def main(argv=None) -> int:
     ap.add_argument("--venv", type=Path, default=HERE / ".venv-brian2")
     ap.add_argument("--mnist", type=Path, default=REPO.parent / "shared" / "data" / "mnist")
     ap.add_argument("--skip-brian2", action="store_true", help="time xbar only")
-    ap.add_argument("--no-normalise", action="store_true",
-                    help="switch the per-image column normalisation off in both simulators "
-                         "(Brian2's summed variable behind it is updated every step and "
-                         "dominates its run time)")
+    ap.add_argument(
+        "--no-normalise",
+        action="store_true",
+        help="switch the per-image column normalisation off in both simulators "
+        "(Brian2's summed variable behind it is updated every step and "
+        "dominates its run time)",
+    )
     a = ap.parse_args(argv)
 
     data = load_mnist(a.mnist)
-    imgs = data.images[:a.n_train]
+    imgs = data.images[: a.n_train]
     params = NetworkParams(n_exc=a.n_exc, min_spikes=0, normalise=not a.no_normalise)
     rule = STDPParams()
     ss = np.random.SeedSequence(a.seed)
     init_ss, spike_ss, enc_ss, inf_ss = ss.spawn(4)
 
     def new_net():
-        return Network(params, data.n_pixels, data.max_intensity, rule,
-                       rng=np.random.default_rng(init_ss))
+        return Network(
+            params, data.n_pixels, data.max_intensity, rule, rng=np.random.default_rng(init_ss)
+        )
 
     p = new_net().params
     # the shared input spikes
@@ -89,8 +94,9 @@ def main(argv=None) -> int:
     events, sp_i, sp_t = [], [], []
     period = p.t_present_s + p.t_rest_s
     for b in range(a.n_train):
-        ptr, inp = poisson_events(rates_Hz(imgs[b], data.max_intensity, p.max_rate_Hz),
-                                  p.n_steps, p.dt_s, rng=rng)
+        ptr, inp = poisson_events(
+            rates_Hz(imgs[b], data.max_intensity, p.max_rate_Hz), p.n_steps, p.dt_s, rng=rng
+        )
         events.append((ptr, inp))
         steps = np.repeat(np.arange(p.n_steps), np.diff(ptr))
         # Brian2's SpikeGeneratorGroup allows one spike per input and step: merge repeats
@@ -111,19 +117,23 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     net2.train(imgs, rng=np.random.default_rng(enc_ss))
     t_xbar = time.perf_counter() - t0
-    inf_imgs = data.images[-a.n_infer:]
+    inf_imgs = data.images[-a.n_infer :]
     t0 = time.perf_counter()
     net2.respond(inf_imgs, rng=np.random.default_rng(inf_ss))
     t_inf = time.perf_counter() - t0
     xbar_rate = a.n_train / t_xbar
     spikes_xbar = counts_shared.sum(axis=1)
-    print(f"xbar: {a.n_train} images, N={a.n_exc}: {xbar_rate:.0f} img/s training "
-          f"(on the shared inputs: {a.n_train / t_shared:.0f} img/s), "
-          f"{a.n_infer / t_inf:.0f} img/s batched inference; "
-          f"mean excitatory spikes per image {spikes_xbar.mean():.2f}")
+    print(
+        f"xbar: {a.n_train} images, N={a.n_exc}: {xbar_rate:.0f} img/s training "
+        f"(on the shared inputs: {a.n_train / t_shared:.0f} img/s), "
+        f"{a.n_infer / t_inf:.0f} img/s batched inference; "
+        f"mean excitatory spikes per image {spikes_xbar.mean():.2f}"
+    )
     if a.skip_brian2:
-        print(f"images_per_s xbar={xbar_rate:.1f} brian2_standalone=nan brian2_runtime=nan "
-              f"ratio_standalone=nan")
+        print(
+            f"images_per_s xbar={xbar_rate:.1f} brian2_standalone=nan brian2_runtime=nan "
+            f"ratio_standalone=nan"
+        )
         return 0
 
     py = brian2_python(a.venv)
@@ -132,32 +142,56 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for mode, n in (("standalone", a.n_train), ("runtime", min(a.n_runtime, a.n_train))):
             sel = [k for k in range(a.n_train) if k < n]
-            np.savez(Path(tmp) / f"{mode}.npz", w0=w0, n_images=n, params=json.dumps(pdict),
-                     spike_i=np.concatenate([sp_i[k] for k in sel]).astype(np.int64),
-                     spike_t=np.concatenate([sp_t[k] for k in sel]))
+            np.savez(
+                Path(tmp) / f"{mode}.npz",
+                w0=w0,
+                n_images=n,
+                params=json.dumps(pdict),
+                spike_i=np.concatenate([sp_i[k] for k in sel]).astype(np.int64),
+                spike_t=np.concatenate([sp_t[k] for k in sel]),
+            )
             env = dict(os.environ, OMP_NUM_THREADS="1")
-            subprocess.run([str(py), str(HERE / "brian2_dc.py"), "--mode", mode,
-                            "--inp", str(Path(tmp) / f"{mode}.npz"),
-                            "--out", str(Path(tmp) / f"{mode}.json")], check=True, env=env,
-                           cwd=tmp)
+            subprocess.run(
+                [
+                    str(py),
+                    str(HERE / "brian2_dc.py"),
+                    "--mode",
+                    mode,
+                    "--inp",
+                    str(Path(tmp) / f"{mode}.npz"),
+                    "--out",
+                    str(Path(tmp) / f"{mode}.json"),
+                ],
+                check=True,
+                env=env,
+                cwd=tmp,
+            )
             results[mode] = json.loads((Path(tmp) / f"{mode}.json").read_text())
     sa, rt = results["standalone"], results["runtime"]
     sa_rate = sa["n_images"] / sa["run_s"]
     rt_rate = rt["n_images"] / rt["run_s"]
     sa_sp = np.asarray(sa["spikes_per_image"])
     rt_sp = np.asarray(rt["spikes_per_image"])
-    print(f"brian2 {sa['brian2']} cpp_standalone: {sa_rate:.0f} img/s (compile "
-          f"{sa['compile_s']:.0f} s excluded); mean excitatory spikes per image "
-          f"{sa_sp.mean():.2f} (xbar {spikes_xbar.mean():.2f} on the same inputs; "
-          f"per-image correlation {np.corrcoef(sa_sp, spikes_xbar)[0, 1]:.2f}; Brian2 counting "
-          f"its stepped rest too: {np.mean(sa['spikes_per_image_with_rest']):.2f})")
-    print(f"brian2 runtime: {rt_rate:.1f} img/s on {rt['n_images']} images; mean excitatory "
-          f"spikes per image {rt_sp.mean():.2f} (xbar {spikes_xbar[:rt['n_images']].mean():.2f}"
-          " on the same images)")
-    print(f"(column normalisation {'off' if a.no_normalise else 'on'} in both; timings on a "
-          "shared 2-core machine are noisy)")
-    print(f"images_per_s xbar={xbar_rate:.1f} brian2_standalone={sa_rate:.1f} "
-          f"brian2_runtime={rt_rate:.1f} ratio_standalone={xbar_rate / sa_rate:.2f}")
+    print(
+        f"brian2 {sa['brian2']} cpp_standalone: {sa_rate:.0f} img/s (compile "
+        f"{sa['compile_s']:.0f} s excluded); mean excitatory spikes per image "
+        f"{sa_sp.mean():.2f} (xbar {spikes_xbar.mean():.2f} on the same inputs; "
+        f"per-image correlation {np.corrcoef(sa_sp, spikes_xbar)[0, 1]:.2f}; Brian2 counting "
+        f"its stepped rest too: {np.mean(sa['spikes_per_image_with_rest']):.2f})"
+    )
+    print(
+        f"brian2 runtime: {rt_rate:.1f} img/s on {rt['n_images']} images; mean excitatory "
+        f"spikes per image {rt_sp.mean():.2f} (xbar {spikes_xbar[: rt['n_images']].mean():.2f}"
+        " on the same images)"
+    )
+    print(
+        f"(column normalisation {'off' if a.no_normalise else 'on'} in both; timings on a "
+        "shared 2-core machine are noisy)"
+    )
+    print(
+        f"images_per_s xbar={xbar_rate:.1f} brian2_standalone={sa_rate:.1f} "
+        f"brian2_runtime={rt_rate:.1f} ratio_standalone={xbar_rate / sa_rate:.2f}"
+    )
     return 0
 
 

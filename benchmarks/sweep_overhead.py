@@ -61,14 +61,13 @@ def main(argv=None) -> int:
         tmp = Path(tmp)
         (tmp / "base.toml").write_text(BASE.format(count=a.count, n_exc=a.n_exc))
         (tmp / "sweep.toml").write_text(
-            '[sweep]\nbase = "base.toml"\nkind = "run"\n[axes]\n'
-            f"seed = {list(range(a.points))}\n")
+            f'[sweep]\nbase = "base.toml"\nkind = "run"\n[axes]\nseed = {list(range(a.points))}\n'
+        )
         spec = load_sweep(tmp / "sweep.toml")
         walls, jobs = {}, {}
-        for workers in (2, 1):   # two first: a fresh process forks its workers at once
+        for workers in (2, 1):  # two first: a fresh process forks its workers at once
             t0 = time.perf_counter()
-            table, failed = run_sweep(spec, tmp / f"w{workers}", workers=workers,
-                                      progress=False)
+            table, failed = run_sweep(spec, tmp / f"w{workers}", workers=workers, progress=False)
             walls[workers] = time.perf_counter() - t0
             if failed:
                 print(f"{failed} points failed", file=sys.stderr)
@@ -77,8 +76,10 @@ def main(argv=None) -> int:
     # time not spent in a job, per point: with one worker (in this process) and with two
     # (each worker's share of the wall time); the larger is reported
     overhead = max(walls[1] - jobs[1], 2 * walls[2] - jobs[2]) / a.points
-    print(f"points={a.points} workers=1,2 wall_s={walls[1]:.2f},{walls[2]:.2f} "
-          f"overhead_per_point_s={overhead:.3f} speedup_2w={walls[2] / walls[1]:.3f}")
+    print(
+        f"points={a.points} workers=1,2 wall_s={walls[1]:.2f},{walls[2]:.2f} "
+        f"overhead_per_point_s={overhead:.3f} speedup_2w={walls[2] / walls[1]:.3f}"
+    )
     return 0
 
 

@@ -99,7 +99,7 @@ def read_blocks(path: Path, root: Path) -> list[Block]:
         j = k + 1
         closing = re.compile(rf"^[ \t]*{re.escape(fence[0])}{{{len(fence)},}}[ \t]*$")
         while j < len(lines) and not closing.match(lines[j]):
-            body.append(lines[j][len(indent):] if lines[j].startswith(indent) else lines[j])
+            body.append(lines[j][len(indent) :] if lines[j].startswith(indent) else lines[j])
             j += 1
         if j == len(lines):
             raise ValueError(f"{rel}:{k + 1}: code fence is never closed")
@@ -109,8 +109,11 @@ def read_blocks(path: Path, root: Path) -> list[Block]:
 
 
 def _is_usage(words: list[str]) -> bool:
-    return any("[" in w or "]" in w or "|" in w or _PLACEHOLDER.match(Path(w).stem)
-               for w in words[1:] if not w.startswith("-"))
+    return any(
+        "[" in w or "]" in w or "|" in w or _PLACEHOLDER.match(Path(w).stem)
+        for w in words[1:]
+        if not w.startswith("-")
+    )
 
 
 def shell_commands(block: Block) -> list[Command]:
@@ -122,7 +125,7 @@ def shell_commands(block: Block) -> list[Command]:
     one, up to the next, are its shown output.
     """
     raw = block.text.splitlines()
-    logical: list[tuple[int, str, list[str]]] = []   # (line, command text, shown output)
+    logical: list[tuple[int, str, list[str]]] = []  # (line, command text, shown output)
     k = 0
     while k < len(raw):
         line_no = block.line + 1 + k
@@ -197,7 +200,7 @@ def inline_commands(path: Path, root: Path) -> list[tuple[str, Command]]:
     """
     rel = path.relative_to(root).as_posix()
     text = path.read_text(encoding="utf-8")
-    text = _FENCED.sub(lambda m: "\n" * m[0].count("\n"), text)   # keep the line numbers
+    text = _FENCED.sub(lambda m: "\n" * m[0].count("\n"), text)  # keep the line numbers
     out = []
     for m in _CODE_SPAN.finditer(text):
         words = m[1].split()

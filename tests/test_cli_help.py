@@ -28,8 +28,11 @@ def _walked():
 
 
 def _options(parser):
-    return [a for a in parser._actions
-            if not isinstance(a, (argparse._HelpAction, argparse._SubParsersAction))]
+    return [
+        a
+        for a in parser._actions
+        if not isinstance(a, (argparse._HelpAction, argparse._SubParsersAction))
+    ]
 
 
 @pytest.mark.parametrize("prog,parser", _walked(), ids=lambda x: x if isinstance(x, str) else "")
@@ -40,10 +43,14 @@ def test_every_option_says_what_it_is_and_its_default(prog, parser):
         text = fmt._expand_help(action) if action.help else ""
         assert text.strip(), f"{prog} {name} has no help"
         takes_value = action.nargs != 0
-        if action.option_strings and takes_value and not isinstance(
-                action, argparse._VersionAction):
+        if (
+            action.option_strings
+            and takes_value
+            and not isinstance(action, argparse._VersionAction)
+        ):
             assert "default" in text or "required" in text, (
-                f"{prog} {name}: the help states no default: {text!r}")
+                f"{prog} {name}: the help states no default: {text!r}"
+            )
 
 
 @pytest.mark.parametrize("prog,parser", _walked(), ids=lambda x: x if isinstance(x, str) else "")

@@ -32,16 +32,25 @@ def _records():
     from xbar.synapses.config import SynapseConfig
 
     seen: list[type] = []
-    todo = [*TABLES.values(), *(e.params for e in REGISTRY.values()), SynapseConfig,
-            ArrayFile, SweepTable, Card]
+    todo = [
+        *TABLES.values(),
+        *(e.params for e in REGISTRY.values()),
+        SynapseConfig,
+        ArrayFile,
+        SweepTable,
+        Card,
+    ]
     while todo:
         cls = todo.pop()
         if cls in seen:
             continue
         seen.append(cls)
         for tp in typing.get_type_hints(cls).values():
-            for arg in (tp, *typing.get_args(tp), *[a for t in typing.get_args(tp)
-                                                    for a in typing.get_args(t)]):
+            for arg in (
+                tp,
+                *typing.get_args(tp),
+                *[a for t in typing.get_args(tp) for a in typing.get_args(t)],
+            ):
                 if isinstance(arg, type) and dataclasses.is_dataclass(arg):
                     todo.append(arg)
     return seen
@@ -67,7 +76,7 @@ def test_reference_rows_state_the_rule():
     text = config_reference()
     assert "| `t_present_s` | number | 0.35 | s | > 0 |" in text
     assert "| `r_wire_row` | number | 0 | ohm | >= 0 |" in text
-    assert "| `rules` | array of string | [\"stdp\", \"asp\"] |" in text
+    assert '| `rules` | array of string | ["stdp", "asp"] |' in text
     assert "### `[[tasks]]`" in text or "### `[tasks]`" in text
 
 
@@ -77,23 +86,35 @@ def test_reference_command_writes_the_file(tmp_path, capsys):
     assert out.read_text(encoding="utf-8") == config_reference()
 
 
-@pytest.mark.parametrize("path", sorted((REPO / "examples").glob("*.toml"))
-                         + sorted((REPO / "device_models").glob("*.toml")),
-                         ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "path",
+    sorted((REPO / "examples").glob("*.toml")) + sorted((REPO / "device_models").glob("*.toml")),
+    ids=lambda p: p.name,
+)
 def test_config_check_accepts_every_shipped_file(path, capsys):
     assert main(["config", "check", str(path)]) == 0
     assert capsys.readouterr().out.startswith(f"ok: {path} is a valid ")
 
 
-@pytest.mark.parametrize(("text", "fragment"), [
-    ("[network]\nn_exc = 0\n[[tasks]]\nclasses = [0]\ncount = 2\n", "network.n_exc must be an "
-     "integer >= 1 (got 0)"),
-    ("[data]\ntrain_fraction = 1.0\n[[tasks]]\nclasses = [0]\ncount = 2\n",
-     "data.train_fraction must be in (0, 1)"),
-    ("[sweep]\nbase = 'x.toml'\ncombine = 'random'\n[axes]\n", "sweep.samples"),
-    ("[array]\nrows = 2\ncols = 2\nr_sense = -1\n[cells]\ncard = 'rram'\n[read]\nvoltage_V = 0.1\n",
-     "array.r_sense must be >= 0 ohm (got -1.0)"),
-])
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        (
+            "[network]\nn_exc = 0\n[[tasks]]\nclasses = [0]\ncount = 2\n",
+            "network.n_exc must be an integer >= 1 (got 0)",
+        ),
+        (
+            "[data]\ntrain_fraction = 1.0\n[[tasks]]\nclasses = [0]\ncount = 2\n",
+            "data.train_fraction must be in (0, 1)",
+        ),
+        ("[sweep]\nbase = 'x.toml'\ncombine = 'random'\n[axes]\n", "sweep.samples"),
+        (
+            "[array]\nrows = 2\ncols = 2\nr_sense = -1\n"
+            "[cells]\ncard = 'rram'\n[read]\nvoltage_V = 0.1\n",
+            "array.r_sense must be >= 0 ohm (got -1.0)",
+        ),
+    ],
+)
 def test_config_check_names_the_problem(tmp_path, capsys, text, fragment):
     path = tmp_path / "c.toml"
     path.write_text(text)

@@ -67,8 +67,9 @@ def _blocks(*langs: str) -> list:
 def _workspace(folder: Path) -> Path:
     """``folder`` with copies of the repository folders the docs' paths name."""
     for name in COPIED:
-        shutil.copytree(REPO / name, folder / name,
-                        ignore=shutil.ignore_patterns("__pycache__", "results"))
+        shutil.copytree(
+            REPO / name, folder / name, ignore=shutil.ignore_patterns("__pycache__", "results")
+        )
     return folder
 
 
@@ -80,7 +81,8 @@ def test_the_pages_have_code_blocks():
 def test_every_block_names_a_known_language(block: Block):
     assert block.lang in LANGS, (
         f"{block.where}: code block language {block.lang!r}; use one of {', '.join(LANGS)} "
-        "(text for outputs and diagrams)")
+        "(text for outputs and diagrams)"
+    )
 
 
 # -- python ------------------------------------------------------------------------------------
@@ -105,8 +107,12 @@ def test_python_block_runs(block: Block, tmp_path_factory, monkeypatch):
     state = _PY_STATE.get(block.path)
     if state is None:
         ws = _workspace(tmp_path_factory.mktemp("doc_python"))
-        state = _PY_STATE[block.path] = {"ns": {"__name__": "__doc__"}, "ws": ws, "ran": set(),
-                                         "failed": None}
+        state = _PY_STATE[block.path] = {
+            "ns": {"__name__": "__doc__"},
+            "ws": ws,
+            "ran": set(),
+            "failed": None,
+        }
     monkeypatch.chdir(state["ws"])
     for earlier in BLOCKS:
         if earlier.path != block.path or earlier.lang != "python" or earlier.line >= block.line:
@@ -147,7 +153,6 @@ def _validate_array_config(doc: dict, ws: Path, text: str) -> None:
     assert (cfg.params.rows, cfg.params.cols) == (rows, cols)
 
 
-
 def _toml_kind(doc: dict) -> str:
     if "sweep" in doc:
         return "sweep"
@@ -176,7 +181,7 @@ def test_toml_block_is_a_valid_config(block: Block, tmp_path):
     if kind == "sweep":
         from xbar.sweeps.spec import load_sweep
 
-        path = ws / "examples" / "doc_sweep.toml"   # a sweep's base is relative to the file
+        path = ws / "examples" / "doc_sweep.toml"  # a sweep's base is relative to the file
         path.write_text(block.text, encoding="utf-8")
         assert load_sweep(path).points
     elif kind == "card":
@@ -194,8 +199,10 @@ def test_toml_block_is_a_valid_config(block: Block, tmp_path):
 
         synapse_config(doc["synapses"], source=source, base_dir=ws / "examples")
     else:
-        pytest.fail(f"{block.where}: TOML of no known kind (tables {sorted(doc)}); mark a "
-                    f"part of a larger file with <!-- fragment --> on the line before it")
+        pytest.fail(
+            f"{block.where}: TOML of no known kind (tables {sorted(doc)}); mark a "
+            f"part of a larger file with <!-- fragment --> on the line before it"
+        )
 
 
 def test_toml_kinds_are_told_apart():
@@ -220,8 +227,9 @@ def _parse_xbar(argv: list[str], where: str, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         if exc.code == 0:
             return None
-        pytest.fail(f"{where}: `{' '.join(argv)}` is refused by xbar's parser: "
-                    f"{err[-1] if err else exc}")
+        pytest.fail(
+            f"{where}: `{' '.join(argv)}` is refused by xbar's parser: {err[-1] if err else exc}"
+        )
 
 
 def _inputs(ns) -> list[tuple[str, str]]:
@@ -261,7 +269,7 @@ def _check_inputs(ns, where: str, outputs: list[Path]) -> None:
         if is_placeholder_path(value):
             continue
         if any(Path(value) == o or o in Path(value).parents for o in outputs):
-            continue   # written by an earlier command of the block
+            continue  # written by an earlier command of the block
         if kind == "card":
             try:
                 resolve_card_path(value)
@@ -288,7 +296,8 @@ def _check_xbar(cmd: Command, where: str, outputs: list[Path], capsys) -> None:
         if errors:
             assert rc == 2, f"{where}: `{' '.join(argv)}` exited {rc}; the page shows an error"
             assert captured.err.strip().splitlines() == errors, (
-                f"{where}: the page shows {errors}, the command prints {captured.err!r}")
+                f"{where}: the page shows {errors}, the command prints {captured.err!r}"
+            )
         else:
             assert rc == 0, f"{where}: `{' '.join(argv)}` exited {rc}: {captured.err.strip()}"
     if getattr(ns, "out", None) is not None:
@@ -308,11 +317,12 @@ def _check_python(cmd: Command, where: str) -> None:
 
 
 def _check_pip(cmd: Command, where: str) -> None:
-    extras = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))[
-        "project"]["optional-dependencies"]
+    extras = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"][
+        "optional-dependencies"
+    ]
     for word in cmd.argv[2:]:
         m = re.fullmatch(r"(?:\.|xbar)\[([\w,-]+)\]", word)
-        for extra in (m[1].split(",") if m else []):
+        for extra in m[1].split(",") if m else []:
             assert extra in extras, f"{where}: pyproject.toml defines no extra {extra!r}"
 
 
@@ -335,12 +345,14 @@ def _check_shell_block(block: Block, capsys) -> None:
             _check_pip(cmd, where)
         else:
             assert prog in OTHER_PROGRAMS, (
-                f"{where}: `{prog}` is none of xbar, python, pip, {', '.join(OTHER_PROGRAMS)}")
+                f"{where}: `{prog}` is none of xbar, python, pip, {', '.join(OTHER_PROGRAMS)}"
+            )
 
 
 @pytest.mark.parametrize("block", _blocks(*SHELL_LANGS))
-def test_shell_block_commands_parse_and_the_quick_ones_run(block: Block, tmp_path, monkeypatch,
-                                                           capsys):
+def test_shell_block_commands_parse_and_the_quick_ones_run(
+    block: Block, tmp_path, monkeypatch, capsys
+):
     monkeypatch.chdir(_workspace(tmp_path))
     _check_shell_block(block, capsys)
 
@@ -350,14 +362,19 @@ INLINE = [c for f in DOC_FILES for c in inline_commands(f, REPO)]
 
 def _page_outputs(path: str) -> list[Path]:
     """The ``--out`` of every xbar command of a page, in its blocks and its prose."""
-    commands = [c for b in BLOCKS if b.path == path and b.lang in SHELL_LANGS
-                for c in shell_commands(b)] + [c for p, c in INLINE if p == path]
-    return [Path(c.argv[k + 1]) for c in commands if c.argv[0] == "xbar"
-            for k, w in enumerate(c.argv[:-1]) if w == "--out"]
+    commands = [
+        c for b in BLOCKS if b.path == path and b.lang in SHELL_LANGS for c in shell_commands(b)
+    ] + [c for p, c in INLINE if p == path]
+    return [
+        Path(c.argv[k + 1])
+        for c in commands
+        if c.argv[0] == "xbar"
+        for k, w in enumerate(c.argv[:-1])
+        if w == "--out"
+    ]
 
 
-@pytest.mark.parametrize("path, cmd", [pytest.param(p, c, id=f"{p}:{c.line}")
-                                       for p, c in INLINE])
+@pytest.mark.parametrize("path, cmd", [pytest.param(p, c, id=f"{p}:{c.line}") for p, c in INLINE])
 def test_inline_command_lines_parse(path: str, cmd: Command, capsys):
     """Command lines in the prose (inline code) are parsed and their inputs exist (or are written
     by a command the page shows); none is run."""
@@ -374,18 +391,24 @@ def _block(lang: str, text: str) -> Block:
     return Block("doc.md", 1, lang, text, False)
 
 
-@pytest.mark.parametrize("lang, text", [
-    ("bash", "xbar array solve examples/arrays/small_1r.toml --backend spice --out o\n"),
-    ("bash", "xbar run examples/no_such_config.toml --out o\n"),
-    ("bash", "xbar device simulate no_such_card --protocol h2:1h --out o\n"),
-    ("bash", "xbar device simulate sno_gas --protocol 'h2:1h,argon:1h' --out o\n"),
-    ("console", "$ xbar device simulate sno_gas --protocol 'h2:1h,argon:1h' --out o\n"
-                "xbar: error: --protocol: some other message\n"),
-    ("bash", "python benchmarks/nodal_vs_ngspice.py --no-such-option\n"),
-    ("bash", "python benchmarks/no_such_script.py\n"),
-    ("bash", 'pip install ".[no_such_extra]"\n'),
-    ("bash", "rm -rf results\n"),
-])
+@pytest.mark.parametrize(
+    "lang, text",
+    [
+        ("bash", "xbar array solve examples/arrays/small_1r.toml --backend spice --out o\n"),
+        ("bash", "xbar run examples/no_such_config.toml --out o\n"),
+        ("bash", "xbar device simulate no_such_card --protocol h2:1h --out o\n"),
+        ("bash", "xbar device simulate sno_gas --protocol 'h2:1h,argon:1h' --out o\n"),
+        (
+            "console",
+            "$ xbar device simulate sno_gas --protocol 'h2:1h,argon:1h' --out o\n"
+            "xbar: error: --protocol: some other message\n",
+        ),
+        ("bash", "python benchmarks/nodal_vs_ngspice.py --no-such-option\n"),
+        ("bash", "python benchmarks/no_such_script.py\n"),
+        ("bash", 'pip install ".[no_such_extra]"\n'),
+        ("bash", "rm -rf results\n"),
+    ],
+)
 def test_a_stale_shell_block_fails(lang, text, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(_workspace(tmp_path))
     with pytest.raises((AssertionError, pytest.fail.Exception)):
@@ -394,12 +417,19 @@ def test_a_stale_shell_block_fails(lang, text, tmp_path, monkeypatch, capsys):
 
 def test_usage_lines_and_outputs_of_earlier_commands_pass(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(_workspace(tmp_path))
-    _check_shell_block(_block("bash", (
-        "xbar device simulate CARD --protocol SPEC --out DIR [--cells N] [--seed S]\n"
-        "xbar array solve CONFIG --backend nodal|ngspice|ideal --out DIR\n"
-        "xbar run CONFIG --out DIR [--data digits|mnist:DIR] [--resume | --overwrite]\n"
-        "xbar array solve examples/arrays/small_1r.toml --out res/a  # runs\n"
-        "xbar netlist res/a/config.toml --out res/a.cir\n")), capsys)
+    _check_shell_block(
+        _block(
+            "bash",
+            (
+                "xbar device simulate CARD --protocol SPEC --out DIR [--cells N] [--seed S]\n"
+                "xbar array solve CONFIG --backend nodal|ngspice|ideal --out DIR\n"
+                "xbar run CONFIG --out DIR [--data digits|mnist:DIR] [--resume | --overwrite]\n"
+                "xbar array solve examples/arrays/small_1r.toml --out res/a  # runs\n"
+                "xbar netlist res/a/config.toml --out res/a.cir\n"
+            ),
+        ),
+        capsys,
+    )
     assert (tmp_path / "res" / "a" / "currents.csv").is_file()
     assert (tmp_path / "res" / "a.cir").is_file()
 
@@ -419,8 +449,9 @@ def _off_project(text: str) -> list[str]:
     return hits
 
 
-@pytest.mark.parametrize("path", [pytest.param(p, id=p.relative_to(REPO).as_posix())
-                                  for p in DOC_FILES])
+@pytest.mark.parametrize(
+    "path", [pytest.param(p, id=p.relative_to(REPO).as_posix()) for p in DOC_FILES]
+)
 def test_pages_speak_of_the_project_only(path: Path):
     hits = _off_project(path.read_text(encoding="utf-8"))
     assert not hits, f"{path.relative_to(REPO)}: {hits}"
@@ -443,12 +474,16 @@ def _slug(heading: str) -> str:
 
 
 def _anchors(path: Path) -> set[str]:
-    return {_slug(line.lstrip("#")) for line in path.read_text(encoding="utf-8").splitlines()
-            if line.startswith("#")}
+    return {
+        _slug(line.lstrip("#"))
+        for line in path.read_text(encoding="utf-8").splitlines()
+        if line.startswith("#")
+    }
 
 
-@pytest.mark.parametrize("path", [pytest.param(p, id=p.relative_to(REPO).as_posix())
-                                  for p in DOC_FILES])
+@pytest.mark.parametrize(
+    "path", [pytest.param(p, id=p.relative_to(REPO).as_posix()) for p in DOC_FILES]
+)
 def test_relative_links_resolve(path: Path):
     bad = []
     for target in _LINK.findall(path.read_text(encoding="utf-8")):
@@ -464,18 +499,29 @@ def test_relative_links_resolve(path: Path):
 
 
 def test_slug_is_githubs():
-    assert _slug(" Retention: what the network keeps, again") == \
-        "retention-what-the-network-keeps-again"
+    assert (
+        _slug(" Retention: what the network keeps, again")
+        == "retention-what-the-network-keeps-again"
+    )
 
 
 def test_blocks_are_read_with_their_indentation_fragments_and_outputs(tmp_path):
     page = tmp_path / "page.md"
-    page.write_text("text\n\n<!-- fragment -->\n```toml\n[a]\n```\n\n- item\n\n  ```console\n"
-                    "  $ xbar devices\n  CARD  MODEL\n  ```\n", encoding="utf-8")
+    page.write_text(
+        "text\n\n<!-- fragment -->\n```toml\n[a]\n```\n\n- item\n\n  ```console\n"
+        "  $ xbar devices\n  CARD  MODEL\n  ```\n",
+        encoding="utf-8",
+    )
     first, second = read_blocks(page, tmp_path)
     assert (first.lang, first.line, first.fragment, first.text) == ("toml", 4, True, "[a]\n")
     assert (second.lang, second.line, second.fragment) == ("console", 10, False)
     (cmd,) = shell_commands(second)
     assert (cmd.argv, cmd.line, cmd.shown) == (("xbar", "devices"), 11, ("CARD  MODEL",))
-    assert usage_to_argv(("xbar", "run", "C", "--seed", "S", "[--resume", "|", "--overwrite]")) \
-        == ["xbar", "run", "C", "--seed", "1", "--resume"]
+    assert usage_to_argv(("xbar", "run", "C", "--seed", "S", "[--resume", "|", "--overwrite]")) == [
+        "xbar",
+        "run",
+        "C",
+        "--seed",
+        "1",
+        "--resume",
+    ]

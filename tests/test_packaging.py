@@ -23,24 +23,44 @@ def test_checkout_finds_the_data_folders(repo_root):
 def test_wheel_ships_the_cards_and_finds_them_when_installed(repo_root, tmp_path):
     pytest.importorskip("hatchling", reason="building the wheel needs hatchling (test extra)")
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-         "-w", str(tmp_path), str(repo_root)], check=True, capture_output=True,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(tmp_path),
+            str(repo_root),
+        ],
+        check=True,
+        capture_output=True,
     )
     (wheel,) = tmp_path.glob("xbar-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     assert "xbar/device_models/sno_gas.toml" in names
     assert "xbar/device_models/rram.toml" in names
     assert any(n.startswith("xbar/circuits/") for n in names)
-    assert "xbar/py.typed" in names   # typed package
+    assert "xbar/py.typed" in names  # typed package
     import xbar
 
-    assert wheel.name.startswith(f"xbar-{xbar.__version__}-")   # one version, from __init__
+    assert wheel.name.startswith(f"xbar-{xbar.__version__}-")  # one version, from __init__
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
-    code = ("import xbar.resources as r, xbar.devices as d; "
-            "print(r.device_models_dir()); print(d.load_card('sno_gated').name)")
+    code = (
+        "import xbar.resources as r, xbar.devices as d; "
+        "print(r.device_models_dir()); print(d.load_card('sno_gated').name)"
+    )
     env = {**os.environ, "PYTHONPATH": str(site)}
-    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, check=True,
-                         capture_output=True, text=True).stdout.split()
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.split()
     assert out[0] == str(site / "xbar" / "device_models")
     assert out[1] == "sno_gated"

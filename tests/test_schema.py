@@ -26,10 +26,12 @@ class Doc:
     t_s: float = field(default=1.0, metadata=spec("A time.", unit="s", lo=0, lo_open=True))
     lo_V: float = field(default=-1.0, metadata=spec("Lower.", unit="V"))
     hi_V: float = field(default=1.0, metadata=spec("Upper.", unit="V"))
-    total: float | None = field(default=None, metadata=spec("Total.", lo=0, lo_open=True,
-                                                            default_text="from the data"))
-    seeds: tuple[int, ...] = field(default=(0,), metadata=spec("Seeds.", lo=0, min_items=1,
-                                                               unique=True))
+    total: float | None = field(
+        default=None, metadata=spec("Total.", lo=0, lo_open=True, default_text="from the data")
+    )
+    seeds: tuple[int, ...] = field(
+        default=(0,), metadata=spec("Seeds.", lo=0, min_items=1, unique=True)
+    )
     items: tuple[Item, ...] = field(default=(), metadata=spec("Items."))
 
     def check(self) -> list[tuple[str, str]]:
@@ -92,8 +94,7 @@ def test_round_trip_through_to_mapping():
 
 def test_check_keys_hint():
     with pytest.raises(ConfigError, match="did you mean 'network'"):
-        schema.check_keys({"netwrok": {}}, ["network", "data"], source="f.toml",
-                          error=ConfigError)
+        schema.check_keys({"netwrok": {}}, ["network", "data"], source="f.toml", error=ConfigError)
     assert schema.closest("stpd", ["stdp", "asp"]) == "; did you mean 'stdp'?"
     assert schema.closest("zzz", ["stdp"]) == ""
 

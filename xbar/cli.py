@@ -42,15 +42,19 @@ def build_parser() -> argparse.ArgumentParser:
         description="Spiking neural networks on memristive crossbars, at device level. "
         "Run `xbar COMMAND -h` for a command's options; each option's help states its default.",
     )
-    parser.add_argument("--version", action="version", version=f"xbar {__version__}",
-                        help="print the xbar version and exit")
     parser.add_argument(
-        "--debug", action="store_true",
+        "--version",
+        action="version",
+        version=f"xbar {__version__}",
+        help="print the xbar version and exit",
+    )
+    parser.add_argument(
+        "--debug",
+        action="store_true",
         help="show full tracebacks and numpy/matplotlib warnings instead of one-line errors "
         "(default: off)",
     )
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND",
-                                       parser_class=HelpParser)
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=HelpParser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(subparsers)
     return parser
@@ -75,7 +79,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         with warnings.catch_warnings():
-            if not args.debug:   # numpy/matplotlib warnings are not the user's to read
+            if not args.debug:  # numpy/matplotlib warnings are not the user's to read
                 warnings.simplefilter("ignore")
             return int(args.func(args) or 0)
     except InputError as exc:

@@ -50,35 +50,41 @@ def _experiment() -> str:
 def _array() -> str:
     from xbar.array.config import ArrayFile
 
-    return "\n".join([
-        "## Array config (`xbar array solve|irdrop CONFIG`, `xbar netlist CONFIG`)\n",
-        "Relative paths are relative to the config file's folder.\n",
-        _file_reference(ArrayFile),
-    ])
+    return "\n".join(
+        [
+            "## Array config (`xbar array solve|irdrop CONFIG`, `xbar netlist CONFIG`)\n",
+            "Relative paths are relative to the config file's folder.\n",
+            _file_reference(ArrayFile),
+        ]
+    )
 
 
 def _sweep() -> str:
     from xbar.sweeps.spec import SweepTable
 
-    return "\n".join([
-        "## Sweep file (`xbar sweep SWEEP --out DIR`)\n",
-        "A `[sweep]` table and an `[axes]` table. Each key of `[axes]` is a dotted path "
-        "into the base config (or several paths joined by commas, varied together) and "
-        "its value a list, `{start, stop, num, log}` or `{start, stop, step}`; every "
-        "point's config is validated by the rules of its kind before anything runs.\n",
-        reference(SweepTable, "sweep"),
-    ])
+    return "\n".join(
+        [
+            "## Sweep file (`xbar sweep SWEEP --out DIR`)\n",
+            "A `[sweep]` table and an `[axes]` table. Each key of `[axes]` is a dotted path "
+            "into the base config (or several paths joined by commas, varied together) and "
+            "its value a list, `{start, stop, num, log}` or `{start, stop, step}`; every "
+            "point's config is validated by the rules of its kind before anything runs.\n",
+            reference(SweepTable, "sweep"),
+        ]
+    )
 
 
 def _card() -> str:
     from xbar.devices.cards import Card
 
-    return "\n".join([
-        "## Device card (`device_models/*.toml`, `xbar devices`)\n",
-        "A card has `[card]` and the table of its model (`[sno]`, `[rram]` or `[spin]`); "
-        "`[read]`, `[pulse]` and `[variability]` are optional.\n",
-        _file_reference(Card),
-    ])
+    return "\n".join(
+        [
+            "## Device card (`device_models/*.toml`, `xbar devices`)\n",
+            "A card has `[card]` and the table of its model (`[sno]`, `[rram]` or `[spin]`); "
+            "`[read]`, `[pulse]` and `[variability]` are optional.\n",
+            _file_reference(Card),
+        ]
+    )
 
 
 def _file_reference(cls: type) -> str:

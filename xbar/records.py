@@ -7,7 +7,8 @@ Every folder a command writes results into holds the same two files:
     defaults and absolute paths filled in, so that it can be given back to the
     command that wrote it.
 ``run.json``
-    How the results were made: ``xbar_version``, ``command`` (the command line),
+    How the results were made: ``xbar_version``, ``command`` (the command line;
+    ``null`` when xbar was called from Python),
     ``config_hash`` (SHA-256 of the resolved config, 16 hex digits), ``config``
     (the same tables as ``config.toml``) and any fields the command adds (seeds,
     data sizes, ...).
@@ -35,10 +36,17 @@ def config_hash(doc: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def command_line(argv: Sequence[str] | None = None) -> str:
-    """The command line as a shell would take it (``xbar`` and ``argv``; default: ``sys.argv``)."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    return shlex.join(["xbar", *args])
+def command_line(argv: Sequence[str] | None = None) -> str | None:
+    """The command line as a shell would take it: ``xbar`` and ``argv``.
+
+    Without ``argv``, this process's arguments when it is the ``xbar`` command, and
+    ``None`` when xbar was called from Python (a script, a sweep worker, a test).
+    """
+    if argv is None:
+        if Path(sys.argv[0]).name != "xbar":
+            return None
+        argv = sys.argv[1:]
+    return shlex.join(["xbar", *argv])
 
 
 def write_record(

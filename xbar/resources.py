@@ -55,14 +55,18 @@ def memory_limit_bytes() -> int:
         return 8 * 2**30
 
 
-def check_fits(need_bytes: float, what: str, *, source: str | None = None,
-               field: str | None = None) -> None:
+def check_fits(
+    need_bytes: float, what: str, *, source: str | None = None, field: str | None = None
+) -> None:
     """Refuse work that would need more than :func:`memory_limit_bytes`: a
     :class:`~xbar.errors.ConfigError` "``what`` needs about X GiB; the limit is Y GiB"."""
     from xbar.errors import ConfigError
 
     limit = memory_limit_bytes()
     if need_bytes > limit:
-        raise ConfigError(f"{what} needs about {need_bytes / 2**30:.3g} GiB; the limit is "
-                          f"{limit / 2**30:.3g} GiB (half this machine's memory)",
-                          source=source, field=field)
+        raise ConfigError(
+            f"{what} needs about {need_bytes / 2**30:.3g} GiB; the limit is "
+            f"{limit / 2**30:.3g} GiB (half this machine's memory)",
+            source=source,
+            field=field,
+        )

@@ -246,8 +246,7 @@ def validate(
     InputError
         (of type ``error``) naming the first field that breaks its rule.
     """
-    build(type(record), to_mapping(record), source=source or "<python>", prefix=prefix,
-          error=error)
+    build(type(record), to_mapping(record), source=source or "<python>", prefix=prefix, error=error)
 
 
 def _unit(f: dataclasses.Field) -> str:
@@ -333,9 +332,7 @@ def _sequence(
         seen: list[Any] = []
         for item in out:
             if item in seen:
-                raise error(
-                    f"lists {item} more than once", source=source, field=path, value=value
-                )
+                raise error(f"lists {item} more than once", source=source, field=path, value=value)
             seen.append(item)
     return tuple(out)
 
@@ -364,12 +361,16 @@ def _scalar(
             raise error(f"must be an integer{bounds} (got {value!r})", source=source, field=path)
     elif tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise error(f"must be a number{bounds}{_unit(f)} (got {value!r})", source=source,
-                        field=path)
+            raise error(
+                f"must be a number{bounds}{_unit(f)} (got {value!r})", source=source, field=path
+            )
         value = float(value)
         if math.isnan(value) or (math.isinf(value) and not f.metadata.get("allow_inf")):
-            raise error(f"must be finite{bounds and ' and' + bounds}{_unit(f)} (got {value!r})",
-                        source=source, field=path)
+            raise error(
+                f"must be finite{bounds and ' and' + bounds}{_unit(f)} (got {value!r})",
+                source=source,
+                field=path,
+            )
     elif tp is str:
         if not isinstance(value, str):
             raise error(f"must be a string (got {value!r})", source=source, field=path)
@@ -542,8 +543,12 @@ def reference(cls: type, table: str) -> str:
     doc = (cls.__doc__ or "").strip().split("\n\n")[0]
     lines = [f"### `{title}`", "", " ".join(doc.split()), ""]
     if rows:
-        lines += ["| key | type | default | unit | allowed | meaning |",
-                  "|---|---|---|---|---|---|", *rows, ""]
+        lines += [
+            "| key | type | default | unit | allowed | meaning |",
+            "|---|---|---|---|---|---|",
+            *rows,
+            "",
+        ]
     out = "\n".join(lines)
     for sub, name in nested:
         out += "\n" + reference(sub, name)

@@ -31,8 +31,11 @@ def read_toml(path: str | Path, *, error: type[InputError] = ConfigError) -> dic
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise error(f"is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
-                    "save it as UTF-8", source=source) from None
+        raise error(
+            f"is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+            "save it as UTF-8",
+            source=source,
+        ) from None
     try:
         return tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:

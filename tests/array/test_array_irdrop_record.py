@@ -14,8 +14,9 @@ from xbar.commands.array import ir_drop_V
 from xbar.records import config_hash
 
 
-def _config(folder: Path, g: np.ndarray, v: np.ndarray, *, r_wire: float, r_driver: float,
-            r_sense: float) -> Path:
+def _config(
+    folder: Path, g: np.ndarray, v: np.ndarray, *, r_wire: float, r_driver: float, r_sense: float
+) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     np.savetxt(folder / "g.csv", np.atleast_2d(g), delimiter=",", fmt="%.17g")
     np.savetxt(folder / "v.csv", np.atleast_2d(v), delimiter=",", fmt="%.17g")
@@ -64,22 +65,21 @@ def test_zero_wire_driver_and_sense_resistance_gives_zero_drop(tmp_path):
 def test_one_cell_drop_is_the_divider_formula(tmp_path):
     """1x1: driver, cell and sense in series, V_cell = V R/(R + r_d + r_s)."""
     g_S, v_V, r_d, r_s = 1e-2, 0.2, 5.0, 7.0
-    path = _config(tmp_path / "c", np.array([[g_S]]), np.array([[v_V]]), r_wire=2.0,
-                   r_driver=r_d, r_sense=r_s)
+    path = _config(
+        tmp_path / "c", np.array([[g_S]]), np.array([[v_V]]), r_wire=2.0, r_driver=r_d, r_sense=r_s
+    )
     assert main(["array", "irdrop", str(path), "--out", str(tmp_path / "o")]) == 0
     t = _drops(tmp_path / "o")
     r_cell = 1 / g_S
     assert t["v_cell_V"][0, 0] == pytest.approx(v_V * r_cell / (r_cell + r_d + r_s), rel=1e-12)
-    assert t["drop_V"][0, 0] == pytest.approx(v_V * (r_d + r_s) / (r_cell + r_d + r_s),
-                                              rel=1e-12)
+    assert t["drop_V"][0, 0] == pytest.approx(v_V * (r_d + r_s) / (r_cell + r_d + r_s), rel=1e-12)
 
 
 def test_drop_grows_along_the_lines_not_with_the_input(tmp_path):
     """Equal inputs on every row: the drop (not the input pattern) grows away from the
     driver along a word line and toward the far end of a bit line from the sense amp."""
     g = np.full((4, 4), 1e-3)
-    path = _config(tmp_path / "c", g, np.full((1, 4), 0.1), r_wire=5.0, r_driver=0.0,
-                   r_sense=0.0)
+    path = _config(tmp_path / "c", g, np.full((1, 4), 0.1), r_wire=5.0, r_driver=0.0, r_sense=0.0)
     assert main(["array", "irdrop", str(path), "--out", str(tmp_path / "o")]) == 0
     drop = _drops(tmp_path / "o")["drop_V"]
     assert np.all(drop > 0)
@@ -95,8 +95,14 @@ def test_ir_drop_checks_shapes():
 
 def test_array_record_is_the_resolved_config_and_runs_again(tmp_path, monkeypatch):
     rng = np.random.default_rng(2)
-    path = _config(tmp_path / "c", rng.uniform(1e-6, 1e-4, (3, 2)),
-                   rng.uniform(0, 0.2, (2, 3)), r_wire=2.5, r_driver=1.0, r_sense=1.0)
+    path = _config(
+        tmp_path / "c",
+        rng.uniform(1e-6, 1e-4, (3, 2)),
+        rng.uniform(0, 0.2, (2, 3)),
+        r_wire=2.5,
+        r_driver=1.0,
+        r_sense=1.0,
+    )
     monkeypatch.chdir(tmp_path)
     assert main(["array", "solve", str(path), "--out", "a"]) == 0
     info = json.loads((tmp_path / "a" / "run.json").read_text())
@@ -107,8 +113,9 @@ def test_array_record_is_the_resolved_config_and_runs_again(tmp_path, monkeypatc
     assert not (tmp_path / "a" / "config.resolved.toml").exists()
     # the record's config.toml is an array config that reproduces the result
     assert main(["array", "solve", str(tmp_path / "a" / "config.toml"), "--out", "b"]) == 0
-    assert (tmp_path / "a" / "currents.csv").read_text() == \
-        (tmp_path / "b" / "currents.csv").read_text()
+    assert (tmp_path / "a" / "currents.csv").read_text() == (
+        tmp_path / "b" / "currents.csv"
+    ).read_text()
     again = json.loads((tmp_path / "b" / "run.json").read_text())
     assert again["config_hash"] == info["config_hash"]
     assert main(["array", "irdrop", str(path), "--out", "i", "--read", "1"]) == 0

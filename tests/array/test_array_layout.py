@@ -97,21 +97,30 @@ def _private_uses(tree: ast.Module) -> list[str]:
                     elif alias.asname:
                         modules.add(alias.asname)
     for node in ast.walk(tree):
-        if (isinstance(node, ast.Attribute) and node.attr.startswith("_")
-                and not node.attr.startswith("__")
-                and isinstance(node.value, ast.Name) and node.value.id in modules):
+        if (
+            isinstance(node, ast.Attribute)
+            and node.attr.startswith("_")
+            and not node.attr.startswith("__")
+            and isinstance(node.value, ast.Name)
+            and node.value.id in modules
+        ):
             found.append(f"{node.value.id}.{node.attr}")
     return sorted(found)
 
 
 def test_the_private_use_finder_finds_private_uses():
-    src = ("from xbar.array import _lines\nfrom xbar.array.nodal import _PATHS\n"
-           "from xbar.array import network as net\nnet._norm(1)\n"
-           "import xbar.array.network as nw\nnw._names\n"
-           "import xbar.array._lines as kern\nfrom xbar.array.checks import check_voltages\n"
-           "from xbar.array import CrossbarSolver as cs\ncs._factor\n")
+    src = (
+        "from xbar.array import _lines\nfrom xbar.array.nodal import _PATHS\n"
+        "from xbar.array import network as net\nnet._norm(1)\n"
+        "import xbar.array.network as nw\nnw._names\n"
+        "import xbar.array._lines as kern\nfrom xbar.array.checks import check_voltages\n"
+        "from xbar.array import CrossbarSolver as cs\ncs._factor\n"
+    )
     assert _private_uses(ast.parse(src)) == [
-        "net._norm", "nw._names", "xbar.array._lines", "xbar.array._lines",
+        "net._norm",
+        "nw._names",
+        "xbar.array._lines",
+        "xbar.array._lines",
         "xbar.array.nodal._PATHS",
     ]
 
@@ -130,7 +139,8 @@ def test_every_method_has_a_path_for_ohmic_and_nonlinear_cells():
     assert set(nodal._PATHS) == {(m, lin) for m in nodal.METHODS for lin in (True, False)}
     # only the line paths leave for sparse LU; the others report their failures
     assert {k for k, p in nodal._PATHS.items() if p.falls_back} == {
-        ("lines", True), ("lines", False)
+        ("lines", True),
+        ("lines", False),
     }
 
 

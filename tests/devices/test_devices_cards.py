@@ -38,20 +38,28 @@ BAD_CARDS = [
     # (edit of sno_gas text, expected field path in the message, expected rule words)
     (("k_fast_per_s = 2.778e-3", "k_fast_per_s = -0.01"), "sno.conditions.h2.k_fast_per_s", "> 0"),
     (("amp_fast = 0.20", "amp_fast = 1.5"), "sno.amp_fast", "in [0, 1]"),
-    (("amp_fast = 0.20", "amp_fast = \"big\""), "sno.amp_fast", "must be a number"),
+    (("amp_fast = 0.20", 'amp_fast = "big"'), "sno.amp_fast", "must be a number"),
     (("amp_fast = 0.20", "amp_fsat = 0.20"), "sno.amp_fsat", "did you mean 'amp_fast'"),
     (("g_pristine_S = 1.0e-4", ""), "sno.g_pristine_S", "is required"),
-    (("stimulus = \"h2\"", "stimulus = \"h3\""), "sno.stimulus", "must name a condition"),
-    (("model = \"sno\"", "model = \"pcm\""), "card.model", "one of"),
-    (("[variability]", "[variability]\nstuck_on_fraction = 1.5"),
-     "variability.stuck_on_fraction", "in [0, 1]"),
+    (('stimulus = "h2"', 'stimulus = "h3"'), "sno.stimulus", "must name a condition"),
+    (('model = "sno"', 'model = "pcm"'), "card.model", "one of"),
+    (
+        ("[variability]", "[variability]\nstuck_on_fraction = 1.5"),
+        "variability.stuck_on_fraction",
+        "in [0, 1]",
+    ),
     (("[variability]", "[variability]\nlevels = 1"), "variability.levels", ">= 2"),
-    (("[variability]", "[variability.spread.\"sno.conditions.h2.k_fats_per_s\"]\nsigma = 0.1"),
-     "variability.spread.sno.conditions.h2.k_fats_per_s", "did you mean"),
-    (("[variability]", "[variability.spread.\"sno.g_pristine_S\"]\nsigma = -1"),
-     "variability.spread.sno.g_pristine_S.sigma", ">= 0"),
-    (("k_fast_per_s = 2.778e-3", "k_fast_per_s = nan"), "sno.conditions.h2.k_fast_per_s",
-     "finite"),
+    (
+        ("[variability]", '[variability.spread."sno.conditions.h2.k_fats_per_s"]\nsigma = 0.1'),
+        "variability.spread.sno.conditions.h2.k_fats_per_s",
+        "did you mean",
+    ),
+    (
+        ("[variability]", '[variability.spread."sno.g_pristine_S"]\nsigma = -1'),
+        "variability.spread.sno.g_pristine_S.sigma",
+        ">= 0",
+    ),
+    (("k_fast_per_s = 2.778e-3", "k_fast_per_s = nan"), "sno.conditions.h2.k_fast_per_s", "finite"),
 ]
 
 

@@ -29,14 +29,14 @@ def test_devices_table_lists_conditions_and_pulses_of_each_card(capsys):
         card = load_card(path)
         cells = CellArray.create(nominal(card), (1,), rng=0)
         line = rows[card.name]
-        conds = line[start["CONDITIONS"]:start["PULSES"]].strip()
+        conds = line[start["CONDITIONS"] : start["PULSES"]].strip()
         assert conds == ", ".join(cells.conditions)
         try:
             cells.require_pulses()
             takes = "yes"
         except CardError:
             takes = "no"
-        assert line[start["PULSES"]:start["DESCRIPTION"]].strip() == takes, card.name
+        assert line[start["PULSES"] : start["DESCRIPTION"]].strip() == takes, card.name
     assert rows["sno_gas"].split()[4] == "no" and rows["sno_gated"].split()[4] == "yes"
 
 
@@ -75,8 +75,10 @@ def test_sno_gated_train_starts_mid_window_and_acts_both_ways(tmp_path):
 
 def test_rram_starts_where_its_card_says(tmp_path):
     out = tmp_path / "r"
-    assert run_cli("device", "pulses", "rram", "--potentiate", "3", "--depress", "0",
-                   "--out", out) == 0
+    assert (
+        run_cli("device", "pulses", "rram", "--potentiate", "3", "--depress", "0", "--out", out)
+        == 0
+    )
     g0 = pd.read_csv(out / "pulses.csv").conductance_S.iloc[0]
     assert g0 == pytest.approx(CellArray.create("rram", (1,), rng=0).conductance()[0])
     assert json.loads((out / "run.json").read_text())["start"] == "initial"
@@ -116,8 +118,7 @@ def _gated_closed_form(n_pulses: int, interval_s: float) -> np.ndarray:
 def test_pulse_interval_relaxes_as_the_rest_kinetics_say(interval_s):
     cells = CellArray.create(nominal(load_card("sno_gated")), (1,), rng=0)
     table = pulse_train(cells, 0, 6, interval_s=interval_s)
-    np.testing.assert_allclose(table.conductance_S, _gated_closed_form(6, interval_s),
-                               rtol=1e-12)
+    np.testing.assert_allclose(table.conductance_S, _gated_closed_form(6, interval_s), rtol=1e-12)
 
 
 def test_a_longer_interval_leaves_a_depressed_gated_cell_higher(tmp_path):
@@ -125,22 +126,57 @@ def test_a_longer_interval_leaves_a_depressed_gated_cell_higher(tmp_path):
     depressing train achieves; the interval's unit form equals its seconds form."""
     ends = []
     for i, interval in enumerate(("0.0001", "1ms", "0.01")):
-        t = _pulses(tmp_path, f"i{i}", "--potentiate", "0", "--depress", "20",
-                    "--interval", interval, "--start", "initial")
+        t = _pulses(
+            tmp_path,
+            f"i{i}",
+            "--potentiate",
+            "0",
+            "--depress",
+            "20",
+            "--interval",
+            interval,
+            "--start",
+            "initial",
+        )
         ends.append(t.conductance_S.iloc[-1])
     assert ends[0] < ends[1] < ends[2]
-    back_to_back = _pulses(tmp_path, "b", "--potentiate", "0", "--depress", "20",
-                           "--start", "initial").conductance_S.iloc[-1]
+    back_to_back = _pulses(
+        tmp_path, "b", "--potentiate", "0", "--depress", "20", "--start", "initial"
+    ).conductance_S.iloc[-1]
     assert back_to_back < ends[0]
-    assert _pulses(tmp_path, "u", "--potentiate", "0", "--depress", "20", "--interval",
-                   "0.001", "--start", "initial").conductance_S.iloc[-1] == ends[1]
+    assert (
+        _pulses(
+            tmp_path,
+            "u",
+            "--potentiate",
+            "0",
+            "--depress",
+            "20",
+            "--interval",
+            "0.001",
+            "--start",
+            "initial",
+        ).conductance_S.iloc[-1]
+        == ends[1]
+    )
 
 
 @pytest.mark.parametrize("bad", ["0", "-1e-3", "nan", "inf", "abc", "3 weeks"])
 def test_interval_must_be_a_positive_duration(tmp_path, capsys, bad):
     with pytest.raises(SystemExit) as exc:
-        run_cli("device", "pulses", "sno_gated", "--potentiate", "1", "--depress", "1",
-                "--out", tmp_path / "o", "--interval", bad)
+        run_cli(
+            "device",
+            "pulses",
+            "sno_gated",
+            "--potentiate",
+            "1",
+            "--depress",
+            "1",
+            "--out",
+            tmp_path / "o",
+            "--interval",
+            bad,
+        )
     assert exc.value.code == 2
     assert "--interval" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
@@ -159,11 +195,26 @@ def test_pulse_train_checks_its_arguments():
 
 def test_fit_takes_the_trace_of_simulate_cells_3_and_fits_each_cell(tmp_path, capsys):
     text = shipped_text("sno_gas").replace(
-        "[variability]", '[variability.spread."sno.conditions.h2.k_slow_per_s"]\nsigma = 0.2', 1)
+        "[variability]", '[variability.spread."sno.conditions.h2.k_slow_per_s"]\nsigma = 0.2', 1
+    )
     card = write_card(tmp_path, "spread.toml", text)
     sim = tmp_path / "sim"
-    assert run_cli("device", "simulate", card, "--protocol", "h2:2h,air:12h", "--cells", "3",
-                   "--seed", "3", "--out", sim) == 0
+    assert (
+        run_cli(
+            "device",
+            "simulate",
+            card,
+            "--protocol",
+            "h2:2h,air:12h",
+            "--cells",
+            "3",
+            "--seed",
+            "3",
+            "--out",
+            sim,
+        )
+        == 0
+    )
     out = tmp_path / "fit" / "f.toml"
     assert run_cli("device", "fit", sim / "trace.csv", "--out", out) == 0
     assert "3 cells fitted one by one" in capsys.readouterr().out
@@ -176,7 +227,8 @@ def test_fit_takes_the_trace_of_simulate_cells_3_and_fits_each_cell(tmp_path, ca
         fitted = load_card(out.with_name(f"f.cell{k}.toml"))
         assert fitted.sno.conditions["h2"].k_slow_per_s == pytest.approx(truth[k], rel=1e-4)
         assert fitted.sno.conditions["air"].k_slow_per_s == pytest.approx(
-            load_card("sno_gas").sno.conditions["air"].k_slow_per_s, rel=1e-4)
+            load_card("sno_gas").sno.conditions["air"].k_slow_per_s, rel=1e-4
+        )
         assert out.with_name(f"f.cell{k}.fit.csv").exists()
     assert not out.exists(), "per-cell data give per-cell cards, not one card"
 
@@ -196,8 +248,10 @@ def test_fit_names_the_cell_whose_data_are_unusable(tmp_path, capsys):
 
 def test_fit_refuses_a_cell_column_that_is_not_integers(tmp_path, capsys):
     data = tmp_path / "c.csv"
-    data.write_text("time_s,condition,conductance_S,cell\n" + "".join(
-        f"{t},h2,{1e-4 - t * 1e-7},{'a' if t == 4 else 0}\n" for t in range(10)))
+    data.write_text(
+        "time_s,condition,conductance_S,cell\n"
+        + "".join(f"{t},h2,{1e-4 - t * 1e-7},{'a' if t == 4 else 0}\n" for t in range(10))
+    )
     assert run_cli("device", "fit", data, "--out", tmp_path / "c.toml") == 2
     assert "cell must be integers >= 0 (row 6 has 'a')" in capsys.readouterr().err
 
@@ -205,10 +259,13 @@ def test_fit_refuses_a_cell_column_that_is_not_integers(tmp_path, capsys):
 # ------------------------------------------------------------------ run record
 
 
-@pytest.mark.parametrize("command", [
-    ("simulate", "--protocol", "dope:2ms,rest:3ms", "--cells", "2", "--seed", "4"),
-    ("pulses", "--potentiate", "4", "--depress", "3", "--interval", "1ms", "--cells", "2"),
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ("simulate", "--protocol", "dope:2ms,rest:3ms", "--cells", "2", "--seed", "4"),
+        ("pulses", "--potentiate", "4", "--depress", "3", "--interval", "1ms", "--cells", "2"),
+    ],
+)
 def test_device_run_record_is_the_card_and_the_options(tmp_path, command):
     action, *opts = command
     a = tmp_path / "a"
@@ -240,7 +297,20 @@ def test_overwrite_replaces_a_device_run_but_never_another_commands_record(tmp_p
     other.mkdir()
     (other / "config.toml").write_text("[experiment]\n")
     (other / "run.json").write_text(json.dumps({"command": "xbar run exp.toml --out x"}))
-    assert run_cli("device", "pulses", "rram", "--potentiate", "1", "--depress", "1",
-                   "--out", other, "--overwrite") == 2
+    assert (
+        run_cli(
+            "device",
+            "pulses",
+            "rram",
+            "--potentiate",
+            "1",
+            "--depress",
+            "1",
+            "--out",
+            other,
+            "--overwrite",
+        )
+        == 2
+    )
     assert "`xbar run exp.toml --out x`" in capsys.readouterr().err
     assert (other / "config.toml").read_text() == "[experiment]\n"

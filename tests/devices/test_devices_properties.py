@@ -9,8 +9,11 @@ from hypothesis import strategies as st
 from xbar.devices import CellArray
 
 CARDS = st.sampled_from(["rram", "sno_gated", "spin_dw"])
-STEPS = st.lists(st.tuples(st.integers(0, 6), st.sampled_from([-1, 1]),
-                           st.floats(0.5, 1.5)), min_size=1, max_size=12)
+STEPS = st.lists(
+    st.tuples(st.integers(0, 6), st.sampled_from([-1, 1]), st.floats(0.5, 1.5)),
+    min_size=1,
+    max_size=12,
+)
 
 
 @settings(max_examples=40, deadline=None)

@@ -20,30 +20,59 @@ from xbar.errors import InputError
 def test_protocol_expands_nested_repetitions_and_units():
     phases = parse_protocol("2*(h2:30min, 2*(air:1.5h)), air:350ms, h2:2s")
     assert [(p.condition, p.duration_s) for p in phases] == [
-        ("h2", 1800.0), ("air", 5400.0), ("air", 5400.0),
-        ("h2", 1800.0), ("air", 5400.0), ("air", 5400.0), ("air", 0.35), ("h2", 2.0)]
+        ("h2", 1800.0),
+        ("air", 5400.0),
+        ("air", 5400.0),
+        ("h2", 1800.0),
+        ("air", 5400.0),
+        ("air", 5400.0),
+        ("air", 0.35),
+        ("h2", 2.0),
+    ]
 
 
-@pytest.mark.parametrize("spec", ["", "h2", "h2:30", "h2:30min,", "3*(h2:1s", "h2:1s)", "0*(h2:1s)",
-                                  "h2:0s", "h2:3 weeks", "h2:1s air:1s", "*(h2:1s)"])
+@pytest.mark.parametrize(
+    "spec",
+    [
+        "",
+        "h2",
+        "h2:30",
+        "h2:30min,",
+        "3*(h2:1s",
+        "h2:1s)",
+        "0*(h2:1s)",
+        "h2:0s",
+        "h2:3 weeks",
+        "h2:1s air:1s",
+        "*(h2:1s)",
+    ],
+)
 def test_malformed_protocol_is_an_input_error(spec):
     with pytest.raises(InputError):
         parse_protocol(spec)
 
 
 def test_cli_malformed_or_unknown_condition_exits_2(tmp_path, capsys):
-    for spec, words in (("15*(h2:30min,air:10min", "missing ')'"),
-                        ("h2:30min,argon:1h", "'argon', which the card does not define")):
-        assert run_cli("device", "simulate", "sno_gas", "--protocol", spec,
-                       "--out", tmp_path / "o") == 2
+    for spec, words in (
+        ("15*(h2:30min,air:10min", "missing ')'"),
+        ("h2:30min,argon:1h", "'argon', which the card does not define"),
+    ):
+        assert (
+            run_cli("device", "simulate", "sno_gas", "--protocol", spec, "--out", tmp_path / "o")
+            == 2
+        )
         err = capsys.readouterr().err
         assert words in err and err.count("\n") == 1
 
 
 def test_simulate_writes_the_three_files_with_the_exact_columns(tmp_path):
     out = tmp_path / "o"
-    assert run_cli("device", "simulate", "sno_gas", "--protocol", "2*(h2:30min,air:10min)",
-                   "--out", out) == 0
+    assert (
+        run_cli(
+            "device", "simulate", "sno_gas", "--protocol", "2*(h2:30min,air:10min)", "--out", out
+        )
+        == 0
+    )
     trace = pd.read_csv(out / "trace.csv")
     assert list(trace.columns) == ["time_s", "condition", "conductance_S", "response"]
     assert trace.time_s.is_monotonic_increasing and trace.time_s.iloc[-1] == 4800
@@ -59,11 +88,26 @@ def test_simulate_with_cells_samples_variability(tmp_path):
     from helpers_devices import shipped_text, write_card
 
     text = shipped_text("sno_gas").replace(
-        "[variability]", '[variability.spread."sno.conditions.h2.k_slow_per_s"]\nsigma = 0.2', 1)
+        "[variability]", '[variability.spread."sno.conditions.h2.k_slow_per_s"]\nsigma = 0.2', 1
+    )
     card = write_card(tmp_path, "spread.toml", text)
     out = tmp_path / "o"
-    assert run_cli("device", "simulate", card, "--protocol", "h2:30min,air:10min",
-                   "--out", out, "--cells", "4", "--seed", "3") == 0
+    assert (
+        run_cli(
+            "device",
+            "simulate",
+            card,
+            "--protocol",
+            "h2:30min,air:10min",
+            "--out",
+            out,
+            "--cells",
+            "4",
+            "--seed",
+            "3",
+        )
+        == 0
+    )
     trace = pd.read_csv(out / "trace.csv")
     assert list(trace.columns) == ["time_s", "condition", "conductance_S", "response", "cell"]
     assert sorted(trace.cell.unique()) == [0, 1, 2, 3]
@@ -74,8 +118,10 @@ def test_simulate_with_cells_samples_variability(tmp_path):
 
 def test_pulses_writes_ltp_ltd_table(tmp_path):
     out = tmp_path / "p"
-    assert run_cli("device", "pulses", "rram", "--potentiate", "20", "--depress", "10",
-                   "--out", out) == 0
+    assert (
+        run_cli("device", "pulses", "rram", "--potentiate", "20", "--depress", "10", "--out", out)
+        == 0
+    )
     table = pd.read_csv(out / "pulses.csv")
     assert list(table.columns) == ["pulse", "polarity", "conductance_S"]
     assert table.pulse.tolist() == list(range(31))
@@ -84,8 +130,22 @@ def test_pulses_writes_ltp_ltd_table(tmp_path):
     assert np.all(np.diff(g[:21]) > 0) and np.all(np.diff(g[20:]) < 0)
     assert (out / "pulses.png").exists()
     out2 = tmp_path / "p2"
-    assert run_cli("device", "pulses", "spin_dw", "--potentiate", "5", "--depress", "5",
-                   "--out", out2, "--cells", "3") == 0
+    assert (
+        run_cli(
+            "device",
+            "pulses",
+            "spin_dw",
+            "--potentiate",
+            "5",
+            "--depress",
+            "5",
+            "--out",
+            out2,
+            "--cells",
+            "3",
+        )
+        == 0
+    )
     assert "cell" in pd.read_csv(out2 / "pulses.csv").columns
 
 
@@ -97,8 +157,9 @@ def test_devices_lists_one_line_per_card(capsys):
 
 
 def test_console_script_runs():
-    done = subprocess.run([sys.executable, "-m", "xbar.cli", "devices"], capture_output=True,
-                          text=True, check=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "xbar.cli", "devices"], capture_output=True, text=True, check=True
+    )
     assert "sno_gas" in done.stdout
 
 
@@ -125,8 +186,16 @@ def test_fit_recovers_the_rates_within_10_percent_with_1_percent_noise(tmp_path,
             assert got == pytest.approx(want, rel=0.10), (cond, k)
     assert card.sno.amp_fast == pytest.approx(truth.amp_fast, rel=0.05)
     table = pd.read_csv(tmp_path / "fitted.fit.csv")
-    assert list(table.columns) == ["phase", "condition", "C", "A1", "k1_per_s", "A2",
-                                   "k2_per_s", "r2"]
+    assert list(table.columns) == [
+        "phase",
+        "condition",
+        "C",
+        "A1",
+        "k1_per_s",
+        "A2",
+        "k2_per_s",
+        "r2",
+    ]
     assert len(table) == 6 and np.all(table.k1_per_s > table.k2_per_s)
     first = table.iloc[0]
     assert first.k1_per_s == pytest.approx(truth.conditions["h2"].k_fast_per_s, rel=0.10)
@@ -136,27 +205,37 @@ def test_fit_recovers_the_rates_within_10_percent_with_1_percent_noise(tmp_path,
 
 
 def test_fitted_card_reproduces_noise_free_data_exactly():
-    clean = simulate_protocol(CellArray.create("sno_gas", (1,), rng=0),
-                              parse_protocol("h2:2h,air:12h"))[0]
+    clean = simulate_protocol(
+        CellArray.create("sno_gas", (1,), rng=0), parse_protocol("h2:2h,air:12h")
+    )[0]
     res = fit_relaxation(clean[["time_s", "condition", "conductance_S"]])
     assert res.rms_residual < 1e-8
     for cond, c in load_card("sno_gas").sno.conditions.items():
-        assert res.card.sno.conditions[cond].k_slow_per_s == pytest.approx(c.k_slow_per_s,
-                                                                           rel=1e-5)
+        assert res.card.sno.conditions[cond].k_slow_per_s == pytest.approx(c.k_slow_per_s, rel=1e-5)
 
 
 BAD_DATA = [
     ("time_s,condition,conductance_S\n0,h2,1e-4\n1,h2,9e-5\n", "need at least 8"),
-    ("time_s,condition,conductance_S\n" + "".join(f"{t},h2,{1e-4 - t * 1e-7}\n"
-                                                  for t in [0, 1, 2, 2, 3, 4, 5, 6, 7]),
-     "time_s must increase strictly"),
-    ("time_s,condition,conductance_S\n" + "".join(f"{t},argon,{1e-4 - t * 1e-7}\n"
-                                                  for t in range(10)), "'argon'"),
+    (
+        "time_s,condition,conductance_S\n"
+        + "".join(f"{t},h2,{1e-4 - t * 1e-7}\n" for t in [0, 1, 2, 2, 3, 4, 5, 6, 7]),
+        "time_s must increase strictly",
+    ),
+    (
+        "time_s,condition,conductance_S\n"
+        + "".join(f"{t},argon,{1e-4 - t * 1e-7}\n" for t in range(10)),
+        "'argon'",
+    ),
     ("time,condition,G\n1,h2,1\n", "lacks column(s) time_s, conductance_S"),
-    ("time_s,condition,conductance_S\n" + "".join(f"{t},h2,{'x' if t == 3 else 1e-4}\n"
-                                                  for t in range(10)), "conductance_S must be"),
-    ("time_s,condition,conductance_S\n" + "".join(f"{t},h2,1e-4\n" for t in range(20)),
-     "shows no conductance change"),
+    (
+        "time_s,condition,conductance_S\n"
+        + "".join(f"{t},h2,{'x' if t == 3 else 1e-4}\n" for t in range(10)),
+        "conductance_S must be",
+    ),
+    (
+        "time_s,condition,conductance_S\n" + "".join(f"{t},h2,1e-4\n" for t in range(20)),
+        "shows no conductance change",
+    ),
 ]
 
 
@@ -205,10 +284,13 @@ def test_fit_reports_a_rate_the_data_cannot_pin_down(tmp_path, capsys):
     trace, _ = simulate_protocol(cells, parse_protocol("10*(dope:3ms,rest:1ms)"))
     data = tmp_path / "gated.csv"
     trace[["time_s", "condition", "conductance_S"]].assign(
-        conductance_S=lambda d: d.conductance_S
-        * (1 + 0.01 * np.random.default_rng(0).standard_normal(len(d)))).to_csv(data, index=False)
-    assert run_cli("device", "fit", data, "--out", tmp_path / "g.toml", "--template",
-                   "sno_gated") == 0
+        conductance_S=lambda d: (
+            d.conductance_S * (1 + 0.01 * np.random.default_rng(0).standard_normal(len(d)))
+        )
+    ).to_csv(data, index=False)
+    assert (
+        run_cli("device", "fit", data, "--out", tmp_path / "g.toml", "--template", "sno_gated") == 0
+    )
     out = capsys.readouterr().out
     assert "rest.k_slow_per_s is poorly determined" in out
     assert "dope.k_fast_per_s is poorly" not in out
@@ -216,8 +298,9 @@ def test_fit_reports_a_rate_the_data_cannot_pin_down(tmp_path, capsys):
 
 def test_data_that_do_not_follow_the_kinetics_are_refused(tmp_path, capsys):
     t = np.linspace(0, 3600, 200)
-    rising = pd.DataFrame({"time_s": t, "condition": "h2",
-                           "conductance_S": 1e-4 * (1 + 0.5 * (1 - np.exp(-t / 600)))})
+    rising = pd.DataFrame(
+        {"time_s": t, "condition": "h2", "conductance_S": 1e-4 * (1 + 0.5 * (1 - np.exp(-t / 600)))}
+    )
     data = tmp_path / "rising.csv"
     rising.to_csv(data, index=False)
     assert run_cli("device", "fit", data, "--out", tmp_path / "c.toml") == 2
@@ -232,8 +315,12 @@ def test_fit_checks_a_dataframe_like_a_file():
 
 def test_run_record_holds_the_exact_command(tmp_path):
     out = tmp_path / "with space"
-    assert run_cli("device", "simulate", "sno_gas", "--protocol", "h2:1min", "--out", out,
-                   "--seed", "7") == 0
+    assert (
+        run_cli(
+            "device", "simulate", "sno_gas", "--protocol", "h2:1min", "--out", out, "--seed", "7"
+        )
+        == 0
+    )
     import json
 
     info = json.loads((out / "run.json").read_text())

@@ -48,8 +48,9 @@ def test_rram_zero_nonlinearity_is_linear(tmp_path):
     cells = _rram(tmp_path, nl_pot=0.0)
     g0 = cells.conductance()[0]
     cells.apply_pulses(5, +1)
-    np.testing.assert_allclose(cells.conductance()[0] - g0, 5 * cells.card.rram.dg_pot_S,
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        cells.conductance()[0] - g0, 5 * cells.card.rram.dg_pot_S, rtol=1e-12
+    )
 
 
 def test_rram_potentiation_and_depression_are_asymmetric():
@@ -123,8 +124,11 @@ def test_spin_steps_are_binomial_with_the_switching_probability():
     cells.apply_pulses(n, +1)
     p = cells.card.spin
     steps = (cells.conductance() - p.g_ap_S) / (p.g_p_S - p.g_ap_S) * (p.positions - 1)
-    prob = float(switching_probability(cells.params, p_amp := cells.card.pulse.amplitude_V,
-                                       cells.card.pulse.width_s))
+    prob = float(
+        switching_probability(
+            cells.params, p_amp := cells.card.pulse.amplitude_V, cells.card.pulse.width_s
+        )
+    )
     assert 0.1 < prob < 0.9 and p_amp > 0
     assert steps.mean() == pytest.approx(n * prob, rel=0.02)
     assert steps.var() == pytest.approx(n * prob * (1 - prob), rel=0.05)
@@ -139,8 +143,11 @@ def test_spin_wall_stops_at_the_ends_and_moves_back():
 
 
 def test_binary_mtj_has_two_states(tmp_path):
-    text = (shipped_text("spin_dw").replace('mode = "domain_wall"', 'mode = "binary"')
-            .replace("positions = 16", "positions = 2"))
+    text = (
+        shipped_text("spin_dw")
+        .replace('mode = "domain_wall"', 'mode = "binary"')
+        .replace("positions = 16", "positions = 2")
+    )
     cells = CellArray.create(load_card(write_card(tmp_path, "b.toml", text)), (5000,), rng=0)
     cells.apply_pulses(1, +1)
     g = cells.conductance()

@@ -24,14 +24,18 @@ def test_within_a_phase_the_response_is_the_double_exponential(tmp_path):
     card = load_card("sno_gas")
     p = card.sno
     trace, _ = _simulate(tmp_path, "h2:30min,air:10min,h2:30min")
-    for phase_start, cond, x_f0, x_s0 in _phase_starts(card, [("h2", 1800), ("air", 600),
-                                                              ("h2", 1800)]):
+    for phase_start, cond, x_f0, x_s0 in _phase_starts(
+        card, [("h2", 1800), ("air", 600), ("h2", 1800)]
+    ):
         c = p.conditions[cond]
         C = p.amp_fast * c.target_fast + p.amp_slow * c.target_slow
         A1 = p.amp_fast * (c.target_fast - x_f0)
         A2 = p.amp_slow * (c.target_slow - x_s0)
-        rows = trace[(trace.time_s > phase_start) & (trace.condition == cond)
-                     & (trace.time_s <= phase_start + {"h2": 1800, "air": 600}[cond])]
+        rows = trace[
+            (trace.time_s > phase_start)
+            & (trace.condition == cond)
+            & (trace.time_s <= phase_start + {"h2": 1800, "air": 600}[cond])
+        ]
         t = rows.time_s.to_numpy() - phase_start
         expected = C - A1 * np.exp(-c.k_fast_per_s * t) - A2 * np.exp(-c.k_slow_per_s * t)
         assert len(rows) > 50
@@ -120,8 +124,20 @@ def test_gated_pulse_rate_grows_with_amplitude():
 
 
 def test_gas_card_refuses_pulses(capsys, tmp_path):
-    assert run_cli("device", "pulses", "sno_gas", "--potentiate", "3", "--depress", "3",
-                   "--out", tmp_path / "o") == 2
+    assert (
+        run_cli(
+            "device",
+            "pulses",
+            "sno_gas",
+            "--potentiate",
+            "3",
+            "--depress",
+            "3",
+            "--out",
+            tmp_path / "o",
+        )
+        == 2
+    )
     assert "sno.gate" in capsys.readouterr().err
 
 

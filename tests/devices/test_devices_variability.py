@@ -23,8 +23,9 @@ SPREAD = 'levels = 0\n[variability.spread."rram.dg_pot_S"]\nsigma = 0.2\ndistrib
 
 
 def test_same_card_and_seed_give_identical_numbers(tmp_path):
-    card = _card(tmp_path, "rram", "cycle_noise = 0.1\nread_noise = 0.05\nstuck_on_fraction = 0.1\n"
-                 + SPREAD)
+    card = _card(
+        tmp_path, "rram", "cycle_noise = 0.1\nread_noise = 0.05\nstuck_on_fraction = 0.1\n" + SPREAD
+    )
     a, b = (CellArray.create(card, (8, 8), rng=42) for _ in range(2))
     _program(a)
     _program(b)
@@ -37,8 +38,9 @@ def test_same_card_and_seed_give_identical_numbers(tmp_path):
 
 @pytest.mark.parametrize("base", ["rram", "sno_gated", "spin_dw"])
 def test_zero_spread_reproduces_the_nominal_device_exactly(tmp_path, base):
-    path = {"rram": "rram.g_max_S", "sno_gated": "sno.gate.k0_fast_per_s",
-            "spin_dw": "spin.v_c_V"}[base]
+    path = {"rram": "rram.g_max_S", "sno_gated": "sno.gate.k0_fast_per_s", "spin_dw": "spin.v_c_V"}[
+        base
+    ]
     zero = _card(tmp_path, base, f'[variability.spread."{path}"]\nsigma = 0.0')
     nominal = CellArray.create(base, (6,), rng=5)
     spread0 = CellArray.create(zero, (6,), rng=5)
@@ -61,8 +63,9 @@ def test_spread_varies_the_named_parameter_only(tmp_path):
 
 
 def test_spread_is_truncated_to_the_parameter_range(tmp_path):
-    card = _card(tmp_path, "sno_gas", '[variability.spread."sno.conditions.h2.k_fast_per_s"]\n'
-                 "sigma = 2.0")
+    card = _card(
+        tmp_path, "sno_gas", '[variability.spread."sno.conditions.h2.k_fast_per_s"]\nsigma = 2.0'
+    )
     k = CellArray.create(card, (5000,), rng=0).params["sno.conditions.h2.k_fast_per_s"]
     nominal = card.sno.conditions["h2"].k_fast_per_s
     assert np.all(k > 0), "negative draws are redrawn, not kept"
@@ -84,8 +87,11 @@ def test_spread_that_empties_the_window_is_refused(tmp_path):
 
 def test_uniform_and_normal_spread_have_the_stated_sigma(tmp_path):
     for dist in ("normal", "uniform"):
-        card = _card(tmp_path, "spin_dw",
-                     f'[variability.spread."spin.g_p_S"]\nsigma = 0.05\ndistribution = "{dist}"')
+        card = _card(
+            tmp_path,
+            "spin_dw",
+            f'[variability.spread."spin.g_p_S"]\nsigma = 0.05\ndistribution = "{dist}"',
+        )
         g_p = CellArray.create(card, (40000,), rng=1).params["spin.g_p_S"]
         assert np.std(g_p) / card.spin.g_p_S == pytest.approx(0.05, rel=0.03)
 
@@ -163,10 +169,10 @@ def test_drift_decays_the_presented_conductance_since_the_last_pulse(tmp_path):
     cells.apply_pulses(20, +1)
     g0 = cells.conductance().copy()
     cells.relax(99.0)
-    np.testing.assert_allclose(cells.conductance(), g0 * 100.0 ** -0.05, rtol=1e-6)
+    np.testing.assert_allclose(cells.conductance(), g0 * 100.0**-0.05, rtol=1e-6)
     cells.apply_pulses([1, 0], +1)
     g = cells.conductance()
-    assert g[0] > g0[0] and g[1] == pytest.approx(g0[1] * 100.0 ** -0.05, rel=1e-6)
+    assert g[0] > g0[0] and g[1] == pytest.approx(g0[1] * 100.0**-0.05, rel=1e-6)
 
 
 def test_bad_pulse_arguments_are_clear_errors():
@@ -192,8 +198,9 @@ SPIN_NOISY = "cycle_noise = 0.2"
 
 def test_stuck_faults_leave_the_other_cells_trajectories_unchanged(tmp_path):
     clean = CellArray.create(_card(tmp_path, "spin_dw", SPIN_NOISY), (3000,), rng=7)
-    faulty = CellArray.create(_card(tmp_path, "spin_dw", SPIN_NOISY + "\nstuck_on_fraction = 0.05"),
-                              (3000,), rng=7)
+    faulty = CellArray.create(
+        _card(tmp_path, "spin_dw", SPIN_NOISY + "\nstuck_on_fraction = 0.05"), (3000,), rng=7
+    )
     for cells in (clean, faulty):
         cells.apply_pulses(6, +1)
         cells.apply_pulses(2, -1)
@@ -213,16 +220,23 @@ def test_an_extra_read_does_not_change_later_pulses(tmp_path):
 
 def test_a_spread_on_one_parameter_does_not_change_another(tmp_path):
     one = _card(tmp_path, "rram", '[variability.spread."rram.g_max_S"]\nsigma = 0.05')
-    two = _card(tmp_path, "rram", '[variability.spread."rram.g_max_S"]\nsigma = 0.05\n'
-                '[variability.spread."rram.dg_pot_S"]\nsigma = 0.1')
+    two = _card(
+        tmp_path,
+        "rram",
+        '[variability.spread."rram.g_max_S"]\nsigma = 0.05\n'
+        '[variability.spread."rram.dg_pot_S"]\nsigma = 0.1',
+    )
     g1 = CellArray.create(one, (100,), rng=1).params["rram.g_max_S"]
     g2 = CellArray.create(two, (100,), rng=1).params["rram.g_max_S"]
     np.testing.assert_array_equal(g1, g2)
 
 
 def test_cycle_noise_does_not_touch_the_abrupt_set(tmp_path):
-    text = shipped_text("rram").replace("abrupt_set = false", "abrupt_set = true").replace(
-        "[variability]", "[variability]\ncycle_noise = 0.2")
+    text = (
+        shipped_text("rram")
+        .replace("abrupt_set = false", "abrupt_set = true")
+        .replace("[variability]", "[variability]\ncycle_noise = 0.2")
+    )
     cells = CellArray.create(load_card(write_card(tmp_path, "set.toml", text)), (500,), rng=0)
     cells.apply_pulses(1, +1, amplitude_V=1.6)
     np.testing.assert_array_equal(cells.conductance(), cells.g_max_S)

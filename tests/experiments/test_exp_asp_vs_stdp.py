@@ -17,8 +17,9 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("asp_vs_stdp",
-                                                  REPO / "benchmarks" / "asp_vs_stdp.py")
+    spec = importlib.util.spec_from_file_location(
+        "asp_vs_stdp", REPO / "benchmarks" / "asp_vs_stdp.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -36,14 +37,32 @@ def test_asp_vs_stdp_script_small(tmp_path, capsys):
     cfg = tmp_path / "small.toml"
     cfg.write_text(dumps(doc))
     table = tmp_path / "acc.csv"
-    rc = _script().main(["--config", str(cfg), "--data", "digits", "--seeds", "0", "1", "2",
-                         "--held-out-from", "2", "--workers", "1", "--csv", str(table)])
+    rc = _script().main(
+        [
+            "--config",
+            str(cfg),
+            "--data",
+            "digits",
+            "--seeds",
+            "0",
+            "1",
+            "2",
+            "--held-out-from",
+            "2",
+            "--workers",
+            "1",
+            "--csv",
+            str(table),
+        ]
+    )
     out = capsys.readouterr().out
     lines = out.splitlines()
     assert lines[1].split() == ["seed", "asp", "asp_a0", "powerlaw", "stdp"]
     with open(table, newline="") as fh:
-        acc = {(r["run"], int(r["seed"])): (float(r["acc_seen"]), float(r["acc_seen_cl"]))
-               for r in csv.DictReader(fh)}
+        acc = {
+            (r["run"], int(r["seed"])): (float(r["acc_seen"]), float(r["acc_seen_cl"]))
+            for r in csv.DictReader(fh)
+        }
     assert len(acc) == 4 * 3
     # one row per seed, refitted/continual accuracies as in the table file
     for k in (0, 1, 2):
@@ -55,9 +74,9 @@ def test_asp_vs_stdp_script_small(tmp_path, capsys):
     # the tuning seeds and the held-out seed are summarised apart, on both readouts
     i = lines.index("-- seeds 0-1")
     j = lines.index("-- seeds 2-2 (held out)")
-    kinds = [ln.split(":")[0].strip() for ln in lines[i + 1:j]]
+    kinds = [ln.split(":")[0].strip() for ln in lines[i + 1 : j]]
     assert kinds == ["refit"] * 3 + ["cl"] * 3 + ["pattern"] * 4
-    block = lines[i + 1:j]
+    block = lines[i + 1 : j]
     # the pattern-class summary: 0-neurons after task 1 split into what they are after task 2
     for ln in block[6:]:
         held0 = float(ln.split("after task 1 ")[1].split()[0])
@@ -67,7 +86,7 @@ def test_asp_vs_stdp_script_small(tmp_path, capsys):
     m = [acc[("asp", s)][1] - acc[("asp_a0", s)][1] for s in (0, 1)]
     assert f"mean margin asp-asp_a0 {sum(m) / 2:+.3f}" in block[5]
     verdicts = [ln for ln in lines if ln.startswith(("PASS", "FAIL"))]
-    assert len(verdicts) == 1   # one seed held out: no interval, no verdict
+    assert len(verdicts) == 1  # one seed held out: no interval, no verdict
     assert rc == (0 if verdicts[0].startswith("PASS") else 1)
 
 
@@ -80,7 +99,7 @@ def test_paired_summary_matches_a_hand_computed_interval():
     sd = (sum((m - mean) ** 2 for m in margins) / 3) ** 0.5
     half = stats.t.ppf(0.975, 3) * sd / 2
     assert f"{mean:+.3f}, 95% CI [{mean - half:+.3f}, {mean + half:+.3f}]" in text
-    assert "wins 3, losses 1" in text and "p = 0.625" in text   # two-sided sign test, 3 of 4
+    assert "wins 3, losses 1" in text and "p = 0.625" in text  # two-sided sign test, 3 of 4
 
 
 def test_paired_summary_of_identical_margins_is_a_zero_width_interval():

@@ -19,8 +19,22 @@ def _script(name: str):
 
 def test_device_accuracy_script_small(tmp_path, capsys):
     out = tmp_path / "acc.csv"
-    args = ["--seeds", "0-1", "--synapses", "ideal", "sno", "--rules", "powerlaw", "asp",
-            "--workers", "1", "--count", "8", "--out", str(out)]
+    args = [
+        "--seeds",
+        "0-1",
+        "--synapses",
+        "ideal",
+        "sno",
+        "--rules",
+        "powerlaw",
+        "asp",
+        "--workers",
+        "1",
+        "--count",
+        "8",
+        "--out",
+        str(out),
+    ]
     assert _script("device_accuracy").main(args) == 0
     text = capsys.readouterr().out
     assert "sno - ideal, asp:" in text and "asp - powerlaw on sno:" in text
@@ -32,10 +46,23 @@ def test_device_accuracy_script_small(tmp_path, capsys):
 
 
 def test_device_learning_script_small(shared_dir, capsys):
-    args = ["--n-train", "3", "--n-nodal", "2", "--n-exc", "6", "--repeats", "2",
-            "--mnist", str(shared_dir / "data" / "mnist")]
+    args = [
+        "--n-train",
+        "3",
+        "--n-nodal",
+        "2",
+        "--n-exc",
+        "6",
+        "--repeats",
+        "2",
+        "--mnist",
+        str(shared_dir / "data" / "mnist"),
+    ]
     assert _script("device_learning").main(args) == 0
     speed, pulses = capsys.readouterr().out.strip().splitlines()[-2:]
-    assert re.fullmatch(r"images_per_s ideal=\S+ device=\S+ device_nodal=\S+ "
-                        r"ratio_device=\S+", speed)
+    assert re.fullmatch(
+        r"images_per_s ideal=\S+ device=\S+ device_nodal=\S+ "
+        r"ratio_device=\S+",
+        speed,
+    )
     assert re.fullmatch(r"pulses_per_image device=\d+", pulses) and int(pulses.split("=")[1]) > 0

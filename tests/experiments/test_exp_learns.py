@@ -34,7 +34,7 @@ def test_each_rule_beats_chance_on_two_digits(tmp_path, rule):
     cfg = config_from_dict(tomllib.loads(TASK.replace("RULE", rule)))
     cfg = dataclasses.replace(cfg, figures=False)
     (row,) = run_experiment(cfg, tmp_path, progress=False)
-    n_test = 2 * 30   # the digits hold >= 34 test images of each class
+    n_test = 2 * 30  # the digits hold >= 34 test images of each class
     # a guessing readout scores Binomial(n, 1/2) / n: the bound it passes with p < 1e-4
     bound = stats.binom.ppf(1 - 1e-4, n_test, 0.5) / n_test
     assert row["acc_seen"] > bound, (rule, row["acc_seen"], bound)

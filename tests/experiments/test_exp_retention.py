@@ -142,8 +142,15 @@ def test_run_writes_neurons_and_transitions(tmp_path):
     first = metrics[metrics.task == 0]
     assert (first.acc_seen_cl == first.acc_seen).all()
     tr = pd.read_csv(tmp_path / "transitions.csv")
-    assert list(tr.columns) == ["rule", "from_task", "to_task", "from_class", "to_class",
-                                "mean_count", "n_seeds"]
+    assert list(tr.columns) == [
+        "rule",
+        "from_task",
+        "to_task",
+        "from_class",
+        "to_class",
+        "mean_count",
+        "n_seeds",
+    ]
     for _, df in tr.groupby(["rule", "from_task"]):
         assert df.mean_count.sum() == pytest.approx(6.0)  # every neuron goes somewhere
         assert (df.n_seeds == 2).all()

@@ -26,8 +26,7 @@ DOC = {
     "experiment": {"name": "tiny", "rules": ["stdp", "asp"], "seeds": [0, 4]},
     "data": {"source": "digits", "assign_per_class": 5, "test_per_class": 5},
     "network": {"n_exc": 4},
-    "tasks": [{"classes": [0], "count": 5}, {"classes": [1, 2], "count": 6,
-                                             "order": "shuffle"}],
+    "tasks": [{"classes": [0], "count": 5}, {"classes": [1, 2], "count": 6, "order": "shuffle"}],
 }
 
 
@@ -42,7 +41,7 @@ def _files(folder):
 
 def test_the_runner_writes_nothing_and_repeats_itself(tmp_path, monkeypatch):
     cfg = _cfg()
-    monkeypatch.chdir(tmp_path)   # a stray relative write would land here
+    monkeypatch.chdir(tmp_path)  # a stray relative write would land here
     data = runner.prepare_data(cfg)
     one = runner.run_group(cfg, data, ("asp", 4, ""), snapshots=True)
     two = runner.run_group(cfg, data, ("asp", 4, ""), snapshots=True)
@@ -65,8 +64,9 @@ def test_a_run_writes_exactly_the_runners_results(tmp_path):
     data = runner.prepare_data(cfg)
     expected = [r for g in runner.run_groups(cfg) for r in runner.run_group(cfg, data, g).rows]
     assert written == expected
-    on_disk = results.read_metrics(tmp_path / "metrics.csv", results.metric_columns(cfg),
-                                   len(cfg.tasks))
+    on_disk = results.read_metrics(
+        tmp_path / "metrics.csv", results.metric_columns(cfg), len(cfg.tasks)
+    )
     assert on_disk == [{k: str(r[k]) for k in results.metric_columns(cfg)} for r in expected]
     with open(tmp_path / "neurons.csv", newline="") as fh:
         neurons = list(csv.DictReader(fh))
@@ -161,8 +161,15 @@ def test_every_option_of_run_says_what_it_is_and_its_default():
 
 def test_run_help_defines_the_metrics():
     text = _run_parser().format_help()
-    for name in ("acc_seen", "acc_latest", "forgetting", "acc_seen_cl", "forgetting_cl",
-                 "acc_<c>", "n_pattern_<c>"):
+    for name in (
+        "acc_seen",
+        "acc_latest",
+        "forgetting",
+        "acc_seen_cl",
+        "forgetting_cl",
+        "acc_<c>",
+        "n_pattern_<c>",
+    ):
         assert re.search(rf"^  {re.escape(name)}[ ,]", text, re.M), name
     assert re.search(r"^  acc_seen after task 0$", text, re.M)
     assert max(len(line) for line in text.splitlines()) <= 80

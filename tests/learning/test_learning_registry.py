@@ -25,16 +25,33 @@ MODULES = {"stdp": stdp, "powerlaw": powerlaw, "asp": asp}
 
 # field -> its named place, for every float field of every rule
 PLACES = {
-    "stdp": {"tau_pre_s": stdp.RC_TAU_PRE, "tau_post1_s": stdp.RC_TAU_POST1,
-             "tau_post2_s": stdp.RC_TAU_POST2, "eta_pre": stdp.RC_ETA_PRE,
-             "eta_post": stdp.RC_ETA_POST, "w_max": stdp.RC_W_MAX},
-    "powerlaw": {"tau_pre_s": powerlaw.RC_TAU_PRE, "eta_post": powerlaw.RC_ETA_POST,
-                 "x_tar": powerlaw.RC_X_TAR, "mu": powerlaw.RC_MU,
-                 "w_max": powerlaw.RC_W_MAX},
-    "asp": {"tau_rec_s": asp.RC_TAU_REC, "eta0": asp.RC_ETA0, "offset": asp.RC_OFFSET,
-            "k_const": asp.RC_K_CONST, "alpha": asp.RC_ALPHA, "tau_leak_s": asp.RC_TAU_LEAK,
-            "post_eps": asp.RC_POST_EPS, "w_base": asp.RC_W_BASE, "w_max": asp.RC_W_MAX,
-            "tau_recency_s": asp.RC_TAU_RECENCY},
+    "stdp": {
+        "tau_pre_s": stdp.RC_TAU_PRE,
+        "tau_post1_s": stdp.RC_TAU_POST1,
+        "tau_post2_s": stdp.RC_TAU_POST2,
+        "eta_pre": stdp.RC_ETA_PRE,
+        "eta_post": stdp.RC_ETA_POST,
+        "w_max": stdp.RC_W_MAX,
+    },
+    "powerlaw": {
+        "tau_pre_s": powerlaw.RC_TAU_PRE,
+        "eta_post": powerlaw.RC_ETA_POST,
+        "x_tar": powerlaw.RC_X_TAR,
+        "mu": powerlaw.RC_MU,
+        "w_max": powerlaw.RC_W_MAX,
+    },
+    "asp": {
+        "tau_rec_s": asp.RC_TAU_REC,
+        "eta0": asp.RC_ETA0,
+        "offset": asp.RC_OFFSET,
+        "k_const": asp.RC_K_CONST,
+        "alpha": asp.RC_ALPHA,
+        "tau_leak_s": asp.RC_TAU_LEAK,
+        "post_eps": asp.RC_POST_EPS,
+        "w_base": asp.RC_W_BASE,
+        "w_max": asp.RC_W_MAX,
+        "tau_recency_s": asp.RC_TAU_RECENCY,
+    },
 }
 
 
@@ -54,7 +71,7 @@ def test_named_places_cover_the_vector_once(name):
 def test_constants_put_each_parameter_at_its_named_place(name):
     values = _distinct_values(name)
     if name == "asp":
-        values["w_max"] = 2.0   # w_base (0.8) must not exceed it
+        values["w_max"] = 2.0  # w_base (0.8) must not exceed it
     params = rule_from_dict(name, values, source="t.toml")
     code, rc = kernel_rule(params, NET)
     assert code == RULE_CODES[name] == REGISTRY[name].code
@@ -70,10 +87,11 @@ def test_constants_put_each_parameter_at_its_named_place(name):
 
 
 def test_asp_flags_and_baseline_from_the_network():
-    rc = asp.asp_constants(asp.ASPParams(recency="post", significance="theta",
-                                         forget_theta=False), NET)
+    rc = asp.asp_constants(
+        asp.ASPParams(recency="post", significance="theta", forget_theta=False), NET
+    )
     assert (rc[asp.RC_SLOW], rc[asp.RC_THETA_SIG], rc[asp.RC_FORGET_THETA]) == (0, 1, 0)
-    assert rc[asp.RC_W_BASE] == NET.w_flat   # w_base absent: the flat weight
+    assert rc[asp.RC_W_BASE] == NET.w_flat  # w_base absent: the flat weight
 
 
 def test_no_rule_and_an_unregistered_one():
@@ -97,11 +115,14 @@ def test_rules_built_in_python_keep_working_and_are_checked_before_a_run():
         kernel_rule(asp.ASPParams(w_base=1.5), NET)
 
 
-@pytest.mark.parametrize(("name", "typo", "hint"), [
-    ("stdp", "tau_pre", "tau_pre_s"),
-    ("powerlaw", "x_tarr", "x_tar"),
-    ("asp", "tau_leek_s", "tau_leak_s"),
-])
+@pytest.mark.parametrize(
+    ("name", "typo", "hint"),
+    [
+        ("stdp", "tau_pre", "tau_pre_s"),
+        ("powerlaw", "x_tarr", "x_tar"),
+        ("asp", "tau_leek_s", "tau_leak_s"),
+    ],
+)
 def test_a_typo_in_a_rule_table_names_the_field_and_the_hint(name, typo, hint):
     doc = tomllib.loads(f"[{name}]\n{typo} = 0.5\n")
     with pytest.raises(ConfigError) as err:
@@ -112,15 +133,18 @@ def test_a_typo_in_a_rule_table_names_the_field_and_the_hint(name, typo, hint):
     assert err.value.field == f"{name}.{typo}"
 
 
-@pytest.mark.parametrize(("name", "field", "value", "rule"), [
-    ("stdp", "tau_post2_s", "0.0", "> 0 s"),
-    ("stdp", "eta_pre", "-1e-4", ">= 0"),
-    ("powerlaw", "tau_pre_s", "-0.02", "> 0 s"),
-    ("powerlaw", "mu", "-0.2", ">= 0"),
-    ("asp", "offset", "1.5", "in [0, 1]"),
-    ("asp", "tau_recency_s", "0", "> 0 s"),
-    ("asp", "w_base", "-0.1", ">= 0"),
-])
+@pytest.mark.parametrize(
+    ("name", "field", "value", "rule"),
+    [
+        ("stdp", "tau_post2_s", "0.0", "> 0 s"),
+        ("stdp", "eta_pre", "-1e-4", ">= 0"),
+        ("powerlaw", "tau_pre_s", "-0.02", "> 0 s"),
+        ("powerlaw", "mu", "-0.2", ">= 0"),
+        ("asp", "offset", "1.5", "in [0, 1]"),
+        ("asp", "tau_recency_s", "0", "> 0 s"),
+        ("asp", "w_base", "-0.1", ">= 0"),
+    ],
+)
 def test_an_out_of_range_value_names_the_range_and_the_unit(name, field, value, rule):
     doc = tomllib.loads(f"[{name}]\n{field} = {value}\n")
     with pytest.raises(ConfigError) as err:
@@ -132,8 +156,11 @@ def test_an_out_of_range_value_names_the_range_and_the_unit(name, field, value, 
 
 def test_asp_baseline_above_the_bound_names_both():
     doc = tomllib.loads("[asp]\nw_base = 0.9\nw_max = 0.5\n")
-    with pytest.raises(ConfigError, match=r"run\.toml: asp\.w_base must be <= w_max = 0\.5 "
-                                          r"\(got 0\.9\)"):
+    with pytest.raises(
+        ConfigError,
+        match=r"run\.toml: asp\.w_base must be <= w_max = 0\.5 "
+        r"\(got 0\.9\)",
+    ):
         rule_from_dict("asp", doc["asp"], source="run.toml")
 
 

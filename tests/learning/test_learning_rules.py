@@ -36,8 +36,13 @@ def _post_spikes(raster):
 @pytest.mark.parametrize("lag", [-30, -10, -4, 4, 10, 30])
 def test_stdp_window_from_the_kernel(lag):
     rule = STDPParams()
-    h = Hand([[W_DRIVE], [W_PROBE]], NetworkParams(n_exc=1, theta_plus_V=0.0), rule=rule,
-             learn=True, gain=GAIN)
+    h = Hand(
+        [[W_DRIVE], [W_PROBE]],
+        NetworkParams(n_exc=1, theta_plus_V=0.0),
+        rule=rule,
+        learn=True,
+        gain=GAIN,
+    )
     # a priming post spike, then at step 200 a second one, with the probe spiking at 200 + lag
     raster = h.run(400, spikes=[(50, 0), (199, 0), (201 + lag, 1)])
     post = _post_spikes(raster)
@@ -60,8 +65,13 @@ def test_stdp_window_from_the_kernel(lag):
 
 
 def test_stdp_weights_stay_in_bounds():
-    h = Hand([[W_DRIVE], [0.9995]], NetworkParams(n_exc=1), rule=STDPParams(eta_post=0.5),
-             learn=True, gain=GAIN)
+    h = Hand(
+        [[W_DRIVE], [0.9995]],
+        NetworkParams(n_exc=1),
+        rule=STDPParams(eta_post=0.5),
+        learn=True,
+        gain=GAIN,
+    )
     h.run(300, spikes=[(s, 1) for s in range(0, 300, 3)] + [(s, 0) for s in range(0, 300, 20)])
     assert 0 <= h.w[1, 0] <= 1
 
@@ -78,8 +88,9 @@ def test_powerlaw_update():
     h = Hand([[W_DRIVE], [W_PROBE]], NetworkParams(n_exc=1), rule=rule, learn=True, gain=GAIN)
     h.run(100, spikes=[(40, 1), (48, 0)])
     pre = math.exp(-10 * DT / rule.tau_pre_s)
-    assert h.w[1, 0] == pytest.approx(powerlaw_dw(W_PROBE, pre, rule.eta_post, rule.x_tar,
-                                                  rule.mu, rule.w_max))
+    assert h.w[1, 0] == pytest.approx(
+        powerlaw_dw(W_PROBE, pre, rule.eta_post, rule.x_tar, rule.mu, rule.w_max)
+    )
 
 
 def test_powerlaw_pre_trace_accumulates():
@@ -88,9 +99,10 @@ def test_powerlaw_pre_trace_accumulates():
     h = Hand([[W_DRIVE], [W_PROBE]], NetworkParams(n_exc=1), rule=rule, learn=True, gain=GAIN)
     h.run(100, spikes=[(30, 1), (34, 1), (40, 1), (48, 0)])
     pre = sum(math.exp(-(50 - s) * DT / rule.tau_pre_s) for s in (30, 34, 40))
-    assert pre > 1.0   # more than a set-to-1 trace could ever be
-    assert h.w[1, 0] == pytest.approx(powerlaw_dw(W_PROBE, pre, rule.eta_post, rule.x_tar,
-                                                  rule.mu, rule.w_max))
+    assert pre > 1.0  # more than a set-to-1 trace could ever be
+    assert h.w[1, 0] == pytest.approx(
+        powerlaw_dw(W_PROBE, pre, rule.eta_post, rule.x_tar, rule.mu, rule.w_max)
+    )
 
 
 @pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "reference"])
@@ -107,26 +119,31 @@ def test_powerlaw_pre_trace_decays_across_the_rest(compiled):
     store = IdealWeights(w.copy()) if compiled else Proxy(IdealWeights(w.copy()))
     net = Network(p, 2, 1.0, rule, rng=np.random.default_rng(0), store=store)
     n = p.n_steps
-    gap = n - 680 + int(round(p.t_rest_s / p.dt_s))   # steps from 680 to the next image's start
+    gap = n - 680 + int(round(p.t_rest_s / p.dt_s))  # steps from 680 to the next image's start
     # image 1: the probe fires at steps 670, 675, 680 and no post spike follows (no drive);
     # image 2: the drive fires at step 8 and makes the one post spike
     net.train_events([events(n, [(670, 1), (675, 1), (680, 1)]), events(n, [(8, 0)])])
     w_probe = net.weights()[1, 0]
     t_post = None
-    for step in range(9, 13):      # the post spike follows the drive within a few steps
+    for step in range(9, 13):  # the post spike follows the drive within a few steps
         pre = sum(math.exp(-(gap + step + 680 - s) * DT / rule.tau_pre_s) for s in (680, 675, 670))
         cand = powerlaw_dw(W_PROBE, pre, rule.eta_post, rule.x_tar, rule.mu, rule.w_max)
         if abs(cand - w_probe) < 1e-12:
             t_post = step
     assert t_post is not None, w_probe
-    assert w_probe < W_PROBE        # decayed below x_tar over the 150 ms rest: depressed
+    assert w_probe < W_PROBE  # decayed below x_tar over the 150 ms rest: depressed
 
 
 def test_asp_recovery_phase_eq4_on_hand_built_traces():
     rule = ASPParams(tau_rec_s=0.02, eta0=0.01, offset=0.4, k_const=1e-3, alpha=0.0)
     # three probes: one spiking often (significant), one once long ago, one never
-    h = Hand([[W_DRIVE], [0.01], [0.01], [0.01]], NetworkParams(n_exc=1, theta_plus_V=0.0),
-             rule=rule, learn=True, gain=GAIN)
+    h = Hand(
+        [[W_DRIVE], [0.01], [0.01], [0.01]],
+        NetworkParams(n_exc=1, theta_plus_V=0.0),
+        rule=rule,
+        learn=True,
+        gain=GAIN,
+    )
     probe1 = [(s, 1) for s in range(100, 200, 10)]
     raster = h.run(260, spikes=probe1 + [(20, 2), (198, 0)])
     post = _post_spikes(raster)
@@ -137,8 +154,9 @@ def test_asp_recovery_phase_eq4_on_hand_built_traces():
     pre_rec2 = math.exp(-(t - 20) * DT / rule.tau_rec_s)
     pre_acc2 = math.exp(-(t - 20) * DT / rule.tau_acc_s)
     post_tr = 1.0  # first post spike: Post = 0 + 1
-    for i, (rec, acc) in enumerate([(pre_rec1, pre_acc1), (pre_rec2, pre_acc2), (0.0, 0.0)],
-                                   start=1):
+    for i, (rec, acc) in enumerate(
+        [(pre_rec1, pre_acc1), (pre_rec2, pre_acc2), (0.0, 0.0)], start=1
+    ):
         expected = 0.01 + rule.eta0 / post_tr * (rec - rule.offset) - rule.k_const / 2**acc
         assert h.w[i, 0] == pytest.approx(max(expected, 0.0), rel=1e-9), i
     # the significant input gained, the silent ones lost
@@ -159,8 +177,9 @@ def test_asp_learning_rate_falls_with_post_trace():
 def test_asp_decay_phase_closed_form_matches_quadrature(post0, scale):
     rule = ASPParams(tau_rec_s=0.05, tau_leak_s=2.0, post_eps=0.05, alpha=1.0)
     T = 0.15
-    lam = leak_exponent(post0, T, rule.tau_post_s, rule.tau_leak_s, rule.alpha, rule.post_eps,
-                        scale)
+    lam = leak_exponent(
+        post0, T, rule.tau_post_s, rule.tau_leak_s, rule.alpha, rule.post_eps, scale
+    )
 
     def rate(t):
         post = post0 * math.exp(-t / rule.tau_post_s)
@@ -170,17 +189,39 @@ def test_asp_decay_phase_closed_form_matches_quadrature(post0, scale):
 
 
 def test_asp_decay_phase_in_the_rest_leaks_toward_baseline_per_neuron():
-    rule = ASPParams(tau_rec_s=0.05, tau_leak_s=2.0, post_eps=0.05, w_base=0.1, recency="post",
-                     significance="theta",
-                     forget_theta=False)
+    rule = ASPParams(
+        tau_rec_s=0.05,
+        tau_leak_s=2.0,
+        post_eps=0.05,
+        w_base=0.1,
+        recency="post",
+        significance="theta",
+        forget_theta=False,
+    )
     p = NetworkParams(n_exc=2)
     w = np.array([[0.5, 0.5], [0.0, 0.0]])
     h = Hand(w, p, rule=rule, learn=True)
     s = h.s
-    s.post1[:] = [0.0, 4.0]      # neuron 0 silent, neuron 1 recently active
-    s.theta[:] = [0.0, 0.013]    # neuron 1 also has a raised threshold (scale 2)
-    K.rest(h.w, 0.15, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e, s.theta,
-           s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+    s.post1[:] = [0.0, 4.0]  # neuron 0 silent, neuron 1 recently active
+    s.theta[:] = [0.0, 0.013]  # neuron 1 also has a raised threshold (scale 2)
+    K.rest(
+        h.w,
+        0.15,
+        h.nc,
+        h.code,
+        h.rc,
+        True,
+        True,
+        s.v_e,
+        s.ge_e,
+        s.gi_e,
+        s.theta,
+        s.v_i,
+        s.ge_i,
+        s.gi_i,
+        s.post1,
+        s.post2,
+    )
     for j, (post0, scale) in enumerate([(0.0, 1.0), (4.0, 2.0)]):
         lam = leak_exponent(post0, 0.15, rule.tau_post_s, rule.tau_leak_s, 1.0, 0.05, scale)
         f = math.exp(-lam)
@@ -202,9 +243,16 @@ def test_rule_config_errors_name_the_field():
 
 def test_asp_decay_phase_over_a_presentation_only_for_silent_synapses():
     # neuron 0 silent all presentation, neuron 1 spikes; input 0 spikes, input 1 does not
-    rule = ASPParams(tau_rec_s=0.05, tau_leak_s=2.0, post_eps=0.05, w_base=0.0, eta0=0.0,
-                     recency="post", forget_theta=False,
-                     k_const=0.0)
+    rule = ASPParams(
+        tau_rec_s=0.05,
+        tau_leak_s=2.0,
+        post_eps=0.05,
+        w_base=0.0,
+        eta0=0.0,
+        recency="post",
+        forget_theta=False,
+        k_const=0.0,
+    )
     p = NetworkParams(n_exc=2, w_ie=0.0)
     w = np.array([[0.001, 1.0], [0.4, 0.4]])
     h = Hand(w, p, rule=rule, learn=True, gain=GAIN)
@@ -216,31 +264,74 @@ def test_asp_decay_phase_over_a_presentation_only_for_silent_synapses():
     s.post1[:] = [0.5, 0.5]
     counts = np.zeros(2, dtype=np.int64)
     ks = IdealWeights(h.w).kernel_state()
-    K.run_image(h.w, ptr, inp, 0, n, 0, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e,
-                s.theta, s.last_e, s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2,
-                s.pre_last, s.pre_acc, s.pre_acc_step, counts, np.zeros(2), np.zeros(2, bool),
-                False, ks.syn)
+    K.run_image(
+        h.w,
+        ptr,
+        inp,
+        0,
+        n,
+        0,
+        h.nc,
+        h.code,
+        h.rc,
+        True,
+        True,
+        s.v_e,
+        s.ge_e,
+        s.gi_e,
+        s.theta,
+        s.last_e,
+        s.v_i,
+        s.ge_i,
+        s.gi_i,
+        s.last_i,
+        s.post1,
+        s.post2,
+        s.pre_last,
+        s.pre_acc,
+        s.pre_acc_step,
+        counts,
+        np.zeros(2),
+        np.zeros(2, bool),
+        False,
+        ks.syn,
+    )
     assert counts.tolist()[0] == 0 and counts[1] > 0
     f = math.exp(-leak_exponent(0.5, n * DT, rule.tau_post_s, 2.0, 1.0, 0.05, 1.0))
-    assert h.w[1, 0] == pytest.approx(0.4 * f, rel=1e-9)   # silent pre, silent post: leaks
-    assert h.w[0, 0] == 0.001                               # active pre: recovery phase
-    assert h.w[1, 1] == 0.4                                 # active post: recovery phase
+    assert h.w[1, 0] == pytest.approx(0.4 * f, rel=1e-9)  # silent pre, silent post: leaks
+    assert h.w[0, 0] == 0.001  # active pre: recovery phase
+    assert h.w[1, 1] == 0.4  # active post: recovery phase
 
 
 def test_asp_slow_recency_trace_sets_the_leak_and_post_does_not():
-    rule = ASPParams(tau_leak_s=2.0, post_eps=0.05, w_base=0.1, recency="slow",
-                     tau_recency_s=30.0)
+    rule = ASPParams(tau_leak_s=2.0, post_eps=0.05, w_base=0.1, recency="slow", tau_recency_s=30.0)
     p = NetworkParams(n_exc=2)
     h = Hand(np.array([[0.5, 0.5]]), p, rule=rule, learn=True)
     s = h.s
-    s.post1[:] = [4.0, 0.0]   # Post: neuron 0 fired just now...
-    s.post2[:] = [0.0, 4.0]   # ...but the slow trace says neuron 1 is the recent one
-    K.rest(h.w, 0.15, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e, s.theta,
-           s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+    s.post1[:] = [4.0, 0.0]  # Post: neuron 0 fired just now...
+    s.post2[:] = [0.0, 4.0]  # ...but the slow trace says neuron 1 is the recent one
+    K.rest(
+        h.w,
+        0.15,
+        h.nc,
+        h.code,
+        h.rc,
+        True,
+        True,
+        s.v_e,
+        s.ge_e,
+        s.gi_e,
+        s.theta,
+        s.v_i,
+        s.ge_i,
+        s.gi_i,
+        s.post1,
+        s.post2,
+    )
     for j, r0 in enumerate([0.0, 4.0]):
         lam = leak_exponent(r0, 0.15, 30.0, 2.0, 1.0, 0.05, 1.0)
         assert h.w[0, j] == pytest.approx(0.1 + 0.4 * math.exp(-lam), rel=1e-9)
-    assert h.w[0, 0] < h.w[0, 1]   # the neuron that is old on the slow trace forgets
+    assert h.w[0, 0] < h.w[0, 1]  # the neuron that is old on the slow trace forgets
     assert s.post2[1] == pytest.approx(4.0 * math.exp(-0.15 / 30.0), rel=1e-12)
     assert s.post1[0] == pytest.approx(4.0 * math.exp(-0.15 / rule.tau_post_s), rel=1e-12)
 
@@ -259,28 +350,73 @@ def test_asp_slow_trace_jumps_at_a_post_spike_and_eta_still_reads_post():
         s = h.s
         counts = np.zeros(1, dtype=np.int64)
         ks = IdealWeights(h.w).kernel_state()
-        K.run_image(h.w, ptr, inp, 0, 60, 0, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e,
-                    s.gi_e, s.theta, s.last_e, s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1,
-                    s.post2, s.pre_last, s.pre_acc, s.pre_acc_step, counts, np.zeros(1),
-                    np.zeros(2, bool), False, ks.syn)
+        K.run_image(
+            h.w,
+            ptr,
+            inp,
+            0,
+            60,
+            0,
+            h.nc,
+            h.code,
+            h.rc,
+            True,
+            True,
+            s.v_e,
+            s.ge_e,
+            s.gi_e,
+            s.theta,
+            s.last_e,
+            s.v_i,
+            s.ge_i,
+            s.gi_i,
+            s.last_i,
+            s.post1,
+            s.post2,
+            s.pre_last,
+            s.pre_acc,
+            s.pre_acc_step,
+            counts,
+            np.zeros(1),
+            np.zeros(2, bool),
+            False,
+            ks.syn,
+        )
         assert counts[0] >= 1
         out[recency] = (h.w.copy(), s.post1.copy(), s.post2.copy(), counts[0])
     np.testing.assert_array_equal(out["post"][0], out["slow"][0])  # the same learning
     np.testing.assert_array_equal(out["post"][1], out["slow"][1])
     n_spk = out["slow"][3]
     assert out["post"][2][0] == 0.0
-    assert 0.99 * n_spk < out["slow"][2][0] <= n_spk   # += 1 a spike, decaying over 100 s
+    assert 0.99 * n_spk < out["slow"][2][0] <= n_spk  # += 1 a spike, decaying over 100 s
 
 
 def test_asp_significance_none_and_forget_theta():
-    rule = ASPParams(tau_leak_s=2.0, post_eps=0.05, w_base=0.1, significance="none",
-                     forget_theta=True)
+    rule = ASPParams(
+        tau_leak_s=2.0, post_eps=0.05, w_base=0.1, significance="none", forget_theta=True
+    )
     p = NetworkParams(n_exc=2)
     h = Hand(np.array([[0.5, 0.5]]), p, rule=rule, learn=True)
     s = h.s
-    s.theta[:] = [0.0, 0.026]   # scale 3 under "theta"; ignored under "none"
-    K.rest(h.w, 0.15, h.nc, h.code, h.rc, True, True, s.v_e, s.ge_e, s.gi_e, s.theta,
-           s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+    s.theta[:] = [0.0, 0.026]  # scale 3 under "theta"; ignored under "none"
+    K.rest(
+        h.w,
+        0.15,
+        h.nc,
+        h.code,
+        h.rc,
+        True,
+        True,
+        s.v_e,
+        s.ge_e,
+        s.gi_e,
+        s.theta,
+        s.v_i,
+        s.ge_i,
+        s.gi_i,
+        s.post1,
+        s.post2,
+    )
     lam = leak_exponent(0.0, 0.15, rule.tau_post_s, 2.0, 1.0, 0.05, 1.0)
     assert h.w[0, 0] == h.w[0, 1] == pytest.approx(0.1 + 0.4 * math.exp(-lam), rel=1e-9)
     # the threshold leaks with the weights, and by its own tau_theta
@@ -311,9 +447,15 @@ def test_powerlaw_weights_stay_finite_when_normalisation_passes_w_max(compiled):
 
     data = load_dataset("digits")
     store = IdealWeights.random(64, 4, rng=np.random.default_rng(0))
-    net = Network(NetworkParams(n_exc=4, column_total=40.0), 64, 16.0, PowerLawParams(),
-                  rng=np.random.default_rng(0), store=store if compiled else Proxy(store),
-                  mean_fill=data.mean_fill)
+    net = Network(
+        NetworkParams(n_exc=4, column_total=40.0),
+        64,
+        16.0,
+        PowerLawParams(),
+        rng=np.random.default_rng(0),
+        store=store if compiled else Proxy(store),
+        mean_fill=data.mean_fill,
+    )
     net.train(data.images[data.labels == 0][:30], rng=np.random.default_rng(1))
     w = net.weights()
-    assert np.isfinite(w).all() and w.max() == 1.0   # saturated pixels, and finite
+    assert np.isfinite(w).all() and w.max() == 1.0  # saturated pixels, and finite

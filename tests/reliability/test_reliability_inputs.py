@@ -13,8 +13,10 @@ import pytest
 from xbar.cli import main
 
 TASKS = "[[tasks]]\nclasses = [0]\ncount = 2\n"
-ARRAY = ("[array]\nrows = 4\ncols = 3\nr_wire_row = WIRE\nr_wire_col = 1.0\n"
-         '[cells]\ncard = "rram"\nstate = "random"\nseed = 0\n[read]\nvoltage_V = 0.2\n')
+ARRAY = (
+    "[array]\nrows = 4\ncols = 3\nr_wire_row = WIRE\nr_wire_col = 1.0\n"
+    '[cells]\ncard = "rram"\nstate = "random"\nseed = 0\n[read]\nvoltage_V = 0.2\n'
+)
 
 
 def _utf16(text: str) -> bytes:
@@ -29,80 +31,235 @@ def _cut_gzip() -> bytes:
 
 CASES = [
     # (id, {file: content}, command (OUT = the output folder), fragment)
-    ("config-utf16", {"c.toml": _utf16("[network]\nn_exc = 3\n" + TASKS)},
-     ["run", "c.toml", "--out", "OUT"], "is UTF-16 text; save it as UTF-8"),
-    ("config-latin1", {"c.toml": ("[network]\nn_exc = 3\n" + TASKS + "# caf\xe9\n")
-                       .encode("latin-1")},
-     ["run", "c.toml", "--out", "OUT"], "is not UTF-8 text (byte 0xe9"),
-    ("config-bad-toml", {"c.toml": "[network\n"}, ["run", "c.toml", "--out", "OUT"],
-     "is not valid TOML"),
-    ("table-given-a-scalar", {"c.toml": "experiment = 5\n" + TASKS},
-     ["run", "c.toml", "--out", "OUT"], "experiment must be a table"),
-    ("tasks-given-numbers", {"c.toml": "tasks = [1, 2]\n"}, ["run", "c.toml", "--out", "OUT"],
-     "tasks must be an array of tables"),
-    ("t-present-inf", {"c.toml": "[network]\nt_present_s = inf\n" + TASKS},
-     ["run", "c.toml", "--out", "OUT"], "network.t_present_s must be finite and > 0 s"),
-    ("n-exc-float", {"c.toml": "[network]\nn_exc = 1e10\n" + TASKS},
-     ["run", "c.toml", "--out", "OUT"], "network.n_exc must be an integer >= 1"),
-    ("n-exc-huge", {"c.toml": "[network]\nn_exc = 10000000000\n" + TASKS},
-     ["run", "c.toml", "--out", "OUT"], "network.n_exc = 10000000000 is too large"),
-    ("unknown-field", {"c.toml": "[network]\nn_ex = 3\n" + TASKS},
-     ["run", "c.toml", "--out", "OUT"], "did you mean 'n_exc'"),
-    ("unknown-rule", {"c.toml": "[experiment]\nrules = ['stpd']\n" + TASKS},
-     ["run", "c.toml", "--out", "OUT"], "did you mean 'stdp'"),
-    ("duplicate-seeds", {"c.toml": "[experiment]\nseeds = [1, 1]\n" + TASKS},
-     ["run", "c.toml", "--out", "OUT"], "experiment.seeds lists 1 more than once"),
-    ("array-utf16", {"a.toml": _utf16("[array]\nrows = 2\ncols = 2\n")},
-     ["array", "solve", "a.toml", "--out", "OUT"], "is UTF-16 text"),
-    ("array-missing-table", {"a.toml": "[array]\nrows = 2\ncols = 2\n"},
-     ["array", "solve", "a.toml", "--out", "OUT"], "cells is required: a table [cells]"),
-    ("array-wire-1e-300", {"a.toml": ARRAY.replace("WIRE", "1e-300")},
-     ["array", "solve", "a.toml", "--out", "OUT"],
-     "array.r_wire_row = 1e-300 ohm is outside the supported range"),
-    ("array-wire-1e-20", {"a.toml": ARRAY.replace("WIRE", "1e-20")},
-     ["array", "solve", "a.toml", "--out", "OUT"], "outside the supported range"),
-    ("array-volts-1e300", {"a.toml": ARRAY.replace("WIRE", "1.0").replace("0.2", "1e300")},
-     ["array", "solve", "a.toml", "--out", "OUT"], "= 1e+300 V at [0, 0] is outside"),
-    ("array-huge", {"a.toml": ARRAY.replace("WIRE", "1.0").replace("rows = 4", "rows = 1000000")
-                    .replace("cols = 3", "cols = 1000000")},
-     ["array", "solve", "a.toml", "--out", "OUT"], "array.rows rows x cols = 1000000 x 1000000"),
-    ("card-utf16", {"k.toml": _utf16('[card]\nname = "x"\n')},
-     ["device", "simulate", "k.toml", "--protocol", "h2:1s", "--out", "OUT"], "is UTF-16 text"),
-    ("card-unknown", {}, ["device", "simulate", "no_such_card", "--protocol", "h2:1s", "--out",
-                          "OUT"], "no_such_card"),
-    ("device-cells-huge", {}, ["device", "simulate", "sno_gas", "--protocol", "h2:1s",
-                               "--cells", "1000000000", "--out", "OUT"],
-     "--cells: simulating 1000000000 cells needs about"),
-    ("device-points-huge", {}, ["device", "simulate", "sno_gas", "--protocol", "h2:1s",
-                                "--points", "1000000000", "--out", "OUT"],
-     "1000000000 points needs about"),
-    ("device-pulses-huge", {}, ["device", "pulses", "rram", "--potentiate", "1000000000",
-                                "--depress", "1", "--out", "OUT"], "pulses needs about"),
-    ("mnist-cut-gzip", {"mn/t10k-images-idx3-ubyte.gz": _cut_gzip(),
-                        "mn/t10k-labels-idx1-ubyte.gz": _cut_gzip(),
-                        "c.toml": '[data]\nsource = "mnist:mn"\n' + TASKS},
-     ["run", "c.toml", "--out", "OUT"], "t10k-"),
-    ("fetch-malformed-url", {}, ["data", "fetch", "mnist", "OUT", "--base-url", "http://[::1"],
-     "base URL is malformed"),
-    ("fetch-refused", {}, ["data", "fetch", "mnist", "OUT", "--base-url", "http://127.0.0.1:1/"],
-     "Connection refused"),
-    ("protocol-nested-2000", {}, ["device", "simulate", "sno_gas", "--protocol",
-                                  "1*(" * 2000 + "h2:1s" + ")" * 2000, "--out", "OUT"],
-     "nests repetitions more than 50 deep"),
-    ("sweep-bad-axis", {"b.toml": "[network]\nn_exc = 3\n" + TASKS,
-                        "s.toml": '[sweep]\nbase = "b.toml"\n[axes]\n"network.n_exx" = [3]\n'},
-     ["sweep", "s.toml", "--out", "OUT"], "axes.network.n_exx"),
-    ("sweep-bad-scheduler", {"b.toml": "[network]\nn_exc = 3\n" + TASKS,
-                             "s.toml": '[sweep]\nbase = "b.toml"\n[axes]\nseed = [0]\n'},
-     ["sweep", "s.toml", "--out", "OUT", "--scheduler", "http://x"],
-     "must be 'local' or tcp://HOST:PORT"),
+    (
+        "config-utf16",
+        {"c.toml": _utf16("[network]\nn_exc = 3\n" + TASKS)},
+        ["run", "c.toml", "--out", "OUT"],
+        "is UTF-16 text; save it as UTF-8",
+    ),
+    (
+        "config-latin1",
+        {"c.toml": ("[network]\nn_exc = 3\n" + TASKS + "# caf\xe9\n").encode("latin-1")},
+        ["run", "c.toml", "--out", "OUT"],
+        "is not UTF-8 text (byte 0xe9",
+    ),
+    (
+        "config-bad-toml",
+        {"c.toml": "[network\n"},
+        ["run", "c.toml", "--out", "OUT"],
+        "is not valid TOML",
+    ),
+    (
+        "table-given-a-scalar",
+        {"c.toml": "experiment = 5\n" + TASKS},
+        ["run", "c.toml", "--out", "OUT"],
+        "experiment must be a table",
+    ),
+    (
+        "tasks-given-numbers",
+        {"c.toml": "tasks = [1, 2]\n"},
+        ["run", "c.toml", "--out", "OUT"],
+        "tasks must be an array of tables",
+    ),
+    (
+        "t-present-inf",
+        {"c.toml": "[network]\nt_present_s = inf\n" + TASKS},
+        ["run", "c.toml", "--out", "OUT"],
+        "network.t_present_s must be finite and > 0 s",
+    ),
+    (
+        "n-exc-float",
+        {"c.toml": "[network]\nn_exc = 1e10\n" + TASKS},
+        ["run", "c.toml", "--out", "OUT"],
+        "network.n_exc must be an integer >= 1",
+    ),
+    (
+        "n-exc-huge",
+        {"c.toml": "[network]\nn_exc = 10000000000\n" + TASKS},
+        ["run", "c.toml", "--out", "OUT"],
+        "network.n_exc = 10000000000 is too large",
+    ),
+    (
+        "unknown-field",
+        {"c.toml": "[network]\nn_ex = 3\n" + TASKS},
+        ["run", "c.toml", "--out", "OUT"],
+        "did you mean 'n_exc'",
+    ),
+    (
+        "unknown-rule",
+        {"c.toml": "[experiment]\nrules = ['stpd']\n" + TASKS},
+        ["run", "c.toml", "--out", "OUT"],
+        "did you mean 'stdp'",
+    ),
+    (
+        "duplicate-seeds",
+        {"c.toml": "[experiment]\nseeds = [1, 1]\n" + TASKS},
+        ["run", "c.toml", "--out", "OUT"],
+        "experiment.seeds lists 1 more than once",
+    ),
+    (
+        "array-utf16",
+        {"a.toml": _utf16("[array]\nrows = 2\ncols = 2\n")},
+        ["array", "solve", "a.toml", "--out", "OUT"],
+        "is UTF-16 text",
+    ),
+    (
+        "array-missing-table",
+        {"a.toml": "[array]\nrows = 2\ncols = 2\n"},
+        ["array", "solve", "a.toml", "--out", "OUT"],
+        "cells is required: a table [cells]",
+    ),
+    (
+        "array-wire-1e-300",
+        {"a.toml": ARRAY.replace("WIRE", "1e-300")},
+        ["array", "solve", "a.toml", "--out", "OUT"],
+        "array.r_wire_row = 1e-300 ohm is outside the supported range",
+    ),
+    (
+        "array-wire-1e-20",
+        {"a.toml": ARRAY.replace("WIRE", "1e-20")},
+        ["array", "solve", "a.toml", "--out", "OUT"],
+        "outside the supported range",
+    ),
+    (
+        "array-volts-1e300",
+        {"a.toml": ARRAY.replace("WIRE", "1.0").replace("0.2", "1e300")},
+        ["array", "solve", "a.toml", "--out", "OUT"],
+        "= 1e+300 V at [0, 0] is outside",
+    ),
+    (
+        "array-huge",
+        {
+            "a.toml": ARRAY.replace("WIRE", "1.0")
+            .replace("rows = 4", "rows = 1000000")
+            .replace("cols = 3", "cols = 1000000")
+        },
+        ["array", "solve", "a.toml", "--out", "OUT"],
+        "array.rows rows x cols = 1000000 x 1000000",
+    ),
+    (
+        "card-utf16",
+        {"k.toml": _utf16('[card]\nname = "x"\n')},
+        ["device", "simulate", "k.toml", "--protocol", "h2:1s", "--out", "OUT"],
+        "is UTF-16 text",
+    ),
+    (
+        "card-unknown",
+        {},
+        ["device", "simulate", "no_such_card", "--protocol", "h2:1s", "--out", "OUT"],
+        "no_such_card",
+    ),
+    (
+        "device-cells-huge",
+        {},
+        [
+            "device",
+            "simulate",
+            "sno_gas",
+            "--protocol",
+            "h2:1s",
+            "--cells",
+            "1000000000",
+            "--out",
+            "OUT",
+        ],
+        "--cells: simulating 1000000000 cells needs about",
+    ),
+    (
+        "device-points-huge",
+        {},
+        [
+            "device",
+            "simulate",
+            "sno_gas",
+            "--protocol",
+            "h2:1s",
+            "--points",
+            "1000000000",
+            "--out",
+            "OUT",
+        ],
+        "1000000000 points needs about",
+    ),
+    (
+        "device-pulses-huge",
+        {},
+        [
+            "device",
+            "pulses",
+            "rram",
+            "--potentiate",
+            "1000000000",
+            "--depress",
+            "1",
+            "--out",
+            "OUT",
+        ],
+        "pulses needs about",
+    ),
+    (
+        "mnist-cut-gzip",
+        {
+            "mn/t10k-images-idx3-ubyte.gz": _cut_gzip(),
+            "mn/t10k-labels-idx1-ubyte.gz": _cut_gzip(),
+            "c.toml": '[data]\nsource = "mnist:mn"\n' + TASKS,
+        },
+        ["run", "c.toml", "--out", "OUT"],
+        "t10k-",
+    ),
+    (
+        "fetch-malformed-url",
+        {},
+        ["data", "fetch", "mnist", "OUT", "--base-url", "http://[::1"],
+        "base URL is malformed",
+    ),
+    (
+        "fetch-refused",
+        {},
+        ["data", "fetch", "mnist", "OUT", "--base-url", "http://127.0.0.1:1/"],
+        "Connection refused",
+    ),
+    (
+        "protocol-nested-2000",
+        {},
+        [
+            "device",
+            "simulate",
+            "sno_gas",
+            "--protocol",
+            "1*(" * 2000 + "h2:1s" + ")" * 2000,
+            "--out",
+            "OUT",
+        ],
+        "nests repetitions more than 50 deep",
+    ),
+    (
+        "sweep-bad-axis",
+        {
+            "b.toml": "[network]\nn_exc = 3\n" + TASKS,
+            "s.toml": '[sweep]\nbase = "b.toml"\n[axes]\n"network.n_exx" = [3]\n',
+        },
+        ["sweep", "s.toml", "--out", "OUT"],
+        "axes.network.n_exx",
+    ),
+    (
+        "sweep-bad-scheduler",
+        {
+            "b.toml": "[network]\nn_exc = 3\n" + TASKS,
+            "s.toml": '[sweep]\nbase = "b.toml"\n[axes]\nseed = [0]\n',
+        },
+        ["sweep", "s.toml", "--out", "OUT", "--scheduler", "http://x"],
+        "must be 'local' or tcp://HOST:PORT",
+    ),
 ]
 
 
-@pytest.mark.parametrize("files,command,fragment", [c[1:] for c in CASES],
-                         ids=[c[0] for c in CASES])
-def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch, files,
-                                                   command, fragment):
+@pytest.mark.parametrize(
+    "files,command,fragment", [c[1:] for c in CASES], ids=[c[0] for c in CASES]
+)
+def test_bad_input_is_one_line_and_writes_nothing(
+    tmp_path, capsys, monkeypatch, files, command, fragment
+):
     monkeypatch.chdir(tmp_path)
     for name, content in files.items():
         path = Path(name)
@@ -175,7 +332,7 @@ def test_an_interrupted_fetch_leaves_no_part_file_and_no_empty_folder(tmp_path, 
             return False
 
         def read(self, n):
-            raise KeyboardInterrupt   # the user presses ^C mid-download
+            raise KeyboardInterrupt  # the user presses ^C mid-download
 
     monkeypatch.setattr(urllib.request, "urlopen", lambda url, timeout: Stalled())
     dest = tmp_path / "mnist"

@@ -16,25 +16,38 @@ from xbar.array.reads import kcl_residual
 
 
 def _log_uniform(lo: float, hi: float):
-    return st.floats(np.log10(lo), np.log10(hi)).map(lambda e: float(10.0 ** e))
+    return st.floats(np.log10(lo), np.log10(hi)).map(lambda e: float(10.0**e))
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(rows=st.integers(1, 10), cols=st.integers(1, 10), seed=st.integers(0, 2**31),
-       g_lo=_log_uniform(1e-9, 1e-3), g_span=_log_uniform(1.0, 1e6),
-       r_wire=_log_uniform(1e-6, 1e4), r_end=_log_uniform(1e-6, 1e4),
-       v_scale=_log_uniform(1e-6, 1e3))
-def test_solves_meet_kcl_and_the_sparse_reference(rows, cols, seed, g_lo, g_span, r_wire, r_end,
-                                                  v_scale):
+@given(
+    rows=st.integers(1, 10),
+    cols=st.integers(1, 10),
+    seed=st.integers(0, 2**31),
+    g_lo=_log_uniform(1e-9, 1e-3),
+    g_span=_log_uniform(1.0, 1e6),
+    r_wire=_log_uniform(1e-6, 1e4),
+    r_end=_log_uniform(1e-6, 1e4),
+    v_scale=_log_uniform(1e-6, 1e3),
+)
+def test_solves_meet_kcl_and_the_sparse_reference(
+    rows, cols, seed, g_lo, g_span, r_wire, r_end, v_scale
+):
     rng = np.random.default_rng(seed)
     g = g_lo * g_span ** rng.random((rows, cols))
     v = v_scale * rng.uniform(-1.0, 1.0, (2, rows))
-    p = CrossbarParams(rows=rows, cols=cols, r_wire_row_ohm=r_wire, r_wire_col_ohm=r_wire,
-                       r_driver_ohm=r_end, r_sense_ohm=r_end)
+    p = CrossbarParams(
+        rows=rows,
+        cols=cols,
+        r_wire_row_ohm=r_wire,
+        r_wire_col_ohm=r_wire,
+        r_driver_ohm=r_end,
+        r_sense_ohm=r_end,
+    )
     try:
         res = CrossbarSolver(p, g).solve(v)
     except SolverError:
-        return   # refused: allowed, the solver says so
+        return  # refused: allowed, the solver says so
     ref = CrossbarSolver(p, g, method="sparse").solve(v)
     scale = np.abs(ref.currents_A).max() + 1e-300
     assert np.abs(res.currents_A - ref.currents_A).max() <= 1e-6 * scale

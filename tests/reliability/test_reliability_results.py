@@ -59,11 +59,14 @@ def done_run(tmp_path):
     return cfg, out
 
 
-@pytest.mark.parametrize("changes,fragment", [
-    ({"tasks__0__count": 5}, "differs in tasks[0].count"),
-    ({"tasks__1__classes": [2]}, "differs in tasks[1].classes"),
-    ({"network__n_exc": 4}, "differs in network.n_exc"),
-])
+@pytest.mark.parametrize(
+    "changes,fragment",
+    [
+        ({"tasks__0__count": 5}, "differs in tasks[0].count"),
+        ({"tasks__1__classes": [2]}, "differs in tasks[1].classes"),
+        ({"network__n_exc": 4}, "differs in network.n_exc"),
+    ],
+)
 def test_resume_refuses_another_config(tmp_path, capsys, done_run, changes, fragment):
     _, out = done_run
     before = (out / "metrics.csv").read_bytes()
@@ -74,24 +77,29 @@ def test_resume_refuses_another_config(tmp_path, capsys, done_run, changes, frag
     assert (out / "metrics.csv").read_bytes() == before
 
 
-def test_resume_may_add_seeds_and_rules_and_its_summary_covers_every_row(tmp_path, capsys,
-                                                                         done_run):
+def test_resume_may_add_seeds_and_rules_and_its_summary_covers_every_row(
+    tmp_path, capsys, done_run
+):
     _, out = done_run
     capsys.readouterr()
     more = _cfg(tmp_path, "more.toml", experiment__seeds=[0, 1])
     assert _run(more, out, "--resume") == 0
     printed = capsys.readouterr().out
-    assert "stdp         0" in printed and "stdp         1" in printed   # both seeds shown
+    assert "stdp         0" in printed and "stdp         1" in printed  # both seeds shown
 
 
-@pytest.mark.parametrize("damage,fragment", [
-    (lambda t: t.replace("\n", "\n1,2,3\n", 2), "fields, not"),                # a cut row
-    (lambda t: "rule,seed,oops\n" + t.split("\n", 1)[1], "another header"),
-    (lambda t: t.replace("\nstdp,0,", "\nstdp,zero,", 1), "is not an integer"),
-    (lambda t: "\x00\x01\xff" + t, "not a text CSV file"),
-])
-def test_a_damaged_metrics_file_is_refused_and_left_alone(tmp_path, capsys, done_run, damage,
-                                                          fragment):
+@pytest.mark.parametrize(
+    "damage,fragment",
+    [
+        (lambda t: t.replace("\n", "\n1,2,3\n", 2), "fields, not"),  # a cut row
+        (lambda t: "rule,seed,oops\n" + t.split("\n", 1)[1], "another header"),
+        (lambda t: t.replace("\nstdp,0,", "\nstdp,zero,", 1), "is not an integer"),
+        (lambda t: "\x00\x01\xff" + t, "not a text CSV file"),
+    ],
+)
+def test_a_damaged_metrics_file_is_refused_and_left_alone(
+    tmp_path, capsys, done_run, damage, fragment
+):
     cfg, out = done_run
     path = out / "metrics.csv"
     text = path.read_text()
@@ -108,10 +116,10 @@ def test_a_last_row_cut_by_an_interrupted_write_is_not_finished(tmp_path, done_r
     cfg, out = done_run
     path = out / "metrics.csv"
     lines = path.read_text().splitlines(keepends=True)
-    path.write_text("".join(lines[:-1]) + lines[-1][:10])   # the last task's row half written
+    path.write_text("".join(lines[:-1]) + lines[-1][:10])  # the last task's row half written
     assert _run(cfg, out, "--resume") == 0
     again = path.read_text().splitlines()
-    assert len(again) == len(lines) and again[-1] == lines[-1].rstrip("\n")   # redone
+    assert len(again) == len(lines) and again[-1] == lines[-1].rstrip("\n")  # redone
 
 
 def test_a_used_folder_needs_resume_or_overwrite(tmp_path, capsys, done_run):
@@ -124,13 +132,20 @@ def test_a_used_folder_needs_resume_or_overwrite(tmp_path, capsys, done_run):
     assert "earlier run" in err and "--resume" in err and "--overwrite" in err
     assert _run(cfg, out, "--resume", "--overwrite") == 2
     assert _run(cfg, out, "--overwrite") == 0
-    assert not stale.exists()   # no stale weight map beside the new config
+    assert not stale.exists()  # no stale weight map beside the new config
 
 
-@pytest.mark.parametrize("field,value,fragment", [
-    ("experiment__seeds", [0, 1, 0], "experiment.seeds lists 0 more than once"),
-    ("experiment__rules", ["stdp", "asp", "stdp"], "experiment.rules lists stdp more than once"),
-])
+@pytest.mark.parametrize(
+    "field,value,fragment",
+    [
+        ("experiment__seeds", [0, 1, 0], "experiment.seeds lists 0 more than once"),
+        (
+            "experiment__rules",
+            ["stdp", "asp", "stdp"],
+            "experiment.rules lists stdp more than once",
+        ),
+    ],
+)
 def test_duplicate_seeds_or_rules_are_refused(tmp_path, capsys, field, value, fragment):
     assert _run(_cfg(tmp_path, **{field: value}), tmp_path / "o") == 2
     assert fragment in capsys.readouterr().err

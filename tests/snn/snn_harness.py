@@ -53,8 +53,15 @@ class Proxy:
 class Hand:
     """A network with hand-set weights and state, stepped through the real kernel."""
 
-    def __init__(self, w, params: NetworkParams | None = None, rule=None, learn=False,
-                 adapt=True, gain: float = 1.0):
+    def __init__(
+        self,
+        w,
+        params: NetworkParams | None = None,
+        rule=None,
+        learn=False,
+        adapt=True,
+        gain: float = 1.0,
+    ):
         self.w = np.ascontiguousarray(np.asarray(w, dtype=np.float64))
         n_in, n_exc = self.w.shape
         p = (params or NetworkParams(n_exc=n_exc)).resolve(n_in)
@@ -86,11 +93,39 @@ class Hand:
         # one step at a time so the test sees the raster
         for n in range(n_steps):
             sub_ptr = np.array([0, ptr[n + 1] - ptr[n]], dtype=np.int64)
-            sub_inp = inp[ptr[n]:ptr[n + 1]]
-            K.run_image(self.w, sub_ptr, sub_inp, 0, 1, s.step, self.nc, self.code, self.rc,
-                        self.learn, self.adapt, s.v_e, s.ge_e, s.gi_e, s.theta, s.last_e,
-                        s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2, s.pre_last,
-                        s.pre_acc, s.pre_acc_step, counts, post_start, pre_active, False, ks.syn)
+            sub_inp = inp[ptr[n] : ptr[n + 1]]
+            K.run_image(
+                self.w,
+                sub_ptr,
+                sub_inp,
+                0,
+                1,
+                s.step,
+                self.nc,
+                self.code,
+                self.rc,
+                self.learn,
+                self.adapt,
+                s.v_e,
+                s.ge_e,
+                s.gi_e,
+                s.theta,
+                s.last_e,
+                s.v_i,
+                s.ge_i,
+                s.gi_i,
+                s.last_i,
+                s.post1,
+                s.post2,
+                s.pre_last,
+                s.pre_acc,
+                s.pre_acc_step,
+                counts,
+                post_start,
+                pre_active,
+                False,
+                ks.syn,
+            )
             raster[n] = counts
             s.step += 1
         return raster

@@ -74,8 +74,7 @@ def test_data_spec_errors(tmp_path):
 def test_shared_mnist_test_set(shared_dir):
     d = load_mnist(shared_dir / "data" / "mnist")
     assert d.images.shape == (10000, 784)
-    assert np.bincount(d.labels).tolist() == [980, 1135, 1032, 1010, 982, 892, 958, 1028, 974,
-                                              1009]
+    assert np.bincount(d.labels).tolist() == [980, 1135, 1032, 1010, 982, 892, 958, 1028, 974, 1009]
     assert d.images.mean() == pytest.approx(33.79, abs=0.01)
 
 

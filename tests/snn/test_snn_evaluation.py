@@ -12,10 +12,7 @@ from xbar.snn.evaluation import assign_labels, class_accuracies, forgetting, pre
 
 
 def test_assignment_by_highest_mean_response():
-    counts = np.array([[5, 0, 1, 0],
-                       [3, 1, 0, 0],
-                       [0, 4, 2, 0],
-                       [1, 6, 2, 0]])
+    counts = np.array([[5, 0, 1, 0], [3, 1, 0, 0], [0, 4, 2, 0], [1, 6, 2, 0]])
     labels = np.array([0, 0, 1, 1])
     a = assign_labels(counts, labels, np.array([0, 1]))
     # neuron 2 responds 0.5 to class 0 and 2.0 to class 1; neuron 3 never -> -1
@@ -26,10 +23,10 @@ def test_assignment_by_highest_mean_response():
 
 def test_assignment_ties_favour_no_class():
     """A neuron answering two classes equally is not given the one listed first."""
-    counts = np.array([[2, 1], [2, 0]])            # neuron 0: 2 for class 0 and for class 1
+    counts = np.array([[2, 1], [2, 0]])  # neuron 0: 2 for class 0 and for class 1
     labels = np.array([0, 1])
     assert assign_labels(counts, labels, np.array([0, 1])).tolist() == [-1, 0]
-    many = np.tile(counts, (1, 4000))               # 4000 copies of the tied neuron
+    many = np.tile(counts, (1, 4000))  # 4000 copies of the tied neuron
     a = assign_labels(many, labels, np.array([1, 0]), rng=np.random.default_rng(1))
     tied = a[0::2]
     assert set(np.unique(tied)) == {0, 1} and abs(np.mean(tied == 0) - 0.5) < 0.03
@@ -38,9 +35,13 @@ def test_assignment_ties_favour_no_class():
 
 def test_prediction_by_mean_count_per_class():
     assignments = np.array([0, 1, 1, -1])
-    counts = np.array([[4, 1, 1, 9],   # class 0 mean 4, class 1 mean 1
-                       [2, 6, 0, 0],   # 2 vs 3
-                       [0, 0, 0, 9]])  # only the unassigned neuron answered: no prediction
+    counts = np.array(
+        [
+            [4, 1, 1, 9],  # class 0 mean 4, class 1 mean 1
+            [2, 6, 0, 0],  # 2 vs 3
+            [0, 0, 0, 9],
+        ]
+    )  # only the unassigned neuron answered: no prediction
     assert predict(counts, assignments, np.array([0, 1])).tolist() == [0, 1, -1]
     # a class with no neuron scores 0
     assert predict(counts, assignments, np.array([2, 0, 1])).tolist() == [0, 1, -1]
@@ -59,14 +60,18 @@ def test_silence_is_no_evidence_for_any_class():
 
 def test_ties_are_broken_uniformly_at_random():
     assignments = np.array([0, 1, 1, 2])
-    counts = np.tile([1, 2, 0, 0], (20000, 1))     # class 0 mean 1, class 1 mean 1, class 2 0
+    counts = np.tile([1, 2, 0, 0], (20000, 1))  # class 0 mean 1, class 1 mean 1, class 2 0
     assert (predict(counts, assignments, np.array([0, 1, 2])) == -1).all()
     pred = predict(counts, assignments, np.array([0, 1, 2]), rng=np.random.default_rng(3))
     assert set(np.unique(pred)) == {0, 1}
-    assert abs(np.mean(pred == 0) - 0.5) < 0.02      # 20,000 fair coin flips: sd 0.0035
-    three = predict(np.tile([1, 1, 0, 1], (30000, 1)), np.array([0, 1, 1, 2]),
-                    np.array([0, 1, 2]), rng=np.random.default_rng(4))
-    for c in (0, 1, 2):                              # class 1 mean 0.5: never
+    assert abs(np.mean(pred == 0) - 0.5) < 0.02  # 20,000 fair coin flips: sd 0.0035
+    three = predict(
+        np.tile([1, 1, 0, 1], (30000, 1)),
+        np.array([0, 1, 1, 2]),
+        np.array([0, 1, 2]),
+        rng=np.random.default_rng(4),
+    )
+    for c in (0, 1, 2):  # class 1 mean 0.5: never
         assert abs(np.mean(three == c) - (0.5 if c != 1 else 0.0)) < 0.02
 
 

@@ -14,9 +14,13 @@ from xbar.snn import kernels as K
 
 
 def _cached_kernels():
-    return {name: f for name, f in vars(K).items()
-            if isinstance(f, numba.core.registry.CPUDispatcher) and f._cache is not None
-            and f.__module__ == K.__name__}
+    return {
+        name: f
+        for name, f in vars(K).items()
+        if isinstance(f, numba.core.registry.CPUDispatcher)
+        and f._cache is not None
+        and f.__module__ == K.__name__
+    }
 
 
 def test_parallel_and_serial_inference_are_separate_cached_functions():

@@ -85,8 +85,7 @@ def test_threshold_adaptation_increment_and_decay():
     assert steps.size >= 5
     # theta(t) = sum over spikes of theta_plus * exp(-(t - t_k) / tau_theta), sampled on the grid
     t_end = 399
-    expected = sum(p.theta_plus_V * math.exp(-(t_end - s) * p.dt_s / p.tau_theta_s)
-                   for s in steps)
+    expected = sum(p.theta_plus_V * math.exp(-(t_end - s) * p.dt_s / p.tau_theta_s) for s in steps)
     assert h.s.theta[0] == pytest.approx(expected, rel=1e-9)
     # adaptation off (frozen test mode): theta stays put
     h = Hand(np.zeros((1, 1)), p, adapt=False)
@@ -114,15 +113,14 @@ def test_lateral_inhibition_hand_built():
     w = np.array([[30.0, 0.0, 0.0]])
     h = Hand(w, p)
     h.run(20, spikes=[(0, 0)])
-    assert h.s.last_e[0] >= 0                    # exc 0 fired
-    assert h.s.last_i[0] >= 0                    # its inhibitory neuron fired
+    assert h.s.last_e[0] >= 0  # exc 0 fired
+    assert h.s.last_i[0] >= 0  # its inhibitory neuron fired
     assert h.s.last_i[1] < 0 and h.s.last_i[2] < 0
     assert h.s.gi_e[0] == 0.0
     assert h.s.gi_e[1] > 0 and h.s.gi_e[1] == h.s.gi_e[2]
     # the inhibitory conductance received is w_ie decayed since the inhibitory spike
-    t_since = (h.s.step - 1 - h.s.last_i[0])
-    assert h.s.gi_e[1] == pytest.approx(p.w_ie * math.exp(-t_since * p.dt_s / p.tau_gi_s),
-                                        rel=1e-9)
+    t_since = h.s.step - 1 - h.s.last_i[0]
+    assert h.s.gi_e[1] == pytest.approx(p.w_ie * math.exp(-t_since * p.dt_s / p.tau_gi_s), rel=1e-9)
 
 
 def test_inhibition_suppresses_a_competitor():

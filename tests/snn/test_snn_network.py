@@ -15,8 +15,7 @@ from xbar.snn.encoding import poisson_events, poisson_events_batch, rates_Hz
 
 def test_poisson_counts_match_rates_and_seed():
     rates = np.array([0.0, 10.0, 63.75])
-    ptr, inp = poisson_events(np.tile(rates, (400, 1)), 700, 0.5e-3,
-                              rng=np.random.default_rng(1))
+    ptr, inp = poisson_events(np.tile(rates, (400, 1)), 700, 0.5e-3, rng=np.random.default_rng(1))
     counts = np.bincount(inp, minlength=3) / 400
     assert counts[0] == 0
     assert counts[1] == pytest.approx(10 * 0.35, rel=0.05)
@@ -43,13 +42,13 @@ def test_parallel_batch_encoder_matches_rates_and_is_seeded():
 @pytest.mark.parametrize("batch", [False, True], ids=["serial", "parallel"])
 def test_an_input_spikes_at_most_once_per_step_as_a_bernoulli_process(batch):
     """Brian2's PoissonGroup: per step a spike with probability rate*dt, never two."""
-    n_img, n_steps, p_step = 1500, 50, 0.3                # 15 spikes in 50 steps: repeats likely
+    n_img, n_steps, p_step = 1500, 50, 0.3  # 15 spikes in 50 steps: repeats likely
     rates = np.full((n_img, 4), p_step / 0.5e-3)
     draw = poisson_events_batch if batch else poisson_events
     ptr, inp = draw(rates, n_steps, 0.5e-3, rng=np.random.default_rng(5))
     occ = np.zeros((n_img * n_steps, 4), dtype=np.int64)
     np.add.at(occ, (np.repeat(np.arange(n_img * n_steps), np.diff(ptr)), inp), 1)
-    assert occ.max() == 1                                  # never two in one step
+    assert occ.max() == 1  # never two in one step
     per_step = occ.reshape(n_img, n_steps, 4).mean(axis=(0, 2))
     # every step equally likely (6000 Bernoulli(0.3) trials per step: sd 0.006)
     assert np.all(np.abs(per_step - p_step) < 0.03)
@@ -84,8 +83,24 @@ def test_closed_form_rest_matches_stepping():
         h.s.theta[:] = [0.01, 0.02]
     stepped.run(round(p.t_rest_s / p.dt_s))
     s = closed.s
-    K.rest(closed.w, p.t_rest_s, closed.nc, 0, np.zeros(1), False, True, s.v_e, s.ge_e, s.gi_e,
-           s.theta, s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+    K.rest(
+        closed.w,
+        p.t_rest_s,
+        closed.nc,
+        0,
+        np.zeros(1),
+        False,
+        True,
+        s.v_e,
+        s.ge_e,
+        s.gi_e,
+        s.theta,
+        s.v_i,
+        s.ge_i,
+        s.gi_i,
+        s.post1,
+        s.post2,
+    )
     assert np.allclose(s.v_e, stepped.s.v_e, atol=2e-5)  # < 0.02 mV
     assert np.allclose(s.v_i, stepped.s.v_i, atol=1e-6)
     assert np.allclose(s.theta, stepped.s.theta, rtol=1e-12)
@@ -126,8 +141,14 @@ def test_boost_reaches_min_spikes():
 
 def test_training_normalises_columns_before_each_image():
     rng = np.random.default_rng(0)
-    net = Network(NetworkParams(n_exc=3, min_spikes=0), 64, 16.0, STDPParams(eta_pre=0, eta_post=0),
-                  rng=rng, mean_fill=0.3)
+    net = Network(
+        NetworkParams(n_exc=3, min_spikes=0),
+        64,
+        16.0,
+        STDPParams(eta_pre=0, eta_post=0),
+        rng=rng,
+        mean_fill=0.3,
+    )
     net.train(_images(1), rng=rng)
     assert np.allclose(net.weights().sum(axis=0), net.params.column_total)
 

@@ -21,13 +21,20 @@ REPO = Path(__file__).resolve().parents[2]
 @pytest.fixture(scope="module")
 def device_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
-    doc = {"experiment": {"rules": ["asp"], "seeds": [0]},
-           "data": {"assign_per_class": 5, "test_per_class": 5},
-           "network": {"n_exc": 4},
-           "synapses": {"card": "sno_synapse", "r_wire_row": 2.5, "r_wire_col": 2.5,
-                        "r_driver": 1.0, "r_sense": 1.0},
-           "tasks": [{"classes": [0], "count": 4}],
-           "output": {"figures": False}}
+    doc = {
+        "experiment": {"rules": ["asp"], "seeds": [0]},
+        "data": {"assign_per_class": 5, "test_per_class": 5},
+        "network": {"n_exc": 4},
+        "synapses": {
+            "card": "sno_synapse",
+            "r_wire_row": 2.5,
+            "r_wire_col": 2.5,
+            "r_driver": 1.0,
+            "r_sense": 1.0,
+        },
+        "tasks": [{"classes": [0], "count": 4}],
+        "output": {"figures": False},
+    }
     cfg = out / "cfg.toml"
     cfg.write_text(dumps(doc))
     assert main(["run", str(cfg), "--out", str(out), "--no-progress"]) == 0
@@ -44,9 +51,25 @@ def test_schedule_netlist_runs_in_ngspice_and_shows_the_pulses(device_run, tmp_p
     table, train = _a_train(device_run)
     r, c, t0 = int(train.row), int(train.col), float(train.time_s)
     cir = tmp_path / "pulses.cir"
-    assert main(["netlist", str(device_run / "config.toml"), "--schedule",
-                 str(device_run / "pulses.parquet"), "--cells", f"{r}:{c}", "--from", repr(t0),
-                 "--to", repr(t0 + 1e-3), "--out", str(cir)]) == 0
+    assert (
+        main(
+            [
+                "netlist",
+                str(device_run / "config.toml"),
+                "--schedule",
+                str(device_run / "pulses.parquet"),
+                "--cells",
+                f"{r}:{c}",
+                "--from",
+                repr(t0),
+                "--to",
+                repr(t0 + 1e-3),
+                "--out",
+                str(cir),
+            ]
+        )
+        == 0
+    )
     text = cir.read_text()
     assert f"vin_{r} drv_{r} 0 pwl(" in text and ".tran" in text
     program = find_program()
@@ -55,8 +78,13 @@ def test_schedule_netlist_runs_in_ngspice_and_shows_the_pulses(device_run, tmp_p
             pytest.fail(f"XBAR_REQUIRE_NGSPICE=1 but ngspice is not on PATH: {INSTALL_HINT}")
         pytest.skip(f"the ngspice program is not on PATH: {INSTALL_HINT}")
     raw = tmp_path / "out.raw"
-    subprocess.run([str(program), "-b", "-r", str(raw), str(cir)], check=True,
-                   capture_output=True, cwd=tmp_path, timeout=120)
+    subprocess.run(
+        [str(program), "-b", "-r", str(raw), str(cir)],
+        check=True,
+        capture_output=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
     plot = read_raw(raw)[0]
     t = plot.vector("time")
     v = plot.vector(f"v(drv_{r})")
@@ -72,8 +100,14 @@ def test_schedule_netlist_runs_in_ngspice_and_shows_the_pulses(device_run, tmp_p
 
 
 def test_schedule_netlist_errors_name_the_option(device_run, tmp_path, capsys):
-    base = ["netlist", str(device_run / "config.toml"), "--schedule",
-            str(device_run / "pulses.parquet"), "--out", str(tmp_path / "x.cir")]
+    base = [
+        "netlist",
+        str(device_run / "config.toml"),
+        "--schedule",
+        str(device_run / "pulses.parquet"),
+        "--out",
+        str(tmp_path / "x.cir"),
+    ]
     assert main(base + ["--cells", "999:0"]) == 2
     assert "--cells" in capsys.readouterr().err
     assert main(base + ["--cells", "1:1", "--from", "2", "--to", "1"]) == 2

@@ -63,8 +63,9 @@ def _write(folder: Path, sweep: str, base: str = ARRAY, name: str = "base.toml")
 
 
 def _array_sweep(folder, axes: str, combine: str = 'combine = "grid"') -> Path:
-    return _write(folder, f'[sweep]\nbase = "base.toml"\nkind = "array"\n{combine}\n[axes]\n'
-                          + axes)
+    return _write(
+        folder, f'[sweep]\nbase = "base.toml"\nkind = "array"\n{combine}\n[axes]\n' + axes
+    )
 
 
 def _metrics(table: pd.DataFrame) -> pd.DataFrame:
@@ -74,10 +75,14 @@ def _metrics(table: pd.DataFrame) -> pd.DataFrame:
 
 # -- axes ------------------------------------------------------------------------------------
 
+
 def test_axes_lists_ranges_and_combinations(tmp_path):
-    path = _array_sweep(tmp_path, 'seed = [0, 1]\n'
-                        '"array.r_wire_row" = { start = 0.1, stop = 10.0, num = 3, log = true }\n'
-                        '"array.cols" = { start = 4, stop = 12, step = 4 }\n')
+    path = _array_sweep(
+        tmp_path,
+        "seed = [0, 1]\n"
+        '"array.r_wire_row" = { start = 0.1, stop = 10.0, num = 3, log = true }\n'
+        '"array.cols" = { start = 4, stop = 12, step = 4 }\n',
+    )
     spec = load_sweep(path)
     assert spec.axes["array.r_wire_row"] == pytest.approx([0.1, 1.0, 10.0])
     assert spec.axes["array.cols"] == [4, 8, 12]
@@ -89,31 +94,42 @@ def test_axes_lists_ranges_and_combinations(tmp_path):
     assert len({q.point_id for q in spec.points}) == len(spec.points)
     assert load_sweep(path).points[5].point_id == spec.points[5].point_id
 
-    zipped = load_sweep(_array_sweep(tmp_path, 'seed = [0, 1, 2]\n"array.rows" = [8, 16, 24]\n',
-                                     'combine = "zip"'))
-    assert [(q.values["seed"], q.values["array.rows"]) for q in zipped.points] == \
-        [(0, 8), (1, 16), (2, 24)]
+    zipped = load_sweep(
+        _array_sweep(tmp_path, 'seed = [0, 1, 2]\n"array.rows" = [8, 16, 24]\n', 'combine = "zip"')
+    )
+    assert [(q.values["seed"], q.values["array.rows"]) for q in zipped.points] == [
+        (0, 8),
+        (1, 16),
+        (2, 24),
+    ]
     rnd = 'combine = "random"\nsamples = 5\nseed = 7'
     a = load_sweep(_array_sweep(tmp_path, 'seed = [0, 1, 2, 3]\n"array.rows" = [8, 16]\n', rnd))
     b = load_sweep(_array_sweep(tmp_path, 'seed = [0, 1, 2, 3]\n"array.rows" = [8, 16]\n', rnd))
-    assert [q.values for q in a.points] == [q.values for q in b.points]   # seeded
-    assert 1 <= len(a.points) <= 5   # duplicate draws are one point
+    assert [q.values for q in a.points] == [q.values for q in b.points]  # seeded
+    assert 1 <= len(a.points) <= 5  # duplicate draws are one point
 
 
-@pytest.mark.parametrize("axes,combine,match", [
-    ('"array.rws" = [4]\n', "", r"axes\.array\.rws .*unknown field; did you mean 'rows'"),
-    ('"array.rows" = ["a"]\n', "", r"axes\.array\.rows .*must be an integer >= 1"),
-    ('"array.r_wire_row" = [-1.0]\n', "", r"axes\.array\.r_wire_row .*must be >= 0 ohm"),
-    ('seed = [-1]\n', "", r"axes\.seed seeds must be integers >= 0"),
-    ('"array.rows" = { start = 1, stop = 4 }\n', "", r"axes\.array\.rows a range is"),
-    ('"array.rows" = { start = 0, stop = 4, num = 3, log = true }\n', "",
-     r"log range needs start > 0"),
-    ('seed = [0, 1]\n"array.rows" = [8]\n', 'combine = "zip"', r"equal lengths"),
-    ('seed = [0]\n', 'combine = "random"', r"sweep\.samples"),
-    ('seed = [0]\n', 'combine = "cube"', r"sweep\.combine must be one of"),
-])
-def test_bad_axes_are_refused_with_the_path_and_nothing_is_written(tmp_path, capsys, axes,
-                                                                   combine, match):
+@pytest.mark.parametrize(
+    "axes,combine,match",
+    [
+        ('"array.rws" = [4]\n', "", r"axes\.array\.rws .*unknown field; did you mean 'rows'"),
+        ('"array.rows" = ["a"]\n', "", r"axes\.array\.rows .*must be an integer >= 1"),
+        ('"array.r_wire_row" = [-1.0]\n', "", r"axes\.array\.r_wire_row .*must be >= 0 ohm"),
+        ("seed = [-1]\n", "", r"axes\.seed seeds must be integers >= 0"),
+        ('"array.rows" = { start = 1, stop = 4 }\n', "", r"axes\.array\.rows a range is"),
+        (
+            '"array.rows" = { start = 0, stop = 4, num = 3, log = true }\n',
+            "",
+            r"log range needs start > 0",
+        ),
+        ('seed = [0, 1]\n"array.rows" = [8]\n', 'combine = "zip"', r"equal lengths"),
+        ("seed = [0]\n", 'combine = "random"', r"sweep\.samples"),
+        ("seed = [0]\n", 'combine = "cube"', r"sweep\.combine must be one of"),
+    ],
+)
+def test_bad_axes_are_refused_with_the_path_and_nothing_is_written(
+    tmp_path, capsys, axes, combine, match
+):
     path = _array_sweep(tmp_path, axes, combine)
     with pytest.raises(ConfigError, match=match):
         load_sweep(path)
@@ -128,23 +144,36 @@ def test_run_sweep_paths_are_checked_by_the_experiment_loader(tmp_path):
     path = _write(tmp_path, '[sweep]\nbase = "base.toml"\n[axes]\n"network.n_exx" = [4]\n', RUN)
     with pytest.raises(ConfigError, match=r"axes\.network\.n_exx"):
         load_sweep(path)
-    path = _write(tmp_path, '[sweep]\nbase = "base.toml"\n[axes]\n"asp.tau_leak_s" = [-1.0]\n',
-                  RUN)
+    path = _write(tmp_path, '[sweep]\nbase = "base.toml"\n[axes]\n"asp.tau_leak_s" = [-1.0]\n', RUN)
     with pytest.raises(ConfigError, match=r"axes\.asp\.tau_leak_s .*must be > 0"):
         load_sweep(path)
 
 
 # -- running ----------------------------------------------------------------------------------
 
+
 def test_a_run_sweep_gives_a_row_per_rule_and_seed_and_the_same_numbers_twice(tmp_path):
-    path = _write(tmp_path, '[sweep]\nbase = "base.toml"\nkind = "run"\n[axes]\n'
-                            'seed = [0, 1]\n"network.n_exc" = [3, 4]\n', RUN)
+    path = _write(
+        tmp_path,
+        '[sweep]\nbase = "base.toml"\nkind = "run"\n[axes]\n'
+        'seed = [0, 1]\n"network.n_exc" = [3, 4]\n',
+        RUN,
+    )
     spec = load_sweep(path)
     t1, failed = run_sweep(spec, tmp_path / "a", workers=2, progress=False)
     assert failed == 0
-    assert len(t1) == 4 * 2   # 4 points x 2 rules
-    for col in ("point_id", "seed", "network.n_exc", "rule", "acc_seen", "acc_seen_cl",
-                "wall_s", "xbar_version", "git_commit"):
+    assert len(t1) == 4 * 2  # 4 points x 2 rules
+    for col in (
+        "point_id",
+        "seed",
+        "network.n_exc",
+        "rule",
+        "acc_seen",
+        "acc_seen_cl",
+        "wall_s",
+        "xbar_version",
+        "git_commit",
+    ):
         assert col in t1.columns
     assert set(t1["rule"]) == {"asp", "powerlaw"}
     assert pd.read_parquet(tmp_path / "a" / "results.parquet").shape == t1.shape
@@ -154,11 +183,14 @@ def test_a_run_sweep_gives_a_row_per_rule_and_seed_and_the_same_numbers_twice(tm
 
 
 def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, capsys):
-    path = _write(tmp_path, '[sweep]\nbase = "base.toml"\n[axes]\n'
-                            '"data.source" = ["digits", "mnist:does-not-exist"]\n', RUN)
+    path = _write(
+        tmp_path,
+        '[sweep]\nbase = "base.toml"\n[axes]\n"data.source" = ["digits", "mnist:does-not-exist"]\n',
+        RUN,
+    )
     assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--workers", "2"]) == 1
     t = pd.read_csv(tmp_path / "o" / "results.csv")
-    assert (t["status"] == "done").sum() == 2          # the digits point, two rules
+    assert (t["status"] == "done").sum() == 2  # the digits point, two rules
     bad = t[t["status"] == "failed"]
     assert len(bad) == 1 and "does-not-exist" in bad["error"].iloc[0]
     assert "1 failed" in capsys.readouterr().out
@@ -172,9 +204,23 @@ def test_resume_after_sigkill_loses_no_finished_point(tmp_path):
     path = _array_sweep(tmp_path, 'seed = [0, 1, 2, 3, 4, 5]\n"array.rows" = [64, 96]\n')
     out = tmp_path / "o"
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    proc = subprocess.Popen([sys.executable, "-m", "xbar.cli", "sweep", str(path), "--out",
-                             str(out), "--workers", "1", "--no-progress"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "xbar.cli",
+            "sweep",
+            str(path),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--no-progress",
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + 120
     while _records(out) < 3 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.02)
@@ -185,7 +231,7 @@ def test_resume_after_sigkill_loses_no_finished_point(tmp_path):
     spec = load_sweep(path)
     resumed, failed = run_sweep(spec, out, workers=1, resume=True, progress=False)
     assert failed == 0 and resumed["point_id"].is_unique and len(resumed) == len(spec.points)
-    for name, text in kept.items():   # finished points were not run again
+    for name, text in kept.items():  # finished points were not run again
         assert (out / "points" / name).read_text() == text
     whole, _ = run_sweep(spec, tmp_path / "whole", workers=1, progress=False)
     pd.testing.assert_frame_equal(_metrics(resumed), _metrics(whole))
@@ -193,16 +239,19 @@ def test_resume_after_sigkill_loses_no_finished_point(tmp_path):
 
 def test_device_sweep_and_the_plot_command(tmp_path, capsys):
     base = '[device]\ncard = "sno_gas"\nprotocol = "h2:60s,air:60s"\ncells = 8\npoints = 10\n'
-    path = _write(tmp_path, '[sweep]\nbase = "base.toml"\nkind = "device"\n[axes]\n'
-                            'seed = [0, 1, 2]\n"device.cells" = [4, 8]\n', base)
+    path = _write(
+        tmp_path,
+        '[sweep]\nbase = "base.toml"\nkind = "device"\n[axes]\n'
+        'seed = [0, 1, 2]\n"device.cells" = [4, 8]\n',
+        base,
+    )
     out = tmp_path / "o"
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
     t = pd.read_parquet(out / "results.parquet")
     assert len(t) == 6 and np.isfinite(t["g_end_mean_S"]).all()
     assert (out / "summary.md").read_text().startswith("| device.cells |")
     capsys.readouterr()
-    assert main(["sweep", "plot", str(out), "--x", "device.cells", "--y",
-                 "response_end_mean"]) == 0
+    assert main(["sweep", "plot", str(out), "--x", "device.cells", "--y", "response_end_mean"]) == 0
     assert (out / "plot_response_end_mean_vs_device.cells.png").stat().st_size > 1000
     assert main(["sweep", "plot", str(out), "--y", "nope"]) == 2
     assert "no metric 'nope'" in capsys.readouterr().err
@@ -213,8 +262,14 @@ def test_summary_means_and_intervals_by_hand():
 
     from xbar.sweeps.report import summary_markdown
 
-    t = pd.DataFrame({"status": "done", "seed": [0, 1, 2, 0, 1, 2], "x": [1, 1, 1, 2, 2, 2],
-                      "m": [0.1, 0.2, 0.3, 1.0, 1.0, 1.0]})
+    t = pd.DataFrame(
+        {
+            "status": "done",
+            "seed": [0, 1, 2, 0, 1, 2],
+            "x": [1, 1, 1, 2, 2, 2],
+            "m": [0.1, 0.2, 0.3, 1.0, 1.0, 1.0],
+        }
+    )
     text = summary_markdown(t, ["seed", "x"], ["m"])
     half = stats.t.ppf(0.975, 2) * 0.1 / np.sqrt(3)
     assert f"| 1 | 0.2 ± {half:.2g} (3) |" in text
@@ -224,8 +279,9 @@ def test_summary_means_and_intervals_by_hand():
 def test_overhead_benchmark_prints_its_line(capsys):
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("sweep_overhead",
-                                                  REPO / "benchmarks" / "sweep_overhead.py")
+    spec = importlib.util.spec_from_file_location(
+        "sweep_overhead", REPO / "benchmarks" / "sweep_overhead.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     assert mod.main(["--points", "4", "--count", "5", "--n-exc", "3"]) == 0
@@ -239,16 +295,23 @@ def test_overhead_benchmark_prints_its_line(capsys):
 
 def test_linked_axes_set_every_path(tmp_path):
     spec = load_sweep(_array_sweep(tmp_path, '"array.rows,array.cols" = [8, 16]\n'))
-    assert [(p.doc["array"]["rows"], p.doc["array"]["cols"]) for p in spec.points] == \
-        [(8, 8), (16, 16)]
+    assert [(p.doc["array"]["rows"], p.doc["array"]["cols"]) for p in spec.points] == [
+        (8, 8),
+        (16, 16),
+    ]
     with pytest.raises(ConfigError, match=r"axes\.array\.rows,array\.cols .*integer >= 1"):
         load_sweep(_array_sweep(tmp_path, '"array.rows,array.cols" = [0]\n'))
 
 
-@pytest.mark.parametrize("name,n_points", [("sweep_wire.toml", 60),
-                                           ("sweep_variability.toml", 60),
-                                           ("sweep_wire_accuracy.toml", 25),
-                                           ("sweep_mnist_read.toml", 2)])
+@pytest.mark.parametrize(
+    "name,n_points",
+    [
+        ("sweep_wire.toml", 60),
+        ("sweep_variability.toml", 60),
+        ("sweep_wire_accuracy.toml", 25),
+        ("sweep_mnist_read.toml", 2),
+    ],
+)
 def test_shipped_sweeps_load(name, n_points):
     spec = load_sweep(REPO / "examples" / name)
     assert len(spec.points) == n_points
@@ -256,22 +319,24 @@ def test_shipped_sweeps_load(name, n_points):
 
 def test_shipped_wire_study_on_small_arrays(tmp_path):
     sweep = tmp_path / "wire.toml"
-    sweep.write_text(f'[sweep]\nbase = "{REPO / "examples" / "sweeps" / "wire_array.toml"}"\n'
-                     'kind = "array"\n[axes]\n'
-                     '"array.r_wire_row,array.r_wire_col,array.r_driver,array.r_sense"'
-                     ' = [0.0, 1.0]\n'
-                     '"array.rows,array.cols" = [8, 32]\n')
+    sweep.write_text(
+        f'[sweep]\nbase = "{REPO / "examples" / "sweeps" / "wire_array.toml"}"\n'
+        'kind = "array"\n[axes]\n'
+        '"array.r_wire_row,array.r_wire_col,array.r_driver,array.r_sense"'
+        " = [0.0, 1.0]\n"
+        '"array.rows,array.cols" = [8, 32]\n'
+    )
     table, failed = run_sweep(load_sweep(sweep), tmp_path / "o", workers=1, progress=False)
     assert failed == 0
     r = "array.r_wire_row,array.r_wire_col,array.r_driver,array.r_sense"
     err = table.set_index([r, "array.rows,array.cols"])
     err = err["max_rel_error"]
-    assert err[(0.0, 8)] < 1e-9 and err[(0.0, 32)] < 1e-9   # no resistance: the ideal read
-    assert err[(1.0, 32)] > err[(1.0, 8)] > 0               # IR drop grows with the size
+    assert err[(0.0, 8)] < 1e-9 and err[(0.0, 32)] < 1e-9  # no resistance: the ideal read
+    assert err[(1.0, 32)] > err[(1.0, 8)] > 0  # IR drop grows with the size
 
 
 def test_a_used_sweep_folder_needs_resume_or_overwrite(tmp_path, capsys):
-    path = _array_sweep(tmp_path, 'seed = [0, 1]\n')
+    path = _array_sweep(tmp_path, "seed = [0, 1]\n")
     out = tmp_path / "o"
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
     kept = {f.name: f.read_text() for f in (out / "points").glob("*.json")}

@@ -50,15 +50,37 @@ def cluster(tmp_path):
     port = _free_port()
     env = {**os.environ, "PYTHONPATH": str(REPO), "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
     cli = _dask_cli()
-    procs = [subprocess.Popen(cli + ["scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                     "--no-dashboard"], env=env, cwd=tmp_path,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    procs = [
+        subprocess.Popen(
+            cli + ["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            env=env,
+            cwd=tmp_path,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
     _wait_port(port)
     addr = f"tcp://127.0.0.1:{port}"
-    workers = [subprocess.Popen(cli + ["worker", addr, "--nthreads", "1", "--no-nanny",
-                                       "--no-dashboard", "--name", f"w{k}"], env=env,
-                                cwd=tmp_path, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL) for k in range(2)]
+    workers = [
+        subprocess.Popen(
+            cli
+            + [
+                "worker",
+                addr,
+                "--nthreads",
+                "1",
+                "--no-nanny",
+                "--no-dashboard",
+                "--name",
+                f"w{k}",
+            ],
+            env=env,
+            cwd=tmp_path,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        for k in range(2)
+    ]
     procs += workers
     try:
         from distributed import Client
@@ -79,26 +101,31 @@ def cluster(tmp_path):
 
 def test_a_killed_worker_loses_no_point_and_duplicates_none(tmp_path, cluster):
     addr, workers = cluster
-    path = _write(tmp_path, '[sweep]\nbase = "base.toml"\nkind = "run"\n[axes]\n'
-                            'seed = [0, 1, 2, 3, 4, 5]\n"network.n_exc" = [3, 4]\n', RUN)
+    path = _write(
+        tmp_path,
+        '[sweep]\nbase = "base.toml"\nkind = "run"\n[axes]\n'
+        'seed = [0, 1, 2, 3, 4, 5]\n"network.n_exc" = [3, 4]\n',
+        RUN,
+    )
     spec = load_sweep(path)
     first = threading.Event()
     table, failed = None, None
 
     def go():
         nonlocal table, failed
-        table, failed = run_sweep(spec, tmp_path / "o", scheduler=addr, progress=False,
-                                  on_record=lambda rec: first.set())
+        table, failed = run_sweep(
+            spec, tmp_path / "o", scheduler=addr, progress=False, on_record=lambda rec: first.set()
+        )
 
     t = threading.Thread(target=go)
     t.start()
     assert first.wait(180), "no point finished"
-    os.kill(workers[0].pid, signal.SIGKILL)   # mid-sweep: later points are queued or running
+    os.kill(workers[0].pid, signal.SIGKILL)  # mid-sweep: later points are queued or running
     t.join(600)
     assert not t.is_alive()
     assert failed == 0
     per_point = table.groupby("point_id").size()
     assert set(per_point.index) == {p.point_id for p in spec.points}
-    assert (per_point == 2).all()   # two rules a point, each exactly once
+    assert (per_point == 2).all()  # two rules a point, each exactly once
     records = list((tmp_path / "o" / "points").glob("*.json"))
     assert len(records) == len(spec.points)

@@ -8,12 +8,22 @@ import pytest
 from xbar.errors import ConfigError
 
 
-@pytest.mark.parametrize("card,paths", [
-    ("sno_synapse", {"sno.g_pristine_S", "sno.gate.k0_fast_per_s", "sno.gate.k0_slow_per_s",
-                     "sno.gate.k_leak_per_s"}),
-    ("rram", {"rram.g_min_S", "rram.g_max_S", "rram.dg_pot_S", "rram.dg_dep_S"}),
-    ("spin_dw", {"spin.g_p_S", "spin.g_ap_S", "spin.v_c_V"}),
-])
+@pytest.mark.parametrize(
+    "card,paths",
+    [
+        (
+            "sno_synapse",
+            {
+                "sno.g_pristine_S",
+                "sno.gate.k0_fast_per_s",
+                "sno.gate.k0_slow_per_s",
+                "sno.gate.k_leak_per_s",
+            },
+        ),
+        ("rram", {"rram.g_min_S", "rram.g_max_S", "rram.dg_pot_S", "rram.dg_dep_S"}),
+        ("spin_dw", {"spin.g_p_S", "spin.g_ap_S", "spin.v_c_V"}),
+    ],
+)
 def test_d2d_sigma_spreads_the_window_and_rates_of_each_model(card, paths):
     from xbar.devices import CellArray
     from xbar.synapses.config import synapse_config
@@ -23,9 +33,9 @@ def test_d2d_sigma_spreads_the_window_and_rates_of_each_model(card, paths):
     assert set(spread) == paths and all(s.sigma == 0.05 for s in spread.values())
     cells = CellArray.create(cfg.card_record, (200,), rng=0)
     g = cells.conductance().ravel()
-    assert g.std() > 0   # the cells differ
+    assert g.std() > 0  # the cells differ
     nominal = synapse_config({"card": card, "d2d_sigma": 0.0}, source="t.toml", base_dir=None)
     g0 = CellArray.create(nominal.card_record, (200,), rng=0).conductance().ravel()
-    assert np.all(g0 == g0[0])   # zero spread: the nominal cell everywhere
+    assert np.all(g0 == g0[0])  # zero spread: the nominal cell everywhere
     with pytest.raises(ConfigError, match=r"synapses\.d2d_sigma"):
         synapse_config({"card": card, "d2d_sigma": -0.1}, source="t.toml", base_dir=None)

@@ -79,8 +79,9 @@ def _twin(fn, suffix: str):
     """
     import types
 
-    twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + suffix,
-                              fn.__defaults__, fn.__closure__)
+    twin = types.FunctionType(
+        fn.__code__, fn.__globals__, fn.__name__ + suffix, fn.__defaults__, fn.__closure__
+    )
     twin.__qualname__ = fn.__qualname__ + suffix
     twin.__module__ = fn.__module__
     twin.__doc__ = fn.__doc__

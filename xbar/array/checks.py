@@ -30,8 +30,12 @@ def check_conductances(params: CrossbarParams, g_S: np.ndarray, *, name: str = "
         raise DataError(f"must be >= 0 S (got {g[i, j]} at [{i}, {j}])", field=name, value=g[i, j])
     if (g > MAX_CONDUCTANCE_S).any():
         i, j = np.argwhere(g > MAX_CONDUCTANCE_S)[0]
-        raise DataError(f"= {float(g[i, j]):g} S at [{i}, {j}] is outside the supported range "
-                        f"0 to {MAX_CONDUCTANCE_S:g} S", field=name, value=float(g[i, j]))
+        raise DataError(
+            f"= {float(g[i, j]):g} S at [{i}, {j}] is outside the supported range "
+            f"0 to {MAX_CONDUCTANCE_S:g} S",
+            field=name,
+            value=float(g[i, j]),
+        )
     return g
 
 
@@ -51,9 +55,12 @@ def check_voltages(params: CrossbarParams, v_V: np.ndarray, *, name: str = "v_V"
         raise DataError(f"must be finite (got {v[k, i]} at [{k}, {i}])", field=name, value=v[k, i])
     if (np.abs(v) > MAX_VOLTAGE_V).any():
         k, i = np.argwhere(np.abs(v) > MAX_VOLTAGE_V)[0]
-        raise DataError(f"= {float(v[k, i]):g} V at [{k}, {i}] is outside the supported range "
-                        f"-{MAX_VOLTAGE_V:g} to {MAX_VOLTAGE_V:g} V", field=name,
-                        value=float(v[k, i]))
+        raise DataError(
+            f"= {float(v[k, i]):g} V at [{k}, {i}] is outside the supported range "
+            f"-{MAX_VOLTAGE_V:g} to {MAX_VOLTAGE_V:g} V",
+            field=name,
+            value=float(v[k, i]),
+        )
     return v
 
 

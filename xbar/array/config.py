@@ -56,8 +56,10 @@ class ArrayTable:
     cols: int = field(metadata=spec("Bit lines (outputs).", lo=1))
     topology: str = field(
         default="1R",
-        metadata=spec('"1R" (a cell at each crossing) or "1T1R" (an access transistor in series).',
-                      choices=TOPOLOGIES),
+        metadata=spec(
+            '"1R" (a cell at each crossing) or "1T1R" (an access transistor in series).',
+            choices=TOPOLOGIES,
+        ),
     )
     r_wire_row: float = _resistance("Resistance of each word-line segment between two cells.")
     r_wire_col: float = _resistance("Resistance of each bit-line segment between two cells.")
@@ -70,8 +72,13 @@ class ArrayTable:
         for key in _RESISTANCES:
             val = getattr(self, key)
             if 0 < val < MIN_RESISTANCE_OHM or val > MAX_RESISTANCE_OHM:
-                return [(key, f"= {val!r} ohm is outside the supported range: 0 (none), or "
-                              f"{MIN_RESISTANCE_OHM:g} to {MAX_RESISTANCE_OHM:g} ohm")]
+                return [
+                    (
+                        key,
+                        f"= {val!r} ohm is outside the supported range: 0 (none), or "
+                        f"{MIN_RESISTANCE_OHM:g} to {MAX_RESISTANCE_OHM:g} ohm",
+                    )
+                ]
         return []
 
 
@@ -81,24 +88,28 @@ class CellsTable:
 
     conductance_file: str | None = field(
         default=None,
-        metadata=spec("rows x cols conductances in S (.npy or .csv), relative to the config "
-                      "file's folder; or instead give card."),
+        metadata=spec(
+            "rows x cols conductances in S (.npy or .csv), relative to the config "
+            "file's folder; or instead give card."
+        ),
     )
     card: str | None = field(
         default=None,
-        metadata=spec("Device card name (see xbar devices) or path (relative to the config "
-                      "file's folder)."),
+        metadata=spec(
+            "Device card name (see xbar devices) or path (relative to the config file's folder)."
+        ),
     )
     state: str = field(
         default="random",
-        metadata=spec('With card: "random" (uniform in the card\'s window, snapped to its '
-                      'levels) or "initial" (each cell\'s initial state).',
-                      choices=("random", "initial")),
+        metadata=spec(
+            'With card: "random" (uniform in the card\'s window, snapped to its '
+            'levels) or "initial" (each cell\'s initial state).',
+            choices=("random", "initial"),
+        ),
     )
     seed: int = field(
         default=0,
-        metadata=spec("With card: seed of the device-to-device spread and the random state.",
-                      lo=0),
+        metadata=spec("With card: seed of the device-to-device spread and the random state.", lo=0),
     )
 
     def check(self) -> list[tuple[str, str]]:
@@ -116,8 +127,10 @@ class ReadTable:
 
     voltages_file: str | None = field(
         default=None,
-        metadata=spec("reads x rows word-line voltages in V (.npy or .csv), relative to the "
-                      "config file's folder; or instead give voltage_V."),
+        metadata=spec(
+            "reads x rows word-line voltages in V (.npy or .csv), relative to the "
+            "config file's folder; or instead give voltage_V."
+        ),
     )
     voltage_V: float | None = field(
         default=None,
@@ -270,8 +283,12 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
     res = {key: getattr(arr, key) for key in _RESISTANCES}
     from xbar.resources import check_fits
 
-    check_fits(30 * 8 * arr.rows * arr.cols,   # ~30 float64 arrays of the cells
-               f"rows x cols = {arr.rows} x {arr.cols}", source=source, field="array.rows")
+    check_fits(
+        30 * 8 * arr.rows * arr.cols,  # ~30 float64 arrays of the cells
+        f"rows x cols = {arr.rows} x {arr.cols}",
+        source=source,
+        field="array.rows",
+    )
     params = _params(arr, topology, res)
     resolved: dict[str, Any] = {
         "array": {"rows": params.rows, "cols": params.cols, "topology": topology, **res}
@@ -313,8 +330,16 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
     if read.voltage_V is not None:
         v0 = read.voltage_V
         resolved["read"] = {"voltage_V": v0}
-        return ArrayConfig(path=path, params=params, g_S=g, v_V=np.full((1, params.rows), v0),
-                           iv=iv, seed=seed, resolved=resolved, notes=tuple(notes))
+        return ArrayConfig(
+            path=path,
+            params=params,
+            g_S=g,
+            v_V=np.full((1, params.rows), v0),
+            iv=iv,
+            seed=seed,
+            resolved=resolved,
+            notes=tuple(notes),
+        )
     vpath = (folder / read.voltages_file).resolve()
     v = load_matrix(vpath, source=source, field="read.voltages_file")
     if v.shape[1] != params.rows and v.shape[0] == params.rows and v.shape[1] == 1:

@@ -89,8 +89,9 @@ def line_params(params: CrossbarParams) -> CrossbarParams:
     so applying it twice changes nothing.
     """
     eps = ZERO_END_FRACTION * min(params.r_wire_row_ohm, params.r_wire_col_ohm)
-    return replace(params, r_driver_ohm=params.r_driver_ohm or eps,
-                   r_sense_ohm=params.r_sense_ohm or eps)
+    return replace(
+        params, r_driver_ohm=params.r_driver_ohm or eps, r_sense_ohm=params.r_sense_ohm or eps
+    )
 
 
 class LineSolverFailure(Exception):
@@ -375,7 +376,6 @@ class LineSolver:
                 G = sla.cho_solve((chol, True), H[:, : i + 1], check_finite=False)
         return g_s * G.T
 
-
     def _transfer_sweep(self) -> np.ndarray:
         """Row ``k`` of ``T`` from a forward and a backward sweep over the bit-line blocks.
 
@@ -400,8 +400,18 @@ class LineSolver:
         P = np.zeros((C, C))
         for i in range(R):
             # sigma is symmetric: its C-order fill is its Fortran-order transpose
-            schur_block(self.winv[i], self.we[i], self.g[i], self.db[i], g_b * g_b, P, i == 0,
-                        sigma.T, h[i], g_d)
+            schur_block(
+                self.winv[i],
+                self.we[i],
+                self.g[i],
+                self.db[i],
+                g_b * g_b,
+                P,
+                i == 0,
+                sigma.T,
+                h[i],
+                g_d,
+            )
             chol, info = _lapack.dpotrf(sigma, lower=1, overwrite_a=1, clean=0)
             if info != 0:
                 raise ConvergenceError(f"transfer-matrix elimination lost definiteness at row {i}")
@@ -451,4 +461,3 @@ def _blas_threads():
     except ImportError:  # optional: without it BLAS keeps its own setting
         return contextlib.nullcontext()
     return threadpool_limits(limits=1, user_api="blas")
-

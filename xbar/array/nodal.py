@@ -258,6 +258,7 @@ class CrossbarSolver:
     >>> bool(np.all(i < 2 * 0.2 * 1e-4))
     True
     """
+
     def __init__(
         self,
         params: CrossbarParams,
@@ -385,8 +386,10 @@ class CrossbarSolver:
                 if self._path.falls_back:
                     self._fall_back_to_sparse(ConvergenceError(bad))
                     return self.solve(v)
-                raise SolverError(f"the nodal solution does not meet KCL: {bad}; the inputs are "
-                                  "beyond what double precision resolves")
+                raise SolverError(
+                    f"the nodal solution does not meet KCL: {bad}; the inputs are "
+                    "beyond what double precision resolves"
+                )
         cell_v = cell_voltage(self.law, self.g_S, w - b)
         return NodalResult(
             currents_A=i_out,
@@ -414,15 +417,22 @@ class CrossbarSolver:
         # evaluating KCL itself rounds: each term is a conductance times a voltage difference
         # of nearly equal voltages, good to about eps of the conductance times the voltage
         p = self.params
-        g_node = (1 / p.r_wire_row_ohm + 1 / p.r_wire_col_ohm + gd + 1 / p.r_sense_ohm
-                  + float(self.g_S.max(initial=0.0)))
+        g_node = (
+            1 / p.r_wire_row_ohm
+            + 1 / p.r_wire_col_ohm
+            + gd
+            + 1 / p.r_sense_ohm
+            + float(self.g_S.max(initial=0.0))
+        )
         floor = 64 * np.finfo(float).eps * g_node * np.abs(v).max(axis=-1)
         allowed = self.KCL_RTOL * scale + floor + 1e-300
         worst = int(np.argmax(resid / allowed))
         if resid[worst] <= allowed[worst]:
             return None
-        return (f"a node's net current is {resid[worst]:.3g} A against element currents of "
-                f"{scale[worst]:.3g} A (read {worst}; tolerance {self.KCL_RTOL:g} of them)")
+        return (
+            f"a node's net current is {resid[worst]:.3g} A against element currents of "
+            f"{scale[worst]:.3g} A (read {worst}; tolerance {self.KCL_RTOL:g} of them)"
+        )
 
     def transfer_matrix(self) -> np.ndarray:
         """The exact ``(rows, cols)`` transfer matrix ``T`` (``I = V @ T``), cached.

@@ -76,7 +76,8 @@ def positive_seconds(text: str) -> float:
         except InputError:
             raise argparse.ArgumentTypeError(
                 f"must be a duration in seconds (e.g. 0.002) or with a unit ms, s, min, h "
-                f"(e.g. 2ms), got {text!r}") from None
+                f"(e.g. 2ms), got {text!r}"
+            ) from None
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite duration > 0 s, got {text!r}")
     return value

@@ -28,21 +28,28 @@ def register(subparsers) -> None:
     sub = arr.add_subparsers(dest="array_command", metavar=ACTION_METAVAR)
 
     solve = sub.add_parser(
-        "solve", help="solve every read of a config; write DIR/currents.csv",
+        "solve",
+        help="solve every read of a config; write DIR/currents.csv",
         description="Solve every read of the array CONFIG; write DIR/currents.csv "
-        "(read,col,current_A) and the run record DIR/config.toml + DIR/run.json.")
+        "(read,col,current_A) and the run record DIR/config.toml + DIR/run.json.",
+    )
     solve.add_argument("config", type=Path, metavar="CONFIG", help="array config (TOML)")
-    solve.add_argument("--backend", choices=("nodal", "ngspice", "ideal"), default="nodal",
-                       metavar="BACKEND",
-                       help="'nodal' (the wire network solved here), 'ngspice' (the same "
-                       "netlist in ngspice) or 'ideal' (no wires: I = V G)")
-    solve.add_argument("--out", type=Path, required=True, metavar="DIR",
-                       help="output folder (created); required")
+    solve.add_argument(
+        "--backend",
+        choices=("nodal", "ngspice", "ideal"),
+        default="nodal",
+        metavar="BACKEND",
+        help="'nodal' (the wire network solved here), 'ngspice' (the same "
+        "netlist in ngspice) or 'ideal' (no wires: I = V G)",
+    )
+    solve.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="output folder (created); required"
+    )
     solve.set_defaults(func=cmd_solve)
 
     ir = sub.add_parser(
-        "irdrop", help="IR-drop map (V_in - V_cell per cell) and per-column error against "
-        "the ideal read",
+        "irdrop",
+        help="IR-drop map (V_in - V_cell per cell) and per-column error against the ideal read",
         description="Solve read K of the array CONFIG and map the IR drop of every cell, "
         "V_in - V_cell (the word line's input voltage minus the voltage the cell sees): "
         "DIR/ir_drop.csv (row,col,v_in_V,v_cell_V,drop_V) and DIR/ir_drop.png; the column "
@@ -50,10 +57,16 @@ def register(subparsers) -> None:
         "and the run record DIR/config.toml + DIR/run.json.",
     )
     ir.add_argument("config", type=Path, metavar="CONFIG", help="array config (TOML)")
-    ir.add_argument("--out", type=Path, required=True, metavar="DIR",
-                    help="output folder (created); required")
-    ir.add_argument("--read", type=int, default=0, metavar="K",
-                    help="the read (row of the voltages file, from 0) to analyse")
+    ir.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="output folder (created); required"
+    )
+    ir.add_argument(
+        "--read",
+        type=int,
+        default=0,
+        metavar="K",
+        help="the read (row of the voltages file, from 0) to analyse",
+    )
     ir.set_defaults(func=cmd_irdrop)
 
     arr.set_defaults(func=lambda args: (arr.print_help(), 2)[1])
@@ -65,27 +78,64 @@ def register(subparsers) -> None:
         description="Write the netlist of one read of an array CONFIG; or, with --schedule, "
         "the transient netlist of a device run's crossbar (CONFIG is the run's config.toml): "
         "the conductances as replayed up to --from, and the pulses of --cells between --from "
-        "and --to as PWL word-line sources (netlist time 0 is --from).")
-    net.add_argument("config", type=Path, metavar="CONFIG",
-                     help="array config, or a device run's config.toml")
-    net.add_argument("--out", type=Path, required=True, metavar="FILE",
-                     help="netlist file to write (e.g. read.cir); required")
-    net.add_argument("--read", type=int, default=0, metavar="K",
-                     help="the read (row of the voltages file, from 0) to export")
-    net.add_argument("--schedule", type=Path, metavar="PULSES",
-                     help="a device run's pulses.parquet: write a transient netlist (default: "
-                     "none, a DC read)")
-    net.add_argument("--cells", metavar="CELLS", help="with --schedule: the cells whose "
-                     "pulses drive the netlist, R:C,... (row:column of the physical array); "
-                     "required with --schedule")
-    net.add_argument("--from", dest="t_from", type=float, default=0.0, metavar="T0",
-                     help="with --schedule: window start, s of network time (default 0)")
-    net.add_argument("--to", dest="t_to", type=float, metavar="T1",
-                     help="with --schedule: window end, s (default: the last pulse + 1 ms)")
-    net.add_argument("--rule", metavar="RULE", help="with --schedule: the run's rule (default: "
-                     "the first in the schedule)")
-    net.add_argument("--seed", type=int, metavar="SEED", help="with --schedule: the run's seed "
-                     "(default: the first in the schedule)")
+        "and --to as PWL word-line sources (netlist time 0 is --from).",
+    )
+    net.add_argument(
+        "config", type=Path, metavar="CONFIG", help="array config, or a device run's config.toml"
+    )
+    net.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="FILE",
+        help="netlist file to write (e.g. read.cir); required",
+    )
+    net.add_argument(
+        "--read",
+        type=int,
+        default=0,
+        metavar="K",
+        help="the read (row of the voltages file, from 0) to export",
+    )
+    net.add_argument(
+        "--schedule",
+        type=Path,
+        metavar="PULSES",
+        help="a device run's pulses.parquet: write a transient netlist (default: none, a DC read)",
+    )
+    net.add_argument(
+        "--cells",
+        metavar="CELLS",
+        help="with --schedule: the cells whose "
+        "pulses drive the netlist, R:C,... (row:column of the physical array); "
+        "required with --schedule",
+    )
+    net.add_argument(
+        "--from",
+        dest="t_from",
+        type=float,
+        default=0.0,
+        metavar="T0",
+        help="with --schedule: window start, s of network time (default 0)",
+    )
+    net.add_argument(
+        "--to",
+        dest="t_to",
+        type=float,
+        metavar="T1",
+        help="with --schedule: window end, s (default: the last pulse + 1 ms)",
+    )
+    net.add_argument(
+        "--rule",
+        metavar="RULE",
+        help="with --schedule: the run's rule (default: the first in the schedule)",
+    )
+    net.add_argument(
+        "--seed",
+        type=int,
+        metavar="SEED",
+        help="with --schedule: the run's seed (default: the first in the schedule)",
+    )
     net.set_defaults(func=cmd_netlist)
 
 
@@ -204,8 +254,10 @@ def ir_drop_V(v_in_V: np.ndarray, cell_v_V: np.ndarray) -> tuple[np.ndarray, ...
     v_in_V = np.asarray(v_in_V, float)
     cell_v_V = np.asarray(cell_v_V, float)
     if v_in_V.ndim != 1 or cell_v_V.shape[:1] != v_in_V.shape:
-        raise ValueError(f"need v_in_V (rows,) and cell_v_V (rows, cols); got "
-                         f"{v_in_V.shape} and {cell_v_V.shape}")
+        raise ValueError(
+            f"need v_in_V (rows,) and cell_v_V (rows, cols); got "
+            f"{v_in_V.shape} and {cell_v_V.shape}"
+        )
     v_in = np.broadcast_to(v_in_V[:, None], cell_v_V.shape)
     return v_in, cell_v_V, v_in - cell_v_V
 
@@ -247,14 +299,18 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
     rows_i, cols_j = np.indices(drop.shape)
     with open(out / "ir_drop.csv", "w", encoding="utf-8", newline="\n") as fh:
         fh.write("row,col,v_in_V,v_cell_V,drop_V\n")
-        for i, j, a, b, d in zip(rows_i.ravel(), cols_j.ravel(), v_in.ravel(), v_cell.ravel(),
-                                 drop.ravel(), strict=True):
+        for i, j, a, b, d in zip(
+            rows_i.ravel(), cols_j.ravel(), v_in.ravel(), v_cell.ravel(), drop.ravel(), strict=True
+        ):
             fh.write(f"{i},{j},{float(a)!r},{float(b)!r},{float(d)!r}\n")
 
     fig, ax = plt.subplots(figsize=(6, 5))
     im = ax.imshow(1e3 * drop, aspect="auto", cmap="magma", interpolation="nearest")
-    ax.set(xlabel="column (bit line)", ylabel="row (word line)",
-           title=f"IR drop V_in - V_cell, read {k}")
+    ax.set(
+        xlabel="column (bit line)",
+        ylabel="row (word line)",
+        title=f"IR drop V_in - V_cell, read {k}",
+    )
     fig.colorbar(im, ax=ax, label="drop, mV")
     fig.tight_layout()
     fig.savefig(out / "ir_drop.png", dpi=100)
@@ -289,12 +345,18 @@ def cmd_netlist(args: argparse.Namespace) -> int:
         return _schedule_netlist(args)
     cfg = _load(args)
     _check_read(cfg, args.read)
-    inputs = [Path(args.config)] + [Path(v) for tab in ("cells", "read")
-                                    for k, v in cfg.resolved.get(tab, {}).items()
-                                    if k.endswith("_file")]
+    inputs = [Path(args.config)] + [
+        Path(v)
+        for tab in ("cells", "read")
+        for k, v in cfg.resolved.get(tab, {}).items()
+        if k.endswith("_file")
+    ]
     if any(args.out.resolve() == p.resolve() for p in inputs):
-        raise ConfigError("--out would overwrite an input (the config or one of its data files)",
-                          source=str(args.out), field="--out")
+        raise ConfigError(
+            "--out would overwrite an input (the config or one of its data files)",
+            source=str(args.out),
+            field="--out",
+        )
     text = crossbar_netlist(cfg.params, cfg.g_S, cfg.v_V[args.read], iv=cfg.iv).render()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w", encoding="utf-8", newline="\n") as fh:
@@ -317,8 +379,11 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
 
     cfg = load_config(args.config)
     if cfg.synapses is None:
-        raise ConfigError("has no [synapses] table: --schedule needs a device run's config",
-                          source=str(args.config), field="synapses")
+        raise ConfigError(
+            "has no [synapses] table: --schedule needs a device run's config",
+            source=str(args.config),
+            field="synapses",
+        )
     if args.out.resolve() in (args.config.resolve(), args.schedule.resolve()):
         raise ConfigError("--out would overwrite an input", source=str(args.out), field="--out")
     if not args.schedule.is_file():
@@ -327,20 +392,38 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
         table = pd.read_parquet(args.schedule)
     except Exception as exc:  # pyarrow raises its own types for a damaged file
         raise DataError(f"cannot be read as Parquet: {exc}", source=str(args.schedule)) from None
-    missing = [c for c in ("time_s", "rule", "seed", "row", "col", "polarity", "count",
-                           "amplitude_V", "width_s", "phase") if c not in table.columns]
+    missing = [
+        c
+        for c in (
+            "time_s",
+            "rule",
+            "seed",
+            "row",
+            "col",
+            "polarity",
+            "count",
+            "amplitude_V",
+            "width_s",
+            "phase",
+        )
+        if c not in table.columns
+    ]
     if missing:
-        raise DataError(f"is not a pulse schedule (missing columns {missing})",
-                        source=str(args.schedule))
+        raise DataError(
+            f"is not a pulse schedule (missing columns {missing})", source=str(args.schedule)
+        )
     if not len(table):
         raise DataError("holds no pulses", source=str(args.schedule))
     rule = args.rule or str(table["rule"].iloc[0])
     seed = int(table["seed"].iloc[0]) if args.seed is None else args.seed
     mine = table[(table["rule"] == rule) & (table["seed"] == seed)]
     if not len(mine):
-        raise DataError(f"holds no pulses of rule {rule!r} seed {seed} (it has rules "
-                        f"{sorted(set(table['rule']))}, seeds {sorted(set(table['seed']))})",
-                        source=str(args.schedule), field="--rule")
+        raise DataError(
+            f"holds no pulses of rule {rule!r} seed {seed} (it has rules "
+            f"{sorted(set(table['rule']))}, seeds {sorted(set(table['seed']))})",
+            source=str(args.schedule),
+            field="--rule",
+        )
     if rule not in cfg.rule_params:
         raise ConfigError(f"has no rule {rule!r}", source=str(args.config), field="--rule")
     data = load_dataset(cfg.data)
@@ -348,25 +431,39 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
     t0 = float(args.t_from)
     last = float((mine["time_s"] + 2 * mine["count"] * mine["width_s"]).max())
     if args.t_to is None and not t0 < last:
-        raise DataError(f"--from {t0!r} is after the last pulse of rule {rule!r} seed {seed} "
-                        f"(which ends at {last!r} s)", source=str(args.schedule), field="--from")
+        raise DataError(
+            f"--from {t0!r} is after the last pulse of rule {rule!r} seed {seed} "
+            f"(which ends at {last!r} s)",
+            source=str(args.schedule),
+            field="--from",
+        )
     t1 = float(args.t_to) if args.t_to is not None else last + 1e-3
     cells = parse_cells(args.cells or "", store.n_inputs, store.n_cols)
     store.replay(records_before(mine, t0))
     g = store.conductances(t0)
     wf = word_line_waveforms(mine, cells, t0, t1)
     syn = cfg.synapses
-    params = CrossbarParams(store.n_inputs, store.n_cols, topology=syn.topology,
-                            r_wire_row_ohm=syn.r_wire_row, r_wire_col_ohm=syn.r_wire_col,
-                            r_driver_ohm=syn.r_driver, r_sense_ohm=syn.r_sense,
-                            r_access_on_ohm=syn.r_access_on)
+    params = CrossbarParams(
+        store.n_inputs,
+        store.n_cols,
+        topology=syn.topology,
+        r_wire_row_ohm=syn.r_wire_row,
+        r_wire_col_ohm=syn.r_wire_col,
+        r_driver_ohm=syn.r_driver,
+        r_sense_ohm=syn.r_sense,
+        r_access_on_ohm=syn.r_access_on,
+    )
     # the print step; ngspice also steps to every PWL corner (a breakpoint), so each edge is
     # resolved however coarse this is
     step = wf.duration_s / 500
-    net = crossbar_netlist(params, g, np.zeros(store.n_inputs), sources=wf.pwl,
-                           analysis=f".tran {step!r} {wf.duration_s!r}",
-                           title=f"xbar {rule} seed {seed}: pulses of {len(cells)} cell(s) "
-                                 f"from t = {t0!r} s")
+    net = crossbar_netlist(
+        params,
+        g,
+        np.zeros(store.n_inputs),
+        sources=wf.pwl,
+        analysis=f".tran {step!r} {wf.duration_s!r}",
+        title=f"xbar {rule} seed {seed}: pulses of {len(cells)} cell(s) from t = {t0!r} s",
+    )
     net.comments += [
         f"conductances as replayed from {args.schedule.name} up to t = {t0!r} s; netlist time 0"
         f" is network time {t0!r} s, the window lasts {wf.duration_s!r} s",
@@ -374,16 +471,22 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
         "the pulses; the other cells of those rows see them too, as in the array)",
     ]
     for _, leak in wf.leaks.iterrows():
-        where = (f"column {int(leak['col'])}" if leak["row"] < 0
-                 else f"cell {int(leak['row'])}:{int(leak['col'])}")
+        where = (
+            f"column {int(leak['col'])}"
+            if leak["row"] < 0
+            else f"cell {int(leak['row'])}:{int(leak['col'])}"
+        )
         net.comments.append(
             f"not driven: SNO gate leak of {where} at "
             f"t = {float(leak['time_s'])!r} s, bias {float(leak['amplitude_V'])!r} V for "
-            f"{float(leak['width_s'])!r} s")
+            f"{float(leak['width_s'])!r} s"
+        )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(net.render())
     n_edges = sum(len(v) for v in wf.edges_s.values())
-    print(f"wrote {args.out}: {len(cells)} cell(s), {n_edges} pulse(s) on {len(wf.pwl)} word "
-          f"line(s) in {wf.duration_s:g} s; run it with: ngspice -b -r out.raw {args.out}")
+    print(
+        f"wrote {args.out}: {len(cells)} cell(s), {n_edges} pulse(s) on {len(wf.pwl)} word "
+        f"line(s) in {wf.duration_s:g} s; run it with: ngspice -b -r out.raw {args.out}"
+    )
     return 0

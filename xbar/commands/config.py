@@ -17,18 +17,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = cfg.add_subparsers(dest="config_command", metavar=ACTION_METAVAR)
     cfg.set_defaults(func=lambda args: (cfg.print_help(), 2)[1])
     ref = sub.add_parser(
-        "reference", help="print every config key with its type, default, unit and range",
+        "reference",
+        help="print every config key with its type, default, unit and range",
         description="Write the configuration reference (Markdown) generated from the records "
         "that validate every file: experiment configs, array configs, sweep files and device "
-        "cards.")
-    ref.add_argument("--out", type=Path, metavar="FILE", default=None,
-                     help="write it to FILE (default: print it)")
+        "cards.",
+    )
+    ref.add_argument(
+        "--out",
+        type=Path,
+        metavar="FILE",
+        default=None,
+        help="write it to FILE (default: print it)",
+    )
     ref.set_defaults(func=cmd_reference)
     chk = sub.add_parser(
-        "check", help="validate a config file without running it",
+        "check",
+        help="validate a config file without running it",
         description="Validate FILE as the kind its tables say (an experiment config, an "
         "array config with [array], a sweep with [sweep], a device card with [card]) and "
-        "print a one-line summary; exit 2 naming the first problem.")
+        "print a one-line summary; exit 2 naming the first problem.",
+    )
     chk.add_argument("file", type=Path, metavar="FILE", help="the TOML file to check")
     chk.set_defaults(func=cmd_check)
 
@@ -72,8 +81,10 @@ def cmd_check(args: argparse.Namespace) -> int:
         from xbar.array.config import load_array_config
 
         ac = load_array_config(path)
-        what = (f"{ac.params.rows} x {ac.params.cols} {ac.params.topology} array, "
-                f"{ac.v_V.shape[0]} read(s)")
+        what = (
+            f"{ac.params.rows} x {ac.params.cols} {ac.params.topology} array, "
+            f"{ac.v_V.shape[0]} read(s)"
+        )
     elif kind == "card":
         from xbar.devices.cards import load_card
 
@@ -84,7 +95,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 
         cfg = load_config(path)
         synapses = "ideal synapses" if cfg.synapses is None else f"{cfg.synapses.card} synapses"
-        what = (f"rules {', '.join(cfg.rules)} x {len(cfg.seeds)} seed(s), "
-                f"{len(cfg.tasks)} task(s), data {cfg.data}, {synapses}")
+        what = (
+            f"rules {', '.join(cfg.rules)} x {len(cfg.seeds)} seed(s), "
+            f"{len(cfg.tasks)} task(s), data {cfg.data}, {synapses}"
+        )
     print(f"ok: {path} is a valid {kind} file: {what}")
     return 0

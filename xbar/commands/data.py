@@ -14,16 +14,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = data.add_subparsers(dest="data_command", metavar=ACTION_METAVAR)
     data.set_defaults(func=lambda args: (data.print_help(), 2)[1])
     f = sub.add_parser(
-        "fetch", help="download a data set and check its SHA-256",
+        "fetch",
+        help="download a data set and check its SHA-256",
         description="Download the data set NAME into DIR and check each file's SHA-256; files "
-        "already there and valid are kept.")
+        "already there and valid are kept.",
+    )
     f.add_argument("name", choices=["mnist"], metavar="NAME", help="data set name: mnist")
     f.add_argument("dir", type=Path, metavar="DIR", help="destination folder (created)")
-    f.add_argument("--base-url", metavar="URL", default=None,
-                   help="folder URL holding the files (http://, https:// or file://); "
-                        "default: a public MNIST mirror")
-    f.add_argument("--force", action="store_true",
-                   help="download even if present and valid (default: keep valid files)")
+    f.add_argument(
+        "--base-url",
+        metavar="URL",
+        default=None,
+        help="folder URL holding the files (http://, https:// or file://); "
+        "default: a public MNIST mirror",
+    )
+    f.add_argument(
+        "--force",
+        action="store_true",
+        help="download even if present and valid (default: keep valid files)",
+    )
     f.set_defaults(func=cmd_fetch)
 
 

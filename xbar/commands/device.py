@@ -54,8 +54,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "of CARD; write DIR/trace.csv, DIR/cycles.csv, DIR/trace.png and the run record "
         "DIR/config.toml (the card) and DIR/run.json.",
     )
-    sim.add_argument("card", metavar="CARD",
-                     help="shipped card name (see `xbar devices`) or a card file")
+    sim.add_argument(
+        "card", metavar="CARD", help="shipped card name (see `xbar devices`) or a card file"
+    )
     sim.add_argument(
         "--protocol",
         required=True,
@@ -63,8 +64,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="comma-separated CONDITION:DURATION items (ms, s, min, h) and N*(...), "
         "e.g. '15*(h2:30min,air:10min)'; required",
     )
-    sim.add_argument("--out", required=True, type=Path, metavar="DIR",
-                     help="output folder (created); required")
+    sim.add_argument(
+        "--out", required=True, type=Path, metavar="DIR", help="output folder (created); required"
+    )
     sim.add_argument(
         "--cells",
         type=positive_int,
@@ -72,8 +74,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="simulate N cells sampled with the card's variability; trace.csv gets a cell "
         "column (default: one nominal cell, no cell column)",
     )
-    sim.add_argument("--seed", type=non_negative_int, default=0, metavar="SEED",
-                     help="random seed of the sampled cells")
+    sim.add_argument(
+        "--seed",
+        type=non_negative_int,
+        default=0,
+        metavar="SEED",
+        help="random seed of the sampled cells",
+    )
     sim.add_argument(
         "--points",
         type=positive_int,
@@ -81,9 +88,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="K",
         help="linear samples per phase in trace.csv (log-spaced early samples are added)",
     )
-    sim.add_argument("--overwrite", action="store_true",
-                     help="replace an earlier device run's results in DIR (default: refuse a "
-                     "folder holding one)")
+    sim.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an earlier device run's results in DIR (default: refuse a "
+        "folder holding one)",
+    )
     sim.set_defaults(func=cmd_simulate)
 
     pul = sub.add_parser(
@@ -94,34 +104,65 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "card's rest condition between pulses; write DIR/pulses.csv, DIR/pulses.png and the "
         "run record DIR/config.toml (the card) and DIR/run.json.",
     )
-    pul.add_argument("card", metavar="CARD",
-                     help="shipped card name (see `xbar devices`) or a card file")
-    pul.add_argument("--potentiate", required=True, type=non_negative_int, metavar="P",
-                     help="number of potentiating (conductance up) pulses, applied first; "
-                     "required")
-    pul.add_argument("--depress", required=True, type=non_negative_int, metavar="D",
-                     help="number of depressing (conductance down) pulses, applied after; "
-                     "required")
-    pul.add_argument("--out", required=True, type=Path, metavar="DIR",
-                     help="output folder (created); required")
-    pul.add_argument("--cells", type=positive_int, metavar="N",
-                     help="pulse N cells sampled with the card's variability; pulses.csv gets "
-                     "a cell column (default: one nominal cell, no cell column)")
-    pul.add_argument("--seed", type=non_negative_int, default=0, metavar="SEED",
-                     help="random seed of the sampled cells and the cycle noise")
-    pul.add_argument("--interval", type=positive_seconds, metavar="SECONDS",
-                     help="time between one pulse's end and the next pulse, spent relaxing "
-                     "under the card's rest condition; seconds (0.002) or with a unit (2ms), "
-                     "> 0 (default: none, pulses back to back)")
-    pul.add_argument("--start", choices=START_CHOICES, default="auto", metavar="WHERE",
-                     help="the state the train starts from: 'initial' (the card's initial "
-                     "state), 'mid' (driven by pulses to the middle of the conductance window "
-                     "first) or 'auto' (mid when the initial state is at the top of the "
-                     "window, where potentiating pulses cannot act, e.g. a pristine sno_gated "
-                     "cell; else initial); default: auto")
-    pul.add_argument("--overwrite", action="store_true",
-                     help="replace an earlier device run's results in DIR (default: refuse a "
-                     "folder holding one)")
+    pul.add_argument(
+        "card", metavar="CARD", help="shipped card name (see `xbar devices`) or a card file"
+    )
+    pul.add_argument(
+        "--potentiate",
+        required=True,
+        type=non_negative_int,
+        metavar="P",
+        help="number of potentiating (conductance up) pulses, applied first; required",
+    )
+    pul.add_argument(
+        "--depress",
+        required=True,
+        type=non_negative_int,
+        metavar="D",
+        help="number of depressing (conductance down) pulses, applied after; required",
+    )
+    pul.add_argument(
+        "--out", required=True, type=Path, metavar="DIR", help="output folder (created); required"
+    )
+    pul.add_argument(
+        "--cells",
+        type=positive_int,
+        metavar="N",
+        help="pulse N cells sampled with the card's variability; pulses.csv gets "
+        "a cell column (default: one nominal cell, no cell column)",
+    )
+    pul.add_argument(
+        "--seed",
+        type=non_negative_int,
+        default=0,
+        metavar="SEED",
+        help="random seed of the sampled cells and the cycle noise",
+    )
+    pul.add_argument(
+        "--interval",
+        type=positive_seconds,
+        metavar="SECONDS",
+        help="time between one pulse's end and the next pulse, spent relaxing "
+        "under the card's rest condition; seconds (0.002) or with a unit (2ms), "
+        "> 0 (default: none, pulses back to back)",
+    )
+    pul.add_argument(
+        "--start",
+        choices=START_CHOICES,
+        default="auto",
+        metavar="WHERE",
+        help="the state the train starts from: 'initial' (the card's initial "
+        "state), 'mid' (driven by pulses to the middle of the conductance window "
+        "first) or 'auto' (mid when the initial state is at the top of the "
+        "window, where potentiating pulses cannot act, e.g. a pristine sno_gated "
+        "cell; else initial); default: auto",
+    )
+    pul.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an earlier device run's results in DIR (default: refuse a "
+        "folder holding one)",
+    )
     pul.set_defaults(func=cmd_pulses)
 
     fit = sub.add_parser(
@@ -143,8 +184,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="CSV with columns time_s,condition,conductance_S in time order (and optionally "
         "cell: then one fit per cell)",
     )
-    fit.add_argument("--out", required=True, type=Path, metavar="CARD_TOML",
-                     help="the fitted card's file (CARD.toml; beside it CARD.fit.csv); required")
+    fit.add_argument(
+        "--out",
+        required=True,
+        type=Path,
+        metavar="CARD_TOML",
+        help="the fitted card's file (CARD.toml; beside it CARD.fit.csv); required",
+    )
     fit.add_argument(
         "--template",
         default="sno_gas",
@@ -177,8 +223,10 @@ def devices_table(paths: list[Path]) -> list[str]:
         conds, pulses = card_summary(card)
         rows.append((card.name, card.model, conds, pulses, card.card.description))
     widths = [max(len(r[i]) for r in rows) for i in range(4)]
-    return ["  ".join(c.ljust(w) for c, w in zip(r[:4], widths, strict=True)) + "  " + r[4]
-            for r in rows]
+    return [
+        "  ".join(c.ljust(w) for c, w in zip(r[:4], widths, strict=True)) + "  " + r[4]
+        for r in rows
+    ]
 
 
 def cmd_devices(args: argparse.Namespace) -> int:
@@ -200,8 +248,14 @@ def _cells_for(card: Card, n: int | None, seed: int) -> CellArray:
 
 
 #: What ``xbar device simulate`` and ``xbar device pulses`` write into their folder.
-DEVICE_RUN_FILES = ("trace.csv", "cycles.csv", "trace.png", "pulses.csv", "pulses.png",
-                    *RECORD_FILES)
+DEVICE_RUN_FILES = (
+    "trace.csv",
+    "cycles.csv",
+    "trace.png",
+    "pulses.csv",
+    "pulses.png",
+    *RECORD_FILES,
+)
 
 
 def _prepare_out(out: Path, overwrite: bool) -> None:
@@ -215,11 +269,16 @@ def _prepare_out(out: Path, overwrite: bool) -> None:
     record = read_record(out) or {}
     command = str(record.get("command", ""))
     if command and not command.startswith("xbar device "):
-        raise ConfigError(f"holds the results of another command (`{command}`); use another "
-                          "--out", source=str(out))
+        raise ConfigError(
+            f"holds the results of another command (`{command}`); use another --out",
+            source=str(out),
+        )
     if not overwrite:
-        raise ConfigError(f"holds an earlier run's results ({', '.join(earlier[:3])}); use "
-                          "another --out or --overwrite to replace them", source=str(out))
+        raise ConfigError(
+            f"holds an earlier run's results ({', '.join(earlier[:3])}); use "
+            "another --out or --overwrite to replace them",
+            source=str(out),
+        )
     for n in earlier:
         (out / n).unlink()
 
@@ -258,8 +317,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     _check_size(float(n_cells) * 40, f"{n_cells} cells", "--cells")
     cells = _cells_for(card, args.cells, args.seed)
     phases = parse_protocol(args.protocol, conditions=cells.conditions)
-    _check_size(float(n_cells) * len(phases) * (args.points + 20) * 6,
-                f"{n_cells} cells x {len(phases)} phases x {args.points} points", "--points")
+    _check_size(
+        float(n_cells) * len(phases) * (args.points + 20) * 6,
+        f"{n_cells} cells x {len(phases)} phases x {args.points} points",
+        "--points",
+    )
     _prepare_out(args.out, args.overwrite)
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -275,11 +337,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         phases,
         stimulus,
         args.out / "trace.png",
-        title=f"{card.name}: " + (args.protocol if len(args.protocol) <= 80
-                                  else args.protocol[:77] + "..."),
+        title=f"{card.name}: "
+        + (args.protocol if len(args.protocol) <= 80 else args.protocol[:77] + "..."),
     )
-    _write_record(args.out, card, args, protocol=args.protocol, cells=args.cells,
-                  seed=args.seed, points=args.points)
+    _write_record(
+        args.out,
+        card,
+        args,
+        protocol=args.protocol,
+        cells=args.cells,
+        seed=args.seed,
+        points=args.points,
+    )
     print(
         f"{card.name}: {len(phases)} phases, {sum(p.duration_s for p in phases):g} s, "
         f"{n_cells} cell(s) in {time.perf_counter() - t0:.2f} s -> {args.out}"
@@ -287,8 +356,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if len(cycles):
         first = cycles[cycles.get("cell", 0) == 0] if "cell" in cycles else cycles
         deltas = np.round(first["delta"].to_numpy(), 4)
-        shown = " ".join(map(str, deltas[:20])) + (f" ... ({len(deltas)} phases, all in "
-                                                   "cycles.csv)" if len(deltas) > 20 else "")
+        shown = " ".join(map(str, deltas[:20])) + (
+            f" ... ({len(deltas)} phases, all in cycles.csv)" if len(deltas) > 20 else ""
+        )
         print(f"response per {stimulus} phase: {shown}")
     return 0
 
@@ -300,8 +370,11 @@ def cmd_pulses(args: argparse.Namespace) -> int:
 
     card = load_card(args.card)
     n_cells = args.cells or 1
-    _check_size(float(n_cells) * (args.potentiate + args.depress + 1) * 6,
-                f"{n_cells} cells x {args.potentiate + args.depress} pulses", "--potentiate")
+    _check_size(
+        float(n_cells) * (args.potentiate + args.depress + 1) * 6,
+        f"{n_cells} cells x {args.potentiate + args.depress} pulses",
+        "--potentiate",
+    )
     cells = _cells_for(card, args.cells, args.seed)
     cells.require_pulses()
     _prepare_out(args.out, args.overwrite)
@@ -310,16 +383,24 @@ def cmd_pulses(args: argparse.Namespace) -> int:
     if start == "auto":
         g, (_, g_hi) = cells.conductance(), cells.window_S
         start = "mid" if np.all(g >= np.asarray(g_hi) * (1 - 1e-9)) else "initial"
-    table = pulse_train(cells, args.potentiate, args.depress, interval_s=args.interval,
-                        start=start)
+    table = pulse_train(cells, args.potentiate, args.depress, interval_s=args.interval, start=start)
     plot_pulses(table, args.out / "pulses.png", title=card.name)
     if args.cells is None:
         table = table.drop(columns="cell")
     table.to_csv(args.out / "pulses.csv", index=False, float_format=FLOAT_FORMAT)
-    _write_record(args.out, card, args, potentiate=args.potentiate, depress=args.depress,
-                  cells=args.cells, seed=args.seed, interval_s=args.interval, start=start)
+    _write_record(
+        args.out,
+        card,
+        args,
+        potentiate=args.potentiate,
+        depress=args.depress,
+        cells=args.cells,
+        seed=args.seed,
+        interval_s=args.interval,
+        start=start,
+    )
     g = table["conductance_S"].to_numpy()
-    where = ("from mid-window" if start == "mid" else "from the initial state")
+    where = "from mid-window" if start == "mid" else "from the initial state"
     print(
         f"{card.name}: {args.potentiate} + {args.depress} pulses {where}"
         + (f", {args.interval:g} s apart" if args.interval else "")
@@ -348,12 +429,14 @@ def cmd_fit(args: argparse.Namespace) -> int:
     for out in outs:
         for inp in (args.data, Path(args.template) if args.template else None):
             if inp is not None and Path(inp).exists() and out.resolve() == Path(inp).resolve():
-                raise ConfigError(f"--out would overwrite the input {inp}", source=str(args.out),
-                                  field="--out")
+                raise ConfigError(
+                    f"--out would overwrite the input {inp}", source=str(args.out), field="--out"
+                )
     template = load_card(args.template)
     if not per_cell:
-        result = fit_relaxation(args.data, template=template, name=stem,
-                                progress=sys.stderr.isatty())
+        result = fit_relaxation(
+            args.data, template=template, name=stem, progress=sys.stderr.isatty()
+        )
         card_path, fit_csv = write_fit(result, args.out, data_name=args.data.name)
         print(
             f"fitted {len(result.phases)} phases, RMS response residual "
@@ -361,13 +444,19 @@ def cmd_fit(args: argparse.Namespace) -> int:
         )
         _print_fit(result)
         return 0
-    results = fit_relaxation_cells(args.data, template=template, name=stem,
-                                   progress=sys.stderr.isatty())
+    results = fit_relaxation_cells(
+        args.data, template=template, name=stem, progress=sys.stderr.isatty()
+    )
     for cell, result in results.items():
-        card_path, _ = write_fit(result, args.out.with_name(f"{stem}.cell{cell}.toml"),
-                                 data_name=f"{args.data.name} (cell {cell})")
-        print(f"cell {cell}: fitted {len(result.phases)} phases, RMS response residual "
-              f"{result.rms_residual:.3g} -> {card_path}")
+        card_path, _ = write_fit(
+            result,
+            args.out.with_name(f"{stem}.cell{cell}.toml"),
+            data_name=f"{args.data.name} (cell {cell})",
+        )
+        print(
+            f"cell {cell}: fitted {len(result.phases)} phases, RMS response residual "
+            f"{result.rms_residual:.3g} -> {card_path}"
+        )
         _print_fit(result)
     summary = args.out.with_name(stem + ".cells.csv")
     cell_table(results).to_csv(summary, index=False, float_format="%.10g")

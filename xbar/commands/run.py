@@ -86,20 +86,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "config",
         type=Path,
         metavar="CONFIG",
-        help="experiment TOML, e.g. examples/sequential_digits.toml, or a run's "
-        "DIR/config.toml",
+        help="experiment TOML, e.g. examples/sequential_digits.toml, or a run's DIR/config.toml",
     )
-    p.add_argument("--out", required=True, type=Path, metavar="DIR",
-                   help="output folder (created); required")
+    p.add_argument(
+        "--out", required=True, type=Path, metavar="DIR", help="output folder (created); required"
+    )
     p.add_argument(
         "--data",
         metavar="SPEC",
         help="data set: 'digits' (embedded 8x8 digits) or 'mnist:DIR' (IDX files in DIR) "
         "(default: CONFIG's [data].source, itself 'digits' when not given)",
     )
-    p.add_argument("--seed", type=non_negative_int, metavar="SEED",
-                   help="run this one seed only, an integer >= 0 (default: every seed of "
-                   "CONFIG's [experiment].seeds)")
+    p.add_argument(
+        "--seed",
+        type=non_negative_int,
+        metavar="SEED",
+        help="run this one seed only, an integer >= 0 (default: every seed of "
+        "CONFIG's [experiment].seeds)",
+    )
     p.add_argument(
         "--rules",
         type=_rules,
@@ -120,8 +124,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="remove an earlier run's results from DIR first (default: off; without --resume "
         "or --overwrite a folder holding a run is refused)",
     )
-    p.add_argument("--no-progress", action="store_true",
-                   help="no progress bar (default: a bar on stderr when it is a terminal)")
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar (default: a bar on stderr when it is a terminal)",
+    )
     p.set_defaults(func=cmd_run)
 
 
@@ -158,7 +165,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     cfg = load_config(args.config)
     for r in args.rules or ():
-        rule_from_dict(r, source="--rules")   # an unknown name: ConfigError with a close match
+        rule_from_dict(r, source="--rules")  # an unknown name: ConfigError with a close match
     cfg = cfg.with_overrides(data=args.data, seed=args.seed, rules=args.rules)
     print(
         f"{cfg.name}: rules {','.join(cfg.rules)}, seeds {' '.join(map(str, cfg.seeds))}, "
@@ -174,7 +181,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         progress=not args.no_progress and sys.stderr.isatty(),
         argv=getattr(args, "argv", None),
     )
-    rows = _all_rows(cfg, args.out)   # every row of the run, a resume's kept ones too
+    rows = _all_rows(cfg, args.out)  # every row of the run, a resume's kept ones too
     last = len(cfg.tasks) - 1
     device = cfg.synapses is not None
     name_w = max([9] + [len(_label(r)) + 1 for r in rows])

@@ -23,33 +23,65 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "DIR/summary.md and a figure; xbar sweep plot DIR draws a metric against an axis "
         "(mean and 95 % CI over seeds). Exit status: 0, or the number of failed points.",
     )
-    p.add_argument("target", metavar="SWEEP",
-                   help="a sweep TOML file, or the word 'plot' to draw an existing sweep folder")
-    p.add_argument("folder", nargs="?", type=Path, metavar="DIR",
-                   help="with 'plot': the sweep's output folder (default: none)")
-    p.add_argument("--out", type=Path, metavar="DIR",
-                   help="output folder (required to run; default: none)")
-    p.add_argument("--workers", type=positive_int, metavar="N",
-                   help=f"worker processes (default: the cores, {os.cpu_count()})")
-    p.add_argument("--scheduler", metavar="SCHEDULER",
-                   help="run on Dask: 'local' starts a LocalCluster, an address "
-                   "tcp://HOST:PORT joins a running scheduler (default: local worker "
-                   "processes, no Dask)")
-    p.add_argument("--resume", action="store_true",
-                   help="keep the points already done in DIR and run the others (default: off)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace an earlier sweep's records in DIR (without --resume or "
-                   "--overwrite a used folder is refused)")
-    p.add_argument("--x", metavar="AXIS",
-                   help="plot: the axis on the x axis (default: the sweep's first numeric axis "
-                   "other than seed)")
-    p.add_argument("--y", metavar="METRIC",
-                   help="plot: the metric drawn (default: the sweep kind's main metric)")
-    p.add_argument("--hue", metavar="AXIS",
-                   help="plot: one line per value of this axis (default: another axis of the "
-                   "sweep, or the rule when there are several)")
-    p.add_argument("--no-progress", action="store_true",
-                   help="no progress bar (default: a bar on a terminal)")
+    p.add_argument(
+        "target",
+        metavar="SWEEP",
+        help="a sweep TOML file, or the word 'plot' to draw an existing sweep folder",
+    )
+    p.add_argument(
+        "folder",
+        nargs="?",
+        type=Path,
+        metavar="DIR",
+        help="with 'plot': the sweep's output folder (default: none)",
+    )
+    p.add_argument(
+        "--out", type=Path, metavar="DIR", help="output folder (required to run; default: none)"
+    )
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        metavar="N",
+        help=f"worker processes (default: the cores, {os.cpu_count()})",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="SCHEDULER",
+        help="run on Dask: 'local' starts a LocalCluster, an address "
+        "tcp://HOST:PORT joins a running scheduler (default: local worker "
+        "processes, no Dask)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the points already done in DIR and run the others (default: off)",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an earlier sweep's records in DIR (without --resume or "
+        "--overwrite a used folder is refused)",
+    )
+    p.add_argument(
+        "--x",
+        metavar="AXIS",
+        help="plot: the axis on the x axis (default: the sweep's first numeric axis "
+        "other than seed)",
+    )
+    p.add_argument(
+        "--y",
+        metavar="METRIC",
+        help="plot: the metric drawn (default: the sweep kind's main metric)",
+    )
+    p.add_argument(
+        "--hue",
+        metavar="AXIS",
+        help="plot: one line per value of this axis (default: another axis of the "
+        "sweep, or the rule when there are several)",
+    )
+    p.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (default: a bar on a terminal)"
+    )
     p.set_defaults(func=cmd_sweep)
 
 
@@ -75,8 +107,9 @@ def _report(out: Path, table, spec_axes: list[str], kind: str, x=None, y=None, h
     name = f"plot_{y}_vs_{x}".replace(",", "+").replace("/", "_")
     png = report.plot(table, out / f"{name}.png", x=x, y=y, hue=hue, source=str(out))
     metrics = [m for m in report.DEFAULT_METRICS[kind] if m in table.columns]
-    (out / "summary.md").write_text(report.summary_markdown(table, spec_axes, metrics or [y]),
-                                    encoding="utf-8")
+    (out / "summary.md").write_text(
+        report.summary_markdown(table, spec_axes, metrics or [y]), encoding="utf-8"
+    )
     return png
 
 
@@ -86,27 +119,38 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.target == "plot":
         return _cmd_plot(args)
     if args.folder is not None:
-        raise ConfigError(f"unexpected argument {str(args.folder)!r}; the output folder goes "
-                          "after --out", source="xbar sweep")
+        raise ConfigError(
+            f"unexpected argument {str(args.folder)!r}; the output folder goes after --out",
+            source="xbar sweep",
+        )
     if args.out is None:
         raise ConfigError("--out DIR is required to run a sweep", source="xbar sweep")
     from xbar.sweeps.engine import run_sweep
     from xbar.sweeps.spec import load_sweep
 
-    spec = load_sweep(args.target)   # every point validated before anything is written
-    print(f"{Path(spec.source).name}: {len(spec.points)} points of kind {spec.kind} "
-          f"({spec.combine} over {', '.join(spec.axes)}) -> {args.out}", flush=True)
+    spec = load_sweep(args.target)  # every point validated before anything is written
+    print(
+        f"{Path(spec.source).name}: {len(spec.points)} points of kind {spec.kind} "
+        f"({spec.combine} over {', '.join(spec.axes)}) -> {args.out}",
+        flush=True,
+    )
     t0 = time.perf_counter()
     table, n_failed = run_sweep(
-        spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-        overwrite=args.overwrite, progress=not args.no_progress and sys.stderr.isatty(),
+        spec,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        progress=not args.no_progress and sys.stderr.isatty(),
     )
     png = _report(args.out, table, list(spec.axes), spec.kind)
-    n_done = int((table.drop_duplicates("point_id")["status"] == "done").sum()) \
-        if len(table) else 0
-    print(f"{n_done} of {len(spec.points)} points done, {n_failed} failed "
-          f"({time.perf_counter() - t0:.1f} s); wrote {args.out / 'results.csv'}, "
-          f"results.parquet" + (f", summary.md, {png.name}" if png else ""))
+    n_done = int((table.drop_duplicates("point_id")["status"] == "done").sum()) if len(table) else 0
+    print(
+        f"{n_done} of {len(spec.points)} points done, {n_failed} failed "
+        f"({time.perf_counter() - t0:.1f} s); wrote {args.out / 'results.csv'}, "
+        f"results.parquet" + (f", summary.md, {png.name}" if png else "")
+    )
     if n_failed:
         failed = table[table["status"] == "failed"].drop_duplicates("point_id")
         for _, r in failed.head(5).iterrows():
@@ -122,8 +166,9 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         raise ConfigError("xbar sweep plot needs the sweep's folder", source="xbar sweep plot")
     path = folder / "results.parquet"
     if not path.is_file():
-        raise ConfigError(f"no results.parquet in {folder}: is it a sweep's --out folder?",
-                          source=str(folder))
+        raise ConfigError(
+            f"no results.parquet in {folder}: is it a sweep's --out folder?", source=str(folder)
+        )
     table = pd.read_parquet(path)
     meta_path = folder / "sweep.json"
     try:

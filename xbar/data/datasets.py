@@ -65,8 +65,9 @@ class Dataset:
     def subset(self, index: np.ndarray) -> Dataset:
         """A data set of the images at ``index`` (in that order)."""
         index = np.asarray(index)
-        return Dataset(self.name, self.images[index], self.labels[index], self.shape,
-                       self.max_intensity)
+        return Dataset(
+            self.name, self.images[index], self.labels[index], self.shape, self.max_intensity
+        )
 
 
 def load_digits() -> Dataset:
@@ -154,7 +155,7 @@ def load_dataset(spec: str) -> Dataset:
     if spec == "digits":
         return load_digits()
     if spec.startswith("mnist:") and len(spec) > len("mnist:"):
-        return load_mnist(spec[len("mnist:"):])
+        return load_mnist(spec[len("mnist:") :])
     raise DataError(
         "unknown data set; use 'digits' or 'mnist:DIR' (DIR holding the MNIST IDX files)",
         field="data",

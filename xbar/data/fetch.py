@@ -87,8 +87,9 @@ def fetch_files(
             raise ValueError("no host name")
         parsed.port  # noqa: B018 - raises ValueError for a malformed port
     except ValueError as exc:
-        raise DataError(f"base URL is malformed ({exc})", field="base_url",
-                        value=base_url) from None
+        raise DataError(
+            f"base URL is malformed ({exc})", field="base_url", value=base_url
+        ) from None
     dest = Path(dest)
     created = not dest.exists()
     dest.mkdir(parents=True, exist_ok=True)
@@ -96,12 +97,13 @@ def fetch_files(
         return _fetch_into(dest, checksums, base_url, force=force, timeout_s=timeout_s)
     except BaseException:
         if created and dest.is_dir() and not any(dest.iterdir()):
-            dest.rmdir()   # a failed fetch leaves no empty folder
+            dest.rmdir()  # a failed fetch leaves no empty folder
         raise
 
 
-def _fetch_into(dest: Path, checksums: dict[str, str], base_url: str, *, force: bool,
-                timeout_s: float) -> list[Path]:
+def _fetch_into(
+    dest: Path, checksums: dict[str, str], base_url: str, *, force: bool, timeout_s: float
+) -> list[Path]:
     paths = []
     for name, expected in checksums.items():
         target = dest / name
@@ -117,7 +119,7 @@ def _fetch_into(dest: Path, checksums: dict[str, str], base_url: str, *, force: 
         except (urllib.error.URLError, OSError, ValueError) as exc:
             part.unlink(missing_ok=True)
             raise DataError(f"download of {url} failed: {exc}", source=url) from None
-        except BaseException:   # an interrupt: no half-written file is left
+        except BaseException:  # an interrupt: no half-written file is left
             part.unlink(missing_ok=True)
             raise
         got = sha256_file(part)

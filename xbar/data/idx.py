@@ -71,7 +71,7 @@ def read_idx(path: str | Path) -> np.ndarray:
         raise DataError("IDX header is truncated", source=path)
     shape = tuple(int(s) for s in np.frombuffer(raw, dtype=">u4", count=ndim, offset=4))
     dtype = np.dtype(IDX_DTYPES[type_code])
-    expected = math.prod(shape) * dtype.itemsize   # Python ints: no overflow
+    expected = math.prod(shape) * dtype.itemsize  # Python ints: no overflow
     if len(raw) - header_len != expected:
         raise DataError(
             f"IDX data size {len(raw) - header_len} bytes does not match header shape {shape} "

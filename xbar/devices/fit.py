@@ -74,10 +74,10 @@ class FitResult:
         return {k: v for k, v in self.rate_rel_errors.items() if not v <= WELL_DETERMINED}
 
 
-
 def _show(value) -> str:
     """A cell of the user's table as text, without NumPy's type wrappers."""
     return repr(value.item()) if hasattr(value, "item") else repr(value)
+
 
 def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.DataFrame:
     """Read and check a measurement CSV (``time_s,condition,conductance_S``).
@@ -100,11 +100,13 @@ def _read_csv(path: str | Path) -> pd.DataFrame:
         size = Path(path).stat().st_size
     except OSError:
         size = 0
-    if 6 * size > memory_limit_bytes():   # a parsed row takes a few times its text
-        raise DataError(f"is {size / 2**30:.3g} GiB: reading it would need about "
-                        f"{6 * size / 2**30:.3g} GiB, over the limit of "
-                        f"{memory_limit_bytes() / 2**30:.3g} GiB (half this machine's memory)",
-                        source=source)
+    if 6 * size > memory_limit_bytes():  # a parsed row takes a few times its text
+        raise DataError(
+            f"is {size / 2**30:.3g} GiB: reading it would need about "
+            f"{6 * size / 2**30:.3g} GiB, over the limit of "
+            f"{memory_limit_bytes() / 2**30:.3g} GiB (half this machine's memory)",
+            source=source,
+        )
     try:
         return pd.read_csv(path, index_col=False, dtype={"condition": str})
     except OSError as exc:
@@ -130,11 +132,15 @@ def split_cells(df: pd.DataFrame, *, source: str = "<data>") -> dict[int, pd.Dat
     bad = ~np.isfinite(cells) | (cells < 0) | (cells != np.round(cells))
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
-        raise DataError(f"must be integers >= 0 (row {row + 2} has "
-                        f"{_show(df['cell'].iloc[row])})", source=source, field="cell")
+        raise DataError(
+            f"must be integers >= 0 (row {row + 2} has {_show(df['cell'].iloc[row])})",
+            source=source,
+            field="cell",
+        )
     keys = cells.astype(np.int64)
-    return {int(c): df[keys == c].drop(columns="cell").reset_index(drop=True)
-            for c in np.unique(keys)}
+    return {
+        int(c): df[keys == c].drop(columns="cell").reset_index(drop=True) for c in np.unique(keys)
+    }
 
 
 def check_relaxation_frame(
@@ -374,11 +380,11 @@ def fit_relaxation_cells(
     results = {}
     for cell, rows in split_cells(df, source=source).items():
         try:
-            results[cell] = fit_relaxation(rows, template=template, name=f"{name}.cell{cell}",
-                                           progress=progress)
+            results[cell] = fit_relaxation(
+                rows, template=template, name=f"{name}.cell{cell}", progress=progress
+            )
         except DataError as exc:
-            raise DataError(exc.message, source=f"{source}, cell {cell}",
-                            field=exc.field) from None
+            raise DataError(exc.message, source=f"{source}, cell {cell}", field=exc.field) from None
     return results
 
 
@@ -389,8 +395,13 @@ def cell_table(results: dict[int, FitResult]) -> pd.DataFrame:
     rows = []
     for cell, res in results.items():
         sno = res.card.sno
-        row = {"cell": cell, "rms_residual": res.rms_residual, "g_pristine_S": sno.g_pristine_S,
-               "amp_fast": sno.amp_fast, "amp_slow": sno.amp_slow}
+        row = {
+            "cell": cell,
+            "rms_residual": res.rms_residual,
+            "g_pristine_S": sno.g_pristine_S,
+            "amp_fast": sno.amp_fast,
+            "amp_slow": sno.amp_slow,
+        }
         for cond, c in sno.conditions.items():
             row[f"{cond}.k_fast_per_s"] = c.k_fast_per_s
             row[f"{cond}.k_slow_per_s"] = c.k_slow_per_s

@@ -32,11 +32,15 @@ def plot_trace(
     scale, unit = _time_axis(t_end)
     fig, ax = plt.subplots(figsize=(9, 3.6), constrained_layout=True)
     starts = np.concatenate([[0.0], np.cumsum([p.duration_s for p in phases])[:-1]])
-    spans = [(a / scale, p.duration_s / scale) for a, p in zip(starts, phases, strict=True)
-             if p.condition == stimulus]
-    if spans:   # one collection however many phases (was one patch a phase)
-        ax.broken_barh(spans, (0, 1), transform=ax.get_xaxis_transform(), color="tab:orange",
-                       alpha=0.18, lw=0)
+    spans = [
+        (a / scale, p.duration_s / scale)
+        for a, p in zip(starts, phases, strict=True)
+        if p.condition == stimulus
+    ]
+    if spans:  # one collection however many phases (was one patch a phase)
+        ax.broken_barh(
+            spans, (0, 1), transform=ax.get_xaxis_transform(), color="tab:orange", alpha=0.18, lw=0
+        )
     cells = trace["cell"].unique()
     many = len(cells) > 1
     for c in cells[:MAX_CELLS_DRAWN]:

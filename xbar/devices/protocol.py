@@ -153,7 +153,7 @@ def _parse_items(tokens, i, text, source, depth: int = 0) -> tuple[list[Phase], 
 
 def _fail(text: str, pos: int, why: str, source: str):
     lo = max(0, pos - 30)
-    around = ("..." if lo else "") + text[lo:pos + 30] + ("..." if pos + 30 < len(text) else "")
+    around = ("..." if lo else "") + text[lo : pos + 30] + ("..." if pos + 30 < len(text) else "")
     raise ProtocolError(
         f"is malformed at character {pos + 1} ({around!r}): {why}", source=source, value=text
     )

@@ -45,8 +45,22 @@ def strength_cell(amplitude_V, width_s, v_ref_V, v_slope_V, width_ref_s):
 
 
 @numba.njit(cache=True, inline="always")
-def pulse_strength_cell(g, polarity, amplitude_V, strength, noise, g_min_S, g_max_S, dg_pot_S,
-                        dg_dep_S, nl_pot, nl_dep, v_set_V, abrupt_set, levels):
+def pulse_strength_cell(
+    g,
+    polarity,
+    amplitude_V,
+    strength,
+    noise,
+    g_min_S,
+    g_max_S,
+    dg_pot_S,
+    dg_dep_S,
+    nl_pot,
+    nl_dep,
+    v_set_V,
+    abrupt_set,
+    levels,
+):
     """Conductance after one pulse of the given strength (state-dependent step, bounds,
     abrupt set, levels); ``noise`` multiplies the gradual step."""
     x = (g - g_min_S) / (g_max_S - g_min_S)
@@ -63,13 +77,44 @@ def pulse_strength_cell(g, polarity, amplitude_V, strength, noise, g_min_S, g_ma
 
 
 @numba.njit(cache=True, inline="always")
-def pulse_cell(g, polarity, amplitude_V, width_s, noise, g_min_S, g_max_S, dg_pot_S, dg_dep_S,
-               nl_pot, nl_dep, v_ref_V, v_slope_V, width_ref_s, v_set_V, abrupt_set, levels):
+def pulse_cell(
+    g,
+    polarity,
+    amplitude_V,
+    width_s,
+    noise,
+    g_min_S,
+    g_max_S,
+    dg_pot_S,
+    dg_dep_S,
+    nl_pot,
+    nl_dep,
+    v_ref_V,
+    v_slope_V,
+    width_ref_s,
+    v_set_V,
+    abrupt_set,
+    levels,
+):
     """Conductance after one programming pulse (state-dependent step, bounds, abrupt set,
     levels); ``noise`` multiplies the gradual step."""
     strength = strength_cell(amplitude_V, width_s, v_ref_V, v_slope_V, width_ref_s)
-    return pulse_strength_cell(g, polarity, amplitude_V, strength, noise, g_min_S, g_max_S,
-                               dg_pot_S, dg_dep_S, nl_pot, nl_dep, v_set_V, abrupt_set, levels)
+    return pulse_strength_cell(
+        g,
+        polarity,
+        amplitude_V,
+        strength,
+        noise,
+        g_min_S,
+        g_max_S,
+        dg_pot_S,
+        dg_dep_S,
+        nl_pot,
+        nl_dep,
+        v_set_V,
+        abrupt_set,
+        levels,
+    )
 
 
 @numba.njit(cache=True, inline="always")
@@ -81,12 +126,44 @@ def relax_cell(g, g_min_S, retention_tau_s, dt_s):
 @numba.vectorize(
     ["f8(f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, b1, i8)"], cache=True
 )
-def _pulse_u(g, polarity, amplitude_V, width_s, noise, g_min_S, g_max_S, dg_pot_S, dg_dep_S,
-             nl_pot, nl_dep, v_ref_V, v_slope_V, width_ref_s, v_set_V, abrupt_set,
-             levels):  # pragma: no cover - compiled
-    return pulse_cell(g, polarity, amplitude_V, width_s, noise, g_min_S, g_max_S, dg_pot_S,
-                      dg_dep_S, nl_pot, nl_dep, v_ref_V, v_slope_V, width_ref_s, v_set_V,
-                      abrupt_set, levels)
+def _pulse_u(
+    g,
+    polarity,
+    amplitude_V,
+    width_s,
+    noise,
+    g_min_S,
+    g_max_S,
+    dg_pot_S,
+    dg_dep_S,
+    nl_pot,
+    nl_dep,
+    v_ref_V,
+    v_slope_V,
+    width_ref_s,
+    v_set_V,
+    abrupt_set,
+    levels,
+):  # pragma: no cover - compiled
+    return pulse_cell(
+        g,
+        polarity,
+        amplitude_V,
+        width_s,
+        noise,
+        g_min_S,
+        g_max_S,
+        dg_pot_S,
+        dg_dep_S,
+        nl_pot,
+        nl_dep,
+        v_ref_V,
+        v_slope_V,
+        width_ref_s,
+        v_set_V,
+        abrupt_set,
+        levels,
+    )
 
 
 @numba.vectorize(["f8(f8, f8, f8, f8)"], cache=True)
@@ -144,9 +221,22 @@ def pulse(
     g = s["g"]
     q = card.rram
     g_new = _pulse_u(
-        g, polarity, amplitude_V, width_s, noise, p["rram.g_min_S"], p["rram.g_max_S"],
-        p["rram.dg_pot_S"], p["rram.dg_dep_S"], p["rram.nl_pot"], p["rram.nl_dep"],
-        p["rram.v_ref_V"], p["rram.v_slope_V"], p["rram.width_ref_s"], p["rram.v_set_V"],
-        bool(q.abrupt_set), int(card.variability.levels),
+        g,
+        polarity,
+        amplitude_V,
+        width_s,
+        noise,
+        p["rram.g_min_S"],
+        p["rram.g_max_S"],
+        p["rram.dg_pot_S"],
+        p["rram.dg_dep_S"],
+        p["rram.nl_pot"],
+        p["rram.nl_dep"],
+        p["rram.v_ref_V"],
+        p["rram.v_slope_V"],
+        p["rram.width_ref_s"],
+        p["rram.v_set_V"],
+        bool(q.abrupt_set),
+        int(card.variability.levels),
     )
     return {"g": np.where(active, g_new, g)}

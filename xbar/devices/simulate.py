@@ -109,7 +109,7 @@ def drive_to_mid(cells: CellArray, *, max_pulses: int = MID_START_MAX_PULSES) ->
     """
     g_lo, g_hi = cells.window_S
     g_mid = 0.5 * (np.asarray(g_lo) + np.asarray(g_hi))
-    side = np.sign(cells.conductance() - g_mid)          # +1 above: depress
+    side = np.sign(cells.conductance() - g_mid)  # +1 above: depress
     polarity = np.broadcast_to(-side, cells.shape).astype(int)
     frozen = cells.stuck_on | cells.stuck_off
     count = np.zeros(cells.shape, np.int64)
@@ -164,8 +164,9 @@ def pulse_train(
     from xbar.errors import InputError
 
     if interval_s is not None and not (np.isfinite(interval_s) and interval_s > 0):
-        raise InputError(f"must be a finite duration > 0 s (got {interval_s!r})",
-                         field="interval_s")
+        raise InputError(
+            f"must be a finite duration > 0 s (got {interval_s!r})", field="interval_s"
+        )
     if start not in ("initial", "mid"):
         raise InputError(f"must be 'initial' or 'mid' (got {start!r})", field="start")
     if start == "mid":

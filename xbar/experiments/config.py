@@ -46,18 +46,22 @@ class ExperimentTable:
 
     name: str | None = field(
         default=None,
-        metadata=spec("Name of the experiment (titles of figures and tables).",
-                      default_text="the config file's name"),
+        metadata=spec(
+            "Name of the experiment (titles of figures and tables).",
+            default_text="the config file's name",
+        ),
     )
     rules: tuple[str, ...] = field(
         default=("stdp", "asp"),
-        metadata=spec("Learning rules; each runs on every seed.", choices=RULE_NAMES,
-                      min_items=1, unique=True),
+        metadata=spec(
+            "Learning rules; each runs on every seed.", choices=RULE_NAMES, min_items=1, unique=True
+        ),
     )
     seeds: tuple[int, ...] = field(
         default=(0,),
-        metadata=spec("Seeds; one seed fixes every random draw of a run.", lo=0, min_items=1,
-                      unique=True),
+        metadata=spec(
+            "Seeds; one seed fixes every random draw of a run.", lo=0, min_items=1, unique=True
+        ),
     )
 
 
@@ -67,18 +71,28 @@ class DataTable:
 
     source: str = field(
         default="digits",
-        metadata=spec('"digits" (the embedded 8 x 8 digits) or "mnist:DIR" (MNIST IDX files in '
-                      "DIR; a relative DIR is relative to the config file's folder)."),
+        metadata=spec(
+            '"digits" (the embedded 8 x 8 digits) or "mnist:DIR" (MNIST IDX files in '
+            "DIR; a relative DIR is relative to the config file's folder)."
+        ),
     )
     train_fraction: float = field(
         default=0.8,
-        metadata=spec("The first this fraction of the images (by index) train, the rest test.",
-                      lo=0, hi=1, lo_open=True, hi_open=True),
+        metadata=spec(
+            "The first this fraction of the images (by index) train, the rest test.",
+            lo=0,
+            hi=1,
+            lo_open=True,
+            hi_open=True,
+        ),
     )
     assign_per_class: int = field(
         default=100,
-        metadata=spec("Labelled training images per class used to assign neurons their class "
-                      "after each task.", lo=1),
+        metadata=spec(
+            "Labelled training images per class used to assign neurons their class "
+            "after each task.",
+            lo=1,
+        ),
     )
     test_per_class: int = field(
         default=0,
@@ -91,16 +105,19 @@ class TaskSpec:
     """One task of a continual-learning run."""
 
     classes: tuple[int, ...] = field(
-        metadata=spec("Classes whose training images the task shows.", lo=0, min_items=1,
-                      unique=True),
+        metadata=spec(
+            "Classes whose training images the task shows.", lo=0, min_items=1, unique=True
+        ),
     )
     count: int = field(
         metadata=spec("Number of images shown (cycled if the classes have fewer).", lo=1),
     )
     order: str = field(
         default="index",
-        metadata=spec('"index" (data order) or "shuffle" (seeded by the run\'s seed).',
-                      choices=("index", "shuffle")),
+        metadata=spec(
+            '"index" (data order) or "shuffle" (seeded by the run\'s seed).',
+            choices=("index", "shuffle"),
+        ),
     )
 
 
@@ -143,8 +160,13 @@ class ExperimentConfig:
                     out.append(c)
         return tuple(out)
 
-    def with_overrides(self, *, data: str | None = None, seed: int | None = None,
-                       rules: tuple[str, ...] | None = None) -> ExperimentConfig:
+    def with_overrides(
+        self,
+        *,
+        data: str | None = None,
+        seed: int | None = None,
+        rules: tuple[str, ...] | None = None,
+    ) -> ExperimentConfig:
         """A copy with the command-line overrides applied (and validated)."""
         cfg = self
         if data is not None:
@@ -163,11 +185,13 @@ class ExperimentConfig:
         """The resolved config as TOML-ready tables (what ``config.toml`` holds)."""
         net = {k: v for k, v in dataclasses.asdict(self.network).items()}
         doc: dict[str, Any] = {
-            "experiment": {"name": self.name, "rules": list(self.rules),
-                           "seeds": list(self.seeds)},
-            "data": {"source": self.data, "train_fraction": self.train_fraction,
-                     "assign_per_class": self.assign_per_class,
-                     "test_per_class": self.test_per_class},
+            "experiment": {"name": self.name, "rules": list(self.rules), "seeds": list(self.seeds)},
+            "data": {
+                "source": self.data,
+                "train_fraction": self.train_fraction,
+                "assign_per_class": self.assign_per_class,
+                "test_per_class": self.test_per_class,
+            },
             "network": net,
         }
         for r in self.rules:
@@ -175,8 +199,9 @@ class ExperimentConfig:
         if self.synapses is not None:
             doc["synapses"] = self.synapses.to_dict()
         doc["output"] = {"figures": self.figures}
-        doc["tasks"] = [{"classes": list(t.classes), "count": t.count, "order": t.order}
-                        for t in self.tasks]
+        doc["tasks"] = [
+            {"classes": list(t.classes), "count": t.count, "order": t.order} for t in self.tasks
+        ]
         return doc
 
 
@@ -184,8 +209,9 @@ def _table(doc: dict[str, Any], key: str, cls: type, source: str) -> Any:
     return schema.build(cls, doc.get(key, {}), source=source, prefix=key, error=ConfigError)
 
 
-def config_from_dict(doc: dict[str, Any], *, source: str | None = None,
-                     base_dir: Path | None = None) -> ExperimentConfig:
+def config_from_dict(
+    doc: dict[str, Any], *, source: str | None = None, base_dir: Path | None = None
+) -> ExperimentConfig:
     """Validate a parsed TOML document and build an :class:`ExperimentConfig`.
 
     Every table goes through :mod:`xbar.schema` (``docs/config-reference.md`` lists
@@ -202,17 +228,21 @@ def config_from_dict(doc: dict[str, Any], *, source: str | None = None,
     for key, value in doc.items():
         if key == "tasks":
             if not isinstance(value, list) or not all(isinstance(t, dict) for t in value):
-                raise ConfigError("must be an array of tables ([[tasks]] with classes and "
-                                  "count)", source=src, field="tasks")
+                raise ConfigError(
+                    "must be an array of tables ([[tasks]] with classes and count)",
+                    source=src,
+                    field="tasks",
+                )
         elif not isinstance(value, dict):
-            raise ConfigError(f"must be a table ([{key}]), not a {type(value).__name__}",
-                              source=src, field=key)
+            raise ConfigError(
+                f"must be a table ([{key}]), not a {type(value).__name__}", source=src, field=key
+            )
     exp = _table(doc, "experiment", ExperimentTable, src)
     name = exp.name if exp.name is not None else (Path(source).stem if source else "experiment")
     data = _table(doc, "data", DataTable, src)
     data_src = data.source
     if data_src.startswith("mnist:") and base_dir is not None:
-        d = Path(data_src[len("mnist:"):])
+        d = Path(data_src[len("mnist:") :])
         if not d.is_absolute():
             data_src = "mnist:" + str((base_dir / d).resolve())
     network = NetworkParams.from_dict(doc.get("network", {}), source=src)
@@ -222,18 +252,29 @@ def config_from_dict(doc: dict[str, Any], *, source: str | None = None,
             rule_params[r] = rule_from_dict(r, doc.get(r, {}), source=src)
     if not doc.get("tasks"):
         raise ConfigError("at least one [[tasks]] table is required", source=src, field="tasks")
-    tasks = tuple(schema.build(TaskSpec, t, source=src, prefix=f"tasks[{k}]", error=ConfigError)
-                  for k, t in enumerate(doc["tasks"]))
+    tasks = tuple(
+        schema.build(TaskSpec, t, source=src, prefix=f"tasks[{k}]", error=ConfigError)
+        for k, t in enumerate(doc["tasks"])
+    )
     out = _table(doc, "output", OutputTable, src)
     synapses = None
     if "synapses" in doc:
         synapses = synapse_config(doc["synapses"], source=source, base_dir=base_dir)
-    return ExperimentConfig(name=name, data=data_src, rules=exp.rules, seeds=exp.seeds,
-                            network=network, rule_params=rule_params, tasks=tasks,
-                            train_fraction=data.train_fraction,
-                            assign_per_class=data.assign_per_class,
-                            test_per_class=data.test_per_class, figures=out.figures,
-                            synapses=synapses, source=source)
+    return ExperimentConfig(
+        name=name,
+        data=data_src,
+        rules=exp.rules,
+        seeds=exp.seeds,
+        network=network,
+        rule_params=rule_params,
+        tasks=tasks,
+        train_fraction=data.train_fraction,
+        assign_per_class=data.assign_per_class,
+        test_per_class=data.test_per_class,
+        figures=out.figures,
+        synapses=synapses,
+        source=source,
+    )
 
 
 #: The tables of an experiment config and the record behind each, in the order the

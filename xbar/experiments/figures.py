@@ -17,8 +17,7 @@ def figure_tag(group: tuple[str, int, str]) -> str:
     return f"{rule}_ideal" if kind == "ideal" else rule
 
 
-def task_figures(out: Path, result, shape: tuple[int, int], task: TaskSpec, *,
-                 last: bool) -> None:
+def task_figures(out: Path, result, shape: tuple[int, int], task: TaskSpec, *, last: bool) -> None:
     """Draw one task's figures from its :class:`~xbar.experiments.runner.TaskResult`.
 
     Writes ``weights_<tag>_task<k>.png`` and ``.npy`` (the weights after task ``k``, the

@@ -66,8 +66,9 @@ def weight_map_figure(
     w = np.asarray(w, dtype=np.float64)
     h, wd = shape
     if w.ndim != 2 or w.shape[0] != h * wd:
-        raise ValueError(f"w must be (n_inputs, n_exc) with n_inputs = {h} x {wd}; "
-                         f"got shape {w.shape}")
+        raise ValueError(
+            f"w must be (n_inputs, n_exc) with n_inputs = {h} x {wd}; got shape {w.shape}"
+        )
     peak = w.max(axis=0, keepdims=True)
     wn = w / np.where(peak > 0, peak, 1.0)
     grid = weight_grid(wn, shape)

@@ -46,9 +46,18 @@ PULSE_COLUMNS = [
 ]
 
 #: What ``xbar run`` writes into its folder (removed by ``overwrite``).
-RUN_FILES = ("metrics.csv", "neurons.csv", "transitions.csv", *records.RECORD_FILES,
-             "pulses.parquet", "weights_*.png", "weights_*.npy", "conductances_*.npz",
-             "conductances_*.png", "pulses_*.png")
+RUN_FILES = (
+    "metrics.csv",
+    "neurons.csv",
+    "transitions.csv",
+    *records.RECORD_FILES,
+    "pulses.parquet",
+    "weights_*.png",
+    "weights_*.npy",
+    "conductances_*.npz",
+    "conductances_*.png",
+    "pulses_*.png",
+)
 
 
 def metric_columns(cfg: ExperimentConfig) -> list[str]:
@@ -57,12 +66,14 @@ def metric_columns(cfg: ExperimentConfig) -> list[str]:
     counts)."""
     classes = sorted(cfg.classes)
     acc = [f"acc_{c}" for c in classes]
-    retained = (["acc_seen_cl", "forgetting_cl"] + [f"acc_cl_{c}" for c in classes]
-                + [f"n_pattern_{c}" for c in classes])
+    retained = (
+        ["acc_seen_cl", "forgetting_cl"]
+        + [f"acc_cl_{c}" for c in classes]
+        + [f"n_pattern_{c}" for c in classes]
+    )
     if cfg.synapses is None:
         return BASE_COLUMNS + acc + retained
-    return (BASE_COLUMNS[:3] + ["synapses"] + BASE_COLUMNS[3:] + acc + retained
-            + DEVICE_COLUMNS)
+    return BASE_COLUMNS[:3] + ["synapses"] + BASE_COLUMNS[3:] + acc + retained + DEVICE_COLUMNS
 
 
 def neuron_columns(cfg: ExperimentConfig) -> list[str]:
@@ -97,8 +108,9 @@ def read_metrics(path: Path, columns: list[str], n_tasks: int) -> list[dict]:
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError:
-        raise DataError("is not a text CSV file; move it away or use --overwrite",
-                        source=src) from None
+        raise DataError(
+            "is not a text CSV file; move it away or use --overwrite", source=src
+        ) from None
     if "\x00" in text:
         raise DataError("is not a text CSV file; move it away or use --overwrite", source=src)
     # the text after the last newline is "" for a whole file, or a row an interrupted write
@@ -109,24 +121,32 @@ def read_metrics(path: Path, columns: list[str], n_tasks: int) -> list[dict]:
     reader = list(csv.reader(body))
     header = reader[0]
     if header != columns:
-        raise DataError("has another header than this config writes (columns "
-                        f"{','.join(header[:6])}…); it holds another run; use --overwrite",
-                        source=src)
+        raise DataError(
+            "has another header than this config writes (columns "
+            f"{','.join(header[:6])}…); it holds another run; use --overwrite",
+            source=src,
+        )
     rows = []
     for k, fields in enumerate(reader[1:], start=2):
         if len(fields) != len(columns):
-            raise DataError(f"line {k} has {len(fields)} fields, not {len(columns)}: the file "
-                            "is damaged; move it away or use --overwrite", source=src)
+            raise DataError(
+                f"line {k} has {len(fields)} fields, not {len(columns)}: the file "
+                "is damaged; move it away or use --overwrite",
+                source=src,
+            )
         row = dict(zip(columns, fields, strict=True))
         for key in ("seed", "task"):
             try:
                 int(row[key])
             except ValueError:
-                raise DataError(f"line {k}: {key} {row[key][:20]!r} is not an integer; the file "
-                                "is damaged", source=src) from None
+                raise DataError(
+                    f"line {k}: {key} {row[key][:20]!r} is not an integer; the file is damaged",
+                    source=src,
+                ) from None
         if not 0 <= int(row["task"]) < n_tasks:
-            raise DataError(f"line {k}: task {row['task']} is outside this config's "
-                            f"{n_tasks} tasks", source=src)
+            raise DataError(
+                f"line {k}: task {row['task']} is outside this config's {n_tasks} tasks", source=src
+            )
         rows.append(row)
     return rows
 
@@ -138,8 +158,9 @@ def comparable(doc: dict) -> dict:
     from xbar.learning.rules import RULE_NAMES
 
     out = {k: v for k, v in doc.items() if k not in RULE_NAMES and k != "run"}
-    out["experiment"] = {k: v for k, v in doc.get("experiment", {}).items()
-                         if k not in ("seeds", "rules")}
+    out["experiment"] = {
+        k: v for k, v in doc.get("experiment", {}).items() if k not in ("seeds", "rules")
+    }
     return out
 
 
@@ -149,8 +170,12 @@ def _differences(a: Any, b: Any, path: str = "") -> list[str]:
         for k in sorted(set(a) | set(b)):
             out += _differences(a.get(k), b.get(k), f"{path}.{k}" if path else k)
         return out
-    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b) \
-            and all(isinstance(x, dict) for x in a + b):
+    if (
+        isinstance(a, list)
+        and isinstance(b, list)
+        and len(a) == len(b)
+        and all(isinstance(x, dict) for x in a + b)
+    ):
         out = []
         for i, (x, y) in enumerate(zip(a, b, strict=True)):
             out += _differences(x, y, f"{path}[{i}]")
@@ -164,8 +189,9 @@ def config_hash(doc: dict) -> str:
     return records.config_hash(comparable(doc))
 
 
-def write_run_record(out: Path, cfg: ExperimentConfig, doc: dict, *,
-                     argv: Sequence[str] | None = None) -> None:
+def write_run_record(
+    out: Path, cfg: ExperimentConfig, doc: dict, *, argv: Sequence[str] | None = None
+) -> None:
     """``OUT/config.toml`` and ``OUT/run.json`` (:func:`xbar.records.write_record`) for the
     resolved config ``doc`` of ``cfg``; ``run.json`` adds ``seeds`` and ``rules``, and its
     ``config_hash`` is that of :func:`comparable` (the part a resume must match)."""
@@ -197,8 +223,9 @@ def _earlier_config(out: Path) -> dict | None:
     return None
 
 
-def prepare_folder(cfg: ExperimentConfig, out: Path, doc: dict, *, resume: bool,
-                   overwrite: bool) -> list[dict]:
+def prepare_folder(
+    cfg: ExperimentConfig, out: Path, doc: dict, *, resume: bool, overwrite: bool
+) -> list[dict]:
     """Check (and with ``overwrite`` clear) an output folder before a run writes into it;
     returns the finished rows a resume keeps.
 
@@ -225,27 +252,37 @@ def prepare_folder(cfg: ExperimentConfig, out: Path, doc: dict, *, resume: bool,
         shutil.rmtree(out / ".pulses", ignore_errors=True)
         return []
     if not resume:
-        raise ConfigError(f"holds an earlier run's results ({', '.join(earlier)}); use --resume "
-                          "to continue it or --overwrite to replace it", source=str(out))
+        raise ConfigError(
+            f"holds an earlier run's results ({', '.join(earlier)}); use --resume "
+            "to continue it or --overwrite to replace it",
+            source=str(out),
+        )
     old_doc = _earlier_config(out)
     if old_doc is None:
-        raise ConfigError("holds results whose config cannot be read (run.json, config.toml); "
-                          "use --overwrite", source=str(out))
-    new, old = json.loads(json.dumps(comparable(doc), default=str)), \
-        json.loads(json.dumps(comparable(old_doc), default=str))
+        raise ConfigError(
+            "holds results whose config cannot be read (run.json, config.toml); use --overwrite",
+            source=str(out),
+        )
+    new, old = (
+        json.loads(json.dumps(comparable(doc), default=str)),
+        json.loads(json.dumps(comparable(old_doc), default=str)),
+    )
     diff = _differences(new, old)
     if diff:
         shown = ", ".join(diff[:8]) + (f" and {len(diff) - 8} more" if len(diff) > 8 else "")
-        raise ConfigError(f"--resume: the earlier run in this folder had another config "
-                          f"(differs in {shown}); use another --out or --overwrite",
-                          source=str(out))
+        raise ConfigError(
+            f"--resume: the earlier run in this folder had another config "
+            f"(differs in {shown}); use another --out or --overwrite",
+            source=str(out),
+        )
     if not metrics.is_file():
         return []
     return read_metrics(metrics, metric_columns(cfg), len(cfg.tasks))
 
 
-def start_tables(out: Path, cfg: ExperimentConfig, earlier_rows: list[dict],
-                 done: set[tuple[str, int, str]]) -> None:
+def start_tables(
+    out: Path, cfg: ExperimentConfig, earlier_rows: list[dict], done: set[tuple[str, int, str]]
+) -> None:
     """Write ``metrics.csv`` and ``neurons.csv`` afresh: their headers and the rows of the
     finished runs ``done`` a resume keeps (``earlier_rows``, and the matching whole rows of
     the earlier ``neurons.csv``)."""
@@ -257,8 +294,9 @@ def start_tables(out: Path, cfg: ExperimentConfig, earlier_rows: list[dict],
             kept = [r for r in earlier_rows if group_of(r) in done]
         elif done and path.is_file():
             with open(path, newline="") as fh:
-                kept = [r for r in csv.DictReader(fh)
-                        if None not in r.values() and group_of(r) in done]
+                kept = [
+                    r for r in csv.DictReader(fh) if None not in r.values() and group_of(r) in done
+                ]
         with open(path, "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
             writer.writeheader()

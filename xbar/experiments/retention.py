@@ -25,10 +25,25 @@ import numpy as np
 
 from xbar.errors import DataError
 
-NEURON_COLUMNS = ["rule", "seed", "task", "neuron", "label", "pattern_class", "pattern_r",
-                  "theta_mV"]
-TRANSITION_COLUMNS = ["rule", "from_task", "to_task", "from_class", "to_class", "mean_count",
-                      "n_seeds"]
+NEURON_COLUMNS = [
+    "rule",
+    "seed",
+    "task",
+    "neuron",
+    "label",
+    "pattern_class",
+    "pattern_r",
+    "theta_mV",
+]
+TRANSITION_COLUMNS = [
+    "rule",
+    "from_task",
+    "to_task",
+    "from_class",
+    "to_class",
+    "mean_count",
+    "n_seeds",
+]
 
 
 @dataclass(frozen=True)
@@ -62,8 +77,9 @@ class ContinualReadout:
         """A readout with no neuron labelled."""
         return cls(np.full(n_neurons, -1, dtype=np.int64), np.zeros(n_neurons))
 
-    def after_task(self, counts: np.ndarray, labels: np.ndarray,
-                   task_classes: Sequence[int]) -> ContinualReadout:
+    def after_task(
+        self, counts: np.ndarray, labels: np.ndarray, task_classes: Sequence[int]
+    ) -> ContinualReadout:
         """The readout after a task, from the network's responses to that task's images.
 
         Parameters
@@ -93,11 +109,12 @@ class ContinualReadout:
         labels = np.asarray(labels)
         task_classes = np.asarray(list(task_classes), dtype=np.int64)
         if counts.ndim != 2 or counts.shape[1] != self.labels.size:
-            raise DataError(f"counts must be (n_images, {self.labels.size}) "
-                            f"(got shape {counts.shape})", field="counts")
+            raise DataError(
+                f"counts must be (n_images, {self.labels.size}) (got shape {counts.shape})",
+                field="counts",
+            )
         if labels.shape != (counts.shape[0],) or not np.isin(labels, task_classes).all():
-            raise DataError("labels must give one of the task's classes per image",
-                            field="labels")
+            raise DataError("labels must give one of the task's classes per image", field="labels")
         means = np.zeros((task_classes.size, self.labels.size))
         for k, c in enumerate(task_classes):
             sel = labels == c
@@ -108,12 +125,12 @@ class ContinualReadout:
         best = np.argmax(means, axis=0)
         m = means[best, np.arange(self.labels.size)]
         take = (m > 0) & (m >= self.strength)
-        return ContinualReadout(np.where(take, task_classes[best], self.labels),
-                                np.where(take, m, self.strength))
+        return ContinualReadout(
+            np.where(take, task_classes[best], self.labels), np.where(take, m, self.strength)
+        )
 
 
-def class_mean_images(images: np.ndarray, labels: np.ndarray,
-                      classes: Sequence[int]) -> np.ndarray:
+def class_mean_images(images: np.ndarray, labels: np.ndarray, classes: Sequence[int]) -> np.ndarray:
     """``(n_classes, n_pixels)`` mean image of each class of ``classes``."""
     images = np.asarray(images, dtype=float)
     labels = np.asarray(labels)
@@ -121,14 +138,16 @@ def class_mean_images(images: np.ndarray, labels: np.ndarray,
     for k, c in enumerate(classes):
         sel = labels == c
         if not sel.any():
-            raise DataError(f"no images of class {c} for its mean image", field="classes",
-                            value=int(c))
+            raise DataError(
+                f"no images of class {c} for its mean image", field="classes", value=int(c)
+            )
         out[k] = images[sel].mean(axis=0)
     return out
 
 
-def pattern_classes(weights: np.ndarray, means: np.ndarray,
-                    classes: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+def pattern_classes(
+    weights: np.ndarray, means: np.ndarray, classes: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray]:
     """Each neuron's pattern class: the class whose mean image its weight map is most like.
 
     Parameters
@@ -159,8 +178,10 @@ def pattern_classes(weights: np.ndarray, means: np.ndarray,
     means = np.asarray(means, dtype=float)
     classes = np.asarray(list(classes), dtype=np.int64)
     if w.ndim != 2 or means.ndim != 2 or w.shape[0] != means.shape[1]:
-        raise DataError(f"weights {w.shape} and class means {means.shape} disagree on the "
-                        "number of pixels", field="weights")
+        raise DataError(
+            f"weights {w.shape} and class means {means.shape} disagree on the number of pixels",
+            field="weights",
+        )
     wc = w - w.mean(axis=0)
     mc = means - means.mean(axis=1, keepdims=True)
     wn = np.sqrt((wc**2).sum(axis=0))
@@ -211,8 +232,10 @@ def transition_table(neurons, rule_keys: Sequence[str] = ("rule",)):
                 continue
             counts = pair.groupby(["from", "to"]).size()
             for (c0, c1), n in counts.items():
-                rows.append(list(kind) + [int(k0), int(k1), int(c0), int(c1),
-                                          round(n / n_seeds, 6), int(n_seeds)])
+                rows.append(
+                    list(kind)
+                    + [int(k0), int(k1), int(c0), int(c1), round(n / n_seeds, 6), int(n_seeds)]
+                )
     return pd.DataFrame(rows, columns=cols)
 
 
@@ -225,8 +248,10 @@ def format_transitions(table) -> str:
         *name, k0, k1 = kind
         classes = sorted(set(df["from_class"]) | set(df["to_class"]))
         n = int(df["n_seeds"].iloc[0])
-        lines.append(f"pattern classes {'/'.join(map(str, name))}, task {k0} -> {k1} "
-                     f"(neurons per seed, mean of {n}; rows: after task {k0})")
+        lines.append(
+            f"pattern classes {'/'.join(map(str, name))}, task {k0} -> {k1} "
+            f"(neurons per seed, mean of {n}; rows: after task {k0})"
+        )
         lines.append("        " + "".join(f"{c:>7}" for c in classes))
         m = {(r.from_class, r.to_class): r.mean_count for r in df.itertuples()}
         for c0 in classes:

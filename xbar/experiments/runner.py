@@ -192,9 +192,12 @@ def check_memory(cfg: ExperimentConfig, n_inputs: int) -> None:
     working copies, 6 float64 arrays of inputs x neurons) before anything is written."""
     need = 6 * 8 * n_inputs * cfg.network.n_exc
     if cfg.synapses is not None:
-        need *= 6   # conductances, anchors, pulse counts and states of the device cells
-    check_fits(need, f"= {cfg.network.n_exc} is too large: with {n_inputs} inputs the network",
-               field="network.n_exc")
+        need *= 6  # conductances, anchors, pulse counts and states of the device cells
+    check_fits(
+        need,
+        f"= {cfg.network.n_exc} is too large: with {n_inputs} inputs the network",
+        field="network.n_exc",
+    )
 
 
 @dataclass(frozen=True)
@@ -513,5 +516,6 @@ def run_group(
     >>> [r["task"] for r in res.rows], res.weights.shape
     ([0], (64, 3))
     """
-    return GroupResult(tuple(iter_tasks(cfg, data, group, snapshots=snapshots,
-                                        on_images=on_images)))
+    return GroupResult(
+        tuple(iter_tasks(cfg, data, group, snapshots=snapshots, on_images=on_images))
+    )

@@ -136,7 +136,7 @@ def run_experiment(
         "input_gain": resolved.input_gain,
     }
     earlier_rows = prepare_folder(cfg, out, doc, resume=resume, overwrite=overwrite)
-    out.mkdir(parents=True, exist_ok=True)   # only now: a refused run leaves no folder
+    out.mkdir(parents=True, exist_ok=True)  # only now: a refused run leaves no folder
     write_run_record(out, cfg, doc, argv=argv)
     done = done_groups(earlier_rows, len(cfg.tasks)) if resume else set()
     start_tables(out, cfg, earlier_rows, done)
@@ -158,8 +158,9 @@ def run_experiment(
             figures = cfg.figures and seed == cfg.seeds[0]
             if bar is not None:
                 bar.set_postfix_str(f"{label} task 0")
-            tasks = iter_tasks(cfg, data, group, snapshots=figures,
-                               on_images=None if bar is None else bar.update)
+            tasks = iter_tasks(
+                cfg, data, group, snapshots=figures, on_images=None if bar is None else bar.update
+            )
             for result in tasks:
                 k = result.task
                 append_task(out, cfg, result)

@@ -18,5 +18,11 @@ from xbar.learning.powerlaw import PowerLawParams
 from xbar.learning.rules import RULE_NAMES, RuleParams, rule_from_dict
 from xbar.learning.stdp import STDPParams
 
-__all__ = ["ASPParams", "PowerLawParams", "RULE_NAMES", "RuleParams", "STDPParams",
-           "rule_from_dict"]
+__all__ = [
+    "ASPParams",
+    "PowerLawParams",
+    "RULE_NAMES",
+    "RuleParams",
+    "STDPParams",
+    "rule_from_dict",
+]

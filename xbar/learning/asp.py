@@ -67,47 +67,96 @@ class ASPParams:
     :meth:`check`.
     """
 
-    tau_rec_s: float = field(default=0.050, metadata=spec(
-        "Recent pre trace time constant; ``tau_acc = 10 tau_rec``, ``tau_post = 2 tau_acc``.",
-        unit="s", lo=0, lo_open=True))
-    eta0: float = field(default=0.02, metadata=spec(
-        "Recovery learning rate at ``Post = 1`` (``eta = eta0 / Post``).", lo=0))
-    offset: float = field(default=0.55, metadata=spec(
-        "Offset subtracted from ``Pre_rec`` in eq. 4.", lo=0, hi=1))
-    k_const: float = field(default=1e-4, metadata=spec(
-        "Significance-dependent depression ``k / 2**Pre_acc`` of eq. 4.", lo=0))
-    alpha: float = field(default=1.0, metadata=spec(
-        "Decay constant of eq. 5 (0 switches the decay phase off).", lo=0))
-    tau_leak_s: float = field(default=2000.0, metadata=spec(
-        "Leak time constant of a neuron whose recency trace is 1 (and ``theta = 0``, where "
-        "``significance = \"theta\"``).  A neuron neither recent (trace 0) nor significant "
-        "leaks with time constant ``tau_leak_s * post_eps`` (100 s): 50 % of its distance "
-        "from baseline over a 140-image task (70 s).", unit="s", lo=0, lo_open=True))
-    post_eps: float = field(default=0.05, metadata=spec(
-        "Regularisation added to ``Post`` in ``tau_leak`` (bounds a silent neuron's leak).",
-        lo=0, lo_open=True))
-    w_base: float | None = field(default=None, metadata=spec(
-        "Baseline weight the decay phase leaks toward, at most ``w_max``; absent (``None``): "
-        "the flat weight ``column_total / n_inputs`` of the normalised network.", lo=0,
-        default_text="column_total / n_inputs"))
-    w_max: float = field(default=1.0, metadata=spec(
-        "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True))
-    recency: str = field(default="slow", metadata=spec(
-        "The trace ``tau_leak`` reads as recency: ``\"post\"`` (the paper's ``Post``) or "
-        "``\"slow\"`` (a second post trace, ``+= 1`` at a post spike, time constant "
-        "``tau_recency_s``, read only by ``tau_leak``: ``eta = eta0 / Post`` is unchanged).",
-        choices=RECENCY))
-    tau_recency_s: float = field(default=60.0, metadata=spec(
-        "Time constant of the slow recency trace; used with ``recency = \"slow\"``.",
-        unit="s", lo=0, lo_open=True))
-    significance: str = field(default="none", metadata=spec(
-        "What ``tau_leak`` reads as significance: ``\"theta\"`` (the factor "
-        "``(V_th_rel + theta) / V_th_rel``, the paper's) or ``\"none\"`` (factor 1).",
-        choices=SIGNIFICANCE))
-    forget_theta: bool = field(default=True, metadata=spec(
-        "The decay phase also relaxes the neuron's adaptive threshold: over a leak of "
-        "exponent ``Lambda``, ``theta -> theta exp(-Lambda)`` (a forgotten neuron may fire "
-        "again)."))
+    tau_rec_s: float = field(
+        default=0.050,
+        metadata=spec(
+            "Recent pre trace time constant; ``tau_acc = 10 tau_rec``, ``tau_post = 2 tau_acc``.",
+            unit="s",
+            lo=0,
+            lo_open=True,
+        ),
+    )
+    eta0: float = field(
+        default=0.02,
+        metadata=spec("Recovery learning rate at ``Post = 1`` (``eta = eta0 / Post``).", lo=0),
+    )
+    offset: float = field(
+        default=0.55, metadata=spec("Offset subtracted from ``Pre_rec`` in eq. 4.", lo=0, hi=1)
+    )
+    k_const: float = field(
+        default=1e-4,
+        metadata=spec("Significance-dependent depression ``k / 2**Pre_acc`` of eq. 4.", lo=0),
+    )
+    alpha: float = field(
+        default=1.0,
+        metadata=spec("Decay constant of eq. 5 (0 switches the decay phase off).", lo=0),
+    )
+    tau_leak_s: float = field(
+        default=2000.0,
+        metadata=spec(
+            "Leak time constant of a neuron whose recency trace is 1 (and ``theta = 0``, where "
+            '``significance = "theta"``).  A neuron neither recent (trace 0) nor significant '
+            "leaks with time constant ``tau_leak_s * post_eps`` (100 s): 50 % of its distance "
+            "from baseline over a 140-image task (70 s).",
+            unit="s",
+            lo=0,
+            lo_open=True,
+        ),
+    )
+    post_eps: float = field(
+        default=0.05,
+        metadata=spec(
+            "Regularisation added to ``Post`` in ``tau_leak`` (bounds a silent neuron's leak).",
+            lo=0,
+            lo_open=True,
+        ),
+    )
+    w_base: float | None = field(
+        default=None,
+        metadata=spec(
+            "Baseline weight the decay phase leaks toward, at most ``w_max``; absent (``None``): "
+            "the flat weight ``column_total / n_inputs`` of the normalised network.",
+            lo=0,
+            default_text="column_total / n_inputs",
+        ),
+    )
+    w_max: float = field(
+        default=1.0, metadata=spec("Upper weight bound (the lower bound is 0).", lo=0, lo_open=True)
+    )
+    recency: str = field(
+        default="slow",
+        metadata=spec(
+            'The trace ``tau_leak`` reads as recency: ``"post"`` (the paper\'s ``Post``) or '
+            '``"slow"`` (a second post trace, ``+= 1`` at a post spike, time constant '
+            "``tau_recency_s``, read only by ``tau_leak``: ``eta = eta0 / Post`` is unchanged).",
+            choices=RECENCY,
+        ),
+    )
+    tau_recency_s: float = field(
+        default=60.0,
+        metadata=spec(
+            'Time constant of the slow recency trace; used with ``recency = "slow"``.',
+            unit="s",
+            lo=0,
+            lo_open=True,
+        ),
+    )
+    significance: str = field(
+        default="none",
+        metadata=spec(
+            'What ``tau_leak`` reads as significance: ``"theta"`` (the factor '
+            '``(V_th_rel + theta) / V_th_rel``, the paper\'s) or ``"none"`` (factor 1).',
+            choices=SIGNIFICANCE,
+        ),
+    )
+    forget_theta: bool = field(
+        default=True,
+        metadata=spec(
+            "The decay phase also relaxes the neuron's adaptive threshold: over a leak of "
+            "exponent ``Lambda``, ``theta -> theta exp(-Lambda)`` (a forgotten neuron may fire "
+            "again)."
+        ),
+    )
 
     name = "asp"
 
@@ -185,7 +234,7 @@ def recovery_dw(pre_rec, pre_acc, post, eta0, offset, k_const):
     eta0, offset, k_const
         See :class:`ASPParams`.
     """
-    return eta0 / post * (pre_rec - offset) - k_const / 2.0 ** pre_acc
+    return eta0 / post * (pre_rec - offset) - k_const / 2.0**pre_acc
 
 
 @numba.njit(cache=True)
@@ -229,5 +278,6 @@ def neuron_leak_exponent(rc, recency, tau_recency_s, theta, duration_s):
     """Eq. 5's integrated leak rate over ``duration_s`` for a neuron whose recency trace
     starts at ``recency`` (time constant ``tau_recency_s``) and whose threshold is ``theta``."""
     scale = (rc[RC_V_TH_REL] + theta) / rc[RC_V_TH_REL] if rc[RC_THETA_SIG] != 0.0 else 1.0
-    return leak_exponent(recency, duration_s, tau_recency_s, rc[RC_TAU_LEAK], rc[RC_ALPHA],
-                         rc[RC_POST_EPS], scale)
+    return leak_exponent(
+        recency, duration_s, tau_recency_s, rc[RC_TAU_LEAK], rc[RC_ALPHA], rc[RC_POST_EPS], scale
+    )

@@ -32,16 +32,23 @@ class PowerLawParams:
     (:func:`xbar.schema.spec`).
     """
 
-    tau_pre_s: float = field(default=0.020, metadata=spec(
-        "Pre trace time constant.", unit="s", lo=0, lo_open=True))
-    eta_post: float = field(default=1e-2, metadata=spec(
-        "Learning rate at a post spike.", lo=0))
-    x_tar: float = field(default=0.4, metadata=spec(
-        "Target pre trace (the offset of Diehl & Cook's code, ``STDP_offset``).", lo=0))
-    mu: float = field(default=0.2, metadata=spec(
-        "Weight-dependence exponent (``exp_ee_post`` of the reference code).", lo=0))
-    w_max: float = field(default=1.0, metadata=spec(
-        "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True))
+    tau_pre_s: float = field(
+        default=0.020, metadata=spec("Pre trace time constant.", unit="s", lo=0, lo_open=True)
+    )
+    eta_post: float = field(default=1e-2, metadata=spec("Learning rate at a post spike.", lo=0))
+    x_tar: float = field(
+        default=0.4,
+        metadata=spec(
+            "Target pre trace (the offset of Diehl & Cook's code, ``STDP_offset``).", lo=0
+        ),
+    )
+    mu: float = field(
+        default=0.2,
+        metadata=spec("Weight-dependence exponent (``exp_ee_post`` of the reference code).", lo=0),
+    )
+    w_max: float = field(
+        default=1.0, metadata=spec("Upper weight bound (the lower bound is 0).", lo=0, lo_open=True)
+    )
 
     name = "powerlaw"
 
@@ -83,7 +90,7 @@ def powerlaw_step(w, pre, eta_post, x_tar, mu, w_max):
     ``w_max`` (a column normalisation can scale one there) has no headroom: the factor
     ``(w_max - w)**mu`` is 0 for it, not the NaN of a negative base."""
     room = w_max - w
-    return eta_post * (pre - x_tar) * (room ** mu if room > 0.0 else 0.0 ** mu)
+    return eta_post * (pre - x_tar) * (room**mu if room > 0.0 else 0.0**mu)
 
 
 @numba.njit(cache=True, inline="always")

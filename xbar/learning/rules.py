@@ -64,8 +64,9 @@ RULES: dict[str, type] = {name: e.params for name, e in REGISTRY.items()}
 RULE_CODES: dict[str, int] = {name: e.code for name, e in REGISTRY.items()}
 
 
-def rule_from_dict(name: str, values: dict[str, Any] | None = None, *,
-                   source: str | None = None) -> RuleParams:
+def rule_from_dict(
+    name: str, values: dict[str, Any] | None = None, *, source: str | None = None
+) -> RuleParams:
     """Build and validate the parameters of rule ``name`` from a config table.
 
     :func:`xbar.schema.build` checks every field against its :func:`xbar.schema.spec`
@@ -91,10 +92,13 @@ def rule_from_dict(name: str, values: dict[str, Any] | None = None, *,
         raise ConfigError(
             f"unknown rule {name!r}; choose from {', '.join(RULE_NAMES)}"
             + schema.closest(name, RULE_NAMES),
-            source=source, field="rules", value=name,
+            source=source,
+            field="rules",
+            value=name,
         )
-    return schema.build(REGISTRY[name].params, values or {}, source=source or "",
-                        prefix=name, error=ConfigError)
+    return schema.build(
+        REGISTRY[name].params, values or {}, source=source or "", prefix=name, error=ConfigError
+    )
 
 
 def kernel_rule(rule: RuleParams | None, net: NetworkTerms) -> tuple[int, np.ndarray]:
@@ -122,7 +126,9 @@ def kernel_rule(rule: RuleParams | None, net: NetworkTerms) -> tuple[int, np.nda
         return RULE_NONE, np.zeros(1)
     entry = REGISTRY.get(getattr(rule, "name", ""))
     if entry is None or not isinstance(rule, entry.params):
-        raise ConfigError(f"unknown rule parameters {type(rule).__name__}; "
-                          f"registered: {', '.join(e.params.__name__ for e in REGISTRY.values())}")
+        raise ConfigError(
+            f"unknown rule parameters {type(rule).__name__}; "
+            f"registered: {', '.join(e.params.__name__ for e in REGISTRY.values())}"
+        )
     schema.validate(rule, prefix=rule.name, error=ConfigError)
     return entry.code, entry.constants(rule, net)

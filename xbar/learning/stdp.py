@@ -29,20 +29,37 @@ class STDPParams:
     config table against them.
     """
 
-    tau_pre_s: float = field(default=0.020, metadata=spec(
-        "Pre-synaptic trace time constant.", unit="s", lo=0, lo_open=True))
-    tau_post1_s: float = field(default=0.020, metadata=spec(
-        "Post trace time constant used for depression at pre spikes.", unit="s", lo=0,
-        lo_open=True))
-    tau_post2_s: float = field(default=0.040, metadata=spec(
-        "Post trace time constant used for potentiation at post spikes.", unit="s", lo=0,
-        lo_open=True))
-    eta_pre: float = field(default=1e-4, metadata=spec(
-        "Depression step at a pre spike, per unit post1 trace.", lo=0))
-    eta_post: float = field(default=1e-2, metadata=spec(
-        "Potentiation step at a post spike, per unit pre trace.", lo=0))
-    w_max: float = field(default=1.0, metadata=spec(
-        "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True))
+    tau_pre_s: float = field(
+        default=0.020,
+        metadata=spec("Pre-synaptic trace time constant.", unit="s", lo=0, lo_open=True),
+    )
+    tau_post1_s: float = field(
+        default=0.020,
+        metadata=spec(
+            "Post trace time constant used for depression at pre spikes.",
+            unit="s",
+            lo=0,
+            lo_open=True,
+        ),
+    )
+    tau_post2_s: float = field(
+        default=0.040,
+        metadata=spec(
+            "Post trace time constant used for potentiation at post spikes.",
+            unit="s",
+            lo=0,
+            lo_open=True,
+        ),
+    )
+    eta_pre: float = field(
+        default=1e-4, metadata=spec("Depression step at a pre spike, per unit post1 trace.", lo=0)
+    )
+    eta_post: float = field(
+        default=1e-2, metadata=spec("Potentiation step at a post spike, per unit pre trace.", lo=0)
+    )
+    w_max: float = field(
+        default=1.0, metadata=spec("Upper weight bound (the lower bound is 0).", lo=0, lo_open=True)
+    )
 
     name = "stdp"
 

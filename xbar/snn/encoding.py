@@ -82,8 +82,9 @@ def rates_Hz(images: np.ndarray, max_intensity: float, max_rate_Hz: float) -> np
     return np.clip(np.asarray(images, dtype=np.float64), 0.0, None) * (max_rate_Hz / max_intensity)
 
 
-def poisson_events(rates: np.ndarray, n_steps: int, dt_s: float, *,
-                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def poisson_events(
+    rates: np.ndarray, n_steps: int, dt_s: float, *, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     """Draw Poisson input spike events for one or many images.
 
     Parameters
@@ -118,8 +119,9 @@ def poisson_events(rates: np.ndarray, n_steps: int, dt_s: float, *,
     cells = np.flatnonzero(flat > 0)  # only active pixels draw (most MNIST pixels are 0)
     counts = rng.binomial(n_steps, flat[cells]).astype(np.int64)
     steps = _distinct_steps(counts, n_steps, rng)
-    return _bucket(cells.astype(np.int64), counts, steps.astype(np.int64),
-                   n_in, n_steps, n_img * n_steps)
+    return _bucket(
+        cells.astype(np.int64), counts, steps.astype(np.int64), n_in, n_steps, n_img * n_steps
+    )
 
 
 @numba.njit(cache=True, parallel=True)
@@ -157,7 +159,7 @@ def _events_parallel(p, n_steps, seeds):
         owner = np.full(n_steps, -1, dtype=np.int64)  # input that last took each step
         for q in range(counts[b]):
             st = np.random.randint(0, n_steps)  # noqa: NPY002
-            while owner[st] == k_in[q]:                # one spike per input and step
+            while owner[st] == k_in[q]:  # one spike per input and step
                 st = np.random.randint(0, n_steps)  # noqa: NPY002
             owner[st] = k_in[q]
             steps[q] = st
@@ -175,8 +177,9 @@ def _events_parallel(p, n_steps, seeds):
     return ptr, inputs
 
 
-def poisson_events_batch(rates: np.ndarray, n_steps: int, dt_s: float, *,
-                         rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def poisson_events_batch(
+    rates: np.ndarray, n_steps: int, dt_s: float, *, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     """:func:`poisson_events` for many images, drawn in parallel (compiled).
 
     Each image gets its own stream, seeded from ``rng``, so the events do not

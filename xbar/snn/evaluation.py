@@ -16,16 +16,19 @@ from xbar.errors import DataError
 def _check(counts: np.ndarray, labels: np.ndarray | None = None) -> np.ndarray:
     counts = np.asarray(counts)
     if counts.ndim != 2:
-        raise DataError(f"counts must be (n_images, n_neurons) (got shape {counts.shape})",
-                        field="counts")
+        raise DataError(
+            f"counts must be (n_images, n_neurons) (got shape {counts.shape})", field="counts"
+        )
     if labels is not None and np.shape(labels) != (counts.shape[0],):
-        raise DataError(f"labels must be ({counts.shape[0]},) (got shape {np.shape(labels)})",
-                        field="labels")
+        raise DataError(
+            f"labels must be ({counts.shape[0]},) (got shape {np.shape(labels)})", field="labels"
+        )
     return counts
 
 
-def _best_class(scores: np.ndarray, classes: np.ndarray,
-                rng: np.random.Generator | None) -> np.ndarray:
+def _best_class(
+    scores: np.ndarray, classes: np.ndarray, rng: np.random.Generator | None
+) -> np.ndarray:
     """The class (``classes[column]``) of each row's highest score; ``-1`` where none is positive.
 
     Exact ties between the highest scores are broken uniformly at random with
@@ -50,8 +53,13 @@ def _best_class(scores: np.ndarray, classes: np.ndarray,
     return out
 
 
-def assign_labels(counts: np.ndarray, labels: np.ndarray, classes: np.ndarray, *,
-                  rng: np.random.Generator | None = None) -> np.ndarray:
+def assign_labels(
+    counts: np.ndarray,
+    labels: np.ndarray,
+    classes: np.ndarray,
+    *,
+    rng: np.random.Generator | None = None,
+) -> np.ndarray:
     """Assign each neuron the class of its highest mean response.
 
     Parameters
@@ -88,8 +96,13 @@ def assign_labels(counts: np.ndarray, labels: np.ndarray, classes: np.ndarray, *
     return _best_class(means.T, classes, rng)
 
 
-def predict(counts: np.ndarray, assignments: np.ndarray, classes: np.ndarray, *,
-            rng: np.random.Generator | None = None) -> np.ndarray:
+def predict(
+    counts: np.ndarray,
+    assignments: np.ndarray,
+    classes: np.ndarray,
+    *,
+    rng: np.random.Generator | None = None,
+) -> np.ndarray:
     """Predict each image's class by the mean spike count of each class's neurons.
 
     A class with no assigned neuron scores 0.  An image that no assigned neuron
@@ -124,8 +137,10 @@ def predict(counts: np.ndarray, assignments: np.ndarray, classes: np.ndarray, *,
     assignments = np.asarray(assignments)
     classes = np.asarray(classes)
     if assignments.shape != (counts.shape[1],):
-        raise DataError(f"assignments must be ({counts.shape[1]},) (got {assignments.shape})",
-                        field="assignments")
+        raise DataError(
+            f"assignments must be ({counts.shape[1]},) (got {assignments.shape})",
+            field="assignments",
+        )
     scores = np.zeros((counts.shape[0], classes.size))
     for k, c in enumerate(classes):
         sel = assignments == c
@@ -134,8 +149,9 @@ def predict(counts: np.ndarray, assignments: np.ndarray, classes: np.ndarray, *,
     return _best_class(scores, classes, rng)
 
 
-def class_accuracies(predicted: np.ndarray, labels: np.ndarray,
-                     classes: np.ndarray) -> dict[int, float]:
+def class_accuracies(
+    predicted: np.ndarray, labels: np.ndarray, classes: np.ndarray
+) -> dict[int, float]:
     """Accuracy on each class of ``classes`` (NaN for a class without test images)."""
     predicted = np.asarray(predicted)
     labels = np.asarray(labels)

@@ -93,10 +93,38 @@ def _adc(x, bits, full_scale):
 
 
 @numba.njit(cache=True)
-def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt,
-              v_e, ge_e, gi_e, theta, last_e, v_i, ge_i, gi_i, last_i,
-              post1, post2, pre_last, pre_acc, pre_acc_step, counts, post_start, pre_active,
-              device, syn):
+def run_image(
+    w,
+    ev_ptr,
+    ev_inp,
+    n_from,
+    n_steps,
+    s0,
+    nc,
+    rule,
+    rc,
+    learn,
+    adapt,
+    v_e,
+    ge_e,
+    gi_e,
+    theta,
+    last_e,
+    v_i,
+    ge_i,
+    gi_i,
+    last_i,
+    post1,
+    post2,
+    pre_last,
+    pre_acc,
+    pre_acc_step,
+    counts,
+    post_start,
+    pre_active,
+    device,
+    syn,
+):
     """Present one image for steps ``n_from .. n_steps - 1``, the image starting at global step
     ``s0``; returns the next step to run (``n_steps`` when the presentation is done).
 
@@ -210,17 +238,20 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
                             x = row[j] - eta_pre * post1[j]
                             row[j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
                 elif rule == RULE_ASP:
-                    pre_acc[i] = pre_acc[i] * math.exp(
-                        -(s - pre_acc_step[i]) * dt / rc[A.RC_TAU_ACC]) + 1.0
+                    pre_acc[i] = (
+                        pre_acc[i] * math.exp(-(s - pre_acc_step[i]) * dt / rc[A.RC_TAU_ACC]) + 1.0
+                    )
                     pre_acc_step[i] = s
                 elif rule == RULE_POWERLAW:
-                    pre_acc[i] = pre_acc[i] * math.exp(
-                        -(s - pre_acc_step[i]) * dt / rc[PW.RC_TAU_PRE]) + 1.0
+                    pre_acc[i] = (
+                        pre_acc[i] * math.exp(-(s - pre_acc_step[i]) * dt / rc[PW.RC_TAU_PRE]) + 1.0
+                    )
                     pre_acc_step[i] = s
                 pre_last[i] = s
         if per_step and ev_ptr[n + 1] > ev_ptr[n]:
-            _device_read(si, sf, syn[P.SYN_WV], rr, syn[P.SYN_RNG], ev_inp, ev_ptr[n],
-                         ev_ptr[n + 1], step_in)
+            _device_read(
+                si, sf, syn[P.SYN_WV], rr, syn[P.SYN_RNG], ev_inp, ev_ptr[n], ev_ptr[n + 1], step_in
+            )
             for j in range(n_exc):
                 ge_e[j] += gain * step_in[j]
         # exc -> inh one-to-one; post-spike part of the rule
@@ -283,8 +314,7 @@ def run_image(w, ev_ptr, ev_inp, n_from, n_steps, s0, nc, rule, rc, learn, adapt
                         for i in range(n_in):
                             pre_rec = math.exp(-(s - pre_last[i]) * dt / tau_rec)
                             acc = pre_acc[i] * math.exp(-(s - pre_acc_step[i]) * dt / tau_acc)
-                            x = w[i, j] + recovery_dw(pre_rec, acc, post1[j], eta0, offset,
-                                                      k_const)
+                            x = w[i, j] + recovery_dw(pre_rec, acc, post1[j], eta0, offset, k_const)
                             w[i, j] = 0.0 if x < 0.0 else (w_max if x > w_max else x)
         # inh -> every other exc
         for q in range(ni):
@@ -390,8 +420,9 @@ def rest_leak_exponents(rule, rc, post1, post2, theta, duration_s, out):
 
 
 @numba.njit(cache=True)
-def rest(w, duration_s, nc, rule, rc, learn, adapt,
-         v_e, ge_e, gi_e, theta, v_i, ge_i, gi_i, post1, post2):
+def rest(
+    w, duration_s, nc, rule, rc, learn, adapt, v_e, ge_e, gi_e, theta, v_i, ge_i, gi_i, post1, post2
+):
     """Advance the network over a rest period (no input) in closed form.
 
     The conductances, traces and adaptive thresholds decay exactly; the
@@ -412,11 +443,9 @@ def rest(w, duration_s, nc, rule, rc, learn, adapt,
     fe = math.exp(-T / nc[TAU_E])
     fi = math.exp(-T / nc[TAU_I])
     for j in range(n_exc):
-        v1 = _pulse(v_e[j], ge_e[j] * qe_unit, gi_e[j] * qi_unit, nc[EEXC_E], nc[EINH_E],
-                    nc[TAU_E])
+        v1 = _pulse(v_e[j], ge_e[j] * qe_unit, gi_e[j] * qi_unit, nc[EEXC_E], nc[EINH_E], nc[TAU_E])
         v_e[j] = nc[EREST_E] + (v1 - nc[EREST_E]) * fe
-        v1 = _pulse(v_i[j], ge_i[j] * qe_unit, gi_i[j] * qi_unit, nc[EEXC_I], nc[EINH_I],
-                    nc[TAU_I])
+        v1 = _pulse(v_i[j], ge_i[j] * qe_unit, gi_i[j] * qi_unit, nc[EEXC_I], nc[EINH_I], nc[TAU_I])
         v_i[j] = nc[EREST_I] + (v1 - nc[EREST_I]) * fi
         ge_e[j] *= math.exp(-T / nc[TAU_GE])
         gi_e[j] *= math.exp(-T / nc[TAU_GI])
@@ -463,9 +492,38 @@ def _infer_image(w, ev_ptr, ev_inp, b, n_steps, nc, theta, counts, device, syn):
     ps = np.zeros(1)
     pact = np.zeros(1, dtype=np.bool_)
     lo = b * n_steps
-    run_image(w, ev_ptr[lo:lo + n_steps + 1], ev_inp, 0, n_steps, 0, nc, 0, np.zeros(1),
-              False, False, v_e, ge_e, gi_e, th, last_e, v_i, ge_i, gi_i, last_i,
-              p1, p2, pl, pa, pas, c, ps, pact, device, syn)
+    run_image(
+        w,
+        ev_ptr[lo : lo + n_steps + 1],
+        ev_inp,
+        0,
+        n_steps,
+        0,
+        nc,
+        0,
+        np.zeros(1),
+        False,
+        False,
+        v_e,
+        ge_e,
+        gi_e,
+        th,
+        last_e,
+        v_i,
+        ge_i,
+        gi_i,
+        last_i,
+        p1,
+        p2,
+        pl,
+        pa,
+        pas,
+        c,
+        ps,
+        pact,
+        device,
+        syn,
+    )
     for j in range(n_exc):
         counts[b, j] = c[j]
 

@@ -27,22 +27,31 @@ def neuron_constants(p: NetworkParams) -> np.ndarray:
         raise ConfigError("parameters must be resolved for an input count first (resolve())")
     nc = np.zeros(K.N_NC)
     nc[K.DT] = p.dt_s
-    nc[K.TAU_E], nc[K.EREST_E], nc[K.EEXC_E], nc[K.EINH_E] = (p.tau_exc_s, p.e_rest_exc_V,
-                                                             p.e_exc_V, p.e_inh_exc_V)
+    nc[K.TAU_E], nc[K.EREST_E], nc[K.EEXC_E], nc[K.EINH_E] = (
+        p.tau_exc_s,
+        p.e_rest_exc_V,
+        p.e_exc_V,
+        p.e_inh_exc_V,
+    )
     nc[K.VTH_E], nc[K.VRESET_E] = p.v_thresh_exc_V, p.v_reset_exc_V
     nc[K.REF_E] = round(p.t_ref_exc_s / p.dt_s)
     nc[K.TAU_GE], nc[K.TAU_GI] = p.tau_ge_s, p.tau_gi_s
     nc[K.THETA_PLUS], nc[K.TAU_THETA] = p.theta_plus_V, p.tau_theta_s
-    nc[K.TAU_I], nc[K.EREST_I], nc[K.EEXC_I], nc[K.EINH_I] = (p.tau_inh_s, p.e_rest_inh_V,
-                                                             p.e_exc_V, p.e_inh_inh_V)
+    nc[K.TAU_I], nc[K.EREST_I], nc[K.EEXC_I], nc[K.EINH_I] = (
+        p.tau_inh_s,
+        p.e_rest_inh_V,
+        p.e_exc_V,
+        p.e_inh_inh_V,
+    )
     nc[K.VTH_I], nc[K.VRESET_I] = p.v_thresh_inh_V, p.v_reset_inh_V
     nc[K.REF_I] = round(p.t_ref_inh_s / p.dt_s)
     nc[K.W_EI], nc[K.W_IE], nc[K.GAIN] = p.w_ei, p.w_ie, p.input_gain
     return nc
 
 
-def rule_constants(rule: RuleParams | None, p: NetworkParams,
-                   n_inputs: int) -> tuple[int, np.ndarray]:
+def rule_constants(
+    rule: RuleParams | None, p: NetworkParams, n_inputs: int
+) -> tuple[int, np.ndarray]:
     """The compiled loop's rule code and constant vector for ``rule``
     (:func:`xbar.learning.rules.kernel_rule` with this network's terms).
 
@@ -55,8 +64,9 @@ def rule_constants(rule: RuleParams | None, p: NetworkParams,
     n_inputs
         Number of inputs.
     """
-    net = NetworkTerms(w_flat=p.column_total / n_inputs,
-                       v_th_rel_V=p.v_thresh_exc_V - p.e_rest_exc_V)
+    net = NetworkTerms(
+        w_flat=p.column_total / n_inputs, v_th_rel_V=p.v_thresh_exc_V - p.e_rest_exc_V
+    )
     return kernel_rule(rule, net)
 
 
@@ -106,13 +116,20 @@ class NetworkState:
         """All neurons at rest, no spikes, zero traces and thresholds."""
         n = p.n_exc
         return cls(
-            v_e=np.full(n, p.e_rest_exc_V), ge_e=np.zeros(n), gi_e=np.zeros(n),
-            theta=np.zeros(n), last_e=np.full(n, K.NEVER, dtype=np.int64),
-            v_i=np.full(n, p.e_rest_inh_V), ge_i=np.zeros(n), gi_i=np.zeros(n),
+            v_e=np.full(n, p.e_rest_exc_V),
+            ge_e=np.zeros(n),
+            gi_e=np.zeros(n),
+            theta=np.zeros(n),
+            last_e=np.full(n, K.NEVER, dtype=np.int64),
+            v_i=np.full(n, p.e_rest_inh_V),
+            ge_i=np.zeros(n),
+            gi_i=np.zeros(n),
             last_i=np.full(n, K.NEVER, dtype=np.int64),
-            post1=np.zeros(n), post2=np.zeros(n),
+            post1=np.zeros(n),
+            post2=np.zeros(n),
             pre_last=np.full(n_inputs, K.NEVER, dtype=np.int64),
-            pre_acc=np.zeros(n_inputs), pre_acc_step=np.zeros(n_inputs, dtype=np.int64),
+            pre_acc=np.zeros(n_inputs),
+            pre_acc_step=np.zeros(n_inputs, dtype=np.int64),
         )
 
 
@@ -138,31 +155,49 @@ class Network:
         default (:meth:`NetworkParams.resolve`); ``None``: MNIST's.
     """
 
-    def __init__(self, params: NetworkParams, n_inputs: int, max_intensity: float,
-                 rule: RuleParams | None, *, rng: np.random.Generator,
-                 store: WeightStore | None = None, mean_fill: float | None = None) -> None:
+    def __init__(
+        self,
+        params: NetworkParams,
+        n_inputs: int,
+        max_intensity: float,
+        rule: RuleParams | None,
+        *,
+        rng: np.random.Generator,
+        store: WeightStore | None = None,
+        mean_fill: float | None = None,
+    ) -> None:
         params.validate()
         if not max_intensity > 0:
-            raise DataError(f"max_intensity must be > 0 (got {max_intensity})",
-                            field="max_intensity")
+            raise DataError(
+                f"max_intensity must be > 0 (got {max_intensity})", field="max_intensity"
+            )
         self.params = params.resolve(n_inputs, mean_fill)
         self.n_inputs = int(n_inputs)
         self.max_intensity = float(max_intensity)
         self.rule = rule
         w_max = getattr(rule, "w_max", 1.0)
         if store is None:
-            store = IdealWeights.random(n_inputs, self.params.n_exc,
-                                        scale=self.params.w_init_scale,
-                                        offset=self.params.w_init_offset, w_max=w_max, rng=rng)
+            store = IdealWeights.random(
+                n_inputs,
+                self.params.n_exc,
+                scale=self.params.w_init_scale,
+                offset=self.params.w_init_offset,
+                w_max=w_max,
+                rng=rng,
+            )
         if not isinstance(store, WeightStore):
-            raise ConfigError(f"store {type(store).__name__} does not implement WeightStore "
-                              "(n_inputs, n_outputs, forward, update, decay, normalise, "
-                              "weights)")
+            raise ConfigError(
+                f"store {type(store).__name__} does not implement WeightStore "
+                "(n_inputs, n_outputs, forward, update, decay, normalise, "
+                "weights)"
+            )
         # the compiled loop serves any store that offers it (a capability, not a type)
         self._compiled = callable(getattr(store, "kernel_state", None))
         if (store.n_inputs, store.n_outputs) != (n_inputs, self.params.n_exc):
-            raise ConfigError(f"store is {store.n_inputs}x{store.n_outputs}, network needs "
-                              f"{n_inputs}x{self.params.n_exc}")
+            raise ConfigError(
+                f"store is {store.n_inputs}x{store.n_outputs}, network needs "
+                f"{n_inputs}x{self.params.n_exc}"
+            )
         self.store = store
         self.state = NetworkState.rested(self.params, n_inputs)
         self._nc = neuron_constants(self.params)
@@ -181,8 +216,9 @@ class Network:
         if images.ndim == 1:
             images = images[None, :]
         if images.ndim != 2 or images.shape[1] != self.n_inputs:
-            raise DataError(f"images must be (n, {self.n_inputs}) (got shape {images.shape})",
-                            field="images")
+            raise DataError(
+                f"images must be (n, {self.n_inputs}) (got shape {images.shape})", field="images"
+            )
         return images
 
     def _rates(self, images: np.ndarray, boost: int) -> np.ndarray:
@@ -203,11 +239,38 @@ class Network:
             ks = store.kernel_state()
             n = 0
             while n < p.n_steps:
-                n = K.run_image(ks.w, ptr, inp, n, p.n_steps, s.step, self._nc, self._rule_code,
-                                self._rc, learn, True, s.v_e, s.ge_e, s.gi_e, s.theta,
-                                s.last_e, s.v_i, s.ge_i, s.gi_i, s.last_i, s.post1, s.post2,
-                                s.pre_last, s.pre_acc, s.pre_acc_step, counts, self._post_start,
-                                self._pre_active, ks.device, ks.syn)
+                n = K.run_image(
+                    ks.w,
+                    ptr,
+                    inp,
+                    n,
+                    p.n_steps,
+                    s.step,
+                    self._nc,
+                    self._rule_code,
+                    self._rc,
+                    learn,
+                    True,
+                    s.v_e,
+                    s.ge_e,
+                    s.gi_e,
+                    s.theta,
+                    s.last_e,
+                    s.v_i,
+                    s.ge_i,
+                    s.gi_i,
+                    s.last_i,
+                    s.post1,
+                    s.post2,
+                    s.pre_last,
+                    s.pre_acc,
+                    s.pre_acc_step,
+                    counts,
+                    self._post_start,
+                    self._pre_active,
+                    ks.device,
+                    ks.syn,
+                )
                 if n < p.n_steps:
                     store.resume((s.step + n) * p.dt_s)
                     ks = store.kernel_state()
@@ -218,8 +281,20 @@ class Network:
 
             if learn and p.normalise:
                 store.normalise(p.column_total, t_s=t0_s)
-            R.run_image(store, ptr, inp, p.n_steps, s.step, self._nc, self._rule_code,
-                        self._rc, learn, True, s, counts)
+            R.run_image(
+                store,
+                ptr,
+                inp,
+                p.n_steps,
+                s.step,
+                self._nc,
+                self._rule_code,
+                self._rc,
+                learn,
+                True,
+                s,
+                counts,
+            )
             s.step += p.n_steps
             self._rest(learn)
         s.step += rest_steps
@@ -230,17 +305,39 @@ class Network:
         p = self.params
         s = self.state
         if learn:
-            K.rest_leak_exponents(self._rule_code, self._rc, s.post1, s.post2, s.theta,
-                                  p.t_rest_s,
-                                  self._leak)
+            K.rest_leak_exponents(
+                self._rule_code, self._rc, s.post1, s.post2, s.theta, p.t_rest_s, self._leak
+            )
             if self._leak.any():
-                self.store.decay(p.t_rest_s, self._leak,
-                                 w_base=float(self._rc[A.RC_W_BASE]), t_s=s.step * p.dt_s)
-        K.rest(self._no_rows, p.t_rest_s, self._nc, self._rule_code, self._rc, learn, True,
-               s.v_e, s.ge_e, s.gi_e, s.theta, s.v_i, s.ge_i, s.gi_i, s.post1, s.post2)
+                self.store.decay(
+                    p.t_rest_s, self._leak, w_base=float(self._rc[A.RC_W_BASE]), t_s=s.step * p.dt_s
+                )
+        K.rest(
+            self._no_rows,
+            p.t_rest_s,
+            self._nc,
+            self._rule_code,
+            self._rc,
+            learn,
+            True,
+            s.v_e,
+            s.ge_e,
+            s.gi_e,
+            s.theta,
+            s.v_i,
+            s.ge_i,
+            s.gi_i,
+            s.post1,
+            s.post2,
+        )
 
-    def train(self, images: np.ndarray, *, rng: np.random.Generator,
-              progress: Callable[[int], None] | None = None) -> np.ndarray:
+    def train(
+        self,
+        images: np.ndarray,
+        *,
+        rng: np.random.Generator,
+        progress: Callable[[int], None] | None = None,
+    ) -> np.ndarray:
         """Present ``images`` one after another with learning on.
 
         Each image is shown for ``t_present_s`` (columns normalised first), then
@@ -294,18 +391,22 @@ class Network:
         for b, (ptr, inp) in enumerate(events):
             ptr = np.asarray(ptr, dtype=np.int64)
             inp = np.asarray(inp, dtype=np.int64)
-            if ptr.shape != (n_steps + 1,) or (inp.size and (inp.min() < 0
-                                                             or inp.max() >= self.n_inputs)):
-                raise DataError(f"events of image {b} do not fit {n_steps} steps and "
-                                f"{self.n_inputs} inputs", field="events")
+            if ptr.shape != (n_steps + 1,) or (
+                inp.size and (inp.min() < 0 or inp.max() >= self.n_inputs)
+            ):
+                raise DataError(
+                    f"events of image {b} do not fit {n_steps} steps and {self.n_inputs} inputs",
+                    field="events",
+                )
             self._present(ptr, inp, counts, learn, rest_steps)
             out[b] = counts
             self.images_trained += 1
         return out
 
     # -- inference ----------------------------------------------------------------------------
-    def respond(self, images: np.ndarray, *, rng: np.random.Generator,
-                batch_size: int = 1000) -> np.ndarray:
+    def respond(
+        self, images: np.ndarray, *, rng: np.random.Generator, batch_size: int = 1000
+    ) -> np.ndarray:
         """Excitatory spike counts for ``images`` with learning and thresholds frozen.
 
         Images run independently and in parallel, each from rest; one with
@@ -320,18 +421,33 @@ class Network:
         images = self._check_images(images)
         if batch_size < 1:
             raise DataError(f"batch_size must be >= 1 (got {batch_size})", field="batch_size")
-        return respond(self.store, self.state.theta.copy(), images, self.params,
-                       self.max_intensity, rng=rng, batch_size=batch_size,
-                       t_s=self.state.step * self.params.dt_s)
+        return respond(
+            self.store,
+            self.state.theta.copy(),
+            images,
+            self.params,
+            self.max_intensity,
+            rng=rng,
+            batch_size=batch_size,
+            t_s=self.state.step * self.params.dt_s,
+        )
 
     def weights(self) -> np.ndarray:
         """A copy of the input -> excitatory weights, ``(n_inputs, n_exc)``."""
         return self.store.weights()
 
 
-def respond(store, theta: np.ndarray, images: np.ndarray, params: NetworkParams,
-            max_intensity: float, *, rng: np.random.Generator,
-            batch_size: int = 1000, t_s: float | None = None) -> np.ndarray:
+def respond(
+    store,
+    theta: np.ndarray,
+    images: np.ndarray,
+    params: NetworkParams,
+    max_intensity: float,
+    *,
+    rng: np.random.Generator,
+    batch_size: int = 1000,
+    t_s: float | None = None,
+) -> np.ndarray:
     """Batched, frozen-network spike counts (see :meth:`Network.respond`).
 
     ``store`` is a :class:`WeightStore` (every read goes through it: a device
@@ -356,7 +472,7 @@ def respond(store, theta: np.ndarray, images: np.ndarray, params: NetworkParams,
     while todo.size:
         rate_max = p.max_rate_Hz + boost * p.boost_rate_Hz
         for lo in range(0, todo.size, batch_size):
-            idx = todo[lo:lo + batch_size]
+            idx = todo[lo : lo + batch_size]
             rates = rates_Hz(images[idx], max_intensity, rate_max)
             ptr, inp = poisson_events_batch(rates, p.n_steps, p.dt_s, rng=rng)
             counts = np.zeros((idx.size, p.n_exc), dtype=np.int64)
@@ -381,7 +497,19 @@ def _respond_reference(store, ptr, inp, n_images, p: NetworkParams, nc, theta, c
         st = NetworkState.rested(p, store.n_inputs)
         st.theta[:] = theta
         lo = b * p.n_steps
-        sub = ptr[lo:lo + p.n_steps + 1] - ptr[lo]
-        R.run_image(store, sub, inp[ptr[lo]:ptr[lo + p.n_steps]], p.n_steps, 0, nc, 0,
-                    np.zeros(1), False, False, st, c)
+        sub = ptr[lo : lo + p.n_steps + 1] - ptr[lo]
+        R.run_image(
+            store,
+            sub,
+            inp[ptr[lo] : ptr[lo + p.n_steps]],
+            p.n_steps,
+            0,
+            nc,
+            0,
+            np.zeros(1),
+            False,
+            False,
+            st,
+            c,
+        )
         counts[b] = c

@@ -1,9 +1,10 @@
 """Parameters of the Diehl & Cook network, as a frozen dataclass.
 
-Defaults are those of DESIGN.md (Diehl & Cook 2015; the paper's Supp. III), in
-SI units.  The input-dependent values are given for MNIST (784 inputs, pixels
-0-255) and scaled by :meth:`NetworkParams.resolve` to any other input count and
-intensity range; see ``docs/network.md``.
+Defaults follow Diehl & Cook 2015 and the paper's Supp. III, with the values that
+``docs/design.md`` records where the paper leaves them open ("Model values the paper
+leaves open"), in SI units.  The input-dependent values are given for MNIST (784
+inputs, pixels 0-255) and scaled by :meth:`NetworkParams.resolve` to any other input
+count and intensity range; see ``docs/network.md``.
 """
 
 from __future__ import annotations
@@ -38,11 +39,11 @@ class NetworkParams:
             lo=1,
         ),
     )
-    dt_s: float = field(default=0.5e-3, metadata=spec('Time step.', unit="s", lo=0, lo_open=True))
+    dt_s: float = field(default=0.5e-3, metadata=spec("Time step.", unit="s", lo=0, lo_open=True))
     t_present_s: float = field(
         default=0.350,
         metadata=spec(
-            'Presentation time of one image.',
+            "Presentation time of one image.",
             unit="s",
             lo=0,
             lo_open=True,
@@ -51,7 +52,7 @@ class NetworkParams:
     t_rest_s: float = field(
         default=0.150,
         metadata=spec(
-            'Rest between images, advanced in closed form.',
+            "Rest between images, advanced in closed form.",
             unit="s",
             lo=0,
         ),
@@ -68,7 +69,7 @@ class NetworkParams:
     boost_rate_Hz: float = field(
         default=31.875,
         metadata=spec(
-            'Rate added at maximum intensity each time an image is shown again (MNIST: 255/8 Hz).',
+            "Rate added at maximum intensity each time an image is shown again (MNIST: 255/8 Hz).",
             unit="Hz",
             lo=0,
         ),
@@ -76,14 +77,14 @@ class NetworkParams:
     min_spikes: int = field(
         default=5,
         metadata=spec(
-            'Show an image again, boosted, while it drew fewer excitatory spikes than this.',
+            "Show an image again, boosted, while it drew fewer excitatory spikes than this.",
             lo=0,
         ),
     )
     max_boosts: int = field(
         default=10,
         metadata=spec(
-            'At most this many boosted repetitions of one image.',
+            "At most this many boosted repetitions of one image.",
             lo=0,
         ),
     )
@@ -91,7 +92,7 @@ class NetworkParams:
     tau_exc_s: float = field(
         default=0.100,
         metadata=spec(
-            'Excitatory membrane time constant.',
+            "Excitatory membrane time constant.",
             unit="s",
             lo=0,
             lo_open=True,
@@ -100,42 +101,42 @@ class NetworkParams:
     e_rest_exc_V: float = field(
         default=-0.065,
         metadata=spec(
-            'Excitatory resting potential.',
+            "Excitatory resting potential.",
             unit="V",
         ),
     )
     e_exc_V: float = field(
         default=0.0,
         metadata=spec(
-            'Reversal potential of excitatory synapses, both layers.',
+            "Reversal potential of excitatory synapses, both layers.",
             unit="V",
         ),
     )
     e_inh_exc_V: float = field(
         default=-0.100,
         metadata=spec(
-            'Reversal potential of inhibitory synapses onto excitatory neurons.',
+            "Reversal potential of inhibitory synapses onto excitatory neurons.",
             unit="V",
         ),
     )
     v_thresh_exc_V: float = field(
         default=-0.052,
         metadata=spec(
-            'Excitatory threshold before adaptation.',
+            "Excitatory threshold before adaptation.",
             unit="V",
         ),
     )
     v_reset_exc_V: float = field(
         default=-0.065,
         metadata=spec(
-            'Excitatory reset potential.',
+            "Excitatory reset potential.",
             unit="V",
         ),
     )
     t_ref_exc_s: float = field(
         default=0.005,
         metadata=spec(
-            'Excitatory refractory period; the membrane is clamped at reset.',
+            "Excitatory refractory period; the membrane is clamped at reset.",
             unit="s",
             lo=0,
             lo_open=True,
@@ -144,7 +145,7 @@ class NetworkParams:
     tau_ge_s: float = field(
         default=0.001,
         metadata=spec(
-            'Excitatory conductance time constant, both layers.',
+            "Excitatory conductance time constant, both layers.",
             unit="s",
             lo=0,
             lo_open=True,
@@ -153,7 +154,7 @@ class NetworkParams:
     tau_gi_s: float = field(
         default=0.002,
         metadata=spec(
-            'Inhibitory conductance time constant, both layers.',
+            "Inhibitory conductance time constant, both layers.",
             unit="s",
             lo=0,
             lo_open=True,
@@ -162,7 +163,7 @@ class NetworkParams:
     theta_plus_V: float = field(
         default=0.05e-3,
         metadata=spec(
-            'Adaptive threshold increment per spike.',
+            "Adaptive threshold increment per spike.",
             unit="V",
             lo=0,
         ),
@@ -170,7 +171,7 @@ class NetworkParams:
     tau_theta_s: float = field(
         default=1e4,
         metadata=spec(
-            'Adaptive threshold decay time constant (1e7 ms).',
+            "Adaptive threshold decay time constant (1e7 ms).",
             unit="s",
             lo=0,
             lo_open=True,
@@ -180,7 +181,7 @@ class NetworkParams:
     tau_inh_s: float = field(
         default=0.010,
         metadata=spec(
-            'Inhibitory membrane time constant.',
+            "Inhibitory membrane time constant.",
             unit="s",
             lo=0,
             lo_open=True,
@@ -189,7 +190,7 @@ class NetworkParams:
     e_rest_inh_V: float = field(
         default=-0.060,
         metadata=spec(
-            'Inhibitory resting potential.',
+            "Inhibitory resting potential.",
             unit="V",
         ),
     )
@@ -201,18 +202,18 @@ class NetworkParams:
             unit="V",
         ),
     )
-    v_thresh_inh_V: float = field(default=-0.040, metadata=spec('Inhibitory threshold.', unit="V"))
+    v_thresh_inh_V: float = field(default=-0.040, metadata=spec("Inhibitory threshold.", unit="V"))
     v_reset_inh_V: float = field(
         default=-0.045,
         metadata=spec(
-            'Inhibitory reset potential.',
+            "Inhibitory reset potential.",
             unit="V",
         ),
     )
     t_ref_inh_s: float = field(
         default=0.002,
         metadata=spec(
-            'Inhibitory refractory period.',
+            "Inhibitory refractory period.",
             unit="s",
             lo=0,
             lo_open=True,
@@ -222,25 +223,25 @@ class NetworkParams:
     w_ei: float = field(
         default=10.4,
         metadata=spec(
-            'Excitatory -> inhibitory weight (one-to-one), in units of the leak conductance.',
+            "Excitatory -> inhibitory weight (one-to-one), in units of the leak conductance.",
             lo=0,
         ),
     )
     w_ie: float = field(
         default=17.0,
         metadata=spec(
-            'Inhibitory -> every other excitatory weight.',
+            "Inhibitory -> every other excitatory weight.",
             lo=0,
         ),
     )
     w_init_scale: float = field(
         default=0.3,
         metadata=spec(
-            'Initial input weights are ``(U[0,1) + w_init_offset) * w_init_scale``.',
+            "Initial input weights are ``(U[0,1) + w_init_offset) * w_init_scale``.",
             lo=0,
         ),
     )
-    w_init_offset: float = field(default=0.01, metadata=spec('See ``w_init_scale``.', lo=0))
+    w_init_offset: float = field(default=0.01, metadata=spec("See ``w_init_scale``.", lo=0))
     column_total: float | None = field(
         default=None,
         metadata=spec(
@@ -265,7 +266,7 @@ class NetworkParams:
     normalise: bool = field(
         default=True,
         metadata=spec(
-            'Normalise the input weight columns before each training image.',
+            "Normalise the input weight columns before each training image.",
         ),
     )
 
@@ -274,17 +275,31 @@ class NetworkParams:
         problems = []
         steps = self.t_present_s / self.dt_s
         if steps > 1e9:
-            problems.append(("t_present_s", f"t_present_s / dt_s = {steps:.3g} steps a "
-                                            "presentation; at most 1e9"))
+            problems.append(
+                (
+                    "t_present_s",
+                    f"t_present_s / dt_s = {steps:.3g} steps a presentation; at most 1e9",
+                )
+            )
         if self.max_rate_Hz * self.dt_s > 0.5:
             p_spike = self.max_rate_Hz * self.dt_s
-            problems.append(("max_rate_Hz", "max_rate_Hz * dt_s must be <= 0.5 (at most one "
-                                            f"spike per step; got {p_spike:g})"))
+            problems.append(
+                (
+                    "max_rate_Hz",
+                    "max_rate_Hz * dt_s must be <= 0.5 (at most one "
+                    f"spike per step; got {p_spike:g})",
+                )
+            )
         for layer in ("exc", "inh"):
             reset, thresh = f"v_reset_{layer}_V", f"v_thresh_{layer}_V"
             if not getattr(self, reset) < getattr(self, thresh):
-                problems.append((reset, f"{reset} must be below {thresh} "
-                                        f"(got {getattr(self, reset)} >= {getattr(self, thresh)})"))
+                problems.append(
+                    (
+                        reset,
+                        f"{reset} must be below {thresh} "
+                        f"(got {getattr(self, reset)} >= {getattr(self, thresh)})",
+                    )
+                )
         return problems
 
     def validate(self, source: str | None = None) -> None:
@@ -323,5 +338,6 @@ class NetworkParams:
     @classmethod
     def from_dict(cls, values: dict, *, source: str | None = None) -> NetworkParams:
         """Build and validate from a ``[network]`` table (unknown keys get a close-match hint)."""
-        return schema.build(cls, values, source=source or "<network>", prefix="network",
-                            error=ConfigError)
+        return schema.build(
+            cls, values, source=source or "<network>", prefix="network", error=ConfigError
+        )

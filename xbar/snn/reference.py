@@ -29,8 +29,9 @@ def _v(v, ge, gi, e_rest, e_exc, e_inh, dt_over_tau):
     return v_inf + (v - v_inf) * np.exp(-dt_over_tau * g)
 
 
-def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt,
-              st, counts) -> None:
+def run_image(
+    store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, learn, adapt, st, counts
+) -> None:
     """Same contract as :func:`xbar.snn.kernels.run_image`, with a :class:`WeightStore`.
 
     ``st`` is a :class:`xbar.snn.network.NetworkState` (updated in place).
@@ -51,16 +52,18 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
     if asp_decay:
         post_start = A.recency_trace(rc, st.post1, st.post2)[0].copy()
         pre_active = np.zeros(n_in, dtype=bool)
-        pre_active[ev_inp[ev_ptr[0]:ev_ptr[n_steps]]] = True
+        pre_active[ev_inp[ev_ptr[0] : ev_ptr[n_steps]]] = True
     spikes = np.zeros(n_in)
     for n in range(n_steps):
         s = s0 + n
         free_e = s - st.last_e >= ref_e
         free_i = s - st.last_i >= ref_i
-        st.v_e[free_e] = _v(st.v_e, st.ge_e, st.gi_e, nc[K.EREST_E], nc[K.EEXC_E],
-                            nc[K.EINH_E], dt / nc[K.TAU_E])[free_e]
-        st.v_i[free_i] = _v(st.v_i, st.ge_i, st.gi_i, nc[K.EREST_I], nc[K.EEXC_I],
-                            nc[K.EINH_I], dt / nc[K.TAU_I])[free_i]
+        st.v_e[free_e] = _v(
+            st.v_e, st.ge_e, st.gi_e, nc[K.EREST_E], nc[K.EEXC_E], nc[K.EINH_E], dt / nc[K.TAU_E]
+        )[free_e]
+        st.v_i[free_i] = _v(
+            st.v_i, st.ge_i, st.gi_i, nc[K.EREST_I], nc[K.EEXC_I], nc[K.EINH_I], dt / nc[K.TAU_I]
+        )[free_i]
         for g, f in ((st.ge_e, dge), (st.gi_e, dgi), (st.ge_i, dge), (st.gi_i, dgi)):
             g *= f
             g[g <= 1e-12 * f] = 0.0
@@ -71,7 +74,7 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
             st.post2 *= dp2
         fire_e = np.flatnonzero(free_e & (st.v_e > nc[K.VTH_E] + st.theta))
         fire_i = np.flatnonzero(free_i & (st.v_i > nc[K.VTH_I]))
-        idx = ev_inp[ev_ptr[n]:ev_ptr[n + 1]]
+        idx = ev_inp[ev_ptr[n] : ev_ptr[n + 1]]
         if idx.size:
             spikes[:] = 0.0
             np.add.at(spikes, idx, 1.0)
@@ -85,8 +88,9 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
                 elif rule in (RULE_ASP, RULE_POWERLAW):
                     # accumulating pre trace: ASP's Pre_acc, the power-law rule's x_pre
                     tau_acc = rc[A.RC_TAU_ACC] if rule == RULE_ASP else rc[PW.RC_TAU_PRE]
-                    st.pre_acc[rows] = st.pre_acc[rows] * np.exp(
-                        -(s - st.pre_acc_step[rows]) * dt / tau_acc) + 1.0
+                    st.pre_acc[rows] = (
+                        st.pre_acc[rows] * np.exp(-(s - st.pre_acc_step[rows]) * dt / tau_acc) + 1.0
+                    )
                     st.pre_acc_step[rows] = s
                 st.pre_last[rows] = s
         if fire_e.size:
@@ -102,18 +106,22 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, n_steps, s0, nc, rule, rc, lea
                 elif rule == RULE_POWERLAW:
                     pre = st.pre_acc * np.exp(-(s - st.pre_acc_step) * dt / rc[PW.RC_TAU_PRE])
                     w = store.weights()[:, fire_e]
-                    room = np.maximum(rc[PW.RC_W_MAX] - w, 0.0)   # none at or above w_max
-                    dw[:, fire_e] = (rc[PW.RC_ETA_POST] * (pre[:, None] - rc[PW.RC_X_TAR])
-                                     * room ** rc[PW.RC_MU])
+                    room = np.maximum(rc[PW.RC_W_MAX] - w, 0.0)  # none at or above w_max
+                    dw[:, fire_e] = (
+                        rc[PW.RC_ETA_POST] * (pre[:, None] - rc[PW.RC_X_TAR]) * room ** rc[PW.RC_MU]
+                    )
                 else:
                     st.post1[fire_e] += 1.0
                     if rc[A.RC_SLOW]:
                         st.post2[fire_e] += 1.0
                     pre_rec = np.exp(-(s - st.pre_last) * dt / rc[A.RC_TAU_REC])
                     acc = st.pre_acc * np.exp(-(s - st.pre_acc_step) * dt / rc[A.RC_TAU_ACC])
-                    dw[:, fire_e] = (rc[A.RC_ETA0] / st.post1[fire_e][None, :]
-                                     * (pre_rec[:, None] - rc[A.RC_OFFSET])
-                                     - rc[A.RC_K_CONST] / 2.0 ** acc[:, None])
+                    dw[:, fire_e] = (
+                        rc[A.RC_ETA0]
+                        / st.post1[fire_e][None, :]
+                        * (pre_rec[:, None] - rc[A.RC_OFFSET])
+                        - rc[A.RC_K_CONST] / 2.0 ** acc[:, None]
+                    )
                 store.update(dw, t_s=s * dt)
         if fire_i.size:
             inh = np.zeros(n_exc)

@@ -31,8 +31,13 @@ def git_commit() -> str:
     if not (here / ".git").exists():
         return ""
     try:
-        out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5, check=False)
+        out = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+        )
     except (OSError, subprocess.SubprocessError):
         return ""
     return out.stdout.strip() if out.returncode == 0 else ""
@@ -76,9 +81,14 @@ def _table(spec: SweepSpec, records: dict[str, dict]):
         rec = records.get(p.point_id)
         if rec is None:
             continue
-        base = {"point_id": p.point_id, "status": rec["status"], "error": rec["error"],
-                "wall_s": rec["wall_s"], "xbar_version": rec["xbar_version"],
-                "git_commit": rec["git_commit"]}
+        base = {
+            "point_id": p.point_id,
+            "status": rec["status"],
+            "error": rec["error"],
+            "wall_s": rec["wall_s"],
+            "xbar_version": rec["xbar_version"],
+            "git_commit": rec["git_commit"],
+        }
         base.update({a: p.values[a] for a in axes})
         if not rec["rows"]:
             rows.append(base)
@@ -95,8 +105,10 @@ def _table(spec: SweepSpec, records: dict[str, dict]):
 def write_tables(out: Path, spec: SweepSpec):
     """``DIR/results.csv`` and ``DIR/results.parquet`` from every record; returns the table."""
     table = _table(spec, read_records(out))
-    for name, write in (("results.csv", lambda t, p: t.to_csv(p, index=False)),
-                        ("results.parquet", lambda t, p: t.to_parquet(p, index=False))):
+    for name, write in (
+        ("results.csv", lambda t, p: t.to_csv(p, index=False)),
+        ("results.parquet", lambda t, p: t.to_parquet(p, index=False)),
+    ):
         tmp = out / f".{name}.tmp"
         write(table, tmp)
         os.replace(tmp, out / name)
@@ -128,7 +140,7 @@ def _numba_threads_started() -> bool:
     try:
         import numba
 
-        numba.threading_layer()   # raises until a parallel kernel has run in this process
+        numba.threading_layer()  # raises until a parallel kernel has run in this process
         return True
     except ValueError:
         return False
@@ -147,8 +159,14 @@ def _start_method():
         return mp.get_context("fork")
     if "forkserver" in methods:
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["xbar.sweeps.jobs", "xbar.experiments.sequential",
-                                    "xbar.array.nodal", "xbar.devices.simulate"])
+        ctx.set_forkserver_preload(
+            [
+                "xbar.sweeps.jobs",
+                "xbar.experiments.sequential",
+                "xbar.array.nodal",
+                "xbar.devices.simulate",
+            ]
+        )
         return ctx
     return mp.get_context("spawn")
 
@@ -156,7 +174,7 @@ def _start_method():
 def _local(points: list[Point], workers: int) -> Iterable[dict]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    if workers == 1:   # in this process, on one core like any worker
+    if workers == 1:  # in this process, on one core like any worker
         import numba
 
         threads = numba.get_num_threads()
@@ -171,8 +189,13 @@ def _local(points: list[Point], workers: int) -> Iterable[dict]:
     ctx = _start_method()
 
     def failed(p, exc):
-        return {"point_id": p.point_id, "rows": [], "status": "failed",
-                "error": f"{type(exc).__name__}: {exc}"[:500], "wall_s": 0.0}
+        return {
+            "point_id": p.point_id,
+            "rows": [],
+            "status": "failed",
+            "error": f"{type(exc).__name__}: {exc}"[:500],
+            "wall_s": 0.0,
+        }
 
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_one_thread) as ex:
         todo = iter(points)
@@ -206,22 +229,27 @@ def _dask(points: list[Point], scheduler: str, workers: int) -> Iterable[dict]:
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise ConfigError("Dask is not installed: pip install 'xbar[dask]'",
-                          source="--scheduler", value=scheduler) from None
+        raise ConfigError(
+            "Dask is not installed: pip install 'xbar[dask]'", source="--scheduler", value=scheduler
+        ) from None
     cluster = None
     if scheduler == "local":
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        )
         client = Client(cluster)
     else:
         try:
             client = Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as exc:
-            raise ConfigError(f"cannot reach the Dask scheduler: {exc}", source="--scheduler",
-                              value=scheduler) from None
+            raise ConfigError(
+                f"cannot reach the Dask scheduler: {exc}", source="--scheduler", value=scheduler
+            ) from None
     try:
-        futures = [client.submit(execute, p, key=f"xbar-point-{p.point_id}", pure=False,
-                                 retries=2) for p in points]
+        futures = [
+            client.submit(execute, p, key=f"xbar-point-{p.point_id}", pure=False, retries=2)
+            for p in points
+        ]
         for p in points:
             yield {"started": p.point_id}
         for fut in as_completed(futures):
@@ -229,17 +257,30 @@ def _dask(points: list[Point], scheduler: str, workers: int) -> Iterable[dict]:
                 yield fut.result()
             except Exception as exc:  # noqa: BLE001 - the worker died too often
                 pid = fut.key.removeprefix("xbar-point-")
-                yield {"point_id": pid, "rows": [], "status": "failed",
-                       "error": f"{type(exc).__name__}: {exc}"[:500], "wall_s": 0.0}
+                yield {
+                    "point_id": pid,
+                    "rows": [],
+                    "status": "failed",
+                    "error": f"{type(exc).__name__}: {exc}"[:500],
+                    "wall_s": 0.0,
+                }
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
 
 
-def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
-              scheduler: str | None = None, resume: bool = False, overwrite: bool = False,
-              progress: bool = True, on_record: Callable[[dict], None] | None = None):
+def run_sweep(
+    spec: SweepSpec,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: bool = True,
+    on_record: Callable[[dict], None] | None = None,
+):
     """Run every point of ``spec`` not already done; returns ``(table, n_failed)``.
 
     Writes ``out/sweep.json`` (the sweep file, kind and axes: what ``xbar sweep plot`` reads),
@@ -270,27 +311,47 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
     if resume and overwrite:
         raise ConfigError("give --resume or --overwrite, not both", source=str(out))
     if earlier and not (resume or overwrite):
-        raise ConfigError("holds an earlier sweep's records (points/); use --resume to continue "
-                          "it or --overwrite to replace it", source=str(out))
+        raise ConfigError(
+            "holds an earlier sweep's records (points/); use --resume to continue "
+            "it or --overwrite to replace it",
+            source=str(out),
+        )
     folder.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.json").write_text(json.dumps(
-        {"source": str(Path(spec.source).resolve()), "kind": spec.kind,
-         "axes": list(spec.axes), "points": len(spec.points)}, indent=1), encoding="utf-8")
-    done = {pid for pid, r in read_records(out).items() if r.get("status") == "done"} \
-        if resume else set()
+    (out / "sweep.json").write_text(
+        json.dumps(
+            {
+                "source": str(Path(spec.source).resolve()),
+                "kind": spec.kind,
+                "axes": list(spec.axes),
+                "points": len(spec.points),
+            },
+            indent=1,
+        ),
+        encoding="utf-8",
+    )
+    done = (
+        {pid for pid, r in read_records(out).items() if r.get("status") == "done"}
+        if resume
+        else set()
+    )
     if overwrite:
         for f in folder.glob("*.json"):
             f.unlink()
     todo = [p for p in spec.points if p.point_id not in done]
     commit = git_commit()
     stream = _local(todo, workers) if scheduler is None else _dask(todo, scheduler, workers)
-    first = next(stream, None)   # the pool exists (and its first point is submitted) from here
+    first = next(stream, None)  # the pool exists (and its first point is submitted) from here
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(spec.points), initial=len(spec.points) - len(todo), unit="point",
-                   desc="sweep", leave=False)
+        bar = tqdm(
+            total=len(spec.points),
+            initial=len(spec.points) - len(todo),
+            unit="point",
+            desc="sweep",
+            leave=False,
+        )
     if first is not None:
         stream = itertools.chain([first], stream)
     running: set[str] = set()

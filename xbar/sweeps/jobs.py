@@ -38,16 +38,18 @@ def device_job_from_dict(doc: dict, *, source: str, base_dir: Path) -> dict[str,
 
     for key in doc:
         if key != "device":
-            raise ConfigError("unknown table; a device job has [device]", source=source,
-                              field=key)
+            raise ConfigError("unknown table; a device job has [device]", source=source, field=key)
     dev = doc.get("device")
     if not isinstance(dev, dict):
         raise ConfigError("missing table [device]", source=source, field="device")
     allowed = ("card", "protocol", "cells", "points", "seed")
     for key in dev:
         if key not in allowed:
-            raise ConfigError(f"unknown field; allowed: {', '.join(allowed)}", source=source,
-                              field=f"device.{key}")
+            raise ConfigError(
+                f"unknown field; allowed: {', '.join(allowed)}",
+                source=source,
+                field=f"device.{key}",
+            )
     for key in ("card", "protocol"):
         if not isinstance(dev.get(key), str):
             raise ConfigError("is required (a string)", source=source, field=f"device.{key}")
@@ -56,11 +58,14 @@ def device_job_from_dict(doc: dict, *, source: str, base_dir: Path) -> dict[str,
     for key, (lo, hi, default) in ints.items():
         v = dev.get(key, default)
         if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-            raise ConfigError(f"must be an integer in [{lo}, {hi}] (got {v!r})", source=source,
-                              field=f"device.{key}")
+            raise ConfigError(
+                f"must be an integer in [{lo}, {hi}] (got {v!r})",
+                source=source,
+                field=f"device.{key}",
+            )
         out[key] = v
     card_ref = dev["card"]
-    local = (Path(base_dir) / card_ref)
+    local = Path(base_dir) / card_ref
     card = load_card(str(local) if local.suffix == ".toml" and local.is_file() else card_ref)
     out["card"] = card
     out["protocol"] = dev["protocol"]
@@ -80,8 +85,9 @@ def _run_rows(doc: dict, base_dir: Path) -> list[dict]:
     cfg = config_from_dict(doc, source=str(base_dir / "base.toml"), base_dir=base_dir)
     cfg = dataclasses.replace(cfg, figures=False)
     if cfg.synapses is not None and cfg.synapses.record_pulses:
-        cfg = dataclasses.replace(cfg, synapses=dataclasses.replace(cfg.synapses,
-                                                                    record_pulses=False))
+        cfg = dataclasses.replace(
+            cfg, synapses=dataclasses.replace(cfg.synapses, record_pulses=False)
+        )
     with tempfile.TemporaryDirectory(prefix="xbar-sweep-") as tmp:
         rows = run_experiment(cfg, tmp, progress=False)
     last = len(cfg.tasks) - 1
@@ -121,15 +127,17 @@ def _array_rows(doc: dict, base_dir: Path) -> list[dict]:
     scale = np.abs(ideal)
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(scale > 0, np.abs(actual - ideal) / scale, 0.0)
-    return [{
-        "rows": cfg.params.rows,
-        "cols": cfg.params.cols,
-        "max_rel_error": float(rel.max()),
-        "mean_rel_error": float(rel.mean()),
-        "mean_current_A": float(np.mean(actual)),
-        "ideal_mean_current_A": float(np.mean(ideal)),
-        "solve_s": solve_s,
-    }]
+    return [
+        {
+            "rows": cfg.params.rows,
+            "cols": cfg.params.cols,
+            "max_rel_error": float(rel.max()),
+            "mean_rel_error": float(rel.mean()),
+            "mean_current_A": float(np.mean(actual)),
+            "ideal_mean_current_A": float(np.mean(ideal)),
+            "solve_s": solve_s,
+        }
+    ]
 
 
 def _device_rows(doc: dict, base_dir: Path) -> list[dict]:
@@ -176,5 +184,10 @@ def execute(point) -> dict:
             tb = traceback.extract_tb(exc.__traceback__)
             if tb:
                 error += f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})"
-    return {"point_id": point.point_id, "rows": rows, "status": status, "error": error,
-            "wall_s": time.perf_counter() - t0}
+    return {
+        "point_id": point.point_id,
+        "rows": rows,
+        "status": status,
+        "error": error,
+        "wall_s": time.perf_counter() - t0,
+    }

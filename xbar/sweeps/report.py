@@ -46,14 +46,21 @@ def groups(table, keys: list[str], metric: str):
 
 def _check_column(table, name: str, what: str, source: str) -> None:
     if name not in table.columns:
-        cols = [c for c in table.columns if c not in ("point_id", "status", "error",
-                                                      "xbar_version", "git_commit")]
-        raise ConfigError(f"no {what} {name!r} in the results; columns: {', '.join(cols)}",
-                          source=source, value=name)
+        cols = [
+            c
+            for c in table.columns
+            if c not in ("point_id", "status", "error", "xbar_version", "git_commit")
+        ]
+        raise ConfigError(
+            f"no {what} {name!r} in the results; columns: {', '.join(cols)}",
+            source=source,
+            value=name,
+        )
 
 
-def plot(table, out_png: Path, *, x: str, y: str, hue: str | None = None,
-         source: str = "results") -> Path:
+def plot(
+    table, out_png: Path, *, x: str, y: str, hue: str | None = None, source: str = "results"
+) -> Path:
     """Draw ``y`` against ``x`` (mean and 95 % CI over the other rows, seeds above all), one
     line per ``hue`` value; returns the PNG's path."""
     import matplotlib
@@ -76,8 +83,9 @@ def plot(table, out_png: Path, *, x: str, y: str, hue: str | None = None,
         hues = sorted(table[hue].dropna().unique())
     else:
         hues = sorted(table[hue].dropna().unique(), key=str)
-    split_rules = ("rule" in table.columns and hue != "rule" and x != "rule"
-                   and table["rule"].nunique() > 1)
+    split_rules = (
+        "rule" in table.columns and hue != "rule" and x != "rule" and table["rule"].nunique() > 1
+    )
     rules = sorted(table["rule"].dropna().unique()) if split_rules else [None]
     styles = ["-", "--", ":", "-."]
     for h, r in itertools.product(hues, rules):
@@ -88,17 +96,27 @@ def plot(table, out_png: Path, *, x: str, y: str, hue: str | None = None,
         if not g:
             continue
         keys = [k[0] for k, *_ in g]
-        xs = np.array(keys, dtype=float) if numeric_x else np.array([cats.index(k) for k in keys],
-                                                                    dtype=float)
+        xs = (
+            np.array(keys, dtype=float)
+            if numeric_x
+            else np.array([cats.index(k) for k in keys], dtype=float)
+        )
         m = np.array([r[1] for r in g])
         half = np.array([r[2] for r in g])
         order = np.argsort(xs)
         parts = ([] if h is None else [f"{hue} = {h}"]) + ([] if r is None else [str(r)])
         label = ", ".join(parts) or None
         color = f"C{hues.index(h) % 10}"
-        ax.errorbar(xs[order], m[order], yerr=np.nan_to_num(half[order]), marker="o",
-                    capsize=3, label=label, color=color,
-                    linestyle=styles[rules.index(r) % len(styles)])
+        ax.errorbar(
+            xs[order],
+            m[order],
+            yerr=np.nan_to_num(half[order]),
+            marker="o",
+            capsize=3,
+            label=label,
+            color=color,
+            linestyle=styles[rules.index(r) % len(styles)],
+        )
     if numeric_x:
         vals = table[x].dropna().to_numpy(dtype=float)
         if vals.size and vals.min() > 0 and vals.max() / vals.min() >= 100:
@@ -123,18 +141,21 @@ def summary_markdown(table, axes: list[str], metrics: list[str]) -> str:
     metrics = [m for m in metrics if m in table.columns]
     head = "| " + " | ".join(keys + [f"{m} (mean ± 95 % CI, n)" for m in metrics]) + " |"
     lines = [head, "|" + "---|" * (len(keys) + len(metrics))]
-    per = {m: {k: (mean, half, n) for k, mean, half, n in groups(table, keys, m)}
-           for m in metrics}
+    per = {m: {k: (mean, half, n) for k, mean, half, n in groups(table, keys, m)} for m in metrics}
+
     def order(t):
-        return tuple((0, float(v), "") if isinstance(v, (int, float, np.number))
-                     else (1, 0.0, str(v)) for v in t)
+        return tuple(
+            (0, float(v), "") if isinstance(v, (int, float, np.number)) else (1, 0.0, str(v))
+            for v in t
+        )
 
     for k in sorted(next(iter(per.values()), {}), key=order):
         cells = [str(v) for v in k]
         for m in metrics:
             mean, half, n = per[m].get(k, (float("nan"), float("nan"), 0))
-            cells.append(f"{mean:.4g} ± {half:.2g} ({n})" if np.isfinite(half)
-                         else f"{mean:.4g} ({n})")
+            cells.append(
+                f"{mean:.4g} ± {half:.2g} ({n})" if np.isfinite(half) else f"{mean:.4g} ({n})"
+            )
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -148,9 +169,15 @@ def default_plot_args(table, axes: list[str], kind: str) -> tuple[str, str, str 
     x = (numeric or x_axes)[0]
     y = next((m for m in DEFAULT_METRICS[kind] if m in table.columns), None)
     if y is None:
-        y = next(c for c in table.columns if is_numeric_dtype(table[c])
-                 and c not in axes and c != "wall_s")
+        y = next(
+            c
+            for c in table.columns
+            if is_numeric_dtype(table[c]) and c not in axes and c != "wall_s"
+        )
     others = [a for a in x_axes if a != x]
-    hue = others[0] if others else ("rule" if "rule" in table.columns
-                                    and table["rule"].nunique() > 1 else None)
+    hue = (
+        others[0]
+        if others
+        else ("rule" if "rule" in table.columns and table["rule"].nunique() > 1 else None)
+    )
     return x, y, hue

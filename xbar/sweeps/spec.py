@@ -74,20 +74,26 @@ class SweepTable:
     """What a sweep varies: its base config, the kind of job and how axes combine."""
 
     base: str = field(
-        metadata=spec("The base config every point starts from (relative to the sweep file's "
-                      "folder): an experiment config (kind run), an array config (array) or a "
-                      "device card (device)."),
+        metadata=spec(
+            "The base config every point starts from (relative to the sweep file's "
+            "folder): an experiment config (kind run), an array config (array) or a "
+            "device card (device)."
+        ),
     )
     kind: str = field(
         default="run",
-        metadata=spec("The job of each point: an xbar run, an array solve, or a device "
-                      "simulation.", choices=KINDS),
+        metadata=spec(
+            "The job of each point: an xbar run, an array solve, or a device simulation.",
+            choices=KINDS,
+        ),
     )
     combine: str = field(
         default="grid",
-        metadata=spec('How the axes combine: every combination ("grid"), element by element '
-                      '("zip", equal lengths), or "samples" random draws ("random").',
-                      choices=COMBINES),
+        metadata=spec(
+            'How the axes combine: every combination ("grid"), element by element '
+            '("zip", equal lengths), or "samples" random draws ("random").',
+            choices=COMBINES,
+        ),
     )
     samples: int | None = field(
         default=None,
@@ -102,8 +108,9 @@ class SweepTable:
         if not self.base:
             return [("base", "must name the base config file")]
         if self.combine == "random" and self.samples is None:
-            return [("samples", f"combine = 'random' needs samples, an integer in "
-                                f"[1, {MAX_POINTS}]")]
+            return [
+                ("samples", f"combine = 'random' needs samples, an integer in [1, {MAX_POINTS}]")
+            ]
         if self.combine != "random" and self.samples is not None:
             return [("samples", "is only for combine = 'random'")]
         return []
@@ -136,49 +143,69 @@ def _axis_values(path: str, axis: Any, source: str) -> list:
                 raise ConfigError(f"a range needs {k}", source=source, field=where)
             v = axis[k]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ConfigError(f"{k} must be a finite number (got {v!r})", source=source,
-                                  field=where)
+                raise ConfigError(
+                    f"{k} must be a finite number (got {v!r})", source=source, field=where
+                )
         start, stop = axis["start"], axis["stop"]
         if "num" in axis and keys <= num_like:
             num = axis["num"]
             if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_POINTS:
-                raise ConfigError(f"num must be an integer in [1, {MAX_POINTS}] (got {num!r})",
-                                  source=source, field=where)
+                raise ConfigError(
+                    f"num must be an integer in [1, {MAX_POINTS}] (got {num!r})",
+                    source=source,
+                    field=where,
+                )
             log = axis.get("log", False)
             if not isinstance(log, bool):
-                raise ConfigError(f"log must be true or false (got {log!r})", source=source,
-                                  field=where)
+                raise ConfigError(
+                    f"log must be true or false (got {log!r})", source=source, field=where
+                )
             if log:
                 if start <= 0 or stop <= 0:
-                    raise ConfigError("a log range needs start > 0 and stop > 0", source=source,
-                                      field=where)
+                    raise ConfigError(
+                        "a log range needs start > 0 and stop > 0", source=source, field=where
+                    )
                 vals = np.geomspace(start, stop, num)
             else:
                 vals = np.linspace(start, stop, num)
         elif "step" in axis and keys <= step_like:
             step = axis["step"]
-            if isinstance(step, bool) or not isinstance(step, (int, float)) or step == 0 \
-                    or not math.isfinite(step) or (stop - start) / step < 0:
-                raise ConfigError(f"step must be a finite number that goes from start to stop "
-                                  f"(got {step!r})", source=source, field=where)
+            if (
+                isinstance(step, bool)
+                or not isinstance(step, (int, float))
+                or step == 0
+                or not math.isfinite(step)
+                or (stop - start) / step < 0
+            ):
+                raise ConfigError(
+                    f"step must be a finite number that goes from start to stop (got {step!r})",
+                    source=source,
+                    field=where,
+                )
             n = int(math.floor((stop - start) / step + 1e-9)) + 1
             if n > MAX_POINTS:
-                raise ConfigError(f"gives {n} values; at most {MAX_POINTS}", source=source,
-                                  field=where)
+                raise ConfigError(
+                    f"gives {n} values; at most {MAX_POINTS}", source=source, field=where
+                )
             vals = start + step * np.arange(n)
         else:
-            raise ConfigError("a range is {start, stop, num[, log]} or {start, stop, step} "
-                              f"(got keys {', '.join(sorted(keys))})", source=source, field=where)
+            raise ConfigError(
+                "a range is {start, stop, num[, log]} or {start, stop, step} "
+                f"(got keys {', '.join(sorted(keys))})",
+                source=source,
+                field=where,
+            )
         ints = all(isinstance(axis.get(k, 0), int) for k in ("start", "stop", "step"))
         if ints and "num" not in axis:
             return [int(round(v)) for v in vals]
         return [float(v) for v in vals]
-    raise ConfigError(f"must be a list of values or a range table (got {axis!r})", source=source,
-                      field=where)
+    raise ConfigError(
+        f"must be a list of values or a range table (got {axis!r})", source=source, field=where
+    )
 
 
 def _set_path(doc: dict, path: str, value: Any, kind: str) -> None:
-    if "," in path:   # a linked axis: every path gets the value
+    if "," in path:  # a linked axis: every path gets the value
         for part in path.split(","):
             _set_path(doc, part.strip(), value, kind)
         return
@@ -195,8 +222,9 @@ def _set_path(doc: dict, path: str, value: Any, kind: str) -> None:
     for p in parts[:-1]:
         nxt = node.setdefault(p, {})
         if not isinstance(nxt, dict):
-            raise ConfigError(f"{p!r} is a value, not a table, in the base config",
-                              field=f"axes.{path}")
+            raise ConfigError(
+                f"{p!r} is a value, not a table, in the base config", field=f"axes.{path}"
+            )
         node = nxt
     node[parts[-1]] = value
 
@@ -210,16 +238,24 @@ def point_id(kind: str, doc: dict) -> str:
 def _combine(axes: dict[str, list], how: str, samples: int | None, seed: int, source: str):
     names = list(axes)
     if how == "grid":
-        return [dict(zip(names, combo, strict=True))
-                for combo in itertools.product(*(axes[n] for n in names))]
+        return [
+            dict(zip(names, combo, strict=True))
+            for combo in itertools.product(*(axes[n] for n in names))
+        ]
     if how == "zip":
         lengths = {n: len(v) for n, v in axes.items()}
         if len(set(lengths.values())) > 1:
-            raise ConfigError("zipped axes must have equal lengths (got "
-                              + ", ".join(f"{n}: {k}" for n, k in lengths.items()) + ")",
-                              source=source, field="axes")
-        return [dict(zip(names, combo, strict=True))
-                for combo in zip(*(axes[n] for n in names), strict=True)]
+            raise ConfigError(
+                "zipped axes must have equal lengths (got "
+                + ", ".join(f"{n}: {k}" for n, k in lengths.items())
+                + ")",
+                source=source,
+                field="axes",
+            )
+        return [
+            dict(zip(names, combo, strict=True))
+            for combo in zip(*(axes[n] for n in names), strict=True)
+        ]
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(samples):
@@ -243,6 +279,7 @@ def _validator(kind: str):
 
         def check(doc, base_dir, source):
             device_job_from_dict(doc, source=source, base_dir=base_dir)
+
     return check
 
 
@@ -266,8 +303,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     kind, combine, samples, rseed, base = sw.kind, sw.combine, sw.samples, sw.seed, sw.base
     base_path = (path.resolve().parent / base).resolve()
     if not base_path.is_file():
-        raise ConfigError(f"base config not found: {base_path}", source=source,
-                          field="sweep.base")
+        raise ConfigError(f"base config not found: {base_path}", source=source, field="sweep.base")
     base_doc = read_toml(base_path)
     axes_doc = doc.get("axes", {})
     if not isinstance(axes_doc, dict) or not axes_doc:
@@ -277,12 +313,14 @@ def load_sweep(path: str | Path) -> SweepSpec:
         if p == "seed":
             for v in vals:
                 if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                    raise ConfigError(f"seeds must be integers >= 0 (got {v!r})", source=source,
-                                      field="axes.seed")
+                    raise ConfigError(
+                        f"seeds must be integers >= 0 (got {v!r})", source=source, field="axes.seed"
+                    )
     combos = _combine(axes, combine, samples, rseed, source)
     if len(combos) > MAX_POINTS:
-        raise ConfigError(f"gives {len(combos)} points; at most {MAX_POINTS}", source=source,
-                          field="axes")
+        raise ConfigError(
+            f"gives {len(combos)} points; at most {MAX_POINTS}", source=source, field="axes"
+        )
     check = _validator(kind)
     base_dir = base_path.parent
     points = []
@@ -298,9 +336,11 @@ def load_sweep(path: str | Path) -> SweepSpec:
             check(pdoc, base_dir, str(base_path))
         except InputError as exc:
             bad = _axis_of(exc, values)
-            raise ConfigError(f"{bad} = {values.get(bad, '?')!r} gives an invalid "
-                              f"{kind} config: {exc}", source=source,
-                              field=f"axes.{bad}") from None
+            raise ConfigError(
+                f"{bad} = {values.get(bad, '?')!r} gives an invalid {kind} config: {exc}",
+                source=source,
+                field=f"axes.{bad}",
+            ) from None
         pid = point_id(kind, pdoc)
         if pid in seen:
             continue
@@ -315,10 +355,11 @@ def _axis_of(exc: InputError, values: dict) -> str:
     seed_fields = ("experiment.seeds", "cells.seed", "device.seed")
     for p in values:
         paths = [q.strip() for q in p.split(",")]
-        if any(fld == q or fld.startswith(q + ".") for q in paths) or \
-                (p == "seed" and fld in seed_fields):
+        if any(fld == q or fld.startswith(q + ".") for q in paths) or (
+            p == "seed" and fld in seed_fields
+        ):
             return p
-    for p in values:   # a loader that names the field without its table
+    for p in values:  # a loader that names the field without its table
         if fld and p.split(".")[-1] == fld.split(".")[-1]:
             return p
     return next(iter(values))

@@ -217,8 +217,11 @@ class SynapseConfig:
         """The table as written to a resolved ``config.toml`` (card path made absolute)."""
         import dataclasses
 
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-               if f.init and getattr(self, f.name) is not None}
+        out = {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if f.init and getattr(self, f.name) is not None
+        }
         out["card"] = self.card_path or self.card
         return out
 
@@ -226,8 +229,12 @@ class SynapseConfig:
 #: The parameters ``d2d_sigma`` spreads, per model: the conductance window and the rates of
 #: change (those present in the card).
 D2D_PATHS: dict[str, tuple[str, ...]] = {
-    "sno": ("sno.g_pristine_S", "sno.gate.k0_fast_per_s", "sno.gate.k0_slow_per_s",
-            "sno.gate.k_leak_per_s"),
+    "sno": (
+        "sno.g_pristine_S",
+        "sno.gate.k0_fast_per_s",
+        "sno.gate.k0_slow_per_s",
+        "sno.gate.k_leak_per_s",
+    ),
     "rram": ("rram.g_min_S", "rram.g_max_S", "rram.dg_pot_S", "rram.dg_dep_S"),
     "spin": ("spin.g_p_S", "spin.g_ap_S", "spin.v_c_V"),
 }
@@ -243,8 +250,9 @@ def with_d2d_sigma(card: Card, sigma: float) -> Card:
     present = set(parameter_table(card))
     paths = [p for p in D2D_PATHS.get(card.model, ()) if p in present]
     spread = {p: Spread(sigma=float(sigma)) for p in paths}
-    return dataclasses.replace(card, variability=dataclasses.replace(card.variability,
-                                                                     spread=spread))
+    return dataclasses.replace(
+        card, variability=dataclasses.replace(card.variability, spread=spread)
+    )
 
 
 def synapse_config(
