@@ -345,3 +345,26 @@ def test_a_used_sweep_folder_needs_resume_or_overwrite(tmp_path, capsys):
     assert "--overwrite" in capsys.readouterr().err
     assert {f.name: f.read_text() for f in (out / "points").glob("*.json")} == kept
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--overwrite"]) == 0
+
+
+def test_a_sweep_leaves_the_common_run_record_that_reruns(tmp_path):
+    base = '[device]\ncard = "sno_gas"\nprotocol = "h2:60s,air:60s"\ncells = 4\npoints = 10\n'
+    path = _write(
+        tmp_path,
+        '[sweep]\nbase = "base.toml"\nkind = "device"\n[axes]\n'
+        '"device.cells" = {start = 2, stop = 4, step = 2}\nseed = [0, 1]\n',
+        base,
+    )
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    from xbar.records import config_hash, read_record
+
+    info = read_record(out)
+    assert info["kind"] == "device" and info["points"] == 4
+    assert info["axes"] == ["device.cells", "seed"]
+    assert info["config_hash"] == config_hash(info["config"])
+    # config.toml is the sweep with an absolute base: the same points from anywhere
+    again = load_sweep(out / "config.toml")
+    first = load_sweep(path)
+    assert [p.point_id for p in again.points] == [p.point_id for p in first.points]
+    assert Path(info["config"]["sweep"]["base"]).is_absolute()

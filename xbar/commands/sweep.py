@@ -170,12 +170,18 @@ def _cmd_plot(args: argparse.Namespace) -> int:
             f"no results.parquet in {folder}: is it a sweep's --out folder?", source=str(folder)
         )
     table = pd.read_parquet(path)
-    meta_path = folder / "sweep.json"
+    from xbar.records import read_record
+
+    meta = read_record(folder)
+    if meta is None:  # a folder written before sweeps had the common run record
+        try:
+            meta = json.loads((folder / "sweep.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            meta = {}
     try:
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
         kind, axes = meta["kind"], list(meta["axes"])
-    except (OSError, ValueError, KeyError):
-        raise ConfigError(f"no readable sweep.json in {folder}", source=str(folder)) from None
+    except (KeyError, TypeError):
+        raise ConfigError(f"no readable run.json in {folder}", source=str(folder)) from None
     png = _report(folder, table, axes, kind, x=args.x, y=args.y, hue=args.hue)
     if png is None:
         raise ConfigError("no finished point to draw", source=str(folder))

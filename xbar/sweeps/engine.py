@@ -15,6 +15,7 @@ import subprocess
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 from xbar import __version__
 from xbar.errors import ConfigError
@@ -270,6 +271,36 @@ def _dask(points: list[Point], scheduler: str, workers: int) -> Iterable[dict]:
             cluster.close()
 
 
+def _plain(values: Any) -> Any:
+    """NumPy scalars and tuples as plain Python values and lists (for TOML)."""
+    if isinstance(values, (list, tuple)):
+        return [_plain(v) for v in values]
+    return values.item() if hasattr(values, "item") else values
+
+
+def write_sweep_record(spec: SweepSpec, out: Path) -> None:
+    """Write the sweep's run record: ``config.toml`` (the sweep file with its base made
+    absolute, to give back to ``xbar sweep``) and ``run.json`` (with ``source``, ``kind``,
+    ``axes`` and ``points``)."""
+    from xbar.records import write_record
+    from xbar.tomlread import read_toml
+
+    doc = read_toml(spec.source)
+    # each axis as its list of values, in the sweep's order (ranges expanded)
+    doc["sweep"] = {**doc["sweep"], "base": spec.base}
+    doc["axes"] = {path: _plain(values) for path, values in spec.axes.items()}
+    write_record(
+        out,
+        doc,
+        header="The sweep as run (base made absolute); rerun with: xbar sweep config.toml "
+        "--out DIR",
+        source=str(Path(spec.source).resolve()),
+        kind=spec.kind,
+        axes=list(spec.axes),
+        points=len(spec.points),
+    )
+
+
 def run_sweep(
     spec: SweepSpec,
     out: str | Path,
@@ -283,8 +314,8 @@ def run_sweep(
 ):
     """Run every point of ``spec`` not already done; returns ``(table, n_failed)``.
 
-    Writes ``out/sweep.json`` (the sweep file, kind and axes: what ``xbar sweep plot`` reads),
-    a record per point and the tables.
+    Writes the run record (:func:`write_sweep_record`: what ``xbar sweep plot`` reads), a
+    record per point and the tables.
 
     Parameters
     ----------
@@ -317,18 +348,7 @@ def run_sweep(
             source=str(out),
         )
     folder.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.json").write_text(
-        json.dumps(
-            {
-                "source": str(Path(spec.source).resolve()),
-                "kind": spec.kind,
-                "axes": list(spec.axes),
-                "points": len(spec.points),
-            },
-            indent=1,
-        ),
-        encoding="utf-8",
-    )
+    write_sweep_record(spec, out)
     done = (
         {pid for pid, r in read_records(out).items() if r.get("status") == "done"}
         if resume
