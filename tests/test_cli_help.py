@@ -10,8 +10,6 @@ import pytest
 from xbar.cli import build_parser
 from xbar.commands.argtypes import ACTION_METAVAR, DefaultsFormatter
 
-#: Subcommands whose help another module is still being written for.
-SKIP = {"xbar run"}
 PLACEHOLDER = re.compile(r"^[A-Z][A-Z0-9_]*$")
 
 
@@ -24,7 +22,7 @@ def _parsers(parser: argparse.ArgumentParser, prog: str = "xbar"):
 
 
 def _walked():
-    return [(prog, p) for prog, p in _parsers(build_parser()) if prog not in SKIP]
+    return list(_parsers(build_parser()))
 
 
 def _options(parser):

@@ -77,6 +77,22 @@ def test_resume_refuses_another_config(tmp_path, capsys, done_run, changes, frag
     assert (out / "metrics.csv").read_bytes() == before
 
 
+def test_resume_refuses_a_finished_rule_whose_parameters_changed(tmp_path, capsys, done_run):
+    _, out = done_run
+    before = (out / "metrics.csv").read_bytes()
+    other = _cfg(tmp_path, "other.toml")
+    other.write_text(other.read_text() + "\n[stdp]\neta_post = 0.02\n")
+    capsys.readouterr()
+    assert _run(other, out, "--resume") == 2
+    err = capsys.readouterr().err
+    assert "differs in stdp.eta_post" in err and err.count("\n") == 1
+    assert (out / "metrics.csv").read_bytes() == before
+    # a rule the earlier run did not have may bring its own table
+    more = _cfg(tmp_path, "more.toml", experiment__rules=["stdp", "asp"])
+    more.write_text(more.read_text() + "\n[asp]\ntau_leak_s = 500.0\n")
+    assert _run(more, out, "--resume") == 0
+
+
 def test_resume_may_add_seeds_and_rules_and_its_summary_covers_every_row(
     tmp_path, capsys, done_run
 ):

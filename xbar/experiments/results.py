@@ -153,8 +153,9 @@ def read_metrics(path: Path, columns: list[str], n_tasks: int) -> list[dict]:
 
 def comparable(doc: dict) -> dict:
     """The resolved config without what a resume may change: the seeds, the rules and their
-    parameter tables (each (rule, seed) run is complete on its own), and the ``[run]`` table
-    (version and input scaling, written for information)."""
+    parameter tables (each (rule, seed) run is complete on its own; :func:`prepare_folder`
+    still refuses a rule whose table changed), and the ``[run]`` table (version and input
+    scaling, written for information)."""
     from xbar.learning.rules import RULE_NAMES
 
     out = {k: v for k, v in doc.items() if k not in RULE_NAMES and k != "run"}
@@ -162,6 +163,10 @@ def comparable(doc: dict) -> dict:
         k: v for k, v in doc.get("experiment", {}).items() if k not in ("seeds", "rules")
     }
     return out
+
+
+def _plain_json(value: Any) -> Any:
+    return json.loads(json.dumps(value, default=str))
 
 
 def _differences(a: Any, b: Any, path: str = "") -> list[str]:
@@ -268,6 +273,12 @@ def prepare_folder(
         json.loads(json.dumps(comparable(old_doc), default=str)),
     )
     diff = _differences(new, old)
+    # a rule both runs have keeps its finished rows only under the same parameters
+    from xbar.learning.rules import RULE_NAMES
+
+    for rule in RULE_NAMES:
+        if rule in doc and rule in old_doc:
+            diff += _differences(_plain_json(doc[rule]), _plain_json(old_doc[rule]), rule)
     if diff:
         shown = ", ".join(diff[:8]) + (f" and {len(diff) - 8} more" if len(diff) > 8 else "")
         raise ConfigError(
