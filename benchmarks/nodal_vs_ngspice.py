@@ -37,12 +37,13 @@ import time
 import numpy as np
 
 
-def _array(n: int, seed: int):
+def _array(n: int, seed: int, cols: int | None = None):
     from xbar.array import CrossbarParams
 
-    rng = np.random.default_rng(seed + n)
-    p = CrossbarParams(n, n, "1R", 2.5, 2.5, 1.0, 1.0)
-    g = rng.uniform(1e-6, 1e-4, (n, n))
+    cols = n if cols is None else cols
+    rng = np.random.default_rng(seed + n + (0 if cols == n else 7919 * cols))
+    p = CrossbarParams(n, cols, "1R", 2.5, 2.5, 1.0, 1.0)
+    g = rng.uniform(1e-6, 1e-4, (n, cols))
     v = rng.uniform(0.0, 0.2, n)
     return p, g, v
 
@@ -71,13 +72,28 @@ def _sizes(text: str) -> list[int]:
     return [int(s) for s in text.split(",") if s.strip()] if text else []
 
 
+def _shapes(text: str) -> list[tuple[int, int]]:
+    """``"256,784x101"`` -> ``[(256, 256), (784, 101)]`` (rows x cols; one number: square)."""
+    out = []
+    for s in (text or "").split(","):
+        if s.strip():
+            r, _, c = s.strip().lower().partition("x")
+            out.append((int(r), int(c or r)))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument(
         "--sizes", default="64,128", help="sizes compared with ngspice (default 64,128)"
     )
     ap.add_argument("--big", default="256,1024", help="nodal-only sizes (default 256,1024)")
-    ap.add_argument("--transfer", default="256", help="size of the transfer-matrix timing")
+    ap.add_argument(
+        "--transfer",
+        default="256,784x101",
+        help="sizes of the transfer-matrix timing, N or ROWSxCOLS (default 256,784x101: "
+        "the MNIST device array, 784 inputs x 100 neurons + a reference column)",
+    )
     ap.add_argument("--spsolve", default="256", help="size of the plain spsolve baseline")
     ap.add_argument("--repeat", type=int, default=5, help="nodal runs per size, best taken")
     ap.add_argument("--seed", type=int, default=0)
@@ -129,8 +145,8 @@ def main(argv=None) -> int:
             f"peak_rss_GB={rss / 2**20:.3g} (grew {max(rss - rss0, 0) / 2**20:.3g})",
             flush=True,
         )
-    for n in _sizes(args.transfer):
-        p, g, v = _array(n, args.seed)
+    for n, cols in _shapes(args.transfer):
+        p, g, v = _array(n, args.seed, cols)
 
         def transfer(p=p, g=g):
             return CrossbarSolver(p, g).transfer_matrix()
@@ -138,7 +154,8 @@ def main(argv=None) -> int:
         t, T = _best(transfer, max(1, min(args.repeat, 3)))
         diff = _rel(v @ T, _nodal(p, g, v))
         ok &= diff <= args.tol
-        print(f"transfer size={n} transfer_s={t:.4g} max_rel_diff={diff:.3g}", flush=True)
+        size = str(n) if cols == n else f"{n}x{cols}"
+        print(f"transfer size={size} transfer_s={t:.4g} max_rel_diff={diff:.3g}", flush=True)
     for n in _sizes(args.spsolve):
         import scipy.sparse as sp
         import scipy.sparse.linalg as spl

@@ -28,7 +28,18 @@ def test_benchmark_prints_the_documented_lines(capsys):
             pytest.fail("XBAR_REQUIRE_NGSPICE=1 but ngspice is not available")
         pytest.skip("ngspice is not available")
     rc = _load().main(
-        ["--sizes", "6,10", "--big", "24", "--transfer", "12", "--spsolve", "16", "--repeat", "1"]
+        [
+            "--sizes",
+            "6,10",
+            "--big",
+            "24",
+            "--transfer",
+            "12,12x5",
+            "--spsolve",
+            "16",
+            "--repeat",
+            "1",
+        ]
     )
     out = capsys.readouterr().out
     assert rc == 0, out
@@ -39,6 +50,8 @@ def test_benchmark_prints_the_documented_lines(capsys):
     assert all(float(d) <= 1e-9 for _, d in lines)
     assert re.search(r"^nodal size=24 unknowns=1152 nodal_s=", out, re.M)
     assert re.search(r"^transfer size=12 transfer_s=\S+ max_rel_diff=", out, re.M)
+    rect = re.search(r"^transfer size=12x5 transfer_s=\S+ max_rel_diff=(\S+)", out, re.M)
+    assert rect and float(rect.group(1)) < 1e-10  # a tall array's matrix reads like a solve
     assert re.search(r"^spsolve size=16 spsolve_s=\S+ nodal_s=\S+ speedup=", out, re.M)
 
 
