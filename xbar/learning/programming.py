@@ -532,6 +532,18 @@ def _program_weight(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, j, dw, t_s, phase)
     return n_up, n_down
 
 
+@numba.njit(cache=True, inline="always")
+def _half_select(S, r, col, t_s, n_up, n_down, amp, width):
+    """A half-selected cell ``(r, col)``: ``n_up`` potentiating then ``n_down`` depressing
+    pulses at the half amplitude ``amp``, recorded as phase ``disturb``.  ``S`` is the
+    tuple ``(IS, F, CELL, PAR, W, WV, RR, REC, RNG)``."""
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG = S
+    _train(IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, n_up, 1, amp, width, PHASE_DISTURB)
+    _train(
+        IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, n_down, -1, amp, width, PHASE_DISTURB
+    )
+
+
 @numba.njit(cache=True)
 def _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, ups, downs, t_s, line, along_column):
     """V/2 disturb of programming ``line`` (a weight column, or an input row) with ``ups`` and
@@ -548,156 +560,25 @@ def _disturb_line(IS, F, CELL, PAR, W, WV, RR, REC, RNG, ups, downs, t_s, line, 
     for k in range(ups.size):
         n_up = max(n_up, ups[k])
         n_down = max(n_down, downs[k])
+    S = (IS, F, CELL, PAR, W, WV, RR, REC, RNG)
     if along_column:
         j = line
         for r in range(rows):  # the column's own cells, outside their slots
-            _train(
-                IS,
-                F,
-                CELL,
-                PAR,
-                W,
-                WV,
-                RR,
-                REC,
-                RNG,
-                r,
-                j,
-                t_s,
-                n_up - ups[r],
-                1,
-                amp,
-                width,
-                PHASE_DISTURB,
-            )
-            _train(
-                IS,
-                F,
-                CELL,
-                PAR,
-                W,
-                WV,
-                RR,
-                REC,
-                RNG,
-                r,
-                j,
-                t_s,
-                n_down - downs[r],
-                -1,
-                amp,
-                width,
-                PHASE_DISTURB,
-            )
+            _half_select(S, r, j, t_s, n_up - ups[r], n_down - downs[r], amp, width)
         for r in range(rows):  # the programmed rows' other cells, in those rows' slots
             for col in range(cols):
                 if col != j:
-                    _train(
-                        IS,
-                        F,
-                        CELL,
-                        PAR,
-                        W,
-                        WV,
-                        RR,
-                        REC,
-                        RNG,
-                        r,
-                        col,
-                        t_s,
-                        ups[r],
-                        1,
-                        amp,
-                        width,
-                        PHASE_DISTURB,
-                    )
-                    _train(
-                        IS,
-                        F,
-                        CELL,
-                        PAR,
-                        W,
-                        WV,
-                        RR,
-                        REC,
-                        RNG,
-                        r,
-                        col,
-                        t_s,
-                        downs[r],
-                        -1,
-                        amp,
-                        width,
-                        PHASE_DISTURB,
-                    )
+                    _half_select(S, r, col, t_s, ups[r], downs[r], amp, width)
     else:
         r = line
         for col in range(cols):  # the row's own cells, outside their slots
             up = n_up - (ups[col] if col < n else 0)
             down = n_down - (downs[col] if col < n else 0)
-            _train(
-                IS, F, CELL, PAR, W, WV, RR, REC, RNG, r, col, t_s, up, 1, amp, width, PHASE_DISTURB
-            )
-            _train(
-                IS,
-                F,
-                CELL,
-                PAR,
-                W,
-                WV,
-                RR,
-                REC,
-                RNG,
-                r,
-                col,
-                t_s,
-                down,
-                -1,
-                amp,
-                width,
-                PHASE_DISTURB,
-            )
+            _half_select(S, r, col, t_s, up, down, amp, width)
         for j in range(n):  # the programmed columns' cells in the other rows
             for q in range(rows):
                 if q != r:
-                    _train(
-                        IS,
-                        F,
-                        CELL,
-                        PAR,
-                        W,
-                        WV,
-                        RR,
-                        REC,
-                        RNG,
-                        q,
-                        j,
-                        t_s,
-                        ups[j],
-                        1,
-                        amp,
-                        width,
-                        PHASE_DISTURB,
-                    )
-                    _train(
-                        IS,
-                        F,
-                        CELL,
-                        PAR,
-                        W,
-                        WV,
-                        RR,
-                        REC,
-                        RNG,
-                        q,
-                        j,
-                        t_s,
-                        downs[j],
-                        -1,
-                        amp,
-                        width,
-                        PHASE_DISTURB,
-                    )
+                    _half_select(S, q, j, t_s, ups[j], downs[j], amp, width)
 
 
 @numba.njit(cache=True)
