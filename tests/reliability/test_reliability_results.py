@@ -4,6 +4,7 @@ fragment of the one-line message."""
 
 from __future__ import annotations
 
+import json
 import shutil
 import tomllib
 from pathlib import Path
@@ -91,6 +92,18 @@ def test_resume_refuses_a_finished_rule_whose_parameters_changed(tmp_path, capsy
     more = _cfg(tmp_path, "more.toml", experiment__rules=["stdp", "asp"])
     more.write_text(more.read_text() + "\n[asp]\ntau_leak_s = 500.0\n")
     assert _run(more, out, "--resume") == 0
+    # a resume that leaves asp out keeps its rows and its table in the record, so that
+    # bringing asp back with other parameters is refused
+    assert _run(_cfg(tmp_path, "stdp_only.toml"), out, "--resume") == 0
+    record = json.loads((out / "run.json").read_text())
+    assert record["config"]["asp"]["tau_leak_s"] == 500.0
+    again = _cfg(tmp_path, "again.toml", experiment__rules=["stdp", "asp"])
+    again.write_text(again.read_text() + "\n[asp]\ntau_leak_s = 900.0\n")
+    before = (out / "metrics.csv").read_bytes()
+    capsys.readouterr()
+    assert _run(again, out, "--resume") == 2
+    assert "differs in asp.tau_leak_s" in capsys.readouterr().err
+    assert (out / "metrics.csv").read_bytes() == before
 
 
 def test_resume_may_add_seeds_and_rules_and_its_summary_covers_every_row(

@@ -239,6 +239,8 @@ def prepare_folder(
     ConfigError
         The folder holds an earlier run and neither ``resume`` nor ``overwrite`` is given, or
         ``resume`` is given and the earlier run's config differs (the fields are named).
+    With ``resume``, ``doc`` gains the tables of the rules whose rows the folder keeps but
+    this run does not run.
     DataError
         ``resume`` is given and the earlier ``metrics.csv`` is damaged (left untouched).
     """
@@ -288,7 +290,18 @@ def prepare_folder(
         )
     if not metrics.is_file():
         return []
-    return read_metrics(metrics, metric_columns(cfg), len(cfg.tasks))
+    rows = read_metrics(metrics, metric_columns(cfg), len(cfg.tasks))
+    # The rows of a rule this run leaves out are kept: so is that rule's table in the record
+    # (``doc``), so that a later resume which brings the rule back is held to it.
+    for rule in sorted({row["rule"] for row in rows} - set(cfg.rules)):
+        if rule not in old_doc:
+            raise ConfigError(
+                f"--resume: holds rows of rule {rule!r} whose parameters its record lacks; "
+                "use another --out or --overwrite",
+                source=str(out),
+            )
+        doc[rule] = old_doc[rule]
+    return rows
 
 
 def start_tables(
