@@ -197,3 +197,11 @@ def test_outputs_never_overwrite_inputs(tmp_path, capsys):
     assert main(["device", "fit", str(data), "--out", str(data)]) == 2
     assert "would overwrite the input" in capsys.readouterr().err
     assert data.read_bytes() == kept
+
+
+def test_command_line_overrides_obey_the_config_rules(tmp_path, capsys):
+    cfg = _cfg(tmp_path)
+    assert _run(cfg, tmp_path / "o", "--rules", "stdp,stdp") == 2
+    err = capsys.readouterr().err
+    assert "--rules: rules lists stdp more than once" in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()

@@ -167,17 +167,23 @@ class ExperimentConfig:
         seed: int | None = None,
         rules: tuple[str, ...] | None = None,
     ) -> ExperimentConfig:
-        """A copy with the command-line overrides applied (and validated)."""
+        """A copy with the command-line overrides applied, validated by the rules of the
+        ``[experiment]`` and ``[data]`` tables (an error names the option)."""
         cfg = self
         if data is not None:
+            schema.build(DataTable, {"source": data}, source="--data", error=ConfigError)
             cfg = dataclasses.replace(cfg, data=data)
         if seed is not None:
+            schema.build(ExperimentTable, {"seeds": [seed]}, source="--seed", error=ConfigError)
             cfg = dataclasses.replace(cfg, seeds=(int(seed),))
         if rules is not None:
             params = dict(cfg.rule_params)
             for r in rules:
                 if r not in params:
                     params[r] = rule_from_dict(r, {}, source="--rules")
+            schema.build(
+                ExperimentTable, {"rules": list(rules)}, source="--rules", error=ConfigError
+            )
             cfg = dataclasses.replace(cfg, rules=tuple(rules), rule_params=params)
         return cfg
 
