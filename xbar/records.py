@@ -14,17 +14,24 @@ Every folder a command writes results into holds the same two files:
     data sizes, ...).
 
 :func:`write_record` writes both; :func:`read_record` reads ``run.json`` back.
+Before a command writes anything, :func:`refuse_input_targets` refuses an output folder
+where one of its files would replace one of the command's inputs, and
+:func:`prepare_out` refuses a folder holding an earlier run's results unless told to
+replace them (and never replaces another command's).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shlex
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+from xbar.errors import ConfigError
 
 #: The files of a run record.
 RECORD_FILES: tuple[str, str] = ("config.toml", "run.json")
@@ -100,3 +107,103 @@ def read_record(out: str | Path) -> dict[str, Any] | None:
     except (OSError, ValueError):
         return None
     return info if isinstance(info, dict) else None
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` name one file: the same resolved path (symlinks followed), or,
+    when both exist, the same inode (a hard link)."""
+    if a.resolve() == b.resolve():
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet)
+        return False
+
+
+def refuse_input_targets(
+    out: str | Path,
+    inputs: Mapping[str, str | Path | None],
+    *,
+    files: Iterable[str] = RECORD_FILES,
+) -> None:
+    """Refuse an output folder where writing one of ``files`` would replace an input.
+
+    Called before anything is written, so that ``xbar ... config.toml --out .`` cannot
+    replace the user's ``config.toml`` by the run record.
+
+    Parameters
+    ----------
+    out
+        The output folder (need not exist).
+    inputs
+        The command's input files by what they are (``{"sweep file": path, ...}``);
+        ``None`` entries (an absent optional input) are skipped.
+    files
+        The names the command writes (or removes) in ``out``; default the run record,
+        ``config.toml`` and ``run.json``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file in ``out`` and the input it is (paths resolved, symlinks and hard
+        links followed).
+    """
+    out = Path(out)
+    for name in files:
+        target = out / name
+        for what, path in inputs.items():
+            if path is not None and _same_file(target, Path(path)):
+                raise ConfigError(
+                    f"would overwrite an input: {target} is the {what} "
+                    f"({Path(path).resolve()}); use another --out",
+                    field="--out",
+                )
+
+
+def prepare_out(out: str | Path, files: Iterable[str], *, command: str, overwrite: bool) -> None:
+    """Refuse a folder holding an earlier run's results unless ``overwrite``; then remove them.
+
+    Parameters
+    ----------
+    out
+        The output folder (need not exist).
+    files
+        The names a run of ``command`` leaves in ``out`` (its results and the run record).
+    command
+        The command group writing, e.g. ``"xbar device"``: a folder whose ``run.json``
+        was written by another command (its ``command`` does not start with this) is
+        refused even with ``overwrite``, since its other results would stay beside ours.
+    overwrite
+        Remove the earlier run's ``files`` (exactly those) instead of refusing.
+
+    Raises
+    ------
+    ConfigError
+        The folder holds one of ``files`` and ``overwrite`` is false, or its run record
+        names another command (or does not say which wrote it).
+    """
+    out = Path(out)
+    earlier = [n for n in files if (out / n).exists()]
+    if not earlier:
+        return
+    record = read_record(out)
+    if record is not None:
+        wrote = record.get("command")
+        if not isinstance(wrote, str):
+            raise ConfigError(
+                "holds a run record that does not say which command wrote it; use another --out",
+                source=str(out),
+            )
+        if wrote != command and not wrote.startswith(command + " "):
+            raise ConfigError(
+                f"holds the results of another command (`{wrote}`); use another --out",
+                source=str(out),
+            )
+    if not overwrite:
+        raise ConfigError(
+            f"holds an earlier run's results ({', '.join(earlier[:3])}); use "
+            "another --out or --overwrite to replace them",
+            source=str(out),
+        )
+    for n in earlier:
+        (out / n).unlink()

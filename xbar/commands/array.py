@@ -4,7 +4,10 @@ Each reads an array config (see :mod:`xbar.array.config`).  ``--out DIR`` also
 gets the run record (:mod:`xbar.records`): ``config.toml``, the resolved array
 config (absolute paths, the seed), which the same command takes back, and
 ``run.json`` (version, command line, hash, seed and the command's options), so a
-result can be reproduced from its folder.  Exit status: 0 on
+result can be reproduced from its folder.  A folder holding an earlier array run's
+results is refused unless ``--overwrite`` (which removes exactly those files), one
+holding another command's run always, and so is an ``--out`` whose files would replace
+the config or one of its data files.  Exit status: 0 on
 success, 2 for a bad config (one line on stderr), 1 when a solve fails
 (ngspice missing or failing, Newton not converging).
 """
@@ -20,6 +23,7 @@ import numpy as np
 
 from xbar.commands.argtypes import ACTION_METAVAR
 from xbar.errors import ConfigError
+from xbar.records import RECORD_FILES, prepare_out, refuse_input_targets
 
 
 def register(subparsers) -> None:
@@ -45,6 +49,7 @@ def register(subparsers) -> None:
     solve.add_argument(
         "--out", type=Path, required=True, metavar="DIR", help="output folder (created); required"
     )
+    _add_overwrite(solve)
     solve.set_defaults(func=cmd_solve)
 
     ir = sub.add_parser(
@@ -67,6 +72,7 @@ def register(subparsers) -> None:
         metavar="K",
         help="the read (row of the voltages file, from 0) to analyse",
     )
+    _add_overwrite(ir)
     ir.set_defaults(func=cmd_irdrop)
 
     arr.set_defaults(func=lambda args: (arr.print_help(), 2)[1])
@@ -139,6 +145,47 @@ def register(subparsers) -> None:
     net.set_defaults(func=cmd_netlist)
 
 
+#: What ``xbar array solve`` and ``xbar array irdrop`` leave in their folder; the last two
+#: are the names older versions gave the record and the IR-drop map.
+ARRAY_RUN_FILES = (
+    "currents.csv",
+    "irdrop.csv",
+    "ir_drop.csv",
+    "ir_drop.png",
+    "column_error.png",
+    *RECORD_FILES,
+    "config.resolved.toml",
+    "cell_voltage.png",
+)
+
+
+def _add_overwrite(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an earlier array run's results in DIR (default: refuse a folder holding one)",
+    )
+
+
+def config_inputs(cfg) -> dict[str, Path]:
+    """The input files of an array config by what they are: the config and the data files
+    (``cells.conductance_file``, ``read.voltages_file``) or the card file it names."""
+    inputs = {"array config": Path(cfg.path)}
+    for tab in ("cells", "read"):
+        for key, value in cfg.resolved.get(tab, {}).items():
+            if key.endswith("_file") or (key == "card" and Path(value).is_absolute()):
+                inputs[f"{tab}.{key}"] = Path(value)
+    return inputs
+
+
+def _prepare_out(cfg, args: argparse.Namespace) -> None:
+    """Before anything is written: refuse an ``--out`` whose files would replace an input,
+    or that holds an earlier run (unless ``--overwrite`` and it was an array run: then
+    remove exactly its files)."""
+    refuse_input_targets(args.out, config_inputs(cfg), files=ARRAY_RUN_FILES)
+    prepare_out(args.out, ARRAY_RUN_FILES, command="xbar array", overwrite=args.overwrite)
+
+
 def _load(args):
     from xbar.array.config import load_array_config
 
@@ -202,6 +249,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from xbar.array.nodal import ideal_element_read
 
     cfg = _load(args)
+    _prepare_out(cfg, args)
     if args.backend == "nodal":
         _warm_up()
     t0 = time.perf_counter()
@@ -274,6 +322,7 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
 
     cfg = _load(args)
     _check_read(cfg, args.read)
+    _prepare_out(cfg, args)
     k = args.read
     v_k = cfg.v_V[k : k + 1]
     try:
@@ -345,13 +394,7 @@ def cmd_netlist(args: argparse.Namespace) -> int:
         return _schedule_netlist(args)
     cfg = _load(args)
     _check_read(cfg, args.read)
-    inputs = [Path(args.config)] + [
-        Path(v)
-        for tab in ("cells", "read")
-        for k, v in cfg.resolved.get(tab, {}).items()
-        if k.endswith("_file")
-    ]
-    if any(args.out.resolve() == p.resolve() for p in inputs):
+    if any(args.out.resolve() == p.resolve() for p in config_inputs(cfg).values()):
         raise ConfigError(
             "--out would overwrite an input (the config or one of its data files)",
             source=str(args.out),

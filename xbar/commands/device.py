@@ -25,7 +25,7 @@ from xbar.devices.cards import Card, Variability, load_card, shipped_cards
 from xbar.devices.cells import KERNELS, CellArray
 from xbar.devices.protocol import parse_protocol
 from xbar.errors import CardError
-from xbar.records import RECORD_FILES, read_record, write_record
+from xbar.records import RECORD_FILES, prepare_out, refuse_input_targets, write_record
 
 FLOAT_FORMAT = "%.15g"
 #: Where ``xbar device pulses`` starts: ``--start`` choices.
@@ -258,29 +258,11 @@ DEVICE_RUN_FILES = (
 )
 
 
-def _prepare_out(out: Path, overwrite: bool) -> None:
-    """Refuse a folder holding an earlier run unless ``overwrite`` and that run was a device
-    run (then remove its files); another command's record is never removed."""
-    from xbar.errors import ConfigError
-
-    earlier = [n for n in DEVICE_RUN_FILES if (out / n).exists()]
-    if not earlier:
-        return
-    record = read_record(out) or {}
-    command = str(record.get("command", ""))
-    if command and not command.startswith("xbar device "):
-        raise ConfigError(
-            f"holds the results of another command (`{command}`); use another --out",
-            source=str(out),
-        )
-    if not overwrite:
-        raise ConfigError(
-            f"holds an earlier run's results ({', '.join(earlier[:3])}); use "
-            "another --out or --overwrite to replace them",
-            source=str(out),
-        )
-    for n in earlier:
-        (out / n).unlink()
+def _prepare_out(out: Path, overwrite: bool, card: Card) -> None:
+    """Refuse an ``out`` whose files would replace the card, or that holds an earlier run
+    (unless ``overwrite`` and that run was a device run: then remove its files)."""
+    refuse_input_targets(out, {"card file": card.source}, files=DEVICE_RUN_FILES)
+    prepare_out(out, DEVICE_RUN_FILES, command="xbar device", overwrite=overwrite)
 
 
 def _check_size(n_values: float, what: str, option: str) -> None:
@@ -322,7 +304,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         f"{n_cells} cells x {len(phases)} phases x {args.points} points",
         "--points",
     )
-    _prepare_out(args.out, args.overwrite)
+    _prepare_out(args.out, args.overwrite, card)
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     trace, cycles = simulate_protocol(cells, phases, points_per_phase=args.points)
@@ -377,7 +359,7 @@ def cmd_pulses(args: argparse.Namespace) -> int:
     )
     cells = _cells_for(card, args.cells, args.seed)
     cells.require_pulses()
-    _prepare_out(args.out, args.overwrite)
+    _prepare_out(args.out, args.overwrite, card)
     args.out.mkdir(parents=True, exist_ok=True)
     start = args.start
     if start == "auto":
