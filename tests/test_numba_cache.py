@@ -1,0 +1,90 @@
+"""Cached kernels never outlive a change to code or constants they were built from."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+from xbar import numba_cache
+
+RUN = textwrap.dedent(
+    """
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, sys.argv[1])
+    if sys.argv[2] == "guard":
+        from xbar.numba_cache import clear_stale
+        clear_stale(Path(sys.argv[1]) / "pkg")
+    import numpy as np
+    from pkg import b
+    print(b.f(np.array([10.0, 20.0])))
+    """
+)
+
+
+def _package(root: Path, c: int) -> None:
+    pkg = root / "pkg"
+    pkg.mkdir(exist_ok=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text(f"import numba  # noqa: F401\nC = {c}\n")
+    (pkg / "b.py").write_text(
+        "import numba\nfrom pkg import a\n\n\n@numba.njit(cache=True)\ndef f(x):\n"
+        "    return x[a.C]\n"
+    )
+
+
+def _run(root: Path, mode: str) -> float:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    out = subprocess.run(
+        [sys.executable, "-c", RUN, str(root), mode],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=env,
+        timeout=300,
+    ).stdout
+    return float(out.split()[-1])
+
+
+def test_a_constant_of_another_module_is_not_served_stale(tmp_path):
+    # numba alone (mode "bare") would load b.f's first build after a.C changes: it checks
+    # only b.py's own stamp, and a.C is a constant built into that build
+    _package(tmp_path, 0)
+    assert _run(tmp_path, "guard") == 10.0
+    _package(tmp_path, 1)  # only a.py changes
+    assert _run(tmp_path, "guard") == 20.0
+
+
+def test_clear_stale_removes_only_the_kernel_modules_caches_and_only_after_a_change(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "__pycache__").mkdir(parents=True)
+    (pkg / "k.py").write_text("import numba\n")
+    (pkg / "plain.py").write_text("x = 1\n")
+    cached = [pkg / "__pycache__" / n for n in ("k.f-1.py311.nbi", "k.f-1.py311.1.nbc")]
+    other = pkg / "__pycache__" / "plain.cpython-311.pyc"
+    for f in (*cached, other):
+        f.write_bytes(b"x")
+    assert numba_cache.clear_stale(pkg) == 2  # no digest yet: the cache is not trusted
+    assert not any(f.exists() for f in cached) and other.exists()
+    for f in cached:
+        f.write_bytes(b"x")
+    assert numba_cache.clear_stale(pkg) == 0  # nothing changed
+    (pkg / "plain.py").write_text("x = 2\n")
+    assert numba_cache.clear_stale(pkg) == 0  # not a kernel source
+    (pkg / "k.py").write_text("import numba\nC = 3\n")
+    assert numba_cache.clear_stale(pkg) == 2
+
+
+def test_the_numba_cache_dir_mirror_is_cleared_too(tmp_path, monkeypatch):
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "k.py").write_text("import numba\n")
+    root = tmp_path / "numba_cache"
+    mirror = root / pkg.resolve().relative_to(pkg.resolve().anchor)
+    mirror.mkdir(parents=True)
+    (mirror / "k.f-1.py311.nbi").write_bytes(b"x")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(root))
+    assert numba_cache.clear_stale(pkg) == 1
