@@ -28,6 +28,7 @@ def _records():
     from xbar.devices.cards import Card
     from xbar.experiments.config import TABLES
     from xbar.learning.rules import REGISTRY
+    from xbar.sweeps.jobs import DeviceJobFile
     from xbar.sweeps.spec import SweepTable
     from xbar.synapses.config import SynapseConfig
 
@@ -38,6 +39,7 @@ def _records():
         SynapseConfig,
         ArrayFile,
         SweepTable,
+        DeviceJobFile,
         Card,
     ]
     while todo:
@@ -113,6 +115,11 @@ def test_config_check_accepts_every_shipped_file(path, capsys):
             "[cells]\ncard = 'rram'\n[read]\nvoltage_V = 0.1\n",
             "array.r_sense must be >= 0 ohm (got -1.0)",
         ),
+        # a misspelt marking table is reported against that kind's tables
+        ("[aray]\nrows = 2\n[cells]\ncard = 'rram'\n", "aray unknown table; did you mean 'array'"),
+        ("[device]\ncard = 'sno_gas'\nprotocol = 'h2:60s'\ncells = 0\n", "device.cells must be"),
+        ("[device]\ncard = 'sno_gas'\n", "device.protocol is required"),
+        ("[run]\nbogus = 1\n[[tasks]]\nclasses = [0]\ncount = 2\n", "run.bogus unknown field"),
     ],
 )
 def test_config_check_names_the_problem(tmp_path, capsys, text, fragment):

@@ -37,7 +37,9 @@ def _experiment() -> str:
         "Tables `[experiment]`, `[data]`, `[network]`, one table per learning rule "
         "(`[stdp]`, `[powerlaw]`, `[asp]`), one or more `[[tasks]]`, `[output]`, and "
         "optionally `[synapses]` (a device crossbar as the weight store; left out, the "
-        "synapses are ideal). Relative paths are relative to the config file's folder.\n",
+        "synapses are ideal). Relative paths are relative to the config file's folder. "
+        "The `[run]` table is what `xbar run` writes into a results folder's `config.toml`; "
+        "it is checked and otherwise ignored.\n",
     ]
     for name, cls in TABLES.items():
         parts.append(reference(cls, "[tasks]" if name == "tasks" else name))
@@ -60,6 +62,7 @@ def _array() -> str:
 
 
 def _sweep() -> str:
+    from xbar.sweeps.jobs import DeviceJobFile
     from xbar.sweeps.spec import SweepTable
 
     return "\n".join(
@@ -70,6 +73,10 @@ def _sweep() -> str:
             "its value a list, `{start, stop, num, log}` or `{start, stop, step}`; every "
             "point's config is validated by the rules of its kind before anything runs.\n",
             reference(SweepTable, "sweep"),
+            'The base of a `kind = "run"` sweep is an experiment config and that of '
+            '`kind = "array"` an array config (above); that of `kind = "device"` is a '
+            "device job:\n",
+            _file_reference(DeviceJobFile),
         ]
     )
 

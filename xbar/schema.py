@@ -179,6 +179,7 @@ def build(
     source: str,
     prefix: str = "",
     error: type[InputError] = CardError,
+    what: str = "field",
 ) -> Any:
     """Build record ``cls`` from a parsed TOML table, validating every field.
 
@@ -194,6 +195,9 @@ def build(
         Dotted path of ``data`` inside the file, for messages.
     error
         The :class:`InputError` subclass to raise.
+    what
+        What an unknown key of ``data`` is called in the message (``"table"`` for a
+        record that is a whole file).
 
     Raises
     ------
@@ -206,17 +210,17 @@ def build(
         )
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    check_keys(data, fields, source=source, prefix=prefix, error=error)
+    check_keys(data, fields, source=source, prefix=prefix, error=error, what=what)
     values: dict[str, Any] = {}
     for name, f in fields.items():
         path = _path(prefix, name)
         if data.get(name) is None:  # absent (a mapping built in Python may say None)
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
                 rule = f.metadata.get("rule")
-                what = f" ({rule.describe()}{_unit(f)})" if rule else ""
+                detail = f" ({rule.describe()}{_unit(f)})" if rule else ""
                 if _is_record(hints[name]):
-                    what = f": a table [{path}]"
-                raise error(f"is required{what}", source=source, field=path)
+                    detail = f": a table [{path}]"
+                raise error(f"is required{detail}", source=source, field=path)
             continue
         values[name] = _convert(hints[name], f, data[name], source=source, path=path, error=error)
     record = cls(**values)

@@ -152,7 +152,7 @@ def test_netlist_command(cfg, tmp_path):
             lambda s: s.replace("r_wire_col", "r_wire_coll"),
             "array.r_wire_coll unknown field; did you mean 'r_wire_col'?",
         ),
-        (lambda s: s.replace("[read]", "[reed]"), "reed unknown field; did you mean 'read'?"),
+        (lambda s: s.replace("[read]", "[reed]"), "reed unknown table; did you mean 'read'?"),
         (lambda s: s.replace('"1R"', '"2R"'), "array.topology must be one of"),
         (lambda s: s.replace("rows = 3", "rows = 0"), "array.rows must be an integer >= 1"),
         (

@@ -276,7 +276,7 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
     relative to ``path``'s folder and errors name ``path``."""
     path = Path(path)
     source = str(path)
-    doc = schema.build(ArrayFile, data, source=source, error=ConfigError)
+    doc = schema.build(ArrayFile, data, source=source, error=ConfigError, what="table")
     folder = path.resolve().parent
     arr = doc.array
     topology = arr.topology

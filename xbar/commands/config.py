@@ -8,7 +8,12 @@ from pathlib import Path
 from xbar.commands.argtypes import ACTION_METAVAR
 
 #: The kinds of file ``xbar config check`` recognises, by the table that marks each.
-KINDS = ("experiment", "array", "sweep", "card")
+KINDS = ("experiment", "array", "sweep", "card", "device")
+
+#: The table that marks each kind (an experiment config is the rest).
+MARKS = {"sweep": "sweep", "array": "array", "card": "card", "device": "device"}
+
+_EXPERIMENT_TABLES = ("experiment", "data", "network", "tasks", "output", "run", "synapses")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -35,8 +40,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "check",
         help="validate a config file without running it",
         description="Validate FILE as the kind its tables say (an experiment config, an "
-        "array config with [array], a sweep with [sweep], a device card with [card]) and "
-        "print a one-line summary; exit 2 naming the first problem.",
+        "array config with [array], a sweep with [sweep], a device card with [card], a "
+        "sweep's device job with [device]) and print a one-line summary; exit 2 naming the "
+        "first problem.",
     )
     chk.add_argument("file", type=Path, metavar="FILE", help="the TOML file to check")
     chk.set_defaults(func=cmd_check)
@@ -56,13 +62,20 @@ def cmd_reference(args: argparse.Namespace) -> int:
 
 
 def file_kind(doc: dict) -> str:
-    """Which kind of file a parsed TOML document is (one of :data:`KINDS`)."""
-    if "sweep" in doc:
-        return "sweep"
-    if "array" in doc:
-        return "array"
-    if "card" in doc:
-        return "card"
+    """Which kind of file a parsed TOML document is (one of :data:`KINDS`): the kind whose
+    marking table it has; else the kind whose marking table one of its tables misspells (so
+    that the error lists that kind's tables); else an experiment config."""
+    import difflib
+
+    for kind, table in MARKS.items():
+        if table in doc:
+            return kind
+    for key in doc:
+        if key in _EXPERIMENT_TABLES:
+            continue
+        close = difflib.get_close_matches(str(key), list(MARKS.values()), n=1, cutoff=0.75)
+        if close:
+            return next(k for k, t in MARKS.items() if t == close[0])
     return "experiment"
 
 
@@ -72,7 +85,12 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     path: Path = args.file
     kind = file_kind(read_toml(path))
-    if kind == "sweep":
+    if kind == "device":
+        from xbar.sweeps.jobs import device_job_from_dict
+
+        job = device_job_from_dict(read_toml(path), source=str(path), base_dir=path.parent)
+        what = f"{job['cells']} {job['card'].name} cells through {len(job['phases'])} phase(s)"
+    elif kind == "sweep":
         from xbar.sweeps.spec import load_sweep
 
         sw = load_sweep(path)

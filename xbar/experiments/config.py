@@ -122,6 +122,24 @@ class TaskSpec:
 
 
 @dataclass(frozen=True)
+class RunInfoTable:
+    """What ``xbar run`` writes into the ``config.toml`` of its results: for information
+    only, ignored when the file is read back (it is checked, not used)."""
+
+    xbar_version: str = field(default="", metadata=spec("The xbar version that ran."))
+    n_inputs: int = field(default=0, metadata=spec("Inputs (pixels) of the data.", lo=0))
+    n_train_images: int = field(default=0, metadata=spec("Training images.", lo=0))
+    n_test_images: int = field(default=0, metadata=spec("Test images.", lo=0))
+    mean_fill: float = field(
+        default=0.0, metadata=spec("The data's mean intensity over its maximum.", lo=0, hi=1)
+    )
+    column_total: float = field(
+        default=0.0, metadata=spec("The column-normalisation total used.", lo=0)
+    )
+    input_gain: float = field(default=0.0, metadata=spec("The input gain used.", lo=0))
+
+
+@dataclass(frozen=True)
 class OutputTable:
     """What a run writes besides its tables."""
 
@@ -263,6 +281,7 @@ def config_from_dict(
         for k, t in enumerate(doc["tasks"])
     )
     out = _table(doc, "output", OutputTable, src)
+    _table(doc, "run", RunInfoTable, src)  # informational: checked, not used
     synapses = None
     if "synapses" in doc:
         synapses = synapse_config(doc["synapses"], source=source, base_dir=base_dir)
@@ -291,6 +310,7 @@ TABLES: dict[str, type] = {
     "network": NetworkParams,
     "tasks": TaskSpec,
     "output": OutputTable,
+    "run": RunInfoTable,
 }
 
 

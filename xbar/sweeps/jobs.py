@@ -20,60 +20,66 @@ import math
 import tempfile
 import time
 import traceback
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from xbar import schema
 from xbar.errors import ConfigError
+from xbar.schema import spec
 
 #: Columns of a ``run`` point's metrics that name the row rather than measure it.
 RUN_KEYS = ("rule", "seed", "synapses")
 
 
+@dataclass(frozen=True)
+class DeviceTable:
+    """A device job of a sweep (``kind = "device"``): a cell population through a protocol."""
+
+    card: str = field(
+        metadata=spec(
+            "Device card: a shipped card's name or a .toml path (relative to the "
+            "base file's folder)."
+        )
+    )
+    protocol: str = field(
+        metadata=spec('Protocol, as for xbar device simulate (e.g. "h2:60s,air:60s").')
+    )
+    cells: int = field(default=16, metadata=spec("Cells simulated.", lo=1, hi=1_000_000))
+    points: int = field(default=60, metadata=spec("Points per phase.", lo=2, hi=100_000))
+    seed: int = field(
+        default=0, metadata=spec("Seed of the cells' spread and noise.", lo=0, hi=2**63 - 1)
+    )
+
+
+@dataclass(frozen=True)
+class DeviceJobFile:
+    """A device job's base file: one ``[device]`` table."""
+
+    device: DeviceTable = field(metadata=spec("The device job."))
+
+
 def device_job_from_dict(doc: dict, *, source: str, base_dir: Path) -> dict[str, Any]:
-    """Validate a ``device`` job config; returns ``card, protocol, cells, points, seed``."""
+    """Validate a ``device`` job config; returns ``card, protocol, cells, points, seed`` and
+    the parsed ``phases``."""
     from xbar.devices.cards import load_card
+    from xbar.devices.cells import CellArray
     from xbar.devices.protocol import parse_protocol
 
-    for key in doc:
-        if key != "device":
-            raise ConfigError("unknown table; a device job has [device]", source=source, field=key)
-    dev = doc.get("device")
-    if not isinstance(dev, dict):
-        raise ConfigError("missing table [device]", source=source, field="device")
-    allowed = ("card", "protocol", "cells", "points", "seed")
-    for key in dev:
-        if key not in allowed:
-            raise ConfigError(
-                f"unknown field; allowed: {', '.join(allowed)}",
-                source=source,
-                field=f"device.{key}",
-            )
-    for key in ("card", "protocol"):
-        if not isinstance(dev.get(key), str):
-            raise ConfigError("is required (a string)", source=source, field=f"device.{key}")
-    ints = {"cells": (1, 1_000_000, 16), "points": (2, 100_000, 60), "seed": (0, 2**63 - 1, 0)}
-    out: dict[str, Any] = {}
-    for key, (lo, hi, default) in ints.items():
-        v = dev.get(key, default)
-        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-            raise ConfigError(
-                f"must be an integer in [{lo}, {hi}] (got {v!r})",
-                source=source,
-                field=f"device.{key}",
-            )
-        out[key] = v
-    card_ref = dev["card"]
-    local = Path(base_dir) / card_ref
-    card = load_card(str(local) if local.suffix == ".toml" and local.is_file() else card_ref)
-    out["card"] = card
-    out["protocol"] = dev["protocol"]
-    from xbar.devices.cells import CellArray
-
+    dev = schema.build(DeviceJobFile, doc, source=source, error=ConfigError, what="table").device
+    local = Path(base_dir) / dev.card
+    card = load_card(str(local) if local.suffix == ".toml" and local.is_file() else dev.card)
     cells = CellArray.create(card, (1,), rng=0)
-    out["phases"] = parse_protocol(dev["protocol"], conditions=cells.conditions)
-    return out
+    return {
+        "card": card,
+        "protocol": dev.protocol,
+        "cells": dev.cells,
+        "points": dev.points,
+        "seed": dev.seed,
+        "phases": parse_protocol(dev.protocol, conditions=cells.conditions),
+    }
 
 
 def _run_rows(doc: dict, base_dir: Path) -> list[dict]:
