@@ -19,8 +19,12 @@ from typing import Any
 
 from xbar import __version__
 from xbar.errors import ConfigError
+from xbar.records import RECORD_FILES, refuse_input_targets
 from xbar.sweeps.jobs import execute
 from xbar.sweeps.spec import Point, SweepSpec
+
+#: What a sweep writes into its folder besides ``points/``: the tables and the run record.
+SWEEP_FILES = ("results.csv", "results.parquet", *RECORD_FILES)
 
 #: Leading columns of the results table, before the axes and the metrics.
 ID_COLUMNS = ["point_id", "status", "error", "wall_s", "xbar_version", "git_commit"]
@@ -334,8 +338,18 @@ def run_sweep(
     overwrite
         Remove an earlier sweep's records and tables from ``out`` first.  Without ``resume``
         or ``overwrite`` a folder holding an earlier sweep's records is refused.
+
+    Raises
+    ------
+    ConfigError
+        Before anything is written: the run record or a table would replace the sweep file
+        or its base config (:func:`xbar.records.refuse_input_targets`); the folder holds an
+        earlier sweep and neither ``resume`` nor ``overwrite`` is given, or both are.
     """
     out = Path(out)
+    refuse_input_targets(
+        out, {"sweep file": spec.source, "base config": spec.base}, files=SWEEP_FILES
+    )
     workers = workers or os.cpu_count() or 1
     folder = records_dir(out)
     earlier = folder.is_dir() and any(folder.glob("*.json"))
