@@ -233,14 +233,15 @@ def prepare_data(cfg: ExperimentConfig) -> RunData:
     """
     data = load_dataset(cfg.data)
     train, test = split_by_index(data, cfg.train_fraction)
-    for t in cfg.tasks:
-        missing = [c for c in t.classes if not np.any(train.labels == c)]
-        if missing:
-            raise DataError(
-                f"classes {missing} have no training images in {cfg.data}",
-                field="tasks.classes",
-                value=missing,
-            )
+    for k, t in enumerate(cfg.tasks):
+        for i, c in enumerate(t.classes):
+            if not np.any(train.labels == c):
+                raise DataError(
+                    f"= {c}: no training images of this class in {cfg.data}",
+                    source=cfg.source,
+                    field=f"tasks[{k}].classes[{i}]",
+                    value=c,
+                )
     means = class_mean_images(train.images, train.labels, sorted(cfg.classes))
     return RunData(data, train, test, means)
 

@@ -1,4 +1,4 @@
-"""The device commands as a newcomer meets them: the card table, pulse trains that act
+"""The device commands' everyday workflow: the card table, pulse trains that act
 (mid-window start, pulse interval), fitting a multi-cell trace, and the run record."""
 
 from __future__ import annotations
