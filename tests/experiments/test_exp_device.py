@@ -179,3 +179,20 @@ def test_bad_synapses_in_a_run_config_exit_2_naming_the_field(tmp_path, capsys):
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
     assert "synapses.card" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_resume_with_fewer_seeds_keeps_every_kept_run_s_pulses(tmp_path):
+    doc = _doc({"card": "sno_synapse"}, rules=("stdp",), count=3)
+    doc["experiment"]["seeds"] = [0, 1]
+    cfg = config_from_dict(doc, source="t.toml", base_dir=REPO)
+    run_experiment(cfg, tmp_path, progress=False)
+    full = pd.read_parquet(tmp_path / "pulses.parquet")
+    assert set(full.seed) == {0, 1}
+    # resume with seed 1 only: seed 0's rows stay in metrics.csv, so its pulses stay too
+    run_experiment(cfg.with_overrides(seed=1), tmp_path, progress=False, resume=True)
+    again = pd.read_parquet(tmp_path / "pulses.parquet")
+    assert set(again.seed) == {0, 1}
+    pd.testing.assert_frame_equal(
+        again.sort_values(list(again.columns)).reset_index(drop=True),
+        full.sort_values(list(full.columns)).reset_index(drop=True),
+    )

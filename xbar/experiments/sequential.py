@@ -175,6 +175,8 @@ def run_experiment(
         if bar is not None:
             bar.close()
         if record:
-            merge_pulses(out, run_groups(cfg), len(cfg.tasks))
+            # every kept run's pulses too: a resume may run fewer seeds or rules than it keeps
+            kept = sorted(done - set(run_groups(cfg)), key=str)
+            merge_pulses(out, [*kept, *run_groups(cfg)], len(cfg.tasks))
         write_transitions(out, cfg)
     return rows
