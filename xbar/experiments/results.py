@@ -244,6 +244,11 @@ def prepare_folder(
     DataError
         ``resume`` is given and the earlier ``metrics.csv`` is damaged (left untouched).
     """
+    records.refuse_input_targets(
+        out,
+        {"config": cfg.source, "card file": cfg.synapses and cfg.synapses.card_record.source},
+        files=[n for n in RUN_FILES if "*" not in n],
+    )
     metrics = out / "metrics.csv"
     earlier = [n for n in ("metrics.csv", *records.RECORD_FILES) if (out / n).exists()]
     if not earlier:
