@@ -74,8 +74,9 @@ def weight_map_figure(
     grid = weight_grid(wn, shape)
     n = w.shape[1]
     cols = math.ceil(math.sqrt(n))
-    size = min(12.0, 2.0 + 0.9 * cols)
-    fig, ax = plt.subplots(figsize=(size, size * grid.shape[0] / grid.shape[1] + 0.8))
+    # wide enough for the two title lines beside the colour bar, however few the tiles
+    size = min(12.0, max(6.4, 2.0 + 0.9 * cols))
+    fig, ax = plt.subplots(figsize=(size, (size - 1.4) * grid.shape[0] / grid.shape[1] + 1.0))
     im = ax.imshow(grid, cmap="hot_r", vmin=0, vmax=1, interpolation="nearest")
     if labels is not None and cols <= 15:
         for j in range(n):
@@ -94,7 +95,7 @@ def weight_map_figure(
     ax.set_axis_off()
     largest = float(np.nanmax(peak)) if w.size else 0.0
     scale = f"each tile scaled to its own maximum (largest weight {largest:.3g})"
-    ax.set_title(f"{title}\n{scale}" if title else scale, fontsize=10)
+    ax.set_title(f"{title}\n{scale}" if title else scale, fontsize=9)
     fig.colorbar(im, ax=ax, shrink=0.8, label=TILE_SCALE_LABEL)
     fig.tight_layout()
     return fig
