@@ -26,18 +26,24 @@ RUN = textwrap.dedent(
 
 
 def _package(root: Path, c: int) -> None:
+    """``pkg.a.C = c``; ``pkg.b.f`` (cached) reads it.  Only the first call writes b.py,
+    so that numba's own check of b.py's stamp sees no change."""
     pkg = root / "pkg"
     pkg.mkdir(exist_ok=True)
+    (pkg / "a.py").write_text(f"C = {c}\n")
+    if (pkg / "b.py").exists():
+        return
     (pkg / "__init__.py").write_text("")
-    (pkg / "a.py").write_text(f"import numba  # noqa: F401\nC = {c}\n")
     (pkg / "b.py").write_text(
         "import numba\nfrom pkg import a\n\n\n@numba.njit(cache=True)\ndef f(x):\n"
         "    return x[a.C]\n"
     )
 
 
-def _run(root: Path, mode: str) -> float:
+def _run(root: Path, mode: str, cache_dir: Path | None = None) -> float:
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = str(cache_dir)
     out = subprocess.run(
         [sys.executable, "-c", RUN, str(root), mode],
         capture_output=True,
@@ -50,12 +56,32 @@ def _run(root: Path, mode: str) -> float:
 
 
 def test_a_constant_of_another_module_is_not_served_stale(tmp_path):
-    # numba alone (mode "bare") would load b.f's first build after a.C changes: it checks
-    # only b.py's own stamp, and a.C is a constant built into that build
+    # numba alone (mode "bare") loads b.f's first build after a.C changes: it checks only
+    # b.py's own stamp, and a.C is a constant built into that build
     _package(tmp_path, 0)
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    _package(bare, 0)
+    assert _run(bare, "bare") == 10.0
+    _package(bare, 1)
+    assert _run(bare, "bare") == 10.0  # the hazard the guard exists for
     assert _run(tmp_path, "guard") == 10.0
     _package(tmp_path, 1)  # only a.py changes
     assert _run(tmp_path, "guard") == 20.0
+
+
+def test_the_same_under_numba_cache_dir(tmp_path):
+    # numba's own layout under NUMBA_CACHE_DIR (<parent>_<sha1 of its path>), and a digest of
+    # its own: the in-tree run above must not make this location's old builds look current
+    root, cache = tmp_path / "src", tmp_path / "numba_cache"
+    root.mkdir()
+    _package(root, 0)
+    assert _run(root, "guard", cache) == 10.0
+    assert any(cache.rglob("b.f-*.nbi"))
+    assert _run(root, "guard") == 10.0  # in-tree caches, their own digest
+    _package(root, 1)
+    assert _run(root, "guard") == 20.0
+    assert _run(root, "guard", cache) == 20.0
 
 
 def test_clear_stale_removes_only_the_kernel_modules_caches_and_only_after_a_change(tmp_path):
@@ -72,19 +98,6 @@ def test_clear_stale_removes_only_the_kernel_modules_caches_and_only_after_a_cha
     for f in cached:
         f.write_bytes(b"x")
     assert numba_cache.clear_stale(pkg) == 0  # nothing changed
-    (pkg / "plain.py").write_text("x = 2\n")
-    assert numba_cache.clear_stale(pkg) == 0  # not a kernel source
-    (pkg / "k.py").write_text("import numba\nC = 3\n")
+    (pkg / "plain.py").write_text("x = 2\n")  # a kernel may read any module's constants
     assert numba_cache.clear_stale(pkg) == 2
-
-
-def test_the_numba_cache_dir_mirror_is_cleared_too(tmp_path, monkeypatch):
-    pkg = tmp_path / "pkg"
-    pkg.mkdir()
-    (pkg / "k.py").write_text("import numba\n")
-    root = tmp_path / "numba_cache"
-    mirror = root / pkg.resolve().relative_to(pkg.resolve().anchor)
-    mirror.mkdir(parents=True)
-    (mirror / "k.f-1.py311.nbi").write_bytes(b"x")
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(root))
-    assert numba_cache.clear_stale(pkg) == 1
+    assert other.exists()  # only kernel caches go

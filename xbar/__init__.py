@@ -16,5 +16,5 @@ __version__ = "0.1.0"
 from xbar.numba_cache import clear_stale as _clear_stale  # noqa: E402
 
 # A cached kernel has the code and constants of the modules it uses built in, but numba
-# checks only its own file: drop the package's cached kernels when any kernel source changed.
+# checks only its own file: drop the package's cached kernels when any source changed.
 _clear_stale()

@@ -5,11 +5,18 @@ only.  A kernel that calls a compiled function of another module, or reads
 another module's constants (the rules' ``RC_*`` places, the synapse layout's
 ``SI_*``), has that code and those values built in: after an edit of the other
 module it would load the old build without a word.  :func:`clear_stale` closes
-that gap for the package: it keeps a digest of every source file that uses
-numba, and when any of them changed since the digest was written it removes
-the package's cached kernels (``*.nbi``, ``*.nbc``), so that each is compiled
+that gap for the package: it keeps a digest of every source file of the
+package (a kernel may read any module's constants, not only those that
+mention numba), and when any of them changed since the digest was written it
+removes the package's cached kernels (``*.nbi``, ``*.nbc``) from where numba
+keeps them (``__pycache__`` beside each source, or numba's own layout under
+``NUMBA_CACHE_DIR``; one digest per cache location), so that each is compiled
 again from the current sources.  An installed package never changes, so the
-check costs one digest of its kernel sources per process.
+check costs one digest of its sources per process (a few ms).
+
+A process that imported the old sources and compiles a kernel after the
+check (a long run during an edit) can still save a build of the old code; the
+next edit clears it again.
 """
 
 from __future__ import annotations
@@ -23,15 +30,9 @@ STAMP_NAME = "numba_sources.sha256"
 
 
 def kernel_sources(package: Path) -> list[Path]:
-    """The package's source files that use numba, sorted."""
-    out = []
-    for path in sorted(package.rglob("*.py")):
-        try:
-            if b"numba" in path.read_bytes():
-                out.append(path)
-        except OSError:
-            continue
-    return out
+    """The package's source files (all of them: a kernel may read any module's constants),
+    sorted."""
+    return sorted(p for p in package.rglob("*.py") if "__pycache__" not in p.parts)
 
 
 def sources_digest(package: Path, sources: list[Path]) -> str:
@@ -45,16 +46,25 @@ def sources_digest(package: Path, sources: list[Path]) -> str:
     return h.hexdigest()
 
 
+def _user_cache_subpath(src: Path) -> str:
+    """numba's folder name for ``src``'s kernels under ``NUMBA_CACHE_DIR``:
+    ``<parent>_<sha1 of the parent's absolute path>``."""
+    try:
+        from numba.core.caching import _CacheLocator
+
+        return _CacheLocator.get_suitable_cache_subpath(str(src))
+    except (ImportError, AttributeError):  # the same rule, should numba move it
+        parent = os.path.dirname(os.path.abspath(src))
+        return "_".join([os.path.split(parent)[-1], hashlib.sha1(parent.encode()).hexdigest()])
+
+
 def cache_dirs(sources: list[Path]) -> list[Path]:
-    """Where numba keeps the sources' cached kernels: ``__pycache__`` beside each source,
-    and its mirror under ``NUMBA_CACHE_DIR`` when that is set."""
-    dirs = {src.parent / "__pycache__" for src in sources}
+    """Where numba keeps the sources' cached kernels: under ``NUMBA_CACHE_DIR`` when that is
+    set (numba's own layout), else ``__pycache__`` beside each source."""
     root = os.environ.get("NUMBA_CACHE_DIR")
     if root:
-        for src in sources:
-            parent = src.parent.resolve()
-            dirs.add(Path(root) / parent.relative_to(parent.anchor))
-    return sorted(dirs)
+        return sorted({Path(root) / _user_cache_subpath(src) for src in sources})
+    return sorted({src.parent / "__pycache__" for src in sources})
 
 
 def clear_stale(package: Path | None = None) -> int:
@@ -72,7 +82,11 @@ def clear_stale(package: Path | None = None) -> int:
         be checked: a read-only install, a missing ``__pycache__``).
     """
     package = Path(__file__).resolve().parent if package is None else Path(package)
-    stamp = package / "__pycache__" / STAMP_NAME
+    root = os.environ.get("NUMBA_CACHE_DIR", "")
+    # one digest per cache location: a run with NUMBA_CACHE_DIR set must not trust a digest
+    # written for the in-tree caches, or the other way round
+    tag = hashlib.sha1(root.encode()).hexdigest()[:12] if root else ""
+    stamp = package / "__pycache__" / (f"{tag}.{STAMP_NAME}" if tag else STAMP_NAME)
     try:
         sources = kernel_sources(package)
         digest = sources_digest(package, sources)

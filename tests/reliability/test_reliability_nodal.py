@@ -6,7 +6,7 @@ is held to the sparse-LU reference, normwise, and must meet KCL itself."""
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from xbar.array import CrossbarSolver
@@ -30,6 +30,11 @@ def _log_uniform(lo: float, hi: float):
     r_end=_log_uniform(1e-6, 1e4),
     v_scale=_log_uniform(1e-6, 1e3),
 )
+# two cases a random search once found: 1e-6 ohm wires against 1e4 ohm ends (both solvers
+# off the exact answer by ~1e-6, the conditioning's share), and 1e-6 ohm ends (the KCL sum's
+# round-off is that of its 1e6 S terms)
+@example(rows=1, cols=2, seed=0, g_lo=1e-4, g_span=1.0, r_wire=1e-6, r_end=1e4, v_scale=10.0)
+@example(rows=1, cols=1, seed=1, g_lo=1e-4, g_span=1.0, r_wire=1e4, r_end=1e-6, v_scale=1.0)
 def test_solves_meet_kcl_and_the_sparse_reference(
     rows, cols, seed, g_lo, g_span, r_wire, r_end, v_scale
 ):
@@ -50,7 +55,13 @@ def test_solves_meet_kcl_and_the_sparse_reference(
         return  # refused: allowed, the solver says so
     ref = CrossbarSolver(p, g, method="sparse").solve(v)
     scale = np.abs(ref.currents_A).max() + 1e-300
-    assert np.abs(res.currents_A - ref.currents_A).max() <= 1e-6 * scale
+    # what double precision can promise: a relative error of about kappa * eps, kappa the
+    # spread of the branch conductances (cells, wires, ends) that bounds the system's condition
+    g_branches = np.array([g.min(), g.max(), 1.0 / r_wire, 1.0 / r_end])
+    kappa = g_branches.max() / g_branches.min()
+    eps = np.finfo(float).eps
+    assert np.abs(res.currents_A - ref.currents_A).max() <= max(1e-6, 10 * kappa * eps) * scale
     resid = np.abs(kcl_residual(p, g, v, res)).max()
     i_scale = max(scale, np.abs(v).max() / (r_end + r_wire))
-    assert resid <= 1e-6 * i_scale
+    # the KCL sum's own round-off is that of its largest terms, g_max |v|
+    assert resid <= 1e-6 * i_scale + 100 * eps * g_branches.max() * np.abs(v).max()
