@@ -205,3 +205,32 @@ def test_command_line_overrides_obey_the_config_rules(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--rules: rules lists stdp more than once" in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_resume_from_the_folder_s_own_record_and_a_table_of_a_rule_with_no_finished_rows(
+    tmp_path, capsys
+):
+    cfg = _cfg(tmp_path, experiment__rules=["stdp", "asp"])
+    out = tmp_path / "out"
+    assert _run(cfg, out) == 0
+    # the folder's own config.toml resumes it (nothing left to run)
+    assert _run(out / "config.toml", out, "--resume") == 0
+    # as if killed before asp finished: only stdp's rows are kept, so asp may change
+    lines = (out / "metrics.csv").read_text().splitlines(keepends=True)
+    header = lines[0].split(",")
+    rule_at = header.index("rule")
+    (out / "metrics.csv").write_text(
+        "".join([lines[0], *[r for r in lines[1:] if r.split(",")[rule_at] != "asp"]])
+    )
+    changed = _cfg(tmp_path, "changed.toml", experiment__rules=["stdp", "asp"])
+    changed.write_text(changed.read_text() + "\n[asp]\ntau_leak_s = 700.0\n")
+    capsys.readouterr()
+    assert _run(changed, out, "--resume") == 0, capsys.readouterr().err
+
+
+def test_a_data_source_and_a_seed_out_of_range_are_named(tmp_path, capsys):
+    bad = _cfg(tmp_path, "bad.toml", data__source="nonsense:x")
+    assert _run(bad, tmp_path / "o") == 2
+    assert "bad.toml: data.source must be 'digits' or 'mnist:DIR'" in capsys.readouterr().err
+    assert _run(_cfg(tmp_path), tmp_path / "o", "--seed", str(2**64)) == 2
+    assert "--seed" in capsys.readouterr().err

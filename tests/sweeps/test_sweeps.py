@@ -368,3 +368,5 @@ def test_a_sweep_leaves_the_common_run_record_that_reruns(tmp_path):
     first = load_sweep(path)
     assert [p.point_id for p in again.points] == [p.point_id for p in first.points]
     assert Path(info["config"]["sweep"]["base"]).is_absolute()
+    # and it resumes its own folder
+    assert main(["sweep", str(out / "config.toml"), "--out", str(out), "--resume"]) == 0

@@ -60,7 +60,11 @@ class ExperimentTable:
     seeds: tuple[int, ...] = field(
         default=(0,),
         metadata=spec(
-            "Seeds; one seed fixes every random draw of a run.", lo=0, min_items=1, unique=True
+            "Seeds; one seed fixes every random draw of a run.",
+            lo=0,
+            hi=2**63 - 1,
+            min_items=1,
+            unique=True,
         ),
     )
 
@@ -98,6 +102,14 @@ class DataTable:
         default=0,
         metadata=spec("Test images per class after each task (0: all).", lo=0),
     )
+
+    def check(self) -> list[tuple[str, str]]:
+        """``source`` is ``"digits"`` or ``"mnist:DIR"`` with a DIR."""
+        if self.source != "digits" and not (
+            self.source.startswith("mnist:") and len(self.source) > len("mnist:")
+        ):
+            return [("source", f"must be 'digits' or 'mnist:DIR' (got {self.source!r})")]
+        return []
 
 
 @dataclass(frozen=True)

@@ -165,6 +165,23 @@ def comparable(doc: dict) -> dict:
     return out
 
 
+def _refuse_differences(diff: list[str], out: Path) -> None:
+    if diff:
+        shown = ", ".join(diff[:8]) + (f" and {len(diff) - 8} more" if len(diff) > 8 else "")
+        raise ConfigError(
+            f"--resume: the earlier run in this folder had another config "
+            f"(differs in {shown}); use another --out or --overwrite",
+            source=str(out),
+        )
+
+
+def _same_file(a: str | Path, b: Path) -> bool:
+    try:
+        return Path(a).resolve() == b.resolve()
+    except OSError:
+        return False
+
+
 def _plain_json(value: Any) -> Any:
     return json.loads(json.dumps(value, default=str))
 
@@ -244,9 +261,13 @@ def prepare_folder(
     DataError
         ``resume`` is given and the earlier ``metrics.csv`` is damaged (left untouched).
     """
+    config_in = cfg.source
+    own = resume and records.read_record(out) is not None  # the folder's own run record
+    if own and config_in and _same_file(config_in, out / "config.toml"):
+        config_in = None  # resuming from that record: it is rewritten as it is
     records.refuse_input_targets(
         out,
-        {"config": cfg.source, "card file": cfg.synapses and cfg.synapses.card_record.source},
+        {"config": config_in, "card file": cfg.synapses and cfg.synapses.card_record.source},
         files=[n for n in RUN_FILES if "*" not in n],
     )
     metrics = out / "metrics.csv"
@@ -279,26 +300,18 @@ def prepare_folder(
         json.loads(json.dumps(comparable(doc), default=str)),
         json.loads(json.dumps(comparable(old_doc), default=str)),
     )
-    diff = _differences(new, old)
-    # a rule both runs have keeps its finished rows only under the same parameters
-    from xbar.learning.rules import RULE_NAMES
-
-    for rule in RULE_NAMES:
+    _refuse_differences(_differences(new, old), out)  # before reading metrics.csv
+    rows = read_metrics(metrics, metric_columns(cfg), len(cfg.tasks)) if metrics.is_file() else []
+    kept = {group[0] for group in done_groups(rows, len(cfg.tasks))}
+    # a rule whose finished rows are kept keeps them only under the same parameters
+    diff: list[str] = []
+    for rule in sorted(kept):
         if rule in doc and rule in old_doc:
             diff += _differences(_plain_json(doc[rule]), _plain_json(old_doc[rule]), rule)
-    if diff:
-        shown = ", ".join(diff[:8]) + (f" and {len(diff) - 8} more" if len(diff) > 8 else "")
-        raise ConfigError(
-            f"--resume: the earlier run in this folder had another config "
-            f"(differs in {shown}); use another --out or --overwrite",
-            source=str(out),
-        )
-    if not metrics.is_file():
-        return []
-    rows = read_metrics(metrics, metric_columns(cfg), len(cfg.tasks))
+    _refuse_differences(diff, out)
     # The rows of a rule this run leaves out are kept: so is that rule's table in the record
     # (``doc``), so that a later resume which brings the rule back is held to it.
-    for rule in sorted({row["rule"] for row in rows} - set(cfg.rules)):
+    for rule in sorted(kept - set(cfg.rules)):
         if rule not in old_doc:
             raise ConfigError(
                 f"--resume: holds rows of rule {rule!r} whose parameters its record lacks; "

@@ -176,7 +176,7 @@ def run_experiment(
             bar.close()
         if record:
             # every kept run's pulses too: a resume may run fewer seeds or rules than it keeps
-            kept = sorted(done - set(run_groups(cfg)), key=str)
+            kept = sorted(done - set(run_groups(cfg)), key=lambda g: (g[0], int(g[1]), g[2]))
             merge_pulses(out, [*kept, *run_groups(cfg)], len(cfg.tasks))
         write_transitions(out, cfg)
     return rows

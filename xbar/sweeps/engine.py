@@ -347,9 +347,11 @@ def run_sweep(
         earlier sweep and neither ``resume`` nor ``overwrite`` is given, or both are.
     """
     out = Path(out)
-    refuse_input_targets(
-        out, {"sweep file": spec.source, "base config": spec.base}, files=SWEEP_FILES
-    )
+    sweep_in: str | None = spec.source
+    own = resume and (out / "run.json").is_file()  # the folder's own run record
+    if own and Path(spec.source).resolve() == (out / "config.toml").resolve():
+        sweep_in = None  # resuming from that record: it is rewritten as it is
+    refuse_input_targets(out, {"sweep file": sweep_in, "base config": spec.base}, files=SWEEP_FILES)
     workers = workers or os.cpu_count() or 1
     folder = records_dir(out)
     earlier = folder.is_dir() and any(folder.glob("*.json"))
