@@ -102,3 +102,18 @@ def test_xbar_run_keeps_a_config_named_config_toml(tmp_path, capsys, monkeypatch
     assert "config.toml is the config" in err and err.count("\n") == 1
     assert (tmp_path / "config.toml").read_text() == SMALL_RUN
     assert sorted(p.name for p in tmp_path.iterdir()) == ["config.toml"]
+
+
+def test_overwrite_is_not_fooled_by_global_options_or_a_user_s_config(tmp_path, capsys):
+    out = tmp_path / "p"
+    args = ["device", "pulses", "rram", "--potentiate", "2", "--depress", "2", "--out", str(out)]
+    assert main(["--debug", *args]) == 0
+    assert main([*args, "--overwrite"]) == 0  # the record's `xbar --debug device ...` is ours
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "config.toml").write_text("# my own config\n")
+    capsys.readouterr()
+    args[-1] = str(mine)
+    assert main([*args, "--overwrite"]) == 2
+    assert "no run record (run.json) accounts for" in capsys.readouterr().err
+    assert (mine / "config.toml").read_text() == "# my own config\n"

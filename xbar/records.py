@@ -160,6 +160,21 @@ def refuse_input_targets(
                 )
 
 
+def _without_global_options(command: str) -> str:
+    """``xbar --debug device pulses ...`` -> ``xbar device pulses ...``: the options given
+    before the subcommand (which are not part of what the command is)."""
+    try:
+        words = shlex.split(command)
+    except ValueError:
+        return command
+    if not words or words[0] != "xbar":
+        return command
+    rest = words[1:]
+    while rest and rest[0].startswith("-"):
+        rest = rest[1:]
+    return shlex.join(["xbar", *rest])
+
+
 def prepare_out(out: str | Path, files: Iterable[str], *, command: str, overwrite: bool) -> None:
     """Refuse a folder holding an earlier run's results unless ``overwrite``; then remove them.
 
@@ -187,6 +202,12 @@ def prepare_out(out: str | Path, files: Iterable[str], *, command: str, overwrit
     if not earlier:
         return
     record = read_record(out)
+    if record is None and (out / "config.toml").exists() and "config.toml" in earlier:
+        # no run.json: this config.toml is not a record of ours (a user's own config, say)
+        raise ConfigError(
+            "holds a config.toml that no run record (run.json) accounts for; use another --out",
+            source=str(out),
+        )
     if record is not None:
         wrote = record.get("command")
         if not isinstance(wrote, str):
@@ -194,6 +215,7 @@ def prepare_out(out: str | Path, files: Iterable[str], *, command: str, overwrit
                 "holds a run record that does not say which command wrote it; use another --out",
                 source=str(out),
             )
+        wrote = _without_global_options(wrote)
         if wrote != command and not wrote.startswith(command + " "):
             raise ConfigError(
                 f"holds the results of another command (`{wrote}`); use another --out",
