@@ -361,6 +361,7 @@ def test_a_sweep_leaves_the_common_run_record_that_reruns(tmp_path):
 
     info = read_record(out)
     assert info["kind"] == "device" and info["points"] == 4
+    assert info["command"] == f"xbar sweep {path} --out {out} --workers 1"
     assert info["axes"] == ["device.cells", "seed"]
     assert info["config_hash"] == config_hash(info["config"])
     # config.toml is the sweep with an absolute base: the same points from anywhere

@@ -143,6 +143,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         resume=args.resume,
         overwrite=args.overwrite,
         progress=not args.no_progress and sys.stderr.isatty(),
+        argv=getattr(args, "argv", None),
     )
     png = _report(args.out, table, list(spec.axes), spec.kind)
     n_done = int((table.drop_duplicates("point_id")["status"] == "done").sum()) if len(table) else 0

@@ -13,7 +13,7 @@ import json
 import os
 import subprocess
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -282,7 +282,7 @@ def _plain(values: Any) -> Any:
     return values.item() if hasattr(values, "item") else values
 
 
-def write_sweep_record(spec: SweepSpec, out: Path) -> None:
+def write_sweep_record(spec: SweepSpec, out: Path, argv: Sequence[str] | None = None) -> None:
     """Write the sweep's run record: ``config.toml`` (the sweep file with its base made
     absolute, to give back to ``xbar sweep``) and ``run.json`` (with ``source``, ``kind``,
     ``axes`` and ``points``)."""
@@ -302,6 +302,7 @@ def write_sweep_record(spec: SweepSpec, out: Path) -> None:
         kind=spec.kind,
         axes=list(spec.axes),
         points=len(spec.points),
+        argv=argv,
     )
 
 
@@ -315,6 +316,7 @@ def run_sweep(
     overwrite: bool = False,
     progress: bool = True,
     on_record: Callable[[dict], None] | None = None,
+    argv: Sequence[str] | None = None,
 ):
     """Run every point of ``spec`` not already done; returns ``(table, n_failed)``.
 
@@ -345,6 +347,9 @@ def run_sweep(
         Before anything is written: the run record or a table would replace the sweep file
         or its base config (:func:`xbar.records.refuse_input_targets`); the folder holds an
         earlier sweep and neither ``resume`` nor ``overwrite`` is given, or both are.
+    argv
+        The command's arguments after ``xbar``, for the run record (``None``: not from the
+        command line).
     """
     out = Path(out)
     sweep_in: str | None = spec.source
@@ -364,7 +369,7 @@ def run_sweep(
             source=str(out),
         )
     folder.mkdir(parents=True, exist_ok=True)
-    write_sweep_record(spec, out)
+    write_sweep_record(spec, out, argv)
     done = (
         {pid for pid, r in read_records(out).items() if r.get("status") == "done"}
         if resume
