@@ -341,15 +341,15 @@ def run_sweep(
         Remove an earlier sweep's records and tables from ``out`` first.  Without ``resume``
         or ``overwrite`` a folder holding an earlier sweep's records is refused.
 
+    argv
+        The command's arguments after ``xbar``, for the run record (``None``: not from the
+        command line).
     Raises
     ------
     ConfigError
         Before anything is written: the run record or a table would replace the sweep file
         or its base config (:func:`xbar.records.refuse_input_targets`); the folder holds an
         earlier sweep and neither ``resume`` nor ``overwrite`` is given, or both are.
-    argv
-        The command's arguments after ``xbar``, for the run record (``None``: not from the
-        command line).
     """
     out = Path(out)
     sweep_in: str | None = spec.source
