@@ -340,10 +340,10 @@ def run_sweep(
     overwrite
         Remove an earlier sweep's records and tables from ``out`` first.  Without ``resume``
         or ``overwrite`` a folder holding an earlier sweep's records is refused.
-
     argv
         The command's arguments after ``xbar``, for the run record (``None``: not from the
         command line).
+
     Raises
     ------
     ConfigError
