@@ -117,3 +117,19 @@ def test_overwrite_is_not_fooled_by_global_options_or_a_user_s_config(tmp_path, 
     assert main([*args, "--overwrite"]) == 2
     assert "no run record (run.json) accounts for" in capsys.readouterr().err
     assert (mine / "config.toml").read_text() == "# my own config\n"
+
+
+def test_xbar_run_never_overwrites_another_command_s_folder(tmp_path, capsys):
+    out = tmp_path / "p"
+    assert (
+        main(["device", "pulses", "rram", "--potentiate", "2", "--depress", "2", "--out", str(out)])
+        == 0
+    )
+    before = sorted(p.name for p in out.iterdir())
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(SMALL_RUN)
+    capsys.readouterr()
+    assert main(["run", str(cfg), "--out", str(out), "--no-progress", "--overwrite"]) == 2
+    err = capsys.readouterr().err
+    assert "holds the results of another command (`xbar device pulses" in err
+    assert sorted(p.name for p in out.iterdir()) == before

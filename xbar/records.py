@@ -160,6 +160,18 @@ def refuse_input_targets(
                 )
 
 
+def written_by_other(out: str | Path, command: str) -> str | None:
+    """The command line of the run recorded in ``out`` when another command than ``command``
+    (e.g. ``"xbar run"``) wrote it; ``None`` when ours, unrecorded, or written from Python
+    (``command`` null)."""
+    record = read_record(out)
+    wrote = record.get("command") if record is not None else None
+    if not isinstance(wrote, str):
+        return None
+    bare = _without_global_options(wrote)
+    return None if bare == command or bare.startswith(command + " ") else wrote
+
+
 def _without_global_options(command: str) -> str:
     """``xbar --debug device pulses ...`` -> ``xbar device pulses ...``: the options given
     before the subcommand (which are not part of what the command is)."""

@@ -276,6 +276,12 @@ def prepare_folder(
         return []
     if resume and overwrite:
         raise ConfigError("give --resume or --overwrite, not both", source=str(out))
+    other = records.written_by_other(out, "xbar run")
+    if other is not None:  # its other results would stay beside ours
+        raise ConfigError(
+            f"holds the results of another command (`{other}`); use another --out",
+            source=str(out),
+        )
     if overwrite:
         import shutil
 
