@@ -7,7 +7,7 @@ threshold -> one-to-one -> inhibitory LIF -> every other excitatory neuron.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -110,6 +110,11 @@ class NetworkState:
     pre_acc: np.ndarray
     pre_acc_step: np.ndarray
     step: int = 0
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The state arrays in the order the compiled loop takes them (``v_e`` ...
+        ``pre_acc_step``: the fields' order)."""
+        return tuple(getattr(self, f.name) for f in fields(self) if f.name != "step")
 
     @classmethod
     def rested(cls, p: NetworkParams, n_inputs: int) -> NetworkState:
@@ -251,20 +256,7 @@ class Network:
                     self._rc,
                     learn,
                     True,
-                    s.v_e,
-                    s.ge_e,
-                    s.gi_e,
-                    s.theta,
-                    s.last_e,
-                    s.v_i,
-                    s.ge_i,
-                    s.gi_i,
-                    s.last_i,
-                    s.post1,
-                    s.post2,
-                    s.pre_last,
-                    s.pre_acc,
-                    s.pre_acc_step,
+                    *s.arrays(),
                     counts,
                     self._post_start,
                     self._pre_active,
