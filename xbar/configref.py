@@ -9,7 +9,7 @@ regenerates the shipped copy, and a test checks that it is current.
 
 from __future__ import annotations
 
-from xbar.schema import reference
+from xbar.schema import file_reference, reference
 
 _HEADER = """\
 # Configuration reference
@@ -56,7 +56,7 @@ def _array() -> str:
         [
             "## Array config (`xbar array solve|irdrop CONFIG`, `xbar netlist CONFIG`)\n",
             "Relative paths are relative to the config file's folder.\n",
-            _file_reference(ArrayFile),
+            file_reference(ArrayFile),
         ]
     )
 
@@ -76,7 +76,7 @@ def _sweep() -> str:
             'The base of a `kind = "run"` sweep is an experiment config and that of '
             '`kind = "array"` an array config (above); that of `kind = "device"` is a '
             "device job:\n",
-            _file_reference(DeviceJobFile),
+            file_reference(DeviceJobFile),
         ]
     )
 
@@ -89,25 +89,9 @@ def _card() -> str:
             "## Device card (`device_models/*.toml`, `xbar devices`)\n",
             "A card has `[card]` and the table of its model (`[sno]`, `[rram]` or `[spin]`); "
             "`[read]`, `[pulse]` and `[variability]` are optional.\n",
-            _file_reference(Card),
+            file_reference(Card),
         ]
     )
-
-
-def _file_reference(cls: type) -> str:
-    """The reference of a record that is a whole file: each of its tables at the top level."""
-    import dataclasses
-    import typing
-
-    hints = typing.get_type_hints(cls)
-    parts = []
-    for f in dataclasses.fields(cls):
-        if not f.init:
-            continue
-        tp = hints[f.name]
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        parts.append(reference(args[0] if args else tp, f.name))
-    return "\n".join(parts)
 
 
 def config_reference() -> str:

@@ -220,19 +220,17 @@ def prepare_out(out: str | Path, files: Iterable[str], *, command: str, overwrit
             "holds a config.toml that no run record (run.json) accounts for; use another --out",
             source=str(out),
         )
-    if record is not None:
-        wrote = record.get("command")
-        if not isinstance(wrote, str):
-            raise ConfigError(
-                "holds a run record that does not say which command wrote it; use another --out",
-                source=str(out),
-            )
-        wrote = _without_global_options(wrote)
-        if wrote != command and not wrote.startswith(command + " "):
-            raise ConfigError(
-                f"holds the results of another command (`{wrote}`); use another --out",
-                source=str(out),
-            )
+    if record is not None and not isinstance(record.get("command"), str):
+        raise ConfigError(
+            "holds a run record that does not say which command wrote it; use another --out",
+            source=str(out),
+        )
+    other = written_by_other(out, command)
+    if other is not None:
+        raise ConfigError(
+            f"holds the results of another command (`{other}`); use another --out",
+            source=str(out),
+        )
     if not overwrite:
         raise ConfigError(
             f"holds an earlier run's results ({', '.join(earlier[:3])}); use "

@@ -557,3 +557,14 @@ def reference(cls: type, table: str) -> str:
     for sub, name in nested:
         out += "\n" + reference(sub, name)
     return out
+
+
+def file_reference(cls: type) -> str:
+    """The reference of a record that is a whole file (its fields are the file's tables):
+    each table as a section of its own, named as the file names it."""
+    hints = typing.get_type_hints(cls)
+    return "\n".join(
+        reference(_optional_inner(hints[f.name]) or hints[f.name], f.name)
+        for f in dataclasses.fields(cls)
+        if f.init
+    )

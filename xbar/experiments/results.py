@@ -302,10 +302,7 @@ def prepare_folder(
             "holds results whose config cannot be read (run.json, config.toml); use --overwrite",
             source=str(out),
         )
-    new, old = (
-        json.loads(json.dumps(comparable(doc), default=str)),
-        json.loads(json.dumps(comparable(old_doc), default=str)),
-    )
+    new, old = _plain_json(comparable(doc)), _plain_json(comparable(old_doc))
     _refuse_differences(_differences(new, old), out)  # before reading metrics.csv
     rows = read_metrics(metrics, metric_columns(cfg), len(cfg.tasks)) if metrics.is_file() else []
     kept = {group[0] for group in done_groups(rows, len(cfg.tasks))}
