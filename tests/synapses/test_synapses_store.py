@@ -358,3 +358,33 @@ def test_verify_makes_the_first_train_and_then_at_most_its_corrections(correctio
     trains = rec.groupby(["row", "col"]).size()
     assert trains.max() <= 1 + corrections
     assert s.counters().verify_failed == 10
+
+
+def test_inference_after_training_with_refresh_on_update_runs_every_image_whole():
+    """Training on a nodal read refreshed after every update leaves the store's "updated"
+    flag set; inference never stops on it (it once cut the first image it met to one time
+    step, a different one per call when the images ran in parallel)."""
+    from xbar.data import load_dataset
+    from xbar.learning import ASPParams
+    from xbar.snn import Network, NetworkParams
+
+    data = load_dataset("digits")
+    params = NetworkParams(n_exc=4)
+    w_base = params.resolve(64, data.mean_fill).column_total / 64
+    table = {"card": "spin_dw", "read": "nodal", "refresh": "update", "r_wire_row": 1.0}
+    s = store(table, w_init(64, 4), w_base=w_base)
+    net = Network(
+        params,
+        64,
+        data.max_intensity,
+        ASPParams(),
+        rng=np.random.default_rng(0),
+        store=s,
+        mean_fill=data.mean_fill,
+    )
+    net.train(data.images[:2], rng=np.random.default_rng(1))
+    images = data.images[:40]
+    first, second = (net.respond(images, rng=np.random.default_rng(2)) for _ in range(2))
+    assert np.array_equal(first, second)
+    # the first image alone gives the counts it has in the batch
+    assert np.array_equal(net.respond(images[:1], rng=np.random.default_rng(2))[0], first[0])

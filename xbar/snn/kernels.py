@@ -333,7 +333,7 @@ def run_image(
             j = spk_i[q]
             v_i[j] = nc[VRESET_I]
             last_i[j] = s
-        if device and si[P.SI_STOP_ON_UPDATE] != 0 and si[P.SI_UPDATED] != 0:
+        if device and learn and si[P.SI_STOP_ON_UPDATE] != 0 and si[P.SI_UPDATED] != 0:
             si[P.SI_UPDATED] = 0
             return n + 1
     if asp_decay:
