@@ -35,8 +35,8 @@ sys.path.insert(0, str(REPO))
 
 from xbar.data import load_mnist  # noqa: E402
 from xbar.learning import ASPParams  # noqa: E402
-from xbar.snn import IdealWeights, Network, NetworkParams  # noqa: E402
-from xbar.synapses import DeviceSynapses, synapse_config  # noqa: E402
+from xbar.snn import Network, NetworkParams  # noqa: E402
+from xbar.synapses import DeviceSynapses, IdealWeights, synapse_config  # noqa: E402
 
 NODAL = {
     "read": "nodal",

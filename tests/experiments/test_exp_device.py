@@ -14,8 +14,8 @@ from xbar.data import load_dataset
 from xbar.experiments.config import config_from_dict, load_config
 from xbar.experiments.sequential import PULSE_COLUMNS, device_store, run_experiment
 from xbar.learning import ASPParams, PowerLawParams, STDPParams
-from xbar.snn import IdealWeights, Network, NetworkParams
-from xbar.synapses import DeviceSynapses, synapse_config
+from xbar.snn import Network, NetworkParams
+from xbar.synapses import DeviceSynapses, IdealWeights, synapse_config
 from xbar.tomlwrite import dumps
 
 REPO = Path(__file__).resolve().parents[2]

@@ -1,102 +1,81 @@
-"""The rule registry: named places in each rule's constant vector, and rule tables
-checked through the one schema (field path, hint, range and unit in every message)."""
+"""The rule registry: each rule's constants come from its parameter record, its hooks are
+registered, and rule tables are checked through the one schema (field path, hint, range and
+unit in every message)."""
 
 from __future__ import annotations
 
 import dataclasses
 import tomllib
 
+import numpy as np
 import pytest
 
 from xbar.errors import ConfigError
-from xbar.learning import asp, powerlaw, stdp
-from xbar.learning.rules import (
-    REGISTRY,
-    RULE_CODES,
-    RULE_NAMES,
-    RULE_NONE,
-    kernel_rule,
-    rule_from_dict,
-)
+from xbar.learning import asp, hooks, powerlaw, stdp
+from xbar.learning.rules import REGISTRY, RULE_NAMES, kernel_rule, rule_from_dict
 from xbar.learning.terms import NetworkTerms
 
 NET = NetworkTerms(w_flat=0.123, v_th_rel_V=0.013)
 MODULES = {"stdp": stdp, "powerlaw": powerlaw, "asp": asp}
 
-# field -> its named place, for every float field of every rule
-PLACES = {
-    "stdp": {
-        "tau_pre_s": stdp.RC_TAU_PRE,
-        "tau_post1_s": stdp.RC_TAU_POST1,
-        "tau_post2_s": stdp.RC_TAU_POST2,
-        "eta_pre": stdp.RC_ETA_PRE,
-        "eta_post": stdp.RC_ETA_POST,
-        "w_max": stdp.RC_W_MAX,
-    },
-    "powerlaw": {
-        "tau_pre_s": powerlaw.RC_TAU_PRE,
-        "eta_post": powerlaw.RC_ETA_POST,
-        "x_tar": powerlaw.RC_X_TAR,
-        "mu": powerlaw.RC_MU,
-        "w_max": powerlaw.RC_W_MAX,
-    },
-    "asp": {
-        "tau_rec_s": asp.RC_TAU_REC,
-        "eta0": asp.RC_ETA0,
-        "offset": asp.RC_OFFSET,
-        "k_const": asp.RC_K_CONST,
-        "alpha": asp.RC_ALPHA,
-        "tau_leak_s": asp.RC_TAU_LEAK,
-        "post_eps": asp.RC_POST_EPS,
-        "w_base": asp.RC_W_BASE,
-        "w_max": asp.RC_W_MAX,
-        "tau_recency_s": asp.RC_TAU_RECENCY,
-    },
-}
-
 
 def _distinct_values(name):
     """Every float field of rule ``name`` set to its own in-range value (0.1, 0.2, ...)."""
-    return {f: round(0.1 * (k + 1), 10) for k, f in enumerate(PLACES[name])}
+    floats = [
+        f.name
+        for f in dataclasses.fields(REGISTRY[name].params)
+        if f.type in ("float", "float | None")
+    ]
+    return {f: round(0.1 * (k + 1), 10) for k, f in enumerate(floats)}
 
 
 @pytest.mark.parametrize("name", RULE_NAMES)
-def test_named_places_cover_the_vector_once(name):
-    mod = MODULES[name]
-    places = {k: v for k, v in vars(mod).items() if k.startswith("RC_")}
-    assert sorted(places.values()) == list(range(mod.N_RC))
-
-
-@pytest.mark.parametrize("name", RULE_NAMES)
-def test_constants_put_each_parameter_at_its_named_place(name):
+def test_constants_carry_each_parameter_under_its_own_name(name):
     values = _distinct_values(name)
     if name == "asp":
         values["w_max"] = 2.0  # w_base (0.8) must not exceed it
     params = rule_from_dict(name, values, source="t.toml")
-    code, rc = kernel_rule(params, NET)
-    assert code == RULE_CODES[name] == REGISTRY[name].code
-    assert rc.shape == (MODULES[name].N_RC,)
-    for f, place in PLACES[name].items():
-        assert rc[place] == values[f], f
+    rc, traces = kernel_rule(params, NET)
+    assert type(rc) is REGISTRY[name].constants_class
+    for f, value in values.items():
+        assert getattr(rc, f) == value, f
+    assert all(type(v) in (float, bool, int) for v in rc)
     if name == "asp":
-        assert rc[asp.RC_TAU_ACC] == 10.0 * values["tau_rec_s"]
-        assert rc[asp.RC_TAU_POST] == 20.0 * values["tau_rec_s"]
-        assert rc[asp.RC_V_TH_REL] == NET.v_th_rel_V
+        assert rc.tau_acc_s == 10.0 * values["tau_rec_s"]
+        assert rc.tau_post_s == 20.0 * values["tau_rec_s"]
+        assert rc.v_th_rel_V == NET.v_th_rel_V
         # the defaults: recency "slow", significance "none", forget_theta true
-        assert (rc[asp.RC_SLOW], rc[asp.RC_THETA_SIG], rc[asp.RC_FORGET_THETA]) == (1, 0, 1)
+        assert (rc.slow, rc.theta_significance, rc.forget_theta) == (True, False, True)
+    t = traces(5, 3)
+    assert all(isinstance(a, np.ndarray) and a.shape in ((5,), (3,)) for a in t)
+
+
+@pytest.mark.parametrize("name", RULE_NAMES)
+def test_every_rule_registers_its_pre_and_post_hooks(name):
+    cls = REGISTRY[name].constants_class
+    assert cls in hooks.on_pre.implementations and cls in hooks.on_post.implementations
+    assert (cls in hooks.rest_leak.implementations) == (name == "asp")
 
 
 def test_asp_flags_and_baseline_from_the_network():
     rc = asp.asp_constants(
         asp.ASPParams(recency="post", significance="theta", forget_theta=False), NET
     )
-    assert (rc[asp.RC_SLOW], rc[asp.RC_THETA_SIG], rc[asp.RC_FORGET_THETA]) == (0, 1, 0)
-    assert rc[asp.RC_W_BASE] == NET.w_flat  # w_base absent: the flat weight
+    assert (rc.slow, rc.theta_significance, rc.forget_theta) == (False, True, False)
+    assert rc.w_base == NET.w_flat  # w_base absent: the flat weight
+    assert hooks.decay_baseline(rc) == NET.w_flat
+
+
+def test_an_int_given_for_a_float_is_a_float_in_compiled_code():
+    rc = asp.asp_constants(asp.ASPParams(tau_leak_s=20), NET)
+    assert type(rc.tau_leak_s) is float
 
 
 def test_no_rule_and_an_unregistered_one():
-    code, rc = kernel_rule(None, NET)
-    assert code == RULE_NONE and rc.shape == (1,)
+    rc, traces = kernel_rule(None, NET)
+    assert isinstance(rc, hooks.NoRule)
+    assert not hooks.on_pre(rc, traces(4, 2), 0, 0, 1e-3, np.zeros(2))
+    assert not hooks.has_decay_phase(rc)
 
     @dataclasses.dataclass(frozen=True)
     class Other:

@@ -18,8 +18,8 @@ from xbar.learning import ASPParams, PowerLawParams, STDPParams, rule_from_dict 
 from xbar.learning.asp import leak_exponent, recovery_dw  # noqa: E402
 from xbar.learning.powerlaw import powerlaw_dw  # noqa: E402
 from xbar.learning.stdp import stdp_window  # noqa: E402
-from xbar.snn import IdealWeights, NetworkParams  # noqa: E402
-from xbar.snn import kernels as K  # noqa: E402
+from xbar.snn import NetworkParams  # noqa: E402
+from xbar.synapses import IdealWeights  # noqa: E402
 
 DT = 0.5e-3
 # input 0 is a "driver" strong enough to make the neuron spike the step after it fires;
@@ -111,7 +111,6 @@ def test_powerlaw_pre_trace_decays_across_the_rest(compiled):
     from snn_harness import Proxy, events
 
     from xbar.snn.network import Network
-    from xbar.snn.synapses import IdealWeights
 
     rule = PowerLawParams()
     p = NetworkParams(n_exc=1, theta_plus_V=0.0, normalise=False, input_gain=GAIN)
@@ -202,26 +201,9 @@ def test_asp_decay_phase_in_the_rest_leaks_toward_baseline_per_neuron():
     w = np.array([[0.5, 0.5], [0.0, 0.0]])
     h = Hand(w, p, rule=rule, learn=True)
     s = h.s
-    s.post1[:] = [0.0, 4.0]  # neuron 0 silent, neuron 1 recently active
+    s.traces.post[:] = [0.0, 4.0]  # neuron 0 silent, neuron 1 recently active
     s.theta[:] = [0.0, 0.013]  # neuron 1 also has a raised threshold (scale 2)
-    K.rest(
-        h.w,
-        0.15,
-        h.nc,
-        h.code,
-        h.rc,
-        True,
-        True,
-        s.v_e,
-        s.ge_e,
-        s.gi_e,
-        s.theta,
-        s.v_i,
-        s.ge_i,
-        s.gi_i,
-        s.post1,
-        s.post2,
-    )
+    h.rest(0.15)
     for j, (post0, scale) in enumerate([(0.0, 1.0), (4.0, 2.0)]):
         lam = leak_exponent(post0, 0.15, rule.tau_post_s, rule.tau_leak_s, 1.0, 0.05, scale)
         f = math.exp(-lam)
@@ -229,7 +211,7 @@ def test_asp_decay_phase_in_the_rest_leaks_toward_baseline_per_neuron():
         assert h.w[1, j] == pytest.approx(0.1 - 0.1 * f, rel=1e-6)
     # the silent neuron forgets much faster than the active, significant one
     assert abs(h.w[0, 0] - 0.1) < abs(h.w[0, 1] - 0.1)
-    assert s.post1[1] == pytest.approx(4.0 * math.exp(-0.15 / rule.tau_post_s))
+    assert s.traces.post[1] == pytest.approx(4.0 * math.exp(-0.15 / rule.tau_post_s))
 
 
 def test_rule_config_errors_name_the_field():
@@ -261,28 +243,8 @@ def test_asp_decay_phase_over_a_presentation_only_for_silent_synapses():
 
     ptr, inp = events(n, [(10, 0)])
     s = h.s
-    s.post1[:] = [0.5, 0.5]
-    counts = np.zeros(2, dtype=np.int64)
-    ks = IdealWeights(h.w).kernel_state()
-    K.run_image(
-        h.w,
-        ptr,
-        inp,
-        0,
-        n,
-        0,
-        h.nc,
-        h.code,
-        h.rc,
-        True,
-        True,
-        *s.arrays(),
-        counts,
-        np.zeros(2),
-        np.zeros(2, bool),
-        False,
-        ks.syn,
-    )
+    s.traces.post[:] = [0.5, 0.5]
+    counts = h.present(ptr, inp)
     assert counts.tolist()[0] == 0 and counts[1] > 0
     f = math.exp(-leak_exponent(0.5, n * DT, rule.tau_post_s, 2.0, 1.0, 0.05, 1.0))
     assert h.w[1, 0] == pytest.approx(0.4 * f, rel=1e-9)  # silent pre, silent post: leaks
@@ -295,32 +257,15 @@ def test_asp_slow_recency_trace_sets_the_leak_and_post_does_not():
     p = NetworkParams(n_exc=2)
     h = Hand(np.array([[0.5, 0.5]]), p, rule=rule, learn=True)
     s = h.s
-    s.post1[:] = [4.0, 0.0]  # Post: neuron 0 fired just now...
-    s.post2[:] = [0.0, 4.0]  # ...but the slow trace says neuron 1 is the recent one
-    K.rest(
-        h.w,
-        0.15,
-        h.nc,
-        h.code,
-        h.rc,
-        True,
-        True,
-        s.v_e,
-        s.ge_e,
-        s.gi_e,
-        s.theta,
-        s.v_i,
-        s.ge_i,
-        s.gi_i,
-        s.post1,
-        s.post2,
-    )
+    s.traces.post[:] = [4.0, 0.0]  # Post: neuron 0 fired just now...
+    s.traces.post_slow[:] = [0.0, 4.0]  # ...but the slow trace says neuron 1 is the recent one
+    h.rest(0.15)
     for j, r0 in enumerate([0.0, 4.0]):
         lam = leak_exponent(r0, 0.15, 30.0, 2.0, 1.0, 0.05, 1.0)
         assert h.w[0, j] == pytest.approx(0.1 + 0.4 * math.exp(-lam), rel=1e-9)
     assert h.w[0, 0] < h.w[0, 1]  # the neuron that is old on the slow trace forgets
-    assert s.post2[1] == pytest.approx(4.0 * math.exp(-0.15 / 30.0), rel=1e-12)
-    assert s.post1[0] == pytest.approx(4.0 * math.exp(-0.15 / rule.tau_post_s), rel=1e-12)
+    assert s.traces.post_slow[1] == pytest.approx(4.0 * math.exp(-0.15 / 30.0), rel=1e-12)
+    assert s.traces.post[0] == pytest.approx(4.0 * math.exp(-0.15 / rule.tau_post_s), rel=1e-12)
 
 
 def test_asp_slow_trace_jumps_at_a_post_spike_and_eta_still_reads_post():
@@ -335,29 +280,9 @@ def test_asp_slow_trace_jumps_at_a_post_spike_and_eta_still_reads_post():
 
         ptr, inp = events(60, [(5, 0), (5, 1)])
         s = h.s
-        counts = np.zeros(1, dtype=np.int64)
-        ks = IdealWeights(h.w).kernel_state()
-        K.run_image(
-            h.w,
-            ptr,
-            inp,
-            0,
-            60,
-            0,
-            h.nc,
-            h.code,
-            h.rc,
-            True,
-            True,
-            *s.arrays(),
-            counts,
-            np.zeros(1),
-            np.zeros(2, bool),
-            False,
-            ks.syn,
-        )
+        counts = h.present(ptr, inp)
         assert counts[0] >= 1
-        out[recency] = (h.w.copy(), s.post1.copy(), s.post2.copy(), counts[0])
+        out[recency] = (h.w.copy(), s.traces.post.copy(), s.traces.post_slow.copy(), counts[0])
     np.testing.assert_array_equal(out["post"][0], out["slow"][0])  # the same learning
     np.testing.assert_array_equal(out["post"][1], out["slow"][1])
     n_spk = out["slow"][3]
@@ -373,24 +298,7 @@ def test_asp_significance_none_and_forget_theta():
     h = Hand(np.array([[0.5, 0.5]]), p, rule=rule, learn=True)
     s = h.s
     s.theta[:] = [0.0, 0.026]  # scale 3 under "theta"; ignored under "none"
-    K.rest(
-        h.w,
-        0.15,
-        h.nc,
-        h.code,
-        h.rc,
-        True,
-        True,
-        s.v_e,
-        s.ge_e,
-        s.gi_e,
-        s.theta,
-        s.v_i,
-        s.ge_i,
-        s.gi_i,
-        s.post1,
-        s.post2,
-    )
+    h.rest(0.15)
     lam = leak_exponent(0.0, 0.15, rule.tau_post_s, 2.0, 1.0, 0.05, 1.0)
     assert h.w[0, 0] == h.w[0, 1] == pytest.approx(0.1 + 0.4 * math.exp(-lam), rel=1e-9)
     # the threshold leaks with the weights, and by its own tau_theta

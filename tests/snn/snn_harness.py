@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from xbar.learning import hooks
 from xbar.snn import kernels as K
-from xbar.snn.network import NetworkState, neuron_constants, rule_constants
+from xbar.snn.network import NetworkState, rule_constants
+from xbar.snn.neurons import neuron_constants
 from xbar.snn.params import NetworkParams
-from xbar.snn.synapses import IdealWeights
+from xbar.synapses import IdealWeights, seam
+from xbar.synapses.ideal import IdealState
 
 
 def events(n_steps: int, spikes: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
@@ -73,8 +76,8 @@ class Hand:
             p = dataclasses.replace(p, input_gain=gain)
         self.p = p
         self.nc = neuron_constants(p)
-        self.code, self.rc = rule_constants(rule, p, n_in)
-        self.s = NetworkState.rested(p, n_in)
+        self.rc, traces = rule_constants(rule, p, n_in)
+        self.s = NetworkState.rested(p, n_in, traces)
         self.learn = learn
         self.adapt = adapt
 
@@ -86,33 +89,61 @@ class Hand:
         ptr, inp = events(n_steps, list(spikes))
         s = self.s
         raster = np.zeros((n_steps, self.w.shape[1]), dtype=np.int64)
-        counts = np.zeros(self.w.shape[1], dtype=np.int64)
-        post_start = np.zeros(self.w.shape[1])
-        pre_active = np.zeros(self.w.shape[0], dtype=np.bool_)
-        ks = IdealWeights(np.zeros((1, 1))).kernel_state()
+        scratch = K.new_scratch(*self.w.shape)
+        store = IdealState(self.w, getattr(self.rc, "w_max", 1.0))  # the hand-set weights, live
         # one step at a time so the test sees the raster
         for n in range(n_steps):
             sub_ptr = np.array([0, ptr[n + 1] - ptr[n]], dtype=np.int64)
             sub_inp = inp[ptr[n] : ptr[n + 1]]
             K.run_image(
-                self.w,
                 sub_ptr,
                 sub_inp,
                 0,
-                1,
                 s.step,
                 self.nc,
-                self.code,
                 self.rc,
+                s.traces,
+                s.neurons,
+                store,
+                scratch,
                 self.learn,
                 self.adapt,
-                *s.arrays(),
-                counts,
-                post_start,
-                pre_active,
-                False,
-                ks.syn,
             )
-            raster[n] = counts
+            raster[n] = scratch.counts
             s.step += 1
         return raster
+
+    def present(self, ptr: np.ndarray, inp: np.ndarray) -> np.ndarray:
+        """One whole image of events ``(ptr, inp)`` through the kernel (its decay phase
+        included); returns the excitatory spike counts."""
+        scratch = K.new_scratch(*self.w.shape)
+        store = IdealState(self.w, getattr(self.rc, "w_max", 1.0))
+        K.run_image(
+            ptr,
+            inp,
+            0,
+            self.s.step,
+            self.nc,
+            self.rc,
+            self.s.traces,
+            self.s.neurons,
+            store,
+            scratch,
+            self.learn,
+            self.adapt,
+        )
+        self.s.step += len(ptr) - 1
+        return scratch.counts
+
+    def rest(self, duration_s: float) -> None:
+        """A rest as the network takes it: the rule's decay phase on the hand-set weights,
+        then the neurons and traces in closed form."""
+        s = self.s
+        lam = np.zeros(self.w.shape[1])
+        if self.learn and hooks.rest_leak(self.rc, s.traces, s.theta, duration_s, lam):
+            store = IdealState(self.w, getattr(self.rc, "w_max", 1.0))
+            every_row = np.ones(self.w.shape[0], dtype=np.bool_)
+            base = hooks.decay_baseline(self.rc)
+            seam.decay(store, lam, base, 0.0, duration_s, every_row, True)
+            hooks.forget(self.rc, s.theta, lam)
+        K.rest(self.nc, self.rc, s.traces, s.neurons, duration_s, self.learn, self.adapt)

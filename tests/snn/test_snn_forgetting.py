@@ -13,7 +13,8 @@ from xbar.data import load_dataset
 from xbar.experiments.retention import class_mean_images, pattern_classes
 from xbar.learning import ASPParams
 from xbar.learning.asp import leak_exponent
-from xbar.snn import IdealWeights, Network, NetworkParams
+from xbar.snn import Network, NetworkParams
+from xbar.synapses import IdealWeights
 
 TASK_IMAGES = 140  # one task of Fig. 3
 REPO = Path(__file__).resolve().parents[2]
@@ -38,7 +39,7 @@ def test_defaults_erase_half_of_an_old_insignificant_neuron_s_pattern_in_one_tas
     rule = ASPParams(w_base=0.1)
     net = _net(rule)
     s = net.state
-    s.post2[:] = [0.0, 20.0, 0.0]  # neuron 1 is recent on the slow trace
+    s.traces.post_slow[:] = [0.0, 20.0, 0.0]  # neuron 1 is recent on the slow trace
     s.theta[:] = [0.0, 0.0, 0.013]  # neuron 2 is significant (scale 2)
     w_before = net.weights()
     net.train(np.zeros((TASK_IMAGES, 64)), rng=np.random.default_rng(1))  # no input at all

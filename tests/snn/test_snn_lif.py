@@ -19,11 +19,11 @@ P = NetworkParams(n_exc=1)
 def test_free_decay_matches_exponential():
     h = Hand(np.zeros((1, 1)), P)
     v0 = -0.090
-    h.s.v_e[:] = v0
+    h.s.neurons.v_e[:] = v0
     h.run(200)
     t = 200 * P.dt_s
     expected = P.e_rest_exc_V + (v0 - P.e_rest_exc_V) * math.exp(-t / P.tau_exc_s)
-    assert h.s.v_e[0] == pytest.approx(expected, rel=0, abs=1e-12)
+    assert h.s.neurons.v_e[0] == pytest.approx(expected, rel=0, abs=1e-12)
 
 
 def test_constant_conductance_matches_analytic_and_first_spike_time():
@@ -32,17 +32,17 @@ def test_constant_conductance_matches_analytic_and_first_spike_time():
     p = dataclasses.replace(P, tau_ge_s=1e12)
     g = 0.5
     h = Hand(np.zeros((1, 1)), p)
-    h.s.ge_e[:] = g
+    h.s.neurons.ge_e[:] = g
     v_inf = (p.e_rest_exc_V + g * p.e_exc_V) / (1 + g)
     v0 = p.e_rest_exc_V
     # before threshold: exact solution at every step
     h.run(5)
     t = 5 * p.dt_s
     exact = v_inf + (v0 - v_inf) * math.exp(-t * (1 + g) / p.tau_exc_s)
-    assert h.s.v_e[0] == pytest.approx(exact, abs=1e-9)
+    assert h.s.neurons.v_e[0] == pytest.approx(exact, abs=1e-9)
     # first spike: the first step at which v(t) > V_thresh
     h = Hand(np.zeros((1, 1)), p)
-    h.s.ge_e[:] = g
+    h.s.neurons.ge_e[:] = g
     raster = h.run(400)
     t_star = p.tau_exc_s / (1 + g) * math.log((v_inf - v0) / (v_inf - p.v_thresh_exc_V))
     first = int(np.argmax(raster[:, 0] > 0))
@@ -62,7 +62,7 @@ def test_refractory_period_and_interspike_interval():
     p = dataclasses.replace(P, tau_ge_s=1e12, theta_plus_V=0.0)
     g = 3.0  # strong drive: without refractoriness the ISI would be ~1.5 ms
     h = Hand(np.zeros((1, 1)), p)
-    h.s.ge_e[:] = g
+    h.s.neurons.ge_e[:] = g
     raster = h.run(2000)
     steps = np.flatnonzero(raster[:, 0])
     isi = np.diff(steps)
@@ -71,15 +71,15 @@ def test_refractory_period_and_interspike_interval():
     assert set(isi[1:].tolist()) == {_isi_steps(p, g)}
     # the membrane is clamped at reset during the refractory period
     h2 = Hand(np.zeros((1, 1)), p)
-    h2.s.ge_e[:] = g
+    h2.s.neurons.ge_e[:] = g
     h2.run(steps[0] + 1 + 3)
-    assert h2.s.v_e[0] == p.v_reset_exc_V
+    assert h2.s.neurons.v_e[0] == p.v_reset_exc_V
 
 
 def test_threshold_adaptation_increment_and_decay():
     p = dataclasses.replace(P, tau_ge_s=1e12, tau_theta_s=1.0)  # fast decay to see it
     h = Hand(np.zeros((1, 1)), p)
-    h.s.ge_e[:] = 3.0
+    h.s.neurons.ge_e[:] = 3.0
     raster = h.run(400)
     steps = np.flatnonzero(raster[:, 0])
     assert steps.size >= 5
@@ -89,7 +89,7 @@ def test_threshold_adaptation_increment_and_decay():
     assert h.s.theta[0] == pytest.approx(expected, rel=1e-9)
     # adaptation off (frozen test mode): theta stays put
     h = Hand(np.zeros((1, 1)), p, adapt=False)
-    h.s.ge_e[:] = 3.0
+    h.s.neurons.ge_e[:] = 3.0
     h.s.theta[:] = 1e-3
     h.run(100)
     assert h.s.theta[0] == 1e-3
@@ -100,7 +100,7 @@ def test_raised_threshold_delays_first_spike():
     first = []
     for theta in (0.0, 0.005):
         h = Hand(np.zeros((1, 1)), p)
-        h.s.ge_e[:] = 0.5
+        h.s.neurons.ge_e[:] = 0.5
         h.s.theta[:] = theta
         first.append(int(np.argmax(h.run(600)[:, 0] > 0)))
     assert first[1] > first[0]
@@ -113,14 +113,16 @@ def test_lateral_inhibition_hand_built():
     w = np.array([[30.0, 0.0, 0.0]])
     h = Hand(w, p)
     h.run(20, spikes=[(0, 0)])
-    assert h.s.last_e[0] >= 0  # exc 0 fired
-    assert h.s.last_i[0] >= 0  # its inhibitory neuron fired
-    assert h.s.last_i[1] < 0 and h.s.last_i[2] < 0
-    assert h.s.gi_e[0] == 0.0
-    assert h.s.gi_e[1] > 0 and h.s.gi_e[1] == h.s.gi_e[2]
+    assert h.s.neurons.last_e[0] >= 0  # exc 0 fired
+    assert h.s.neurons.last_i[0] >= 0  # its inhibitory neuron fired
+    assert h.s.neurons.last_i[1] < 0 and h.s.neurons.last_i[2] < 0
+    assert h.s.neurons.gi_e[0] == 0.0
+    assert h.s.neurons.gi_e[1] > 0 and h.s.neurons.gi_e[1] == h.s.neurons.gi_e[2]
     # the inhibitory conductance received is w_ie decayed since the inhibitory spike
-    t_since = h.s.step - 1 - h.s.last_i[0]
-    assert h.s.gi_e[1] == pytest.approx(p.w_ie * math.exp(-t_since * p.dt_s / p.tau_gi_s), rel=1e-9)
+    t_since = h.s.step - 1 - h.s.neurons.last_i[0]
+    assert h.s.neurons.gi_e[1] == pytest.approx(
+        p.w_ie * math.exp(-t_since * p.dt_s / p.tau_gi_s), rel=1e-9
+    )
 
 
 def test_inhibition_suppresses_a_competitor():

@@ -9,7 +9,6 @@ from snn_harness import Hand
 from xbar.errors import DataError
 from xbar.learning import ASPParams, STDPParams
 from xbar.snn import Network, NetworkParams
-from xbar.snn import kernels as K
 from xbar.snn.encoding import poisson_events, poisson_events_batch, rates_Hz
 
 
@@ -76,35 +75,18 @@ def test_closed_form_rest_matches_stepping():
     stepped = Hand(np.zeros((1, 2)), p, adapt=True)
     closed = Hand(np.zeros((1, 2)), p, adapt=True)
     for h in (stepped, closed):
-        h.s.v_e[:] = [-0.058, -0.070]
-        h.s.ge_e[:] = [0.3, 0.0]
-        h.s.gi_e[:] = [0.0, 2.0]
-        h.s.v_i[:] = [-0.050, -0.044]
+        h.s.neurons.v_e[:] = [-0.058, -0.070]
+        h.s.neurons.ge_e[:] = [0.3, 0.0]
+        h.s.neurons.gi_e[:] = [0.0, 2.0]
+        h.s.neurons.v_i[:] = [-0.050, -0.044]
         h.s.theta[:] = [0.01, 0.02]
     stepped.run(round(p.t_rest_s / p.dt_s))
+    closed.rest(p.t_rest_s)
     s = closed.s
-    K.rest(
-        closed.w,
-        p.t_rest_s,
-        closed.nc,
-        0,
-        np.zeros(1),
-        False,
-        True,
-        s.v_e,
-        s.ge_e,
-        s.gi_e,
-        s.theta,
-        s.v_i,
-        s.ge_i,
-        s.gi_i,
-        s.post1,
-        s.post2,
-    )
-    assert np.allclose(s.v_e, stepped.s.v_e, atol=2e-5)  # < 0.02 mV
-    assert np.allclose(s.v_i, stepped.s.v_i, atol=1e-6)
+    assert np.allclose(s.neurons.v_e, stepped.s.neurons.v_e, atol=2e-5)  # < 0.02 mV
+    assert np.allclose(s.neurons.v_i, stepped.s.neurons.v_i, atol=1e-6)
     assert np.allclose(s.theta, stepped.s.theta, rtol=1e-12)
-    assert np.all(s.ge_e < 1e-20) and np.all(s.gi_e < 1e-20)
+    assert np.all(s.neurons.ge_e < 1e-20) and np.all(s.neurons.gi_e < 1e-20)
 
 
 def _images(n, seed=0):

@@ -10,8 +10,9 @@ import pytest
 
 from xbar.errors import ConfigError
 from xbar.learning import ASPParams, PowerLawParams, STDPParams
-from xbar.snn import IdealWeights, Network, NetworkParams
+from xbar.snn import Network, NetworkParams
 from xbar.snn.encoding import poisson_events, rates_Hz
+from xbar.synapses import IdealWeights
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from snn_harness import Proxy  # noqa: E402

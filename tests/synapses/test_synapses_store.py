@@ -323,7 +323,7 @@ def test_a_nodal_refresh_comes_after_the_column_normalisation():
     s.begin_image(0.0, learn=True, image=0)
     s.normalise(1.5, t_s=0.0)
     ks = s.kernel_state()
-    np.testing.assert_allclose(ks.w, s.weights(), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(ks.w_read, s.weights(), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(s.weights().sum(axis=0), 1.5, rtol=2e-3)
 
 
@@ -334,8 +334,7 @@ def test_a_presentation_leak_is_a_change_a_nodal_read_follows():
         w0,
         w_base=0.1,
     )
-    syn = s.kernel_state().syn
-    P.decay_cells(syn, np.array([2.0, 0.0, 2.0]), 0.0, 0.35, np.ones(6, bool), False)
+    P.decay_cells(s.kernel_state(), np.array([2.0, 0.0, 2.0]), 0.0, 0.35, np.ones(6, bool), False)
     s.resume(0.35)
     np.testing.assert_allclose(s.read_weights(), s.weights(), rtol=1e-12, atol=1e-15)
     assert s.weights()[:, 0].mean() < 0.5

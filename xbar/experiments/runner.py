@@ -23,7 +23,7 @@ from xbar.experiments.retention import ContinualReadout, class_mean_images, patt
 from xbar.resources import check_fits
 from xbar.snn.evaluation import assign_labels, class_accuracies, forgetting, predict
 from xbar.snn.network import Network
-from xbar.snn.synapses import IdealWeights
+from xbar.synapses import IdealWeights
 
 #: One run of a config: ``(rule, seed, synapses)``; ``synapses`` is ``""`` for an ideal-only
 #: config, else the card's name or ``"ideal"``.

@@ -45,10 +45,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
+from xbar.compiled import constants_from
+from xbar.learning import hooks
+from xbar.learning.hooks import NEVER
 from xbar.learning.terms import NetworkTerms
 from xbar.schema import spec
 
@@ -177,16 +181,56 @@ class ASPParams:
         return []
 
 
-# Named places in ASP's constant vector (``rc``) of the compiled loop, built by
-# :func:`asp_constants`.
-RC_TAU_REC, RC_TAU_ACC, RC_TAU_POST, RC_ETA0, RC_OFFSET, RC_K_CONST, RC_W_MAX = 0, 1, 2, 3, 4, 5, 6
-RC_ALPHA, RC_TAU_LEAK, RC_POST_EPS, RC_W_BASE, RC_V_TH_REL = 7, 8, 9, 10, 11
-RC_SLOW, RC_TAU_RECENCY, RC_THETA_SIG, RC_FORGET_THETA = 12, 13, 14, 15
-N_RC = 16
+class ASPConstants(NamedTuple):
+    """ASP's constants in compiled code: the fields of :class:`ASPParams` (``w_base`` resolved),
+    the threshold above rest ``v_th_rel_V`` of the network, and the choices as flags."""
+
+    tau_rec_s: float
+    tau_acc_s: float
+    tau_post_s: float
+    eta0: float
+    offset: float
+    k_const: float
+    w_max: float
+    alpha: float
+    tau_leak_s: float
+    post_eps: float
+    w_base: float
+    v_th_rel_V: float
+    slow: bool
+    tau_recency_s: float
+    theta_significance: bool
+    forget_theta: bool
 
 
-def asp_constants(params: ASPParams, net: NetworkTerms) -> np.ndarray:
-    """ASP's constant vector for the compiled loop (indices ``RC_*``).
+class ASPTraces(NamedTuple):
+    """ASP's traces (Supplementary III, eqs. 1-3).
+
+    Attributes
+    ----------
+    pre_last
+        ``(n_in,)`` int64: each input's last spike step (``Pre_rec``, set to 1 at a spike, is
+        ``exp(-(step - pre_last) dt / tau_rec)``).
+    pre_acc
+        ``(n_in,)``: ``Pre_acc`` (``+= 1`` at a spike) as it was at step ``pre_acc_step``.
+    pre_acc_step
+        ``(n_in,)`` int64: the step ``pre_acc`` was last brought to.
+    post
+        ``(n_exc,)``: ``Post``, ``+= 1`` at a post spike, ``tau_post_s``.
+    post_slow
+        ``(n_exc,)``: the slow recency trace, ``+= 1`` at a post spike, ``tau_recency_s``
+        (kept only with ``recency = "slow"``).
+    """
+
+    pre_last: np.ndarray
+    pre_acc: np.ndarray
+    pre_acc_step: np.ndarray
+    post: np.ndarray
+    post_slow: np.ndarray
+
+
+def asp_constants(params: ASPParams, net: NetworkTerms) -> ASPConstants:
+    """ASP's constants for the compiled loop.
 
     Parameters
     ----------
@@ -198,27 +242,29 @@ def asp_constants(params: ASPParams, net: NetworkTerms) -> np.ndarray:
 
     Returns
     -------
-    numpy.ndarray
-        ``(N_RC,)`` float64; the string and boolean choices as 0.0 / 1.0 flags.
+    ASPConstants
+        The string choices as flags: ``slow`` (``recency = "slow"``) and
+        ``theta_significance`` (``significance = "theta"``).
     """
-    rc = np.zeros(N_RC)
-    rc[RC_TAU_REC] = params.tau_rec_s
-    rc[RC_TAU_ACC] = params.tau_acc_s
-    rc[RC_TAU_POST] = params.tau_post_s
-    rc[RC_ETA0] = params.eta0
-    rc[RC_OFFSET] = params.offset
-    rc[RC_K_CONST] = params.k_const
-    rc[RC_W_MAX] = params.w_max
-    rc[RC_ALPHA] = params.alpha
-    rc[RC_TAU_LEAK] = params.tau_leak_s
-    rc[RC_POST_EPS] = params.post_eps
-    rc[RC_W_BASE] = net.w_flat if params.w_base is None else params.w_base
-    rc[RC_V_TH_REL] = net.v_th_rel_V
-    rc[RC_SLOW] = 1.0 if params.recency == "slow" else 0.0
-    rc[RC_TAU_RECENCY] = params.tau_recency_s
-    rc[RC_THETA_SIG] = 1.0 if params.significance == "theta" else 0.0
-    rc[RC_FORGET_THETA] = 1.0 if params.forget_theta else 0.0
-    return rc
+    return constants_from(
+        ASPConstants,
+        params,
+        w_base=net.w_flat if params.w_base is None else params.w_base,
+        v_th_rel_V=net.v_th_rel_V,
+        slow=params.recency == "slow",
+        theta_significance=params.significance == "theta",
+    )
+
+
+def asp_traces(n_inputs: int, n_neurons: int) -> ASPTraces:
+    """ASP's traces before any spike: ``(n_inputs,)`` and ``(n_neurons,)`` arrays."""
+    return ASPTraces(
+        np.full(n_inputs, NEVER, dtype=np.int64),
+        np.zeros(n_inputs),
+        np.zeros(n_inputs, dtype=np.int64),
+        np.zeros(n_neurons),
+        np.zeros(n_neurons),
+    )
 
 
 @numba.njit(cache=True)
@@ -258,26 +304,120 @@ def leak_exponent(post0, duration_s, tau_post_s, tau_leak_s, alpha, post_eps, th
 
 
 @numba.njit(cache=True, inline="always")
-def recency_trace(rc, post1, post2):
+def recency_trace(rc, post, post_slow):
     """The trace ``tau_leak`` reads (``Post`` or the slow trace) and its time constant."""
-    if rc[RC_SLOW] != 0.0:
-        return post2, rc[RC_TAU_RECENCY]
-    return post1, rc[RC_TAU_POST]
-
-
-@numba.njit(cache=True, inline="always")
-def slow_trace_decay(rc, t):
-    """Decay factor over ``t`` of ASP's second post trace (1 when it is not kept)."""
-    if rc[RC_SLOW] != 0.0:
-        return math.exp(-t / rc[RC_TAU_RECENCY])
-    return 1.0
+    if rc.slow:
+        return post_slow, rc.tau_recency_s
+    return post, rc.tau_post_s
 
 
 @numba.njit(cache=True, inline="always")
 def neuron_leak_exponent(rc, recency, tau_recency_s, theta, duration_s):
     """Eq. 5's integrated leak rate over ``duration_s`` for a neuron whose recency trace
     starts at ``recency`` (time constant ``tau_recency_s``) and whose threshold is ``theta``."""
-    scale = (rc[RC_V_TH_REL] + theta) / rc[RC_V_TH_REL] if rc[RC_THETA_SIG] != 0.0 else 1.0
+    scale = (rc.v_th_rel_V + theta) / rc.v_th_rel_V if rc.theta_significance else 1.0
     return leak_exponent(
-        recency, duration_s, tau_recency_s, rc[RC_TAU_LEAK], rc[RC_ALPHA], rc[RC_POST_EPS], scale
+        recency, duration_s, tau_recency_s, rc.tau_leak_s, rc.alpha, rc.post_eps, scale
     )
+
+
+@hooks.trace_factors.register(ASPConstants)
+@numba.njit(cache=True)
+def _trace_factors(rc, t_s):
+    slow = math.exp(-t_s / rc.tau_recency_s) if rc.slow else 1.0
+    return math.exp(-t_s / rc.tau_post_s), slow
+
+
+@hooks.decay_traces.register(ASPConstants)
+@numba.njit(cache=True)
+def _decay_traces(rc, traces, factors):
+    f1, f2 = factors
+    for j in range(traces.post.size):
+        traces.post[j] *= f1
+        traces.post_slow[j] *= f2
+
+
+@hooks.on_pre.register(ASPConstants)
+@numba.njit(cache=True)
+def on_pre(rc, traces, i, step, dt_s, dw_row):
+    """A pre spike of input ``i``: ``Pre_acc += 1``, ``Pre_rec = 1`` (no weight changes)."""
+    acc = traces.pre_acc
+    acc[i] = acc[i] * math.exp(-(step - traces.pre_acc_step[i]) * dt_s / rc.tau_acc_s) + 1.0
+    traces.pre_acc_step[i] = step
+    traces.pre_last[i] = step
+    return False
+
+
+@hooks.on_post.register(ASPConstants)
+@numba.njit(cache=True)
+def on_post(rc, traces, j, step, dt_s, w, dw_col):
+    """A post spike of neuron ``j``: ``Post += 1`` (and the slow trace), then the recovery
+    phase, eq. 4 (:func:`recovery_dw`), for every input."""
+    traces.post[j] += 1.0
+    if rc.slow:
+        traces.post_slow[j] += 1.0
+    post = traces.post[j]
+    pre_last = traces.pre_last
+    acc = traces.pre_acc
+    acc_step = traces.pre_acc_step
+    for i in range(dw_col.size):
+        pre_rec = math.exp(-(step - pre_last[i]) * dt_s / rc.tau_rec_s)
+        a = acc[i] * math.exp(-(step - acc_step[i]) * dt_s / rc.tau_acc_s)
+        dw_col[i] = recovery_dw(pre_rec, a, post, rc.eta0, rc.offset, rc.k_const)
+    return True
+
+
+@hooks.has_decay_phase.register(ASPConstants)
+@numba.njit(cache=True)
+def _has_decay_phase(rc):
+    return rc.alpha > 0.0
+
+
+@hooks.begin_presentation.register(ASPConstants)
+@numba.njit(cache=True)
+def _begin_presentation(rc, traces, start):
+    for j in range(start.size):
+        start[j] = recency_trace(rc, traces.post[j], traces.post_slow[j])[0]
+
+
+@hooks.presentation_leak.register(ASPConstants)
+@numba.njit(cache=True)
+def _presentation_leak(rc, traces, start, counts, theta, duration_s, lam):
+    """The decay phase over a presentation acts on the neurons that stayed silent, from their
+    recency trace at its start."""
+    tau_r = recency_trace(rc, 0.0, 0.0)[1]
+    any_leak = False
+    for j in range(lam.size):
+        lam[j] = 0.0
+        if counts[j] == 0 and rc.alpha > 0.0:
+            lam[j] = neuron_leak_exponent(rc, start[j], tau_r, theta[j], duration_s)
+            any_leak = any_leak or lam[j] > 0.0
+    return any_leak
+
+
+@hooks.rest_leak.register(ASPConstants)
+@numba.njit(cache=True)
+def _rest_leak(rc, traces, theta, duration_s, lam):
+    any_leak = False
+    for j in range(lam.size):
+        lam[j] = 0.0
+        if rc.alpha > 0.0:
+            trace, tau_r = recency_trace(rc, traces.post[j], traces.post_slow[j])
+            lam[j] = neuron_leak_exponent(rc, trace, tau_r, theta[j], duration_s)
+            any_leak = any_leak or lam[j] > 0.0
+    return any_leak
+
+
+@hooks.decay_baseline.register(ASPConstants)
+@numba.njit(cache=True)
+def _decay_baseline(rc):
+    return rc.w_base
+
+
+@hooks.forget.register(ASPConstants)
+@numba.njit(cache=True)
+def _forget(rc, theta, lam):
+    """With ``forget_theta``: ``theta -> theta exp(-lam)``."""
+    if rc.forget_theta:
+        for j in range(theta.size):
+            theta[j] *= math.exp(-lam[j])

@@ -15,11 +15,15 @@ depressed, which disconnects pixels that rarely precede a post spike.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
+from xbar.compiled import constants_from
+from xbar.learning import hooks
 from xbar.learning.terms import NetworkTerms
 from xbar.schema import spec
 
@@ -53,14 +57,36 @@ class PowerLawParams:
     name = "powerlaw"
 
 
-# Named places in the power-law rule's constant vector (``rc``) of the compiled loop, built
-# by :func:`powerlaw_constants`.
-RC_TAU_PRE, RC_ETA_POST, RC_X_TAR, RC_MU, RC_W_MAX = 0, 1, 2, 3, 4
-N_RC = 5
+class PowerLawConstants(NamedTuple):
+    """The power-law rule's constants in compiled code (the fields of :class:`PowerLawParams`)."""
+
+    tau_pre_s: float
+    eta_post: float
+    x_tar: float
+    mu: float
+    w_max: float
 
 
-def powerlaw_constants(params: PowerLawParams, net: NetworkTerms | None = None) -> np.ndarray:
-    """The power-law rule's constant vector for the compiled loop (indices ``RC_*``).
+class PowerLawTraces(NamedTuple):
+    """The power-law rule's traces.
+
+    Attributes
+    ----------
+    pre
+        ``(n_in,)``: each input's trace ``x_pre`` (``+= 1`` at a spike) as it was at step
+        ``pre_step`` (it is decayed when next read).
+    pre_step
+        ``(n_in,)`` int64: the step ``pre`` was last brought to.
+    """
+
+    pre: np.ndarray
+    pre_step: np.ndarray
+
+
+def powerlaw_constants(
+    params: PowerLawParams, net: NetworkTerms | None = None
+) -> PowerLawConstants:
+    """The power-law rule's constants for the compiled loop.
 
     Parameters
     ----------
@@ -72,16 +98,14 @@ def powerlaw_constants(params: PowerLawParams, net: NetworkTerms | None = None) 
 
     Returns
     -------
-    numpy.ndarray
-        ``(N_RC,)`` float64.
+    PowerLawConstants
     """
-    rc = np.zeros(N_RC)
-    rc[RC_TAU_PRE] = params.tau_pre_s
-    rc[RC_ETA_POST] = params.eta_post
-    rc[RC_X_TAR] = params.x_tar
-    rc[RC_MU] = params.mu
-    rc[RC_W_MAX] = params.w_max
-    return rc
+    return constants_from(PowerLawConstants, params)
+
+
+def powerlaw_traces(n_inputs: int, n_neurons: int) -> PowerLawTraces:
+    """The power-law rule's traces before any spike (``(n_inputs,)`` arrays)."""
+    return PowerLawTraces(np.zeros(n_inputs), np.zeros(n_inputs, dtype=np.int64))
 
 
 @numba.njit(cache=True, inline="always")
@@ -98,3 +122,28 @@ def powerlaw_dw(w, pre, eta_post, x_tar, mu, w_max):
     """Weight after one post spike for a synapse of weight ``w`` and pre trace ``pre``."""
     x = w + powerlaw_step(w, pre, eta_post, x_tar, mu, w_max)
     return 0.0 if x < 0.0 else (w_max if x > w_max else x)
+
+
+@hooks.on_pre.register(PowerLawConstants)
+@numba.njit(cache=True)
+def on_pre(rc, traces, i, step, dt_s, dw_row):
+    """A pre spike of input ``i``: its trace ``+= 1`` (no weight changes)."""
+    pre = traces.pre
+    pre[i] = pre[i] * math.exp(-(step - traces.pre_step[i]) * dt_s / rc.tau_pre_s) + 1.0
+    traces.pre_step[i] = step
+    return False
+
+
+@hooks.on_post.register(PowerLawConstants)
+@numba.njit(cache=True)
+def on_post(rc, traces, j, step, dt_s, w, dw_col):
+    """A post spike of neuron ``j``: ``dw_col`` from :func:`powerlaw_step` at each weight of
+    column ``j`` (clipped to ``[0, w_max]``) and each input's trace."""
+    tau_pre = rc.tau_pre_s
+    w_max = rc.w_max
+    for i in range(dw_col.size):
+        pre = traces.pre[i] * math.exp(-(step - traces.pre_step[i]) * dt_s / tau_pre)
+        wc = w[i, j]
+        wc = 0.0 if wc < 0.0 else (w_max if wc > w_max else wc)
+        dw_col[i] = powerlaw_step(wc, pre, rc.eta_post, rc.x_tar, rc.mu, w_max)
+    return True

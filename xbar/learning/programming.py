@@ -26,7 +26,7 @@ tuple, the *synapse state* (``SYN_*`` positions, built by
   read reads); ``WV`` -- their read-noise variances; ``RR`` -- ``(rows, 2)`` the
   reference cells' variance and each row's conductance sum (read energy);
 * ``REC`` -- ``(capacity, N_REC)`` the pulse records;
-* ``RNG`` -- four random streams (:mod:`xbar.devices.xoshiro` states): stochastic
+* ``RNG`` -- four random streams (:mod:`xbar.xoshiro` states): stochastic
   rounding, cycle noise, stochastic switching, reads;
 * ``COLT`` -- per physical column, the latest time at which every cell of it was current
   (a whole-column leak, a sync), so a sync can pass over it.
@@ -76,8 +76,8 @@ import math
 import numba
 import numpy as np
 
+from xbar import xoshiro as X
 from xbar.devices import packed as D
-from xbar.devices import xoshiro as X
 
 # --------------------------------------------------------------------------- layout
 
@@ -762,7 +762,7 @@ def _dac(value, bits, v_max):
 @numba.njit(cache=True)
 def program_column(syn, j, dw, t_s, phase):
     """Program weight column ``j`` by ``dw`` (``(rows,)``; zeros are skipped) at ``t_s``."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn[:10]
     rows = IS[SI_ROWS]
     if IS[SI_PROGRAMMING] == PROGRAM_OPEN_LOOP and IS[SI_SCHEME] == SCHEME_NONE:
         _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase)
@@ -886,7 +886,7 @@ def _open_loop_column(IS, F, CELL, PAR, W, WV, RR, REC, RNG, j, dw, t_s, phase):
 @numba.njit(cache=True)
 def program_row(syn, r, dw, t_s, phase):
     """Program input row ``r`` by ``dw`` (``(n_out,)``; zeros are skipped) at ``t_s``."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn[:10]
     n = IS[SI_N_OUT]
     any_dw = False
     for j in range(n):
@@ -912,7 +912,7 @@ def program_row(syn, r, dw, t_s, phase):
 def scale_columns(syn, factors, t_s):
     """Scale each weight column ``j`` by ``factors[j]`` (programmed as a recovery update;
     a factor of exactly 1 is skipped)."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn[:10]
     rows = IS[SI_ROWS]
     dw = np.empty(rows)
     for j in range(IS[SI_N_OUT]):
@@ -930,7 +930,7 @@ def decay_cells(syn, lam, t0_s, duration_s, rows_mask, whole):
     the baseline (the weight of conductance ``SF_G_LEAK``) shrinks by ``exp(-lam[j])`` (on
     rows ``rows_mask``, or every row when ``whole``) -- by the SNO leak regime or by leak
     pulses (see the module notes)."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn[:10]
     rows = IS[SI_ROWS]
     m = IS[CI0 + D.CI_MODEL]
     gate_leak = m == D.MODEL_SNO and IS[CI0 + D.CI_HAS_LEAK] != 0
@@ -968,7 +968,7 @@ def decay_cells(syn, lam, t0_s, duration_s, rows_mask, whole):
 @numba.njit(cache=True)
 def sync(syn, t_s):
     """Bring the stored conductances (and what reads derive from them) up to ``t_s``."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn[:10]
     m = IS[CI0 + D.CI_MODEL]
     levels = IS[CI0 + D.CI_LEVELS]
     positions = IS[CI0 + D.CI_POSITIONS]
@@ -1043,7 +1043,7 @@ def _derive_row(IS, F, CELL, PAR, W, WV, RR, r):
 def derive_all(syn):
     """Recompute every weight, and for an ideal read the noise variances and row sums,
     from the stored conductances."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn[:10]
     for r in range(IS[SI_ROWS]):
         _derive_row(IS, F, CELL, PAR, W, WV, RR, r)
 
@@ -1052,7 +1052,7 @@ def derive_all(syn):
 def initialise(syn, w0, t_s):
     """Put every weight cell at the conductance of ``w0`` (and the other cells at ``g_min``),
     at equilibrium (:func:`xbar.devices.packed.set_state`); not part of the pulse schedule."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn[:10]
     m = IS[CI0 + D.CI_MODEL]
     rows = IS[SI_ROWS]
     cols = IS[SI_COLS]
@@ -1075,7 +1075,7 @@ def initialise(syn, w0, t_s):
 @numba.njit(cache=True)
 def conductances_at(syn, t_s, out):
     """Every cell's presented conductance at ``t_s`` into ``out`` ``(rows, cols)``, S."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn[:10]
     m = IS[CI0 + D.CI_MODEL]
     cols = IS[SI_COLS]
     rows = IS[SI_ROWS]
@@ -1091,7 +1091,7 @@ def conductances_at(syn, t_s, out):
 def replay_records(syn, rec):
     """Apply recorded pulse trains and leak intervals (``(k, N_REC)``), in order, to a fresh
     synapse state."""
-    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn
+    IS, F, CELL, PAR, W, WV, RR, REC, RNG, COLT = syn[:10]
     mask = np.zeros(IS[SI_ROWS], dtype=np.bool_)
     for k in range(rec.shape[0]):
         t = rec[k, REC_TIME]
@@ -1125,3 +1125,34 @@ def replay_records(syn, rec):
                 width,
                 int(rec[k, REC_PHASE]),
             )
+
+
+@numba.njit(cache=True, inline="always")
+def _adc(x, bits, full_scale):
+    """A column output (weight units) through a ``bits``-bit ADC over ``[0, full_scale]``."""
+    lsb = full_scale / (2.0**bits - 1.0)
+    k = np.rint(x / lsb)
+    k = 0.0 if k < 0.0 else (2.0**bits - 1.0 if k > 2.0**bits - 1.0 else k)
+    return k * lsb
+
+
+@numba.njit(cache=True)
+def _device_read(si, sf, wv, rr, rng_states, ev_inp, lo, hi, out):
+    """One read of the crossbar: the spiking rows' outputs ``out`` (weight units, summed by the
+    caller) plus the card's read noise, through the ADC."""
+    n_exc = out.size
+    if si[SI_NOISY_READ] != 0:
+        ref = 0.0
+        if si[SI_MAPPING] == MAPPING_REFERENCE:
+            var_ref = 0.0
+            for q in range(lo, hi):
+                var_ref += rr[ev_inp[q], 0]
+            ref = math.sqrt(var_ref) * X.normal(rng_states, ST_READ)
+        for j in range(n_exc):
+            var = 0.0
+            for q in range(lo, hi):
+                var += wv[ev_inp[q], j]
+            out[j] += math.sqrt(var) * X.normal(rng_states, ST_READ) - ref
+    if si[SI_ADC_BITS] > 0:
+        for j in range(n_exc):
+            out[j] = _adc(out[j], si[SI_ADC_BITS], sf[SF_ADC_FULL_SCALE])

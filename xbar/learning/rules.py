@@ -1,13 +1,11 @@
-"""The rule registry: names, parameter classes, the compiled loop's codes and constants.
+"""The rule registry: names, parameter records, constants and traces for compiled code.
 
 Each rule's module provides its parameter record (fields with :func:`xbar.schema.spec`
-metadata), its named places ``RC_*`` in the compiled loop's rule-constant vector ``rc``
-and the function that fills that vector; :data:`REGISTRY` joins them under the rule's
-name.  Adding a rule touches its own module and this registry (and the compiled loop).
-
-The per-neuron post traces ``post1``/``post2`` and the per-input accumulating trace
-mean different things under different rules; the table of what each holds is in the
-docstring of :class:`xbar.snn.network.NetworkState`.
+metadata), its constants record (a NamedTuple built from the parameters), its traces (a
+NamedTuple of arrays) and its compiled hooks (:mod:`xbar.learning.hooks`: ``on_pre``,
+``on_post``, the trace decay and, for ASP, the decay phase); :data:`REGISTRY` joins them under
+the rule's name.  Adding a rule is its own module and one registry entry: the network's loops
+call the hooks and never name a rule.
 """
 
 from __future__ import annotations
@@ -16,19 +14,20 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from xbar import schema
 from xbar.errors import ConfigError
-from xbar.learning.asp import ASPParams, asp_constants
-from xbar.learning.powerlaw import PowerLawParams, powerlaw_constants
-from xbar.learning.stdp import STDPParams, stdp_constants
+from xbar.learning.asp import ASPConstants, ASPParams, asp_constants, asp_traces
+from xbar.learning.hooks import NoRule, no_traces
+from xbar.learning.powerlaw import (
+    PowerLawConstants,
+    PowerLawParams,
+    powerlaw_constants,
+    powerlaw_traces,
+)
+from xbar.learning.stdp import STDPConstants, STDPParams, stdp_constants, stdp_traces
 from xbar.learning.terms import NetworkTerms
 
 RuleParams = STDPParams | PowerLawParams | ASPParams
-
-#: Integer codes of the rules inside the compiled time-step loop.
-RULE_NONE, RULE_STDP, RULE_POWERLAW, RULE_ASP = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
@@ -39,29 +38,29 @@ class RuleEntry:
     ----------
     params
         The rule's parameter record class (a frozen dataclass with ``spec`` metadata).
-    code
-        The rule's code in the compiled loop (``RULE_*``).
+    constants_class
+        The NamedTuple class of its constants (the hooks are registered for it).
     constants
-        ``constants(params, net) -> rc``: the rule's constant vector for the compiled
-        loop, indexed by the ``RC_*`` names of the rule's module.
+        ``constants(params, net) -> rc``: the rule's constants for compiled code.
+    traces
+        ``traces(n_inputs, n_neurons)``: the rule's traces before any spike.
     """
 
     params: type
-    code: int
-    constants: Callable[[Any, NetworkTerms], np.ndarray]
+    constants_class: type
+    constants: Callable[[Any, NetworkTerms], Any]
+    traces: Callable[[int, int], Any]
 
 
 #: Rule name -> its entry.
 REGISTRY: dict[str, RuleEntry] = {
-    "stdp": RuleEntry(STDPParams, RULE_STDP, stdp_constants),
-    "powerlaw": RuleEntry(PowerLawParams, RULE_POWERLAW, powerlaw_constants),
-    "asp": RuleEntry(ASPParams, RULE_ASP, asp_constants),
+    "stdp": RuleEntry(STDPParams, STDPConstants, stdp_constants, stdp_traces),
+    "powerlaw": RuleEntry(PowerLawParams, PowerLawConstants, powerlaw_constants, powerlaw_traces),
+    "asp": RuleEntry(ASPParams, ASPConstants, asp_constants, asp_traces),
 }
 RULE_NAMES: tuple[str, ...] = tuple(REGISTRY)
 #: Rule name -> parameter class.
 RULES: dict[str, type] = {name: e.params for name, e in REGISTRY.items()}
-#: Rule name -> code in the compiled loop.
-RULE_CODES: dict[str, int] = {name: e.code for name, e in REGISTRY.items()}
 
 
 def rule_from_dict(
@@ -101,8 +100,10 @@ def rule_from_dict(
     )
 
 
-def kernel_rule(rule: RuleParams | None, net: NetworkTerms) -> tuple[int, np.ndarray]:
-    """The compiled loop's rule code and constant vector for ``rule``.
+def kernel_rule(
+    rule: RuleParams | None, net: NetworkTerms
+) -> tuple[Any, Callable[[int, int], Any]]:
+    """The constants and the traces factory of ``rule`` for compiled code.
 
     Parameters
     ----------
@@ -113,8 +114,9 @@ def kernel_rule(rule: RuleParams | None, net: NetworkTerms) -> tuple[int, np.nda
 
     Returns
     -------
-    tuple of int and numpy.ndarray
-        ``(code, rc)``; ``(RULE_NONE, zeros(1))`` for ``None``.
+    tuple
+        ``(rc, traces)``: the constants record (:class:`~xbar.learning.hooks.NoRule` for
+        ``None``) and ``traces(n_inputs, n_neurons)``, which makes the rule's traces.
 
     Raises
     ------
@@ -123,7 +125,7 @@ def kernel_rule(rule: RuleParams | None, net: NetworkTerms) -> tuple[int, np.nda
         field breaks its rule, naming ``<rule>.<field>``.
     """
     if rule is None:
-        return RULE_NONE, np.zeros(1)
+        return NoRule(), no_traces
     entry = REGISTRY.get(getattr(rule, "name", ""))
     if entry is None or not isinstance(rule, entry.params):
         raise ConfigError(
@@ -131,4 +133,4 @@ def kernel_rule(rule: RuleParams | None, net: NetworkTerms) -> tuple[int, np.nda
             f"registered: {', '.join(e.params.__name__ for e in REGISTRY.values())}"
         )
     schema.validate(rule, prefix=rule.name, error=ConfigError)
-    return entry.code, entry.constants(rule, net)
+    return entry.constants(rule, net), entry.traces

@@ -12,10 +12,16 @@ where ``post2_before`` is the post trace just before this spike's reset.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
+import numba
 import numpy as np
 
+from xbar.compiled import constants_from
+from xbar.learning import hooks
+from xbar.learning.hooks import NEVER
 from xbar.learning.terms import NetworkTerms
 from xbar.schema import spec
 
@@ -64,14 +70,36 @@ class STDPParams:
     name = "stdp"
 
 
-# Named places in trace STDP's constant vector (``rc``) of the compiled loop, built by
-# :func:`stdp_constants`.
-RC_TAU_PRE, RC_TAU_POST1, RC_TAU_POST2, RC_ETA_PRE, RC_ETA_POST, RC_W_MAX = 0, 1, 2, 3, 4, 5
-N_RC = 6
+class STDPConstants(NamedTuple):
+    """Trace STDP's constants in compiled code (the fields of :class:`STDPParams`)."""
+
+    tau_pre_s: float
+    tau_post1_s: float
+    tau_post2_s: float
+    eta_pre: float
+    eta_post: float
+    w_max: float
 
 
-def stdp_constants(params: STDPParams, net: NetworkTerms | None = None) -> np.ndarray:
-    """Trace STDP's constant vector for the compiled loop (indices ``RC_*``).
+class STDPTraces(NamedTuple):
+    """Trace STDP's traces.
+
+    Attributes
+    ----------
+    pre_last
+        ``(n_in,)`` int64: each input's last spike step (the pre trace, set to 1 at a spike,
+        is ``exp(-(step - pre_last) dt / tau_pre_s)``); :data:`NEVER` before the first.
+    post1, post2
+        ``(n_exc,)``: the depression and potentiation traces, set to 1 at a post spike.
+    """
+
+    pre_last: np.ndarray
+    post1: np.ndarray
+    post2: np.ndarray
+
+
+def stdp_constants(params: STDPParams, net: NetworkTerms | None = None) -> STDPConstants:
+    """Trace STDP's constants for the compiled loop.
 
     Parameters
     ----------
@@ -83,17 +111,60 @@ def stdp_constants(params: STDPParams, net: NetworkTerms | None = None) -> np.nd
 
     Returns
     -------
-    numpy.ndarray
-        ``(N_RC,)`` float64.
+    STDPConstants
     """
-    rc = np.zeros(N_RC)
-    rc[RC_TAU_PRE] = params.tau_pre_s
-    rc[RC_TAU_POST1] = params.tau_post1_s
-    rc[RC_TAU_POST2] = params.tau_post2_s
-    rc[RC_ETA_PRE] = params.eta_pre
-    rc[RC_ETA_POST] = params.eta_post
-    rc[RC_W_MAX] = params.w_max
-    return rc
+    return constants_from(STDPConstants, params)
+
+
+def stdp_traces(n_inputs: int, n_neurons: int) -> STDPTraces:
+    """Trace STDP's traces before any spike: ``(n_inputs,)`` and ``(n_neurons,)`` arrays."""
+    return STDPTraces(
+        np.full(n_inputs, NEVER, dtype=np.int64), np.zeros(n_neurons), np.zeros(n_neurons)
+    )
+
+
+@hooks.trace_factors.register(STDPConstants)
+@numba.njit(cache=True)
+def _trace_factors(rc, t_s):
+    return math.exp(-t_s / rc.tau_post1_s), math.exp(-t_s / rc.tau_post2_s)
+
+
+@hooks.decay_traces.register(STDPConstants)
+@numba.njit(cache=True)
+def _decay_traces(rc, traces, factors):
+    f1, f2 = factors
+    for j in range(traces.post1.size):
+        traces.post1[j] *= f1
+        traces.post2[j] *= f2
+
+
+@hooks.on_pre.register(STDPConstants)
+@numba.njit(cache=True)
+def on_pre(rc, traces, i, step, dt_s, dw_row):
+    """A pre spike of input ``i``: ``dw_row = -eta_pre * post1``; its trace is set."""
+    eta_pre = rc.eta_pre
+    post1 = traces.post1
+    for j in range(dw_row.size):
+        dw_row[j] = -eta_pre * post1[j]
+    traces.pre_last[i] = step
+    return True
+
+
+@hooks.on_post.register(STDPConstants)
+@numba.njit(cache=True)
+def on_post(rc, traces, j, step, dt_s, w, dw_col):
+    """A post spike of neuron ``j``: ``dw_col = eta_post * pre * post2`` (``post2`` just
+    before this spike); its traces are set to 1."""
+    tau_pre = rc.tau_pre_s
+    eta_post = rc.eta_post
+    pre_last = traces.pre_last
+    p2 = traces.post2[j]
+    for i in range(dw_col.size):
+        pre = math.exp(-(step - pre_last[i]) * dt_s / tau_pre)
+        dw_col[i] = eta_post * pre * p2
+    traces.post1[j] = 1.0
+    traces.post2[j] = 1.0
+    return True
 
 
 def stdp_window(delta_t_s: np.ndarray, params: STDPParams = STDPParams()) -> np.ndarray:

@@ -3,14 +3,11 @@
 from xbar.snn.evaluation import assign_labels, class_accuracies, predict
 from xbar.snn.network import Network, NetworkState, respond
 from xbar.snn.params import NetworkParams
-from xbar.snn.synapses import IdealWeights, WeightStore
 
 __all__ = [
-    "IdealWeights",
     "Network",
     "NetworkParams",
     "NetworkState",
-    "WeightStore",
     "assign_labels",
     "class_accuracies",
     "predict",

@@ -7,53 +7,26 @@ threshold -> one-to-one -> inhibitory LIF -> every other excitatory neuron.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from xbar.errors import ConfigError, DataError
-from xbar.learning import asp as A
+from xbar.learning import hooks
 from xbar.learning.rules import RuleParams, kernel_rule
 from xbar.learning.terms import NetworkTerms
 from xbar.snn import kernels as K
 from xbar.snn.encoding import poisson_events, poisson_events_batch, rates_Hz
+from xbar.snn.neurons import Neurons, neuron_constants, rested_neurons
 from xbar.snn.params import NetworkParams
-from xbar.snn.synapses import IdealWeights, WeightStore
+from xbar.synapses.ideal import IdealWeights
+from xbar.synapses.interface import WeightStore
 
 
-def neuron_constants(p: NetworkParams) -> np.ndarray:
-    """Pack resolved network parameters into the compiled loop's constant vector."""
-    if p.input_gain is None:
-        raise ConfigError("parameters must be resolved for an input count first (resolve())")
-    nc = np.zeros(K.N_NC)
-    nc[K.DT] = p.dt_s
-    nc[K.TAU_E], nc[K.EREST_E], nc[K.EEXC_E], nc[K.EINH_E] = (
-        p.tau_exc_s,
-        p.e_rest_exc_V,
-        p.e_exc_V,
-        p.e_inh_exc_V,
-    )
-    nc[K.VTH_E], nc[K.VRESET_E] = p.v_thresh_exc_V, p.v_reset_exc_V
-    nc[K.REF_E] = round(p.t_ref_exc_s / p.dt_s)
-    nc[K.TAU_GE], nc[K.TAU_GI] = p.tau_ge_s, p.tau_gi_s
-    nc[K.THETA_PLUS], nc[K.TAU_THETA] = p.theta_plus_V, p.tau_theta_s
-    nc[K.TAU_I], nc[K.EREST_I], nc[K.EEXC_I], nc[K.EINH_I] = (
-        p.tau_inh_s,
-        p.e_rest_inh_V,
-        p.e_exc_V,
-        p.e_inh_inh_V,
-    )
-    nc[K.VTH_I], nc[K.VRESET_I] = p.v_thresh_inh_V, p.v_reset_inh_V
-    nc[K.REF_I] = round(p.t_ref_inh_s / p.dt_s)
-    nc[K.W_EI], nc[K.W_IE], nc[K.GAIN] = p.w_ei, p.w_ie, p.input_gain
-    return nc
-
-
-def rule_constants(
-    rule: RuleParams | None, p: NetworkParams, n_inputs: int
-) -> tuple[int, np.ndarray]:
-    """The compiled loop's rule code and constant vector for ``rule``
-    (:func:`xbar.learning.rules.kernel_rule` with this network's terms).
+def rule_constants(rule: RuleParams | None, p: NetworkParams, n_inputs: int) -> tuple[Any, Any]:
+    """The compiled constants and the traces factory of ``rule`` in this network
+    (:func:`xbar.learning.rules.kernel_rule` with the network's terms).
 
     Parameters
     ----------
@@ -63,6 +36,11 @@ def rule_constants(
         Resolved network parameters (``column_total`` set).
     n_inputs
         Number of inputs.
+
+    Returns
+    -------
+    tuple
+        ``(rc, traces)``: the rule's constants and ``traces(n_inputs, n_neurons)``.
     """
     net = NetworkTerms(
         w_flat=p.column_total / n_inputs, v_th_rel_V=p.v_thresh_exc_V - p.e_rest_exc_V
@@ -72,70 +50,33 @@ def rule_constants(
 
 @dataclass
 class NetworkState:
-    """Mutable state of the neurons and traces (arrays of the excitatory/input size).
+    """Mutable state of the network: the neurons, the rule's traces and the clock.
 
-    ``pre_last`` is each input's last spike step (the set-to-1 pre traces follow
-    from it).  ``pre_acc`` is an accumulating pre trace (``+= 1`` at a pre spike)
-    as it was at step ``pre_acc_step`` (it is decayed when next read).  Steps count
-    presentations and rests alike.  What the rule-dependent traces hold:
-
-    ==========  ============================  ==============================  ===================
-    rule        ``post1`` (per neuron)        ``post2`` (per neuron)          ``pre_acc``
-    ==========  ============================  ==============================  ===================
-    stdp        depression trace, set to 1    potentiation trace, set to 1    unused
-                at a post spike,              at a post spike,
-                ``tau_post1_s``               ``tau_post2_s``
-    powerlaw    unused                        unused                          ``x_pre``,
-                                                                              ``tau_pre_s``
-    asp         ``Post``, ``+= 1`` at a post  the slow recency trace, ``+=    ``Pre_acc``,
-                spike, ``tau_post_s``         1`` at a post spike,            ``tau_acc_s``
-                                              ``tau_recency_s`` (kept only
-                                              with ``recency = "slow"``)
-    none        unused                        unused                          unused
-    ==========  ============================  ==============================  ===================
+    Attributes
+    ----------
+    neurons
+        The two populations (:class:`~xbar.snn.neurons.Neurons`).
+    traces
+        The learning rule's traces (a NamedTuple of its module: ``STDPTraces``,
+        ``PowerLawTraces``, ``ASPTraces``; ``NoTraces`` without learning).
+    step
+        The network's clock in time steps (presentations and rests alike).
     """
 
-    v_e: np.ndarray
-    ge_e: np.ndarray
-    gi_e: np.ndarray
-    theta: np.ndarray
-    last_e: np.ndarray
-    v_i: np.ndarray
-    ge_i: np.ndarray
-    gi_i: np.ndarray
-    last_i: np.ndarray
-    post1: np.ndarray
-    post2: np.ndarray
-    pre_last: np.ndarray
-    pre_acc: np.ndarray
-    pre_acc_step: np.ndarray
+    neurons: Neurons
+    traces: Any
     step: int = 0
 
-    def arrays(self) -> tuple[np.ndarray, ...]:
-        """The state arrays in the order the compiled loop takes them (``v_e`` ...
-        ``pre_acc_step``: the fields' order)."""
-        return tuple(getattr(self, f.name) for f in fields(self) if f.name != "step")
+    @property
+    def theta(self) -> np.ndarray:
+        """The excitatory neurons' adaptive thresholds (V), ``(n_exc,)`` (live)."""
+        return self.neurons.theta
 
     @classmethod
-    def rested(cls, p: NetworkParams, n_inputs: int) -> NetworkState:
-        """All neurons at rest, no spikes, zero traces and thresholds."""
-        n = p.n_exc
-        return cls(
-            v_e=np.full(n, p.e_rest_exc_V),
-            ge_e=np.zeros(n),
-            gi_e=np.zeros(n),
-            theta=np.zeros(n),
-            last_e=np.full(n, K.NEVER, dtype=np.int64),
-            v_i=np.full(n, p.e_rest_inh_V),
-            ge_i=np.zeros(n),
-            gi_i=np.zeros(n),
-            last_i=np.full(n, K.NEVER, dtype=np.int64),
-            post1=np.zeros(n),
-            post2=np.zeros(n),
-            pre_last=np.full(n_inputs, K.NEVER, dtype=np.int64),
-            pre_acc=np.zeros(n_inputs),
-            pre_acc_step=np.zeros(n_inputs, dtype=np.int64),
-        )
+    def rested(cls, p: NetworkParams, n_inputs: int, traces=hooks.no_traces) -> NetworkState:
+        """All neurons at rest, no spikes, thresholds zero, the traces ``traces(n_inputs,
+        n_exc)`` makes (default: none)."""
+        return cls(rested_neurons(p), traces(n_inputs, p.n_exc))
 
 
 class Network:
@@ -204,14 +145,11 @@ class Network:
                 f"{n_inputs}x{self.params.n_exc}"
             )
         self.store = store
-        self.state = NetworkState.rested(self.params, n_inputs)
         self._nc = neuron_constants(self.params)
-        self._rule_code, self._rc = rule_constants(rule, self.params, n_inputs)
-        n = self.params.n_exc
-        self._post_start = np.zeros(n)
-        self._pre_active = np.zeros(n_inputs, dtype=np.bool_)
-        self._leak = np.zeros(n)
-        self._no_rows = np.zeros((0, n))
+        self._rc, traces = rule_constants(rule, self.params, n_inputs)
+        self.state = NetworkState.rested(self.params, n_inputs, traces)
+        self._scratch = K.new_scratch(n_inputs, self.params.n_exc)
+        self._leak = np.zeros(self.params.n_exc)
         #: Training images presented so far (a boosted repetition is the same image).
         self.images_trained = 0
 
@@ -231,97 +169,59 @@ class Network:
         return rates_Hz(images, self.max_intensity, p.max_rate_Hz + boost * p.boost_rate_Hz)
 
     # -- training -----------------------------------------------------------------------------
-    def _present(self, ptr, inp, counts, learn, rest_steps) -> None:
-        """One presentation (columns normalised first when learning) and the rest after it."""
+    def _present(self, ptr, inp, learn, rest_steps) -> np.ndarray:
+        """One presentation (columns normalised first when learning) and the rest after it;
+        returns the presentation's excitatory spike counts (live scratch)."""
         p = self.params
         s = self.state
         store = self.store
         t0_s = s.step * p.dt_s
+        rc = self._rc if learn else hooks.NoRule()
         if self._compiled:
             store.begin_image(t0_s, learn=learn, image=self.images_trained)
             if learn and p.normalise:
                 store.normalise(p.column_total, t_s=t0_s)
-            ks = store.kernel_state()
             n = 0
             while n < p.n_steps:
                 n = K.run_image(
-                    ks.w,
                     ptr,
                     inp,
                     n,
-                    p.n_steps,
                     s.step,
                     self._nc,
-                    self._rule_code,
-                    self._rc,
+                    rc,
+                    s.traces,
+                    s.neurons,
+                    store.kernel_state(),
+                    self._scratch,
                     learn,
                     True,
-                    *s.arrays(),
-                    counts,
-                    self._post_start,
-                    self._pre_active,
-                    ks.device,
-                    ks.syn,
                 )
                 if n < p.n_steps:
                     store.resume((s.step + n) * p.dt_s)
-                    ks = store.kernel_state()
-            s.step += p.n_steps
-            self._rest(learn)
         else:
             from xbar.snn import reference as R
 
             if learn and p.normalise:
                 store.normalise(p.column_total, t_s=t0_s)
-            R.run_image(
-                store,
-                ptr,
-                inp,
-                p.n_steps,
-                s.step,
-                self._nc,
-                self._rule_code,
-                self._rc,
-                learn,
-                True,
-                s,
-                counts,
-            )
-            s.step += p.n_steps
-            self._rest(learn)
+            R.run_image(store, ptr, inp, s.step, self._nc, rc, s, self._scratch.counts, learn, True)
+        s.step += p.n_steps
+        self._rest(learn)
         s.step += rest_steps
+        return self._scratch.counts
 
     def _rest(self, learn: bool) -> None:
-        """The rest after a presentation: the neurons in closed form, ASP's decay phase
-        through the store."""
+        """The rest after a presentation: the decay phase through the store, then the
+        neurons and traces in closed form."""
         p = self.params
         s = self.state
-        if learn:
-            K.rest_leak_exponents(
-                self._rule_code, self._rc, s.post1, s.post2, s.theta, p.t_rest_s, self._leak
+        rc = self._rc if learn else hooks.NoRule()
+        if learn and hooks.rest_leak(rc, s.traces, s.theta, p.t_rest_s, self._leak):
+            self.store.decay(
+                p.t_rest_s, self._leak, w_base=hooks.decay_baseline(rc), t_s=s.step * p.dt_s
             )
-            if self._leak.any():
-                self.store.decay(
-                    p.t_rest_s, self._leak, w_base=float(self._rc[A.RC_W_BASE]), t_s=s.step * p.dt_s
-                )
-        K.rest(
-            self._no_rows,
-            p.t_rest_s,
-            self._nc,
-            self._rule_code,
-            self._rc,
-            learn,
-            True,
-            s.v_e,
-            s.ge_e,
-            s.gi_e,
-            s.theta,
-            s.v_i,
-            s.ge_i,
-            s.gi_i,
-            s.post1,
-            s.post2,
-        )
+            hooks.forget(rc, s.theta, self._leak)
+        K.rest(self._nc, rc, s.traces, s.neurons, p.t_rest_s, learn, True)
 
     def train(
         self,
@@ -348,12 +248,11 @@ class Network:
         rest_steps = int(round(p.t_rest_s / p.dt_s))
         learn = self.rule is not None
         out = np.zeros((images.shape[0], p.n_exc), dtype=np.int64)
-        counts = np.zeros(p.n_exc, dtype=np.int64)
         for b in range(images.shape[0]):
             boost = 0
             while True:
                 ptr, inp = poisson_events(self._rates(images[b], boost), n_steps, p.dt_s, rng=rng)
-                self._present(ptr, inp, counts, learn, rest_steps)
+                counts = self._present(ptr, inp, learn, rest_steps)
                 if counts.sum() >= p.min_spikes or boost >= p.max_boosts:
                     break
                 boost += 1
@@ -379,7 +278,6 @@ class Network:
         rest_steps = int(round(p.t_rest_s / p.dt_s))
         learn = self.rule is not None
         out = np.zeros((len(events), p.n_exc), dtype=np.int64)
-        counts = np.zeros(p.n_exc, dtype=np.int64)
         for b, (ptr, inp) in enumerate(events):
             ptr = np.asarray(ptr, dtype=np.int64)
             inp = np.asarray(inp, dtype=np.int64)
@@ -390,8 +288,7 @@ class Network:
                     f"events of image {b} do not fit {n_steps} steps and {self.n_inputs} inputs",
                     field="events",
                 )
-            self._present(ptr, inp, counts, learn, rest_steps)
-            out[b] = counts
+            out[b] = self._present(ptr, inp, learn, rest_steps)
             self.images_trained += 1
         return out
 
@@ -454,7 +351,7 @@ def respond(
     if callable(getattr(store, "kernel_state", None)):
         store.begin_image(t_s, learn=False)
         ks = store.kernel_state()
-        infer = K.infer_serial if ks.random_reads else K.infer_batch
+        infer = K.infer_serial if store.random_reads else K.infer_batch
     else:
         ks = None
     n = images.shape[0]
@@ -469,7 +366,7 @@ def respond(
             ptr, inp = poisson_events_batch(rates, p.n_steps, p.dt_s, rng=rng)
             counts = np.zeros((idx.size, p.n_exc), dtype=np.int64)
             if ks is not None:
-                infer(ks.w, ptr, inp, idx.size, p.n_steps, nc, theta, counts, ks.device, ks.syn)
+                infer(ks, ptr, inp, idx.size, p.n_steps, nc, theta, counts)
             else:
                 _respond_reference(store, ptr, inp, idx.size, p, nc, theta, counts)
             out[idx] = counts
@@ -486,22 +383,19 @@ def _respond_reference(store, ptr, inp, n_images, p: NetworkParams, nc, theta, c
 
     c = np.zeros(p.n_exc, dtype=np.int64)
     for b in range(n_images):
-        st = NetworkState.rested(p, store.n_inputs)
-        st.theta[:] = theta
+        st = NetworkState(rested_neurons(p, theta), hooks.no_traces(store.n_inputs, p.n_exc))
         lo = b * p.n_steps
         sub = ptr[lo : lo + p.n_steps + 1] - ptr[lo]
         R.run_image(
             store,
             sub,
             inp[ptr[lo] : ptr[lo + p.n_steps]],
-            p.n_steps,
             0,
             nc,
-            0,
-            np.zeros(1),
-            False,
-            False,
+            hooks.NoRule(),
             st,
             c,
+            False,
+            False,
         )
         counts[b] = c

@@ -22,17 +22,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
 import pandas as pd
 
+from xbar import xoshiro
 from xbar.array.params import CrossbarParams
-from xbar.devices import CellArray, xoshiro
+from xbar.devices import CellArray
 from xbar.devices import packed as D
 from xbar.errors import ConfigError, InputError
 from xbar.learning import programming as P
-from xbar.snn.synapses import KernelState
+from xbar.synapses import seam
 from xbar.synapses.config import SynapseConfig
 
 #: Times closer than this are the same instant (the network's clock adds steps and rests).
@@ -52,6 +54,23 @@ RECORD_COLUMNS = [
     "width_s",
     "phase",
 ]
+
+
+class DeviceState(NamedTuple):
+    """A device crossbar in compiled code: the synapse state of
+    :mod:`xbar.learning.programming` (``SYN_*`` order) and the matrix the reads see."""
+
+    si: np.ndarray
+    sf: np.ndarray
+    cell: np.ndarray
+    par: np.ndarray
+    w: np.ndarray
+    wv: np.ndarray
+    rr: np.ndarray
+    rec: np.ndarray
+    rng: np.ndarray
+    colt: np.ndarray
+    w_read: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -400,13 +419,16 @@ class DeviceSynapses:
             if self._stale():
                 self._refresh_nodal()
 
-    def kernel_state(self) -> KernelState:
-        """The read matrix and synapse state for the compiled loop (a nodal read's refresh
-        that :meth:`begin_image` scheduled is carried out first)."""
+    def kernel_state(self) -> DeviceState:
+        """The state record for the compiled loop (a nodal read's refresh that
+        :meth:`begin_image` scheduled is carried out first)."""
         self._carry_out_refresh()
-        return KernelState(
-            self._w_read, True, self._syn, random_reads=bool(self._syn[P.SYN_I][P.SI_NOISY_READ])
-        )
+        return DeviceState(*self._syn, self._w_read)
+
+    @property
+    def random_reads(self) -> bool:
+        """Whether a read draws random numbers (the card's read noise)."""
+        return bool(self._syn[P.SYN_I][P.SI_NOISY_READ])
 
     def begin_image(self, t_s: float | None, *, learn: bool, image: int | None = None) -> None:
         """Bring the conductances to ``t_s`` (``None``: the store's present time; never back)
@@ -563,3 +585,81 @@ def empty_records() -> pd.DataFrame:
             "phase": pd.Categorical.from_codes(np.zeros(0, np.int64), categories=list(P.PHASES)),
         }
     )
+
+
+# -- the compiled entry points (xbar.synapses.seam) -------------------------------------------
+
+
+@seam.read_row.register(DeviceState)
+@numba.njit(cache=True)
+def _read_row(store, i, gain, ge, held, learn):
+    syn = store
+    si = syn[P.SYN_I]
+    sf = syn[P.SYN_F]
+    row = store.w_read[i]
+    if si[P.SI_NOISY_READ] != 0 or si[P.SI_ADC_BITS] > 0:
+        for j in range(ge.size):
+            held[j] += row[j]
+    else:
+        for j in range(ge.size):
+            ge[j] += gain * row[j]
+    if learn:
+        sf[P.A_E_READ] += sf[P.SF_V_READ] ** 2 * sf[P.SF_READ_WIDTH] * syn[P.SYN_RR][i, 1]
+
+
+@seam.finish_read.register(DeviceState)
+@numba.njit(cache=True)
+def _finish_read(store, ev_inp, lo, hi, gain, ge, held):
+    syn = store
+    si = syn[P.SYN_I]
+    if hi > lo and (si[P.SI_NOISY_READ] != 0 or si[P.SI_ADC_BITS] > 0):
+        P._device_read(
+            si, syn[P.SYN_F], syn[P.SYN_WV], syn[P.SYN_RR], syn[P.SYN_RNG], ev_inp, lo, hi, held
+        )
+        for j in range(ge.size):
+            ge[j] += gain * held[j]
+            held[j] = 0.0
+
+
+@seam.apply_row.register(DeviceState)
+@numba.njit(cache=True)
+def _apply_row(store, i, dw_row, t_s):
+    P.program_row(store, i, dw_row, t_s, P.PHASE_RECOVERY)
+
+
+@seam.apply_column.register(DeviceState)
+@numba.njit(cache=True)
+def _apply_column(store, j, dw_col, t_s):
+    P.program_column(store, j, dw_col, t_s, P.PHASE_RECOVERY)
+
+
+@seam.programmed.register(DeviceState)
+@numba.njit(cache=True)
+def _programmed(store):
+    return store[P.SYN_W]
+
+
+@seam.decay.register(DeviceState)
+@numba.njit(cache=True)
+def _decay(store, lam, w_base, t0_s, duration_s, rows, whole):
+    P.decay_cells(store, lam, t0_s, duration_s, rows, whole)
+
+
+@seam.pause_before_step.register(DeviceState)
+@numba.njit(cache=True)
+def _pause_before_step(store):
+    syn = store
+    si = syn[P.SYN_I]
+    return si[P.SI_RECORD] != 0 and (
+        syn[P.SYN_F][P.A_N_REC] + si[P.SI_STEP_ROOM] > syn[P.SYN_REC].shape[0]
+    )
+
+
+@seam.pause_after_step.register(DeviceState)
+@numba.njit(cache=True)
+def _pause_after_step(store):
+    si = store[P.SYN_I]
+    if si[P.SI_STOP_ON_UPDATE] != 0 and si[P.SI_UPDATED] != 0:
+        si[P.SI_UPDATED] = 0
+        return True
+    return False
