@@ -2,9 +2,9 @@
 
 Compiled kernels that draw random numbers one cell at a time (cycle-to-cycle noise,
 stochastic switching, read noise, stochastic rounding) keep each stream's state as a
-row of a ``(n_streams, 4)`` uint64 array: a NumPy :class:`numpy.random.Generator`
-object is costly to pass into compiled code, an array is not.  Every state is seeded
-from a Generator (:func:`streams_from`), so one seed still fixes every draw.
+``(4,)`` uint64 array: a NumPy :class:`numpy.random.Generator` object is costly to pass
+into compiled code, an array is not.  Every state is seeded from a Generator
+(:func:`stream_from`), so one seed still fixes every draw.
 
 The generator is xoshiro256** (Blackman and Vigna, "Scrambled linear pseudorandom
 number generators", ACM TOMS 2021): period 2^256 - 1, 53-bit uniform doubles from the
@@ -21,15 +21,12 @@ import numpy as np
 _MASK = (1 << 64) - 1
 
 
-def streams_from(rngs: list[np.random.Generator]) -> np.ndarray:
-    """One xoshiro256** state per generator, ``(len(rngs), 4)`` uint64 (never all zero)."""
-    out = np.zeros((len(rngs), 4), dtype=np.uint64)
-    for k, rng in enumerate(rngs):
-        state = rng.integers(0, 2**64, size=4, dtype=np.uint64)
-        if not state.any():
-            state[0] = 1
-        out[k] = state
-    return out
+def stream_from(rng: np.random.Generator) -> np.ndarray:
+    """A xoshiro256** state seeded from ``rng``: ``(4,)`` uint64, never all zero."""
+    state = rng.integers(0, 2**64, size=4, dtype=np.uint64)
+    if not state.any():
+        state[0] = 1
+    return state
 
 
 @numba.njit(cache=True, inline="always")
@@ -38,12 +35,12 @@ def _rotl(x, k):
 
 
 @numba.njit(cache=True)
-def next_u64(st, k):
-    """The next 64-bit output of stream ``k`` of the states ``st`` (advanced in place)."""
-    s0 = st[k, 0]
-    s1 = st[k, 1]
-    s2 = st[k, 2]
-    s3 = st[k, 3]
+def next_u64(st):
+    """The next 64-bit output of the stream whose state is ``st`` (advanced in place)."""
+    s0 = st[0]
+    s1 = st[1]
+    s2 = st[2]
+    s3 = st[3]
     result = _rotl(s1 * numba.uint64(5), 7) * numba.uint64(9)
     t = s1 << numba.uint64(17)
     s2 ^= s0
@@ -52,22 +49,22 @@ def next_u64(st, k):
     s0 ^= s3
     s2 ^= t
     s3 = _rotl(s3, 45)
-    st[k, 0] = s0
-    st[k, 1] = s1
-    st[k, 2] = s2
-    st[k, 3] = s3
+    st[0] = s0
+    st[1] = s1
+    st[2] = s2
+    st[3] = s3
     return result
 
 
 @numba.njit(cache=True)
-def uniform(st, k):
-    """A uniform double in ``[0, 1)`` from stream ``k``."""
-    return float(next_u64(st, k) >> numba.uint64(11)) * (1.0 / 9007199254740992.0)
+def uniform(st):
+    """A uniform double in ``[0, 1)`` from the stream ``st``."""
+    return float(next_u64(st) >> numba.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
 @numba.njit(cache=True)
-def normal(st, k):
-    """A standard normal draw from stream ``k`` (Box-Muller, two uniforms)."""
-    u1 = 1.0 - uniform(st, k)  # in (0, 1]
-    u2 = uniform(st, k)
+def normal(st):
+    """A standard normal draw from the stream ``st`` (Box-Muller, two uniforms)."""
+    u1 = 1.0 - uniform(st)  # in (0, 1]
+    u2 = uniform(st)
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)

@@ -9,8 +9,9 @@ import pytest
 
 from xbar.array import CrossbarParams, CrossbarSolver
 from xbar.errors import ConfigError
-from xbar.learning import programming as P
+from xbar.resources import device_models_dir
 from xbar.synapses import DeviceSynapses, synapse_config
+from xbar.synapses import decay as K
 
 CARDS = ["sno_synapse", "rram", "spin_dw"]
 
@@ -138,7 +139,7 @@ def test_a_volatile_card_forgets_without_updates():
 
 def test_stuck_cells_do_not_move_and_levels_quantise(tmp_path):
     card = tmp_path / "rram_faulty.toml"
-    base = P.__file__.rsplit("/xbar/", 1)[0] + "/device_models/rram.toml"
+    base = str(device_models_dir() / "rram.toml")
     text = (
         open(base)
         .read()
@@ -160,7 +161,7 @@ def test_stuck_cells_do_not_move_and_levels_quantise(tmp_path):
 
 def test_cycle_noise_and_spread_act_during_learning(tmp_path):
     card = tmp_path / "sno_noisy.toml"
-    base = P.__file__.rsplit("/xbar/", 1)[0] + "/device_models/sno_synapse.toml"
+    base = str(device_models_dir() / "sno_synapse.toml")
     card.write_text(
         open(base)
         .read()
@@ -200,7 +201,7 @@ def test_v_half_disturbs_the_half_selected_cells():
 
 def test_read_noise_acts_per_read(tmp_path):
     card = tmp_path / "sno_read_noise.toml"
-    base = P.__file__.rsplit("/xbar/", 1)[0] + "/device_models/sno_synapse.toml"
+    base = str(device_models_dir() / "sno_synapse.toml")
     card.write_text(open(base).read().replace("[variability]", "[variability]\nread_noise = 0.05"))
     w0 = np.full((30, 2), 0.3)
     s = store({"card": str(card), "mapping": "differential"}, w0, tmp=tmp_path)
@@ -256,7 +257,7 @@ def test_nodal_read_with_zero_wires_is_the_ideal_read():
 
 def test_replay_reproduces_the_conductances_exactly(tmp_path):
     card = tmp_path / "sno_noisy.toml"
-    base = P.__file__.rsplit("/xbar/", 1)[0] + "/device_models/sno_synapse.toml"
+    base = str(device_models_dir() / "sno_synapse.toml")
     card.write_text(open(base).read().replace("[variability]", "[variability]\ncycle_noise = 0.2"))
     w0 = w_init(10, 3)
     table = {"card": str(card), "scheme": "v_half"}
@@ -334,7 +335,7 @@ def test_a_presentation_leak_is_a_change_a_nodal_read_follows():
         w0,
         w_base=0.1,
     )
-    P.decay_cells(s.kernel_state(), np.array([2.0, 0.0, 2.0]), 0.0, 0.35, np.ones(6, bool), False)
+    K.decay_cells(s.kernel_state(), np.array([2.0, 0.0, 2.0]), 0.0, 0.35, np.ones(6, bool), False)
     s.resume(0.35)
     np.testing.assert_allclose(s.read_weights(), s.weights(), rtol=1e-12, atol=1e-15)
     assert s.weights()[:, 0].mean() < 0.5

@@ -1,29 +1,27 @@
-"""A cell array laid out as plain arrays, and per-cell operations that compiled code can call.
+"""A cell array laid out as plain arrays, and the per-cell physics compiled code calls.
 
 :class:`xbar.devices.CellArray` keeps a card's parameters by dotted path (scalars,
 or per-cell arrays where a device-to-device spread applies) and advances whole
 arrays at once.  Compiled callers (the synapse kernels that program one column of
 a crossbar at a network's post spike) need the same physics one cell at a time,
-without Python in the loop.  :func:`pack` lays a cell array out for them:
+without Python in the loop.  :func:`pack` lays a cell array out for them
+(:class:`PackedCells`):
 
-* ``params`` -- ``(n_cells, N_PARAMS)`` float64, each cell's own parameters in the
-  per-model order of the ``SNO_*``, ``RRAM_*`` and ``SPIN_*`` index constants
-  (spread parameters differ per cell, the others repeat the nominal value);
-* ``nominal`` -- ``(N_PARAMS,)`` the card's nominal values (what a controller
+* ``params`` -- each cell's own parameters, a record of :data:`PARAMS` (the fields each
+  model takes are listed, with their card paths, in :data:`PARAM_PATHS`; spread parameters
+  differ per cell, the others repeat the nominal value);
+* ``nominal`` -- the card's nominal values, one :data:`PARAMS` record (what a controller
   that knows only the card assumes, e.g. to invert the pulse response);
-* ``state`` -- ``(n_cells, N_STATE)`` float64 (SNO: ``x_fast, x_slow``; RRAM:
-  ``g``; spin: ``pos``);
-* ``stuck`` -- ``(n_cells,)`` int8: 0 free, 1 stuck at the highest conductance,
-  2 at the lowest;
-* ``card_ints`` / ``card_floats`` -- card-wide values by the ``CI_*`` / ``CF_*``
-  index constants (model, levels, positions, abrupt set; cycle and read noise,
-  drift).
+* ``x0``, ``x1`` -- each cell's state (SNO: ``x_fast, x_slow``; RRAM: ``g``; spin: ``pos``);
+* ``stuck`` -- 0 free, 1 stuck at the highest conductance, 2 at the lowest;
+* ``card`` -- what the card says of every cell, one :data:`CARD` record (model, levels,
+  positions, abrupt set; cycle and read noise, drift).
 
-The ``cell_*`` functions are numba-compiled and call the scalar physics of
-:mod:`xbar.devices.sno`, ``rram`` and ``spin`` -- the same functions the
-vectorised kernels use -- so a packed cell and a :class:`CellArray` cell follow
-one physics.  Random draws come from the :class:`numpy.random.Generator` objects
-the caller passes (numba draws from them in place).
+The per-cell functions below are numba-compiled and call the scalar physics of
+:mod:`xbar.devices.sno`, ``rram`` and ``spin`` -- the same functions the vectorised
+kernels use -- so a packed cell and a :class:`CellArray` cell follow one physics.  A cell
+is described by scalars and its parameter record ``p``; adding a model is its fields in
+:data:`PARAM_PATHS` and one branch in each function below.
 """
 
 from __future__ import annotations
@@ -41,33 +39,73 @@ from xbar.errors import CardError
 MODEL_SNO, MODEL_RRAM, MODEL_SPIN = 0, 1, 2
 MODEL_CODES = {"sno": MODEL_SNO, "rram": MODEL_RRAM, "spin": MODEL_SPIN}
 
-# per-cell parameters of an SNO cell (the hold regime is the card's rest condition)
-SNO_G0, SNO_AMP_FAST, SNO_AMP_SLOW = 0, 1, 2
-SNO_HOLD_K_FAST, SNO_HOLD_K_SLOW, SNO_HOLD_T_FAST, SNO_HOLD_T_SLOW = 3, 4, 5, 6
-SNO_K0_FAST, SNO_K0_SLOW, SNO_V_REF, SNO_V_SLOPE, SNO_K_LEAK = 7, 8, 9, 10, 11
-# ... of an RRAM cell
-RRAM_G_MIN, RRAM_G_MAX, RRAM_DG_POT, RRAM_DG_DEP, RRAM_NL_POT, RRAM_NL_DEP = 0, 1, 2, 3, 4, 5
-RRAM_V_REF, RRAM_V_SLOPE, RRAM_WIDTH_REF, RRAM_V_SET, RRAM_RETENTION = 6, 7, 8, 9, 10
-# ... of a spin cell
-SPIN_G_P, SPIN_G_AP, SPIN_TAU0, SPIN_DELTA, SPIN_V_C = 0, 1, 2, 3, 4
-N_PARAMS = 12
+#: Each model's per-cell parameters: (field of :data:`PARAMS`, path in the card).  An SNO
+#: cell's hold regime is the card's rest condition (``sno.conditions.<rest>.*``).
+PARAM_PATHS: dict[str, tuple[tuple[str, str], ...]] = {
+    "sno": (
+        ("sno_g0_S", "sno.g_pristine_S"),
+        ("sno_amp_fast", "sno.amp_fast"),
+        ("sno_amp_slow", "sno.amp_slow"),
+        ("sno_hold_k_fast_per_s", "sno.conditions.{rest}.k_fast_per_s"),
+        ("sno_hold_k_slow_per_s", "sno.conditions.{rest}.k_slow_per_s"),
+        ("sno_hold_target_fast", "sno.conditions.{rest}.target_fast"),
+        ("sno_hold_target_slow", "sno.conditions.{rest}.target_slow"),
+        ("sno_k0_fast_per_s", "sno.gate.k0_fast_per_s"),
+        ("sno_k0_slow_per_s", "sno.gate.k0_slow_per_s"),
+        ("sno_v_ref_V", "sno.gate.v_ref_V"),
+        ("sno_v_slope_V", "sno.gate.v_slope_V"),
+        ("sno_k_leak_per_s", "sno.gate.k_leak_per_s"),
+    ),
+    "rram": (
+        ("rram_g_min_S", "rram.g_min_S"),
+        ("rram_g_max_S", "rram.g_max_S"),
+        ("rram_dg_pot_S", "rram.dg_pot_S"),
+        ("rram_dg_dep_S", "rram.dg_dep_S"),
+        ("rram_nl_pot", "rram.nl_pot"),
+        ("rram_nl_dep", "rram.nl_dep"),
+        ("rram_v_ref_V", "rram.v_ref_V"),
+        ("rram_v_slope_V", "rram.v_slope_V"),
+        ("rram_width_ref_s", "rram.width_ref_s"),
+        ("rram_v_set_V", "rram.v_set_V"),
+        ("rram_retention_tau_s", "rram.retention_tau_s"),
+    ),
+    "spin": (
+        ("spin_g_p_S", "spin.g_p_S"),
+        ("spin_g_ap_S", "spin.g_ap_S"),
+        ("spin_tau0_s", "spin.tau0_s"),
+        ("spin_delta", "spin.delta"),
+        ("spin_v_c_V", "spin.v_c_V"),
+    ),
+}
 
-# state
-SNO_X_FAST, SNO_X_SLOW = 0, 1
-RRAM_G = 0
-SPIN_POS = 0
-N_STATE = 2
+#: One cell's parameters: every model's fields (a cell uses its model's; the rest are 0).
+PARAMS = np.dtype(
+    [(name, np.float64) for paths in PARAM_PATHS.values() for name, _ in paths], align=True
+)
 
-# card-wide integers and floats
-CI_MODEL, CI_LEVELS, CI_POSITIONS, CI_ABRUPT, CI_VOLATILE, CI_HAS_LEAK = 0, 1, 2, 3, 4, 5
-N_CI = 6
-CF_CYCLE_NOISE, CF_READ_NOISE, CF_DRIFT_NU, CF_DRIFT_T0 = 0, 1, 2, 3
-N_CF = 4
+#: What a card says of all its cells: the model and its discrete options (levels, wall
+#: positions, abrupt set), whether a cell relaxes between pulses (``volatile``) and has an SNO
+#: leak regime, and the variability that acts per pulse or per read.
+CARD = np.dtype(
+    [
+        ("model", np.int64),
+        ("levels", np.int64),
+        ("positions", np.int64),
+        ("abrupt", np.bool_),
+        ("volatile", np.bool_),
+        ("has_leak", np.bool_),
+        ("cycle_noise", np.float64),
+        ("read_noise", np.float64),
+        ("drift_nu", np.float64),
+        ("drift_t0_s", np.float64),
+    ],
+    align=True,
+)
 
 STUCK_NONE, STUCK_ON, STUCK_OFF = 0, 1, 2
 
 
-def _param_paths(cells: CellArray) -> list[str]:
+def _param_paths(cells: CellArray) -> tuple[tuple[str, str], ...]:
     card = cells.card
     if card.model == "sno":
         hold = card.sno.rest_condition
@@ -78,51 +116,38 @@ def _param_paths(cells: CellArray) -> list[str]:
                 source=card.source or card.name,
                 field="sno.rest_condition",
             )
-        c = f"sno.conditions.{hold}."
-        paths = [
-            "sno.g_pristine_S",
-            "sno.amp_fast",
-            "sno.amp_slow",
-            c + "k_fast_per_s",
-            c + "k_slow_per_s",
-            c + "target_fast",
-            c + "target_slow",
-            "sno.gate.k0_fast_per_s",
-            "sno.gate.k0_slow_per_s",
-            "sno.gate.v_ref_V",
-            "sno.gate.v_slope_V",
-            "sno.gate.k_leak_per_s",
-        ]
-    elif card.model == "rram":
-        paths = [
-            "rram.g_min_S",
-            "rram.g_max_S",
-            "rram.dg_pot_S",
-            "rram.dg_dep_S",
-            "rram.nl_pot",
-            "rram.nl_dep",
-            "rram.v_ref_V",
-            "rram.v_slope_V",
-            "rram.width_ref_s",
-            "rram.v_set_V",
-            "rram.retention_tau_s",
-        ]
-    else:
-        paths = ["spin.g_p_S", "spin.g_ap_S", "spin.tau0_s", "spin.delta", "spin.v_c_V"]
-    return paths
+        return tuple((f, path.format(rest=hold)) for f, path in PARAM_PATHS["sno"])
+    return PARAM_PATHS[card.model]
 
 
 @dataclass(frozen=True)
 class PackedCells:
-    """A cell array as plain arrays (see the module notes); the arrays are mutable."""
+    """A cell array as plain arrays (see the module notes); the arrays are mutable.
+
+    Attributes
+    ----------
+    model
+        The card's model name.
+    params
+        ``(n_cells,)`` :data:`PARAMS`: each cell's own parameters.
+    nominal
+        ``(1,)`` :data:`PARAMS`: the card's nominal values.
+    x0, x1
+        ``(n_cells,)`` state (SNO: ``x_fast``, ``x_slow``; RRAM: ``g`` and 0; spin: ``pos``
+        and 0).
+    stuck
+        ``(n_cells,)`` int8: ``STUCK_NONE``, ``STUCK_ON`` or ``STUCK_OFF``.
+    card
+        ``(1,)`` :data:`CARD`.
+    """
 
     model: str
     params: np.ndarray
     nominal: np.ndarray
-    state: np.ndarray
+    x0: np.ndarray
+    x1: np.ndarray
     stuck: np.ndarray
-    card_ints: np.ndarray
-    card_floats: np.ndarray
+    card: np.ndarray
 
     @property
     def size(self) -> int:
@@ -133,6 +158,15 @@ class PackedCells:
 def pack(cells: CellArray) -> PackedCells:
     """Lay ``cells`` out as plain arrays (flattened in C order; parameters copied).
 
+    Parameters
+    ----------
+    cells
+        The cell array (its card must describe pulse-driven operation).
+
+    Returns
+    -------
+    PackedCells
+
     Raises
     ------
     CardError
@@ -141,78 +175,76 @@ def pack(cells: CellArray) -> PackedCells:
     cells.require_pulses()
     card = cells.card
     n = cells.size
-    paths = _param_paths(cells)
     from xbar.devices.cards import parameter_table
 
     nominal_table = parameter_table(card)
-    params = np.zeros((n, N_PARAMS))
-    nominal = np.zeros(N_PARAMS)
-    for k, path in enumerate(paths):
-        params[:, k] = np.broadcast_to(np.asarray(cells.params[path], float), cells.shape).ravel()
-        nominal[k] = nominal_table[path]
-    state = np.zeros((n, N_STATE))
+    params = np.zeros(n, dtype=PARAMS)
+    nominal = np.zeros(1, dtype=PARAMS)
+    for name, path in _param_paths(cells):
+        params[name] = np.broadcast_to(np.asarray(cells.params[path], float), cells.shape).ravel()
+        nominal[name] = nominal_table[path]
+    x0 = np.zeros(n)
+    x1 = np.zeros(n)
     if card.model == "sno":
-        state[:, SNO_X_FAST] = cells.state["x_fast"].ravel()
-        state[:, SNO_X_SLOW] = cells.state["x_slow"].ravel()
+        x0[:] = cells.state["x_fast"].ravel()
+        x1[:] = cells.state["x_slow"].ravel()
     elif card.model == "rram":
-        state[:, RRAM_G] = cells.state["g"].ravel()
+        x0[:] = cells.state["g"].ravel()
     else:
-        state[:, SPIN_POS] = cells.state["pos"].ravel()
+        x0[:] = cells.state["pos"].ravel()
     stuck = np.zeros(n, dtype=np.int8)
     stuck[cells.stuck_on.ravel()] = STUCK_ON
     stuck[cells.stuck_off.ravel()] = STUCK_OFF
     v = card.variability
-    ints = np.zeros(N_CI, dtype=np.int64)
-    ints[CI_MODEL] = MODEL_CODES[card.model]
-    ints[CI_LEVELS] = v.levels
-    ints[CI_POSITIONS] = card.spin.positions if card.model == "spin" else 0
-    ints[CI_ABRUPT] = int(card.model == "rram" and card.rram.abrupt_set)
     if card.model == "sno":
         volatile = True
-        ints[CI_HAS_LEAK] = int(card.sno.gate.k_leak_per_s > 0)
     elif card.model == "rram":
         volatile = math.isfinite(card.rram.retention_tau_s)
     else:
         volatile = False
-    ints[CI_VOLATILE] = int(volatile or v.drift_nu > 0)
-    floats = np.zeros(N_CF)
-    floats[CF_CYCLE_NOISE] = v.cycle_noise
-    floats[CF_READ_NOISE] = v.read_noise
-    floats[CF_DRIFT_NU] = v.drift_nu
-    floats[CF_DRIFT_T0] = v.drift_t0_s
-    return PackedCells(card.model, params, nominal, state, stuck, ints, floats)
+    c = np.zeros(1, dtype=CARD)
+    c["model"] = MODEL_CODES[card.model]
+    c["levels"] = v.levels
+    c["positions"] = card.spin.positions if card.model == "spin" else 0
+    c["abrupt"] = card.model == "rram" and card.rram.abrupt_set
+    c["volatile"] = volatile or v.drift_nu > 0
+    c["has_leak"] = card.model == "sno" and card.sno.gate.k_leak_per_s > 0
+    c["cycle_noise"] = v.cycle_noise
+    c["read_noise"] = v.read_noise
+    c["drift_nu"] = v.drift_nu
+    c["drift_t0_s"] = v.drift_t0_s
+    return PackedCells(card.model, params, nominal, x0, x1, stuck, c)
 
 
 # --------------------------------------------------------------------------- per-cell physics
 #
 # One cell is described by scalars: its model code ``m``, the card-wide integers it needs
-# (``levels``, ``positions``, ``abrupt``), its parameter row ``p`` as a tuple of N_PARAMS
-# floats, and its state ``x0, x1`` (SNO: x_fast, x_slow; RRAM: g; spin: pos).  These
-# functions take and return scalars only (numba inlines them into the compiled callers at
-# no cost); the exponentials that many cells share -- a hold interval, a pulse's per-pulse
-# factor -- are computed by the caller (:func:`hold_rates`, :func:`pulse_factors`), which
-# can compute each once.
+# (``levels``, ``positions``, ``abrupt``), its parameter record ``p`` (:data:`PARAMS`), and
+# its state ``x0, x1`` (SNO: x_fast, x_slow; RRAM: g; spin: pos).  These functions return
+# scalars (numba inlines them into the compiled callers at no cost); the exponentials that
+# many cells share -- a hold interval, a pulse's per-pulse factor -- are computed by the
+# caller (:func:`hold_rates`, :func:`pulse_factors`), which can compute each once.
 
 
 @numba.njit(cache=True, inline="always")
 def window(m, p):
     """``(g_min_S, g_max_S)`` of a cell."""
     if m == MODEL_SNO:
-        g0 = p[SNO_G0]
-        return g0 * (1.0 - p[SNO_AMP_FAST] - p[SNO_AMP_SLOW]), g0
+        g0 = p.sno_g0_S
+        return g0 * (1.0 - p.sno_amp_fast - p.sno_amp_slow), g0
     if m == MODEL_RRAM:
-        return p[RRAM_G_MIN], p[RRAM_G_MAX]
-    return p[SPIN_G_AP], p[SPIN_G_P]
+        return p.rram_g_min_S, p.rram_g_max_S
+    return p.spin_g_ap_S, p.spin_g_p_S
 
 
 @numba.njit(cache=True, inline="always")
 def conductance(m, positions, p, x0, x1):
     """The conductance of state ``(x0, x1)`` (before levels, drift and faults), S."""
     if m == MODEL_SNO:
-        return sno.conductance_cell(p[SNO_G0], p[SNO_AMP_FAST], p[SNO_AMP_SLOW], x0, x1)
+        return sno.conductance_cell(p.sno_g0_S, p.sno_amp_fast, p.sno_amp_slow, x0, x1)
     if m == MODEL_RRAM:
         return x0
-    return spin.conductance_cell(p[SPIN_G_AP], p[SPIN_G_P], x0, positions)
+    return spin.conductance_cell(p.spin_g_ap_S, p.spin_g_p_S, x0, positions)
 
 
 @numba.njit(cache=True, inline="always")
@@ -237,9 +269,9 @@ def hold_rates(m, p):
     """The rates of the hold regime (between pulses): SNO the two reservoirs' rates under
     the card's rest condition, RRAM ``1/retention`` (0 when infinite), spin none."""
     if m == MODEL_SNO:
-        return p[SNO_HOLD_K_FAST], p[SNO_HOLD_K_SLOW]
+        return p.sno_hold_k_fast_per_s, p.sno_hold_k_slow_per_s
     if m == MODEL_RRAM:
-        tau = p[RRAM_RETENTION]
+        tau = p.rram_retention_tau_s
         return (1.0 / tau if math.isfinite(tau) else 0.0), 0.0
     return 0.0, 0.0
 
@@ -249,11 +281,11 @@ def relax(m, p, x0, x1, f0, f1):
     """State after a hold interval whose decay factors are ``f0, f1 = exp(-k dt)`` of
     :func:`hold_rates`."""
     if m == MODEL_SNO:
-        tf = p[SNO_HOLD_T_FAST]
-        ts = p[SNO_HOLD_T_SLOW]
+        tf = p.sno_hold_target_fast
+        ts = p.sno_hold_target_slow
         return tf + (x0 - tf) * f0, ts + (x1 - ts) * f1
     if m == MODEL_RRAM:
-        g_min = p[RRAM_G_MIN]
+        g_min = p.rram_g_min_S
         return g_min + (x0 - g_min) * f0, x1
     return x0, x1
 
@@ -264,14 +296,16 @@ def pulse_factors(m, p, amplitude_V, width_s):
     per-pulse factors ``q = exp(-k w)``; RRAM the pulse strength
     ``(w / w_ref) exp((|V| - v_ref) / v_slope)``; spin the switching probability."""
     if m == MODEL_SNO:
-        f = sno.gate_field(amplitude_V, p[SNO_V_REF], p[SNO_V_SLOPE])
-        return math.exp(-p[SNO_K0_FAST] * f * width_s), math.exp(-p[SNO_K0_SLOW] * f * width_s)
+        f = sno.gate_field(amplitude_V, p.sno_v_ref_V, p.sno_v_slope_V)
+        return math.exp(-p.sno_k0_fast_per_s * f * width_s), math.exp(
+            -p.sno_k0_slow_per_s * f * width_s
+        )
     if m == MODEL_RRAM:
         return rram.strength_cell(
-            amplitude_V, width_s, p[RRAM_V_REF], p[RRAM_V_SLOPE], p[RRAM_WIDTH_REF]
+            amplitude_V, width_s, p.rram_v_ref_V, p.rram_v_slope_V, p.rram_width_ref_s
         ), 0.0
     return spin.switching_probability_cell(
-        amplitude_V, width_s, p[SPIN_TAU0], p[SPIN_DELTA], p[SPIN_V_C]
+        amplitude_V, width_s, p.spin_tau0_s, p.spin_delta, p.spin_v_c_V
     ), 0.0
 
 
@@ -292,13 +326,13 @@ def pulse(m, levels, positions, abrupt, p, x0, x1, polarity, amplitude_V, q0, q1
             amplitude_V,
             q0,
             noise,
-            p[RRAM_G_MIN],
-            p[RRAM_G_MAX],
-            p[RRAM_DG_POT],
-            p[RRAM_DG_DEP],
-            p[RRAM_NL_POT],
-            p[RRAM_NL_DEP],
-            p[RRAM_V_SET],
+            p.rram_g_min_S,
+            p.rram_g_max_S,
+            p.rram_dg_pot_S,
+            p.rram_dg_dep_S,
+            p.rram_nl_pot,
+            p.rram_nl_dep,
+            p.rram_v_set_V,
             abrupt,
             levels,
         ), x1
@@ -318,7 +352,7 @@ def sno_train(p, x0, x1, count, polarity, amplitude_V, width_s, q0, q1):
     for k in range(2):
         q = q0 if k == 0 else q1
         x = x0 if k == 0 else x1
-        amp = p[SNO_AMP_FAST] if k == 0 else p[SNO_AMP_SLOW]
+        amp = p.sno_amp_fast if k == 0 else p.sno_amp_slow
         qn = q**count
         d = x - target
         one_minus_q = 1.0 - q
@@ -328,7 +362,7 @@ def sno_train(p, x0, x1, count, polarity, amplitude_V, width_s, q0, q1):
             out0 = target + d * qn
         else:
             out1 = target + d * qn
-    return out0, out1, amplitude_V * amplitude_V * width_s * p[SNO_G0] * sum_g
+    return out0, out1, amplitude_V * amplitude_V * width_s * p.sno_g0_S * sum_g
 
 
 @numba.njit(cache=True, inline="always")
@@ -340,26 +374,26 @@ def nominal_step(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1):
         last = positions - 1.0
         if (polarity > 0 and x0 >= last) or (polarity < 0 and x0 <= 0.0):
             return 0.0
-        dg = (pn[SPIN_G_P] - pn[SPIN_G_AP]) / last
+        dg = (pn.spin_g_p_S - pn.spin_g_ap_S) / last
         return q0 * dg if polarity > 0 else -q0 * dg
     if m == MODEL_SNO:
         target = 0.0 if polarity > 0 else 1.0
         dxf = (target - x0) * (1.0 - q0)
         dxs = (target - x1) * (1.0 - q1)
-        return -pn[SNO_G0] * (pn[SNO_AMP_FAST] * dxf + pn[SNO_AMP_SLOW] * dxs)
+        return -pn.sno_g0_S * (pn.sno_amp_fast * dxf + pn.sno_amp_slow * dxs)
     g1 = rram.pulse_strength_cell(
         x0,
         polarity,
         amplitude_V,
         q0,
         1.0,
-        pn[RRAM_G_MIN],
-        pn[RRAM_G_MAX],
-        pn[RRAM_DG_POT],
-        pn[RRAM_DG_DEP],
-        pn[RRAM_NL_POT],
-        pn[RRAM_NL_DEP],
-        pn[RRAM_V_SET],
+        pn.rram_g_min_S,
+        pn.rram_g_max_S,
+        pn.rram_dg_pot_S,
+        pn.rram_dg_dep_S,
+        pn.rram_nl_pot,
+        pn.rram_nl_dep,
+        pn.rram_v_set_V,
         False,
         0,
     )
@@ -373,7 +407,7 @@ def set_state(m, levels, positions, p, g_S):
     g_lo, g_hi = window(m, p)
     g = min(max(g_S, g_lo), g_hi)
     if m == MODEL_SNO:
-        x = (1.0 - g / p[SNO_G0]) / (p[SNO_AMP_FAST] + p[SNO_AMP_SLOW])
+        x = (1.0 - g / p.sno_g0_S) / (p.sno_amp_fast + p.sno_amp_slow)
         x = min(max(x, 0.0), 1.0)
         return x, x
     if m == MODEL_RRAM:
@@ -385,13 +419,13 @@ def set_state(m, levels, positions, p, g_S):
 @numba.njit(cache=True, inline="always")
 def leak_rate(p, bias_V):
     """Leak-regime rate of an SNO cell at gate bias ``bias_V``, 1/s."""
-    return sno.leak_rate_per_s(bias_V, p[SNO_K_LEAK], p[SNO_V_REF], p[SNO_V_SLOPE])
+    return sno.leak_rate_per_s(bias_V, p.sno_k_leak_per_s, p.sno_v_ref_V, p.sno_v_slope_V)
 
 
 @numba.njit(cache=True, inline="always")
 def leak_bias(pn, rate_per_s):
     """The gate bias a controller sets for the leak rate ``rate_per_s`` (nominal card), V."""
-    return sno.leak_bias_V(rate_per_s, pn[SNO_K_LEAK], pn[SNO_V_REF], pn[SNO_V_SLOPE])
+    return sno.leak_bias_V(rate_per_s, pn.sno_k_leak_per_s, pn.sno_v_ref_V, pn.sno_v_slope_V)
 
 
 @numba.njit(cache=True, inline="always")
@@ -399,7 +433,7 @@ def leak(p, x0, x1, g_base_S, keep):
     """SNO leak regime: both reservoirs relax toward the doping whose conductance is
     ``g_base_S`` (equilibrium, both alike) by the factor ``keep = exp(-rate * duration)``,
     so the conductance's distance from ``g_base_S`` shrinks by exactly ``keep``."""
-    x_b = (1.0 - g_base_S / p[SNO_G0]) / (p[SNO_AMP_FAST] + p[SNO_AMP_SLOW])
+    x_b = (1.0 - g_base_S / p.sno_g0_S) / (p.sno_amp_fast + p.sno_amp_slow)
     x_b = min(max(x_b, 0.0), 1.0)
     return x_b + (x0 - x_b) * keep, x_b + (x1 - x_b) * keep
 
@@ -423,8 +457,8 @@ def nominal_count(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1, lq0, 
         return dg_S / step if step * polarity > 0.0 else np.inf
     if m == MODEL_SNO:
         target = 0.0 if polarity > 0 else 1.0
-        a_f = -pn[SNO_G0] * pn[SNO_AMP_FAST] * (target - x0)
-        a_s = -pn[SNO_G0] * pn[SNO_AMP_SLOW] * (target - x1)
+        a_f = -pn.sno_g0_S * pn.sno_amp_fast * (target - x0)
+        a_s = -pn.sno_g0_S * pn.sno_amp_slow * (target - x1)
         reach = a_f + a_s
         if reach * polarity <= 0.0 or abs(dg_S) >= abs(reach) * (1.0 - 1e-12):
             return np.inf
@@ -447,18 +481,18 @@ def nominal_count(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1, lq0, 
                 break
         return max(n, 0.0)
     # RRAM: x = (g - g_min) / window; pot dx/dn = c e^{-nl x}, dep d(1-x)/dn = c e^{-nl (1-x)}
-    w = pn[RRAM_G_MAX] - pn[RRAM_G_MIN]
-    x = (x0 - pn[RRAM_G_MIN]) / w
+    w = pn.rram_g_max_S - pn.rram_g_min_S
+    x = (x0 - pn.rram_g_min_S) / w
     x_end = x + dg_S / w
     at_bound = x_end <= 0.0 or x_end >= 1.0
     x_end = min(max(x_end, 0.0), 1.0)
     if polarity > 0:
-        c = q0 * pn[RRAM_DG_POT] / w
-        nl = pn[RRAM_NL_POT]
+        c = q0 * pn.rram_dg_pot_S / w
+        nl = pn.rram_nl_pot
         y0, y1 = x, x_end
     else:
-        c = q0 * pn[RRAM_DG_DEP] / w
-        nl = pn[RRAM_NL_DEP]
+        c = q0 * pn.rram_dg_dep_S / w
+        nl = pn.rram_nl_dep
         y0, y1 = 1.0 - x, 1.0 - x_end
     if c <= 0.0:
         return np.inf

@@ -30,20 +30,6 @@ DEVICE_COLUMNS = [
     "e_program_J",
     "e_read_J",
 ]
-PULSE_COLUMNS = [
-    "time_s",
-    "rule",
-    "seed",
-    "task",
-    "image",
-    "row",
-    "col",
-    "polarity",
-    "count",
-    "amplitude_V",
-    "width_s",
-    "phase",
-]
 
 #: What ``xbar run`` writes into its folder (removed by ``overwrite``).
 RUN_FILES = (

@@ -18,12 +18,13 @@ import pandas as pd
 from xbar.data import Dataset, load_dataset
 from xbar.errors import DataError
 from xbar.experiments.config import ExperimentConfig, TaskSpec
-from xbar.experiments.results import DEVICE_COLUMNS, PULSE_COLUMNS
+from xbar.experiments.results import DEVICE_COLUMNS
 from xbar.experiments.retention import ContinualReadout, class_mean_images, pattern_classes
 from xbar.resources import check_fits
 from xbar.snn.evaluation import assign_labels, class_accuracies, forgetting, predict
 from xbar.snn.network import Network
 from xbar.synapses import IdealWeights
+from xbar.synapses.records import PULSE_COLUMNS
 
 #: One run of a config: ``(rule, seed, synapses)``; ``synapses`` is ``""`` for an ideal-only
 #: config, else the card's name or ``"ideal"``.

@@ -20,7 +20,6 @@ from xbar.experiments.figures import task_figures
 from xbar.experiments.results import (
     BASE_COLUMNS,
     DEVICE_COLUMNS,
-    PULSE_COLUMNS,
     RUN_FILES,
     append_task,
     config_hash,
@@ -45,6 +44,7 @@ from xbar.experiments.runner import (
     split_by_index,
     task_indices,
 )
+from xbar.synapses.records import PULSE_COLUMNS
 
 __all__ = [
     "BASE_COLUMNS",

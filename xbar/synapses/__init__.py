@@ -10,9 +10,9 @@ programmed by pulses, configured by an experiment's ``[synapses]`` table
 """
 
 from xbar.synapses.config import SynapseConfig, synapse_config
+from xbar.synapses.device import Counters, DeviceSynapses
 from xbar.synapses.ideal import IdealWeights
 from xbar.synapses.interface import WeightStore
-from xbar.synapses.store import Counters, DeviceSynapses
 
 __all__ = [
     "Counters",

@@ -1,0 +1,86 @@
+"""A decay phase on a device crossbar: the SNO gate's leak regime, or leak pulses (compiled).
+
+A decay phase over ``[t0, t0 + T]`` asks column ``j``'s weights to shrink their distance from
+the baseline (the weight of conductance ``g_leak_S``) by ``exp(-lam[j])``.  An SNO card with a
+leak regime biases column ``j``'s gate so that its rate is ``lam[j] / T`` -- the bias from the
+*nominal* card, through the bias DAC; each cell then leaks at its own rate at that bias.  Other
+cards get leak pulses programming ``dw = (w_base - w)(1 - exp(-lam[j]))`` (phase ``decay``).
+A leak interval is one record: ``count`` 1, ``polarity`` 0, ``amplitude_V`` the gate bias,
+``width_s`` the interval and ``row`` -1 for a whole column.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from xbar.devices import packed as P
+from xbar.synapses import cellstep as C
+from xbar.synapses.programming import program_column
+from xbar.synapses.records import PHASE_DECAY
+
+
+@numba.njit(cache=True)
+def dac(value, bits, v_max):
+    """``value`` through a ``bits``-bit DAC over ``[0, v_max]`` (``bits`` 0: exact)."""
+    if bits <= 0:
+        return value
+    lsb = v_max / (2.0**bits - 1.0)
+    v = np.rint(value / lsb) * lsb
+    return 0.0 if v < 0.0 else (v_max if v > v_max else v)
+
+
+@numba.njit(cache=True)
+def leak_column(D, j, t0_s, duration_s, bias_V, rows_mask, whole):
+    """The gate leak of weight column ``j``'s cells (on ``rows_mask``, or all when ``whole``)
+    over ``[t0, t0 + duration]`` at gate bias ``bias_V``."""
+    S = D.settings[0]
+    rows = S.rows
+    t_end = t0_s + duration_s
+    hold = C.NO_HOLD
+    leak = C.NO_LEAK
+    for r in range(rows):
+        if whole or rows_mask[r]:
+            hold, leak = C.leak_cell(D, S, j * rows + r, r, j, t0_s, t_end, bias_V, hold, leak)
+
+
+@numba.njit(cache=True)
+def decay_cells(D, lam, t0_s, duration_s, rows_mask, whole):
+    """The decay phase over ``[t0, t0 + duration]``: weight column ``j``'s distance from the
+    baseline shrinks by ``exp(-lam[j])`` (on rows ``rows_mask``, or every row when
+    ``whole``), by the SNO leak regime or by leak pulses (see the module notes)."""
+    S = D.settings[0]
+    rows = S.rows
+    gate_leak = S.model == P.MODEL_SNO and S.has_leak
+    w_base = (S.g_leak_S - S.g_other_S) / S.scale_S
+    t_end = t0_s + duration_s
+    cnt = D.counters[0]
+    dw = np.zeros(rows)
+    changed = False
+    for j in range(S.n_out):
+        if lam[j] <= 0.0:
+            continue
+        changed = True
+        if gate_leak:
+            bias = P.leak_bias(D.nominal[0], lam[j] / duration_s)
+            bias = dac(bias, S.dac_bits, S.dac_v_max_V)
+            leak_column(D, j, t0_s, duration_s, bias, rows_mask, whole)
+            if whole:
+                D.col_t_s[j] = max(D.col_t_s[j], t_end)
+                cnt.pulses_decay += 1
+                C.record(D, t0_s, bias, duration_s, -1, j, 0, 1, PHASE_DECAY)
+            else:
+                for r in range(rows):
+                    if rows_mask[r]:
+                        cnt.pulses_decay += 1
+                        C.record(D, t0_s, bias, duration_s, r, j, 0, 1, PHASE_DECAY)
+        else:
+            keep = math.exp(-lam[j])
+            for r in range(rows):
+                dw[r] = (w_base - D.w[r, j]) * (1.0 - keep) if (whole or rows_mask[r]) else 0.0
+            program_column(D, j, dw, t_end, PHASE_DECAY)
+    if changed:
+        cnt.updated = True
+        cnt.updates += 1

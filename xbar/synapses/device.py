@@ -1,0 +1,611 @@
+"""A crossbar of device cells as the network's weight store.
+
+:class:`DeviceSynapses` implements :class:`~xbar.synapses.interface.WeightStore` and the
+compiled loop's entry points (:mod:`xbar.synapses.seam`) on a crossbar of device cells, its
+state one :class:`~xbar.synapses.layout.DeviceState`:
+
+* **reads** (:mod:`xbar.synapses.reads`) -- a time step's input spikes drive their word
+  lines at ``v_read``; the column currents, through the mapping, are the neurons'
+  conductance increments.  With ``read = "ideal"`` the currents are ``G^T V`` of the present
+  conductances; with ``read = "nodal"`` they come from the exact transfer matrix of the array
+  with its wire, driver and sense resistances (:class:`xbar.array.CrossbarSolver`),
+  recomputed by the ``refresh`` policy.  The card's read noise acts on every read, then the
+  ADC;
+* **updates** (:mod:`xbar.synapses.programming`) -- the rules' weight changes become pulse
+  trains through the card's own response;
+* **decay** (:mod:`xbar.synapses.decay`) -- a decay phase is the cells' leak (an SNO gate
+  leak regime, or leak pulses), and between updates every cell relaxes by its card;
+* **records** (:mod:`xbar.synapses.records`) -- every applied pulse train is buffered and
+  handed out by :meth:`DeviceSynapses.take_records`; counters give pulses and energy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numba
+import numpy as np
+import pandas as pd
+
+from xbar import xoshiro
+from xbar.array.params import CrossbarParams
+from xbar.devices import CellArray
+from xbar.devices import packed as P
+from xbar.errors import ConfigError, InputError
+from xbar.synapses import arraystate as A
+from xbar.synapses import decay as K
+from xbar.synapses import programming as G
+from xbar.synapses import reads as R
+from xbar.synapses import seam
+from xbar.synapses.config import SynapseConfig
+from xbar.synapses.layout import CELL, COUNTERS, SETTINGS, DeviceState
+from xbar.synapses.records import (
+    PHASE_RECOVERY,
+    RECORD,
+    empty_records,
+    records_array,
+    records_frame,
+)
+
+#: Times closer than this are the same instant (the network's clock adds steps and rests).
+TIME_RESOLUTION_S = 1e-9
+
+#: Largest record buffer (pulse trains) a store allocates.
+MAX_RECORD_BUFFER = 1 << 22
+
+
+@dataclass(frozen=True)
+class Counters:
+    """Pulses and energy of a store since it was built.
+
+    Attributes
+    ----------
+    pulses_program
+        Programming pulses (the rules' updates and their verify corrections).
+    pulses_decay
+        Leak pulses and leak intervals of the decay phase.
+    pulses_verify
+        Verify corrections (also in ``pulses_program``).
+    pulses_disturb
+        Half-amplitude pulses of half-selected cells (V/2 scheme).
+    e_program_J
+        Energy of every programming, decay and disturb pulse, J.
+    e_read_J
+        Energy of the training reads and the verify reads, J.
+    capped
+        Updates whose count was cut at ``max_pulses``.
+    verify_failed
+        Verified updates that missed ``verify_tol`` after every correction.
+    """
+
+    pulses_program: int
+    pulses_decay: int
+    pulses_verify: int
+    pulses_disturb: int
+    e_program_J: float
+    e_read_J: float
+    capped: int
+    verify_failed: int
+
+    def minus(self, other: Counters) -> Counters:
+        """The counts between ``other`` (earlier) and these."""
+        return Counters(*(a - b for a, b in zip(self.as_tuple(), other.as_tuple(), strict=True)))
+
+    def as_tuple(self) -> tuple:
+        """The fields in order."""
+        return tuple(getattr(self, f.name) for f in fields(self))
+
+
+def _step_room(config: SynapseConfig, rows: int, n_out: int) -> int:
+    """Records one time step can produce at most (post spikes on every column and a row
+    update on every input)."""
+    cols = 2 * n_out if config.mapping == "differential" else n_out + 1
+    trains = 1 + (config.verify_iterations if config.programming == "verify" else 0)
+    col_op = rows * trains
+    row_op = n_out * trains
+    if config.scheme == "v_half":
+        col_op += 2 * rows + rows * cols
+        row_op += 2 * cols + n_out * rows
+    return n_out * col_op + rows * row_op + n_out * rows
+
+
+class DeviceSynapses:
+    """Weights ``(n_inputs, n_outputs)`` in ``[0, w_max]`` held by a crossbar of device cells.
+
+    Parameters
+    ----------
+    config
+        The ``[synapses]`` table (:func:`xbar.synapses.config.synapse_config`).
+    w0
+        Initial weights, ``(n_inputs, n_outputs)``; each cell starts at its weight's
+        conductance, at equilibrium (not part of the pulse schedule).
+    w_max
+        The weight of a full-window conductance difference (the rule's upper bound).
+    w_base
+        The baseline a decay phase leaks toward (its conductance is where an SNO leak regime
+        relaxes to).
+    rng
+        Seed, :class:`numpy.random.SeedSequence` or Generator for every draw: the cells'
+        device-to-device spread and faults, cycle noise, stochastic switching, read noise and
+        stochastic rounding, each on its own stream.
+
+    Raises
+    ------
+    InputError
+        ``w0`` is not 2-D, or ``w_max`` not positive.
+    ConfigError
+        Pulse records are on and one time step could overflow the record buffer.
+    """
+
+    def __init__(
+        self,
+        config: SynapseConfig,
+        w0: np.ndarray,
+        *,
+        w_max: float = 1.0,
+        w_base: float = 0.0,
+        rng=None,
+    ) -> None:
+        w0 = np.ascontiguousarray(w0, dtype=np.float64)
+        if w0.ndim != 2:
+            raise InputError(f"initial weights must be 2-D (got shape {w0.shape})", field="w0")
+        if not w_max > 0:
+            raise InputError(f"w_max must be > 0 (got {w_max})", field="w_max")
+        self.config = config
+        self.n_inputs, self.n_outputs = w0.shape
+        n_in, n = w0.shape
+        differential = config.mapping == "differential"
+        self.n_cols = 2 * n if differential else n + 1
+        card = config.card_record
+        ss = (
+            rng
+            if isinstance(rng, np.random.SeedSequence)
+            else np.random.SeedSequence(int(np.random.default_rng(rng).integers(2**63)))
+        )
+        cell_ss, round_ss = ss.spawn(2)
+        # cells column by column: (cols, rows) flattens to index col * rows + r, the layout of
+        # the compiled kernels (a column's cells contiguous)
+        self.cells = CellArray.create(card, (self.n_cols, n_in), rng=np.random.default_rng(cell_ss))
+        pk = P.pack(self.cells)
+        g_min = config.g_min_S or self.cells.g_min_S
+        g_max = config.g_max_S or self.cells.g_max_S
+        self.w_max = float(w_max)
+        self.scale_S = (g_max - g_min) / self.w_max
+        self.g_min_S, self.g_max_S = float(g_min), float(g_max)
+        self.w_base = float(w_base)
+        room = _step_room(config, n_in, n)
+        if config.record_pulses and room > MAX_RECORD_BUFFER // 4:
+            raise ConfigError(
+                f"record_pulses: one time step of this {n_in}x{self.n_cols} array could record up "
+                f"to {room:,} pulse trains (scheme {config.scheme!r}); set record_pulses = false",
+                source=config.source,
+                field="synapses.record_pulses",
+            )
+        spread = bool(np.any(pk.params != pk.params[:1]))
+        settings = np.zeros(1, dtype=SETTINGS)
+        for name in pk.card.dtype.names:
+            settings[name] = pk.card[name]
+        settings["differential"] = differential
+        settings["rows"] = n_in
+        settings["n_out"] = n
+        settings["cols"] = self.n_cols
+        settings["param_stride"] = int(spread)
+        settings["any_stuck"] = bool(pk.stuck.any())
+        settings["verify"] = config.programming == "verify"
+        settings["verify_iterations"] = config.verify_iterations
+        settings["v_half"] = config.scheme == "v_half"
+        settings["max_pulses"] = config.max_pulses
+        settings["record"] = config.record_pulses
+        settings["step_room"] = room
+        settings["nodal"] = config.read == "nodal"
+        settings["noisy_read"] = card.variability.read_noise > 0
+        settings["adc_bits"] = config.adc_bits
+        settings["dac_bits"] = config.dac_bits
+        settings["stop_on_update"] = config.read == "nodal" and config.refresh == "update"
+        settings["scale_S"] = self.scale_S
+        settings["w_max"] = self.w_max
+        settings["amplitude_V"] = config.amplitude_V
+        settings["width_s"] = config.width_s
+        settings["v_read_V"] = card.read.v_read_V
+        settings["read_width_s"] = config.read_width_s
+        settings["verify_tol"] = config.verify_tol
+        settings["adc_full_scale"] = config.adc_full_scale
+        settings["g_other_S"] = g_min
+        # the leak-bias DAC spans [0, v_ref] of the gate: at v_ref the leak rate is k_leak
+        settings["dac_v_max_V"] = (
+            card.sno.gate.v_ref_V if card.model == "sno" else config.amplitude_V
+        )
+        settings["g_leak_S"] = g_min + self.w_base * self.scale_S
+        cap = int(min(MAX_RECORD_BUFFER, max(1 << 16, 4 * room))) if config.record_pulses else 1
+        cells = np.zeros(n_in * self.n_cols, dtype=CELL)
+        cells["x0"] = pk.x0
+        cells["x1"] = pk.x1
+        cells["stuck"] = pk.stuck
+        streams = self.cells.streams
+        w = np.zeros((n_in, n))
+        self._state = DeviceState(
+            settings=settings,
+            counters=np.zeros(1, dtype=COUNTERS),
+            cells=cells,
+            params=np.ascontiguousarray(pk.params if spread else pk.params[:1]),
+            nominal=pk.nominal,
+            w=w,
+            w_read=w if config.read != "nodal" else np.zeros((n_in, n)),
+            noise_var=np.zeros((n_in, n)),
+            ref_var=np.zeros(n_in),
+            row_g_S=np.zeros(n_in),
+            records=np.zeros(cap, dtype=RECORD),
+            rng_round=xoshiro.stream_from(np.random.default_rng(round_ss)),
+            rng_cycle=xoshiro.stream_from(streams.cycle),
+            rng_switch=xoshiro.stream_from(streams.switching),
+            rng_read=xoshiro.stream_from(streams.read),
+            col_t_s=np.zeros(self.n_cols),
+        )
+        A.initialise(self._state, w0, 0.0)
+        self._records: list[pd.DataFrame] = []
+        self._t_s = 0.0
+        self._since_refresh = 0
+        self._refreshed_at = -1.0
+        self._refreshed_updates = -1
+        self._last_image = -1
+        self._refresh_pending = False
+        self._synced_at = 0.0
+        self._solver_params = None
+        self.refresh_count = 0
+        self._volatile = bool(settings["volatile"][0])
+        if config.read == "nodal":
+            self._solver_params = CrossbarParams(
+                rows=n_in,
+                cols=self.n_cols,
+                topology=config.topology,
+                r_wire_row_ohm=config.r_wire_row,
+                r_wire_col_ohm=config.r_wire_col,
+                r_driver_ohm=config.r_driver,
+                r_sense_ohm=config.r_sense,
+                r_access_on_ohm=config.r_access_on,
+            )
+            self._refresh_nodal()
+
+    @property
+    def _settings(self):
+        return self._state.settings[0]
+
+    @property
+    def _counters(self):
+        return self._state.counters[0]
+
+    # -- reads ---------------------------------------------------------------------------
+    def _refresh_nodal(self) -> None:
+        """Recompute the reads from the exact transfer matrix of the present conductances."""
+        from xbar.array.nodal import CrossbarSolver
+
+        D = self._state
+        G = D.cells["g_S"].reshape(self.n_cols, self.n_inputs).T
+        T = CrossbarSolver(self._solver_params, G).transfer_matrix()
+        terms = R.nodal_read_terms(
+            T,
+            n_out=self.n_outputs,
+            differential=self.config.mapping == "differential",
+            scale_S=self.scale_S,
+            read_noise=self.cells.card.variability.read_noise,
+        )
+        for target, value in zip((D.w_read, D.noise_var, D.ref_var, D.row_g_S), terms, strict=True):
+            target[...] = value
+        self._refreshed_updates = int(self._counters["updates"])
+        self._refreshed_at = self._t_s
+        self._since_refresh = 0
+        self.refresh_count += 1
+
+    def _stale(self) -> bool:
+        moved = int(self._counters["updates"]) != self._refreshed_updates
+        aged = self._volatile and self._t_s != self._refreshed_at
+        return moved or aged
+
+    def forward(self, spikes: np.ndarray) -> np.ndarray:
+        """One read per spike vector: the driven rows' outputs (weight units) with the card's
+        read noise and the ADC.
+
+        Parameters
+        ----------
+        spikes
+            ``(n_inputs,)`` or ``(B, n_inputs)`` spike counts (non-negative integers: each
+            spike drives its word line once).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n_outputs,)`` or ``(B, n_outputs)``.
+
+        Raises
+        ------
+        InputError
+            The spikes are not counts of ``n_inputs`` inputs.
+        """
+        spikes = np.asarray(spikes, dtype=np.float64)
+        if spikes.ndim not in (1, 2) or spikes.shape[-1] != self.n_inputs:
+            raise InputError(
+                f"spike vector has shape {spikes.shape}, store has {self.n_inputs} inputs",
+                field="spikes",
+            )
+        batch = np.atleast_2d(spikes)
+        counts = np.rint(batch)
+        if not (np.all(counts == batch) and np.all(counts >= 0)):
+            raise InputError("spikes must be non-negative integer counts", field="spikes")
+        self._carry_out_refresh()
+        per_read = counts.astype(np.int64)
+        ev_inp = np.repeat(np.tile(np.arange(self.n_inputs), len(batch)), per_read.ravel())
+        ev_ptr = np.concatenate([[0], np.cumsum(per_read.sum(axis=1))]).astype(np.int64)
+        out = np.zeros((len(batch), self.n_outputs))
+        R.read_batch(self._state, ev_ptr, ev_inp, out)
+        return out if spikes.ndim == 2 else out[0]
+
+    def read_weights(self) -> np.ndarray:
+        """What a noise-free read sees, ``(n_inputs, n_outputs)`` (IR drop for a nodal read)."""
+        self._carry_out_refresh()
+        return self._state.w_read.copy()
+
+    # -- learning --------------------------------------------------------------------------
+    def _after_update(self) -> None:
+        self._flush_if_needed(force=False)
+        if self.config.read == "nodal" and self.config.refresh == "update" and self._stale():
+            self._refresh_nodal()
+
+    def update(self, dw: np.ndarray, *, t_s: float = 0.0) -> None:
+        """Program the weight change ``dw`` ``(n_inputs, n_outputs)`` column by column at
+        ``t_s``."""
+        dw = np.asarray(dw, dtype=np.float64)
+        if dw.shape != (self.n_inputs, self.n_outputs):
+            raise InputError(
+                f"dw has shape {dw.shape}, store has {(self.n_inputs, self.n_outputs)}", field="dw"
+            )
+        self._t_s = t_s
+        room = int(self._settings["step_room"])
+        for j in np.flatnonzero(np.any(dw != 0, axis=0)):
+            self._make_room(room)
+            G.program_column(
+                self._state, int(j), np.ascontiguousarray(dw[:, j]), t_s, PHASE_RECOVERY
+            )
+        self._after_update()
+
+    def decay(
+        self,
+        duration_s: float,
+        leak: np.ndarray,
+        *,
+        w_base: float,
+        rows: np.ndarray | None = None,
+        t_s: float = 0.0,
+    ) -> None:
+        """A decay phase over ``[t_s, t_s + duration_s]`` (see :mod:`xbar.synapses.decay`)."""
+        if not math.isclose(w_base, self.w_base, rel_tol=1e-12, abs_tol=1e-15):
+            raise InputError(
+                f"this store leaks toward w_base = {self.w_base:g}, built for its "
+                f"rule (asked {w_base:g})",
+                field="w_base",
+            )
+        leak = np.ascontiguousarray(np.broadcast_to(np.asarray(leak, float), (self.n_outputs,)))
+        whole = rows is None
+        mask = np.ones(self.n_inputs, bool) if whole else np.asarray(rows, dtype=np.bool_)
+        self._make_room(self.n_outputs * self.n_inputs * 2)
+        K.decay_cells(self._state, leak, t_s, duration_s, mask, whole)
+        self._t_s = t_s + duration_s
+        self._counters["updates"] += 1
+        self._after_update()
+
+    def normalise(self, total: float, *, t_s: float = 0.0) -> None:
+        """Scale each column to sum to ``total``, programmed as a recovery update."""
+        sums = self._state.w.sum(axis=0)
+        factors = np.where(sums > 0, total / np.where(sums > 0, sums, 1.0), 1.0)
+        factors[np.abs(factors - 1.0) <= self.config.normalise_tol] = 1.0
+        self._t_s = t_s
+        self._make_room(int(self._settings["step_room"]))
+        G.scale_columns(self._state, factors, t_s)
+        self._after_update()
+
+    def weights(self) -> np.ndarray:
+        """The programmed weights (noise-free conductances through the mapping)."""
+        return self._state.w.copy()
+
+    def conductances(self, t_s: float | None = None) -> np.ndarray:
+        """Every cell's presented conductance ``(n_inputs, n_cols)`` at ``t_s`` (default: the
+        store's present time), S."""
+        out = np.empty((self.n_inputs, self.n_cols))
+        A.conductances_at(self._state, self._t_s if t_s is None else t_s, out)
+        return out
+
+    def pulse_counts(self) -> np.ndarray:
+        """Pulses each cell has taken (programming, verify, decay and disturb),
+        ``(n_inputs, n_cols)``."""
+        return self._state.cells["pulses"].reshape(self.n_cols, self.n_inputs).T.copy()
+
+    @property
+    def time_s(self) -> float:
+        """The store's present time (the latest operation), s."""
+        return self._t_s
+
+    # -- compiled capability ---------------------------------------------------------------
+    def _carry_out_refresh(self) -> None:
+        """A nodal read's refresh that :meth:`begin_image` scheduled, if any."""
+        if self._refresh_pending:
+            self._refresh_pending = False
+            if self._stale():
+                self._refresh_nodal()
+
+    def kernel_state(self) -> DeviceState:
+        """The state record for the compiled loop (a nodal read's refresh that
+        :meth:`begin_image` scheduled is carried out first)."""
+        self._carry_out_refresh()
+        return self._state
+
+    @property
+    def random_reads(self) -> bool:
+        """Whether a read draws random numbers (the card's read noise)."""
+        return bool(self._settings["noisy_read"])
+
+    def begin_image(self, t_s: float | None, *, learn: bool, image: int | None = None) -> None:
+        """Bring the conductances to ``t_s`` (``None``: the store's present time; never back)
+        and refresh the reads as the policy says."""
+        t_s = self._t_s if t_s is None else max(float(t_s), self._t_s)
+        if image is not None:
+            self._counters["image"] = int(image)
+        if self._volatile and t_s - self._synced_at > TIME_RESOLUTION_S:
+            A.sync(self._state, t_s)  # cells changed since (programmed, leaked) are skipped
+            self._synced_at = t_s
+        self._t_s = max(self._t_s, t_s)
+        self._flush_if_needed(force=False)
+        if self.config.read != "nodal":
+            return
+        if not learn:
+            if self._stale():
+                self._refresh_nodal()
+            return
+        if self.config.refresh == "update":
+            if self._stale():
+                self._refresh_nodal()
+            return
+        # once per training image (a boosted repetition of an image is the same image), after
+        # the image's column normalisation: kernel_state() carries out a pending refresh
+        if image is not None and image != self._last_image:
+            self._last_image = image
+            self._since_refresh += 1
+            if self._since_refresh >= self.config.refresh_images:
+                self._refresh_pending = True
+
+    def resume(self, t_s: float) -> None:
+        """The compiled loop paused: flush the records, refresh the reads if the policy says."""
+        self._t_s = t_s
+        self._flush_if_needed(force=False)
+        if self.config.read == "nodal" and self.config.refresh == "update" and self._stale():
+            self._refresh_nodal()
+
+    # -- records and counters --------------------------------------------------------------
+    def _make_room(self, n: int) -> None:
+        if self.config.record_pulses and (
+            self._counters["n_records"] + n > self._state.records.size
+        ):
+            self._flush()
+
+    def _flush_if_needed(self, *, force: bool) -> None:
+        if not self.config.record_pulses:
+            return
+        free = self._state.records.size - self._counters["n_records"]
+        if force or free < 2 * self._settings["step_room"]:
+            self._flush()
+
+    def _flush(self) -> None:
+        k = int(self._counters["n_records"])
+        if k == 0:
+            return
+        self._records.append(records_frame(self._state.records[:k]))
+        self._counters["n_records"] = 0
+
+    def take_records(self) -> pd.DataFrame:
+        """Every pulse train recorded since the last call, in order (then forgotten); the
+        columns of :func:`xbar.synapses.records.records_frame`."""
+        self._flush()
+        parts, self._records = self._records, []
+        if not parts:
+            return empty_records()
+        return pd.concat(parts, ignore_index=True)
+
+    def counters(self) -> Counters:
+        """Pulses and energy so far."""
+        c = self._counters
+        return Counters(
+            int(c["pulses_program"] + c["pulses_verify"]),
+            int(c["pulses_decay"]),
+            int(c["pulses_verify"]),
+            int(c["pulses_disturb"]),
+            float(c["e_program_J"]),
+            float(c["e_read_J"]),
+            int(c["capped"]),
+            int(c["verify_failed"]),
+        )
+
+    # -- replay ------------------------------------------------------------------------------
+    def replay(self, records: pd.DataFrame) -> None:
+        """Apply recorded pulse trains (from a store built the same way) to this fresh store.
+
+        Parameters
+        ----------
+        records
+            A records table (:meth:`take_records`, or rows of a run's ``pulses.parquet``).
+        """
+        rec = records_array(records)
+        record = bool(self._settings["record"])
+        self._state.settings["record"] = False
+        try:
+            A.replay_records(self._state, rec)
+        finally:
+            self._state.settings["record"] = record
+        if len(rec):
+            self._t_s = max(self._t_s, float(rec["time_s"].max()))
+
+
+# -- the compiled entry points (xbar.synapses.seam) -------------------------------------------
+
+
+@seam.read_row.register(DeviceState)
+@numba.njit(cache=True)
+def _read_row(store, i, gain, ge, held, learn):
+    S = store.settings[0]
+    if R.noise_or_adc(S):
+        R.add_row(store, i, held)
+    else:
+        row = store.w_read[i]
+        for j in range(ge.size):
+            ge[j] += gain * row[j]
+    if learn:
+        store.counters[0].e_read_J += S.v_read_V**2 * S.read_width_s * store.row_g_S[i]
+
+
+@seam.finish_read.register(DeviceState)
+@numba.njit(cache=True)
+def _finish_read(store, ev_inp, lo, hi, gain, ge, held):
+    if hi > lo and R.noise_or_adc(store.settings[0]):
+        R.noise_and_convert(store, ev_inp, lo, hi, held)
+        for j in range(ge.size):
+            ge[j] += gain * held[j]
+            held[j] = 0.0
+
+
+@seam.apply_row.register(DeviceState)
+@numba.njit(cache=True)
+def _apply_row(store, i, dw_row, t_s):
+    G.program_row(store, i, dw_row, t_s, PHASE_RECOVERY)
+
+
+@seam.apply_column.register(DeviceState)
+@numba.njit(cache=True)
+def _apply_column(store, j, dw_col, t_s):
+    G.program_column(store, j, dw_col, t_s, PHASE_RECOVERY)
+
+
+@seam.programmed.register(DeviceState)
+@numba.njit(cache=True)
+def _programmed(store):
+    return store.w
+
+
+@seam.decay.register(DeviceState)
+@numba.njit(cache=True)
+def _decay(store, lam, w_base, t0_s, duration_s, rows, whole):
+    K.decay_cells(store, lam, t0_s, duration_s, rows, whole)
+
+
+@seam.pause_before_step.register(DeviceState)
+@numba.njit(cache=True)
+def _pause_before_step(store):
+    S = store.settings[0]
+    return S.record and store.counters[0].n_records + S.step_room > store.records.size
+
+
+@seam.pause_after_step.register(DeviceState)
+@numba.njit(cache=True)
+def _pause_after_step(store):
+    cnt = store.counters[0]
+    if store.settings[0].stop_on_update and cnt.updated:
+        cnt.updated = False
+        return True
+    return False

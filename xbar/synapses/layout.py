@@ -1,0 +1,152 @@
+"""A device crossbar's state in compiled code: one named record of arrays.
+
+:class:`DeviceState` is what :class:`~xbar.synapses.DeviceSynapses` hands the network's loop
+and its own compiled kernels.  A *mapping* ties the network's weights ``W[i, j]`` (input ``i``
+-> neuron ``j``, in ``[0, w_max]``) to the cells: ``differential`` (cell ``(i, j)`` is ``G+``,
+cell ``(i, j + n)`` is ``G-``, held at ``g_min``) or ``reference`` (cell ``(i, j)`` against the
+reference cell ``(i, n)`` at ``g_min``); either way ``w = (G - G_other) / scale_S`` with
+``scale_S = (g_max - g_min) / w_max``.  Cells are stored column by column: cell ``(r, col)``
+is ``cells[col * rows + r]``, so a column's cells are contiguous.
+
+Each cell keeps an *anchor*: its state just after its last change and that time
+(``t_anchor_s``).  Between changes it relaxes under the card's hold regime; its state at a
+later time is computed from the anchor in one closed-form step, so a read changes nothing and
+a replay of the recorded pulses reproduces every conductance bit for bit.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from xbar.devices.packed import CARD
+
+#: The crossbar's settings (one record): the card's (:data:`xbar.devices.packed.CARD`), then
+#: the mapping, programming and read of the ``[synapses]`` table.
+SETTINGS = np.dtype(
+    [(name, CARD[name]) for name in CARD.names]
+    + [
+        ("differential", np.bool_),
+        ("rows", np.int64),
+        ("n_out", np.int64),
+        ("cols", np.int64),
+        ("param_stride", np.int64),  # 1: a parameter record per cell (spread); 0: one for all
+        ("any_stuck", np.bool_),
+        ("verify", np.bool_),
+        ("verify_iterations", np.int64),
+        ("v_half", np.bool_),
+        ("max_pulses", np.int64),
+        ("record", np.bool_),
+        ("step_room", np.int64),  # records one time step can make at most
+        ("nodal", np.bool_),
+        ("noisy_read", np.bool_),
+        ("adc_bits", np.int64),
+        ("dac_bits", np.int64),
+        ("stop_on_update", np.bool_),
+        ("scale_S", np.float64),
+        ("w_max", np.float64),
+        ("amplitude_V", np.float64),
+        ("width_s", np.float64),
+        ("v_read_V", np.float64),
+        ("read_width_s", np.float64),
+        ("verify_tol", np.float64),
+        ("adc_full_scale", np.float64),
+        ("g_other_S", np.float64),
+        ("dac_v_max_V", np.float64),
+        ("g_leak_S", np.float64),
+    ],
+    align=True,
+)
+
+#: What a crossbar counts (one record): records waiting in the buffer, pulses by phase,
+#: energy, capped counts and failed verifies, updates; the image being presented (for the
+#: records) and whether a conductance changed since the loop last asked.
+COUNTERS = np.dtype(
+    [
+        ("n_records", np.int64),
+        ("pulses_program", np.int64),
+        ("pulses_decay", np.int64),
+        ("pulses_verify", np.int64),
+        ("pulses_disturb", np.int64),
+        ("e_program_J", np.float64),
+        ("e_read_J", np.float64),
+        ("capped", np.int64),
+        ("verify_failed", np.int64),
+        ("updates", np.int64),
+        ("image", np.int64),
+        ("updated", np.bool_),
+    ],
+    align=True,
+)
+
+#: One cell: its anchored state (``x0, x1`` at ``t_anchor_s``), its last pulse, the
+#: conductance it presents (``g_S``, kept current by every change), the pulses it has taken
+#: and its fault (:data:`xbar.devices.packed.STUCK_NONE` ...).
+CELL = np.dtype(
+    [
+        ("x0", np.float64),
+        ("x1", np.float64),
+        ("t_anchor_s", np.float64),
+        ("t_pulse_s", np.float64),
+        ("g_S", np.float64),
+        ("pulses", np.int64),
+        ("stuck", np.int64),
+    ],
+    align=True,
+)
+
+
+class DeviceState(NamedTuple):
+    """A device crossbar in compiled code (see the module notes).
+
+    Attributes
+    ----------
+    settings
+        ``(1,)`` :data:`SETTINGS`.
+    counters
+        ``(1,)`` :data:`COUNTERS`.
+    cells
+        ``(cols * rows,)`` :data:`CELL`, column by column.
+    params
+        The cells' parameters, :data:`xbar.devices.packed.PARAMS`: one record per cell where a
+        device-to-device spread makes them differ, else one record (``param_stride`` 0).
+    nominal
+        ``(1,)`` :data:`~xbar.devices.packed.PARAMS`: the nominal card, all a controller knows.
+    w
+        ``(rows, n_out)``: the programmed weights (what the rules see, and an ideal read).
+    w_read
+        ``(rows, n_out)``: what a read sees (``w`` itself for an ideal read; the nodal read's
+        weights, refreshed from the transfer matrix, otherwise).
+    noise_var
+        ``(rows, n_out)``: the read noise variance of each weight's cell(s), weight units².
+    ref_var
+        ``(rows,)``: the read noise variance of each row's reference cell, weight units².
+    row_g_S
+        ``(rows,)``: each row's conductance as a read sees it (for the read energy), S.
+    records
+        ``(capacity,)`` :data:`xbar.synapses.records.RECORD`: the record buffer.
+    rng_round, rng_cycle, rng_switch, rng_read
+        ``(4,)`` uint64 :mod:`xbar.xoshiro` streams: stochastic rounding of pulse counts,
+        cycle-to-cycle noise, stochastic switching, read noise.
+    col_t_s
+        ``(cols,)``: per physical column, the latest time at which all its cells were made
+        current (a whole-column leak, a sync), so a sync can pass over it.
+    """
+
+    settings: np.ndarray
+    counters: np.ndarray
+    cells: np.ndarray
+    params: np.ndarray
+    nominal: np.ndarray
+    w: np.ndarray
+    w_read: np.ndarray
+    noise_var: np.ndarray
+    ref_var: np.ndarray
+    row_g_S: np.ndarray
+    records: np.ndarray
+    rng_round: np.ndarray
+    rng_cycle: np.ndarray
+    rng_switch: np.ndarray
+    rng_read: np.ndarray
+    col_t_s: np.ndarray

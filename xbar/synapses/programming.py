@@ -1,0 +1,297 @@
+r"""Pulse programming of a device crossbar: weight change -> pulses -> device update (compiled).
+
+The rule asks for ``dw``; the target is ``clip(w + dw, 0, w_max)`` and the conductance
+change ``dG = (w* - w) scale_S`` (:mod:`xbar.synapses.layout` for the mapping).
+
+*Open loop*: the count of pulses is what the nominal card's response needs from the cell's
+present state for ``dG`` (:func:`xbar.devices.packed.nominal_count`), rounded stochastically
+(floor plus a Bernoulli remainder, so the expected change is the one asked for and small
+changes are not lost), at most ``max_pulses``.  *Verify*: read (with the card's read noise)
+- program - read again, at most ``verify_iterations`` corrections, until the read weight is
+within ``verify_tol``; correction pulses are recorded as phase ``verify``.  The cell's own
+(spread) parameters, cycle-to-cycle noise, levels and stuck faults decide what the pulses do.
+
+**Write disturb** (``v_half``): while pulses program cells of one column (or row), the other
+cells of the programmed rows (columns) and the unprogrammed cells of that column (row) see
+half the amplitude for the same slots, and change by the card's own voltage response.
+
+Every cell moves through the steps of :mod:`xbar.synapses.cellstep`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from xbar import xoshiro as X
+from xbar.devices import packed as P
+from xbar.synapses import cellstep as C
+from xbar.synapses.records import PHASE_DECAY, PHASE_DISTURB, PHASE_RECOVERY, PHASE_VERIFY
+
+NO_QN = (np.nan, np.nan, np.nan, np.nan, np.nan, np.nan)
+
+
+@numba.njit(cache=True, inline="always")
+def _clip(x, w_max):
+    return 0.0 if x < 0.0 else (w_max if x > w_max else x)
+
+
+@numba.njit(cache=True)
+def round_count(D, n_real, u):
+    """A real pulse count as an integer: floor plus a Bernoulli remainder with the uniform
+    draw ``u``, or (``u < 0``) the nearest count, at least 1; at most ``max_pulses``."""
+    cap = D.settings[0].max_pulses
+    if not n_real < cap:
+        D.counters[0].capped += 1
+        return cap
+    if u >= 0.0:
+        n = int(math.floor(n_real))
+        if u < n_real - n:
+            n += 1
+        return n
+    return max(1, int(np.rint(n_real)))
+
+
+@numba.njit(cache=True, inline="always")
+def nominal_factors(m, pn, amplitude_V, width_s, qn):
+    """Pulse factors of the nominal card and their logarithms, and the memo."""
+    if not (amplitude_V == qn[0] and width_s == qn[1]):
+        q0, q1 = P.pulse_factors(m, pn, amplitude_V, width_s)
+        lq0 = math.log(q0) if q0 > 0.0 else -np.inf
+        lq1 = math.log(q1) if q1 > 0.0 else -np.inf
+        qn = (amplitude_V, width_s, q0, q1, lq0, lq1)
+    return qn[2], qn[3], qn[4], qn[5], qn
+
+
+@numba.njit(cache=True, inline="always")
+def count_for(D, S, x0, x1, dg, amplitude_V, width_s, u, qn):
+    """Pulses (and polarity) the nominal response from ``(x0, x1)`` needs for ``dg``
+    (:func:`xbar.devices.packed.nominal_count`), rounded by :func:`round_count`; the memo."""
+    if dg == 0.0:
+        return 0, 0, qn
+    pol = 1 if dg > 0.0 else -1
+    pn = D.nominal[0]
+    q0, q1, lq0, lq1, qn = nominal_factors(S.model, pn, amplitude_V, width_s, qn)
+    n_real = P.nominal_count(
+        S.model, S.positions, pn, x0, x1, pol, amplitude_V, q0, q1, lq0, lq1, dg
+    )
+    return round_count(D, n_real, u), pol, qn
+
+
+@numba.njit(cache=True, inline="always")
+def open_loop_cell(D, S, r, j, dw, t_s, phase, hold, qmemo, qn):
+    """Program weight ``(r, j)`` by ``dw`` at ``t_s`` open loop: count, pulse, anchor, refresh
+    and record (the caller counts the pulses and energy).  Returns ``(n, polarity, energy)``
+    and the memos."""
+    c = j * S.rows + r
+    p = C.param(D, c)
+    x0, x1, hold = C.now(D, c, p, t_s, hold)
+    cell = D.cells[c]
+    stuck = cell.stuck
+    g = C.present(S, p, x0, x1, stuck, t_s - cell.t_pulse_s)
+    g_other = D.cells[C.other_cell(S, r, j)].g_S
+    scale = S.scale_S
+    w_now = (g - g_other) / scale
+    w_tgt = _clip(w_now + dw, S.w_max)
+    u = X.uniform(D.rng_round)
+    amp = S.amplitude_V
+    width = S.width_s
+    n, pol, qn = count_for(D, S, x0, x1, (w_tgt - w_now) * scale, amp, width, u, qn)
+    e = 0.0
+    if n > 0:
+        x0, x1, e, qmemo = C.train(D, S, p, x0, x1, stuck, n, pol, amp, width, qmemo)
+        C.anchor(D, c, x0, x1, t_s, n)
+        C.set_conductance(D, S, r, j, C.present(S, p, x0, x1, stuck, 0.0))
+        C.record(D, t_s, amp, width, r, j, pol, n, phase)
+    return n, pol, e, hold, qmemo, qn
+
+
+@numba.njit(cache=True)
+def program_weight(D, r, j, dw, t_s, phase, hold, qmemo, qn):
+    """Program weight ``(r, j)`` by ``dw`` at ``t_s`` (open loop or verify, see the module
+    notes); returns the pulses applied of each polarity, ``(n_up, n_down)`` (corrections
+    included, for the write-disturb bookkeeping), and the memos."""
+    S = D.settings[0]
+    if not S.verify or phase == PHASE_DECAY:
+        n, pol, e, hold, qmemo, qn = open_loop_cell(D, S, r, j, dw, t_s, phase, hold, qmemo, qn)
+        if n <= 0:
+            return 0, 0, hold, qmemo, qn
+        C.count_pulses(D, phase, n, e)
+        return (n, 0, hold, qmemo, qn) if pol > 0 else (0, n, hold, qmemo, qn)
+    # read - program - verify: the first train, then at most verify_iterations corrections
+    c = j * S.rows + r
+    p = C.param(D, c)
+    scale = S.scale_S
+    g_other = D.cells[C.other_cell(S, r, j)].g_S
+    x0, x1, hold = C.now(D, c, p, t_s, hold)
+    w_now = (
+        C.present(S, p, x0, x1, D.cells[c].stuck, t_s - D.cells[c].t_pulse_s) - g_other
+    ) / scale
+    w_tgt = _clip(w_now + dw, S.w_max)
+    tol = S.verify_tol
+    sigma = S.read_noise
+    amp = S.amplitude_V
+    width = S.width_s
+    cnt = D.counters[0]
+    n_up = 0
+    n_down = 0
+    corrections = S.verify_iterations
+    for it in range(corrections + 2):
+        x0, x1, hold = C.now(D, c, p, t_s, hold)
+        g_read = C.present(S, p, x0, x1, D.cells[c].stuck, t_s - D.cells[c].t_pulse_s)
+        if sigma > 0.0:
+            g_read = max(g_read * (1.0 + sigma * X.normal(D.rng_read)), 0.0)
+        cnt.e_read_J += S.v_read_V**2 * g_read * S.read_width_s
+        err = w_tgt - (g_read - g_other) / scale
+        if abs(err) <= tol:
+            return n_up, n_down, hold, qmemo, qn
+        if it == corrections + 1:
+            break
+        n, pol, qn = count_for(D, S, x0, x1, err * scale, amp, width, -1.0, qn)
+        if n == 0:
+            break
+        ph = phase if it == 0 else PHASE_VERIFY
+        hold, qmemo = C.pulse_cell(D, r, j, t_s, n, pol, amp, width, ph, hold, qmemo)
+        if pol > 0:
+            n_up += n
+        else:
+            n_down += n
+    cnt.verify_failed += 1
+    return n_up, n_down, hold, qmemo, qn
+
+
+@numba.njit(cache=True)
+def _disturb_line(D, ups, downs, t_s, line, along_column):
+    """V/2 disturb of programming ``line`` (a weight column, or an input row) with ``ups`` and
+    ``downs`` pulses per programmed position (rows of the column, or weight columns of the
+    row): the pulse slots of each polarity run in parallel along the line, so a half-selected
+    cell takes, at half the amplitude, every slot of its line it is not programmed in."""
+    S = D.settings[0]
+    cols = S.cols
+    rows = S.rows
+    n = S.n_out
+    amp = 0.5 * S.amplitude_V
+    width = S.width_s
+    n_up = 0
+    n_down = 0
+    for k in range(ups.size):
+        n_up = max(n_up, ups[k])
+        n_down = max(n_down, downs[k])
+    hold = C.NO_HOLD
+    q = C.NO_Q
+    ph = PHASE_DISTURB
+    if along_column:
+        j = line
+        for r in range(rows):  # the column's own cells, outside their slots
+            hold, q = C.pulse_cell(D, r, j, t_s, n_up - ups[r], 1, amp, width, ph, hold, q)
+            hold, q = C.pulse_cell(D, r, j, t_s, n_down - downs[r], -1, amp, width, ph, hold, q)
+        for r in range(rows):  # the programmed rows' other cells, in those rows' slots
+            for col in range(cols):
+                if col != j:
+                    hold, q = C.pulse_cell(D, r, col, t_s, ups[r], 1, amp, width, ph, hold, q)
+                    hold, q = C.pulse_cell(D, r, col, t_s, downs[r], -1, amp, width, ph, hold, q)
+    else:
+        r = line
+        for col in range(cols):  # the row's own cells, outside their slots
+            up = n_up - (ups[col] if col < n else 0)
+            down = n_down - (downs[col] if col < n else 0)
+            hold, q = C.pulse_cell(D, r, col, t_s, up, 1, amp, width, ph, hold, q)
+            hold, q = C.pulse_cell(D, r, col, t_s, down, -1, amp, width, ph, hold, q)
+        for j in range(n):  # the programmed columns' cells in the other rows
+            for other in range(rows):
+                if other != r:
+                    hold, q = C.pulse_cell(D, other, j, t_s, ups[j], 1, amp, width, ph, hold, q)
+                    hold, q = C.pulse_cell(D, other, j, t_s, downs[j], -1, amp, width, ph, hold, q)
+
+
+@numba.njit(cache=True)
+def _open_loop_column(D, j, dw, t_s, phase):
+    """:func:`program_column` for open-loop programming without write disturb: the column's
+    pulses and energy are counted once, at its end."""
+    S = D.settings[0]
+    hold = C.NO_HOLD
+    qmemo = C.NO_Q
+    qn = NO_QN
+    n_pulses = 0
+    energy = 0.0
+    for r in range(S.rows):
+        d = dw[r]
+        if d == 0.0:
+            continue
+        n, _, e, hold, qmemo, qn = open_loop_cell(D, S, r, j, d, t_s, phase, hold, qmemo, qn)
+        if n > 0:
+            n_pulses += n
+            energy += e
+    C.count_pulses(D, phase, n_pulses, energy)
+
+
+@numba.njit(cache=True)
+def program_column(D, j, dw, t_s, phase):
+    """Program weight column ``j`` by ``dw`` (``(rows,)``; zeros are skipped) at ``t_s``."""
+    S = D.settings[0]
+    if not S.verify and not S.v_half:
+        _open_loop_column(D, j, dw, t_s, phase)
+    else:
+        rows = S.rows
+        ups = np.zeros(rows, dtype=np.int64)
+        downs = np.zeros(rows, dtype=np.int64)
+        hold = C.NO_HOLD
+        qmemo = C.NO_Q
+        qn = NO_QN
+        for r in range(rows):
+            if dw[r] != 0.0:
+                ups[r], downs[r], hold, qmemo, qn = program_weight(
+                    D, r, j, dw[r], t_s, phase, hold, qmemo, qn
+                )
+        if S.v_half:
+            _disturb_line(D, ups, downs, t_s, j, True)
+    cnt = D.counters[0]
+    cnt.updated = True
+    cnt.updates += 1
+
+
+@numba.njit(cache=True)
+def program_row(D, r, dw, t_s, phase):
+    """Program input row ``r`` by ``dw`` (``(n_out,)``; zeros are skipped) at ``t_s``."""
+    S = D.settings[0]
+    n = S.n_out
+    any_dw = False
+    for j in range(n):
+        if dw[j] != 0.0:
+            any_dw = True
+            break
+    if not any_dw:
+        return
+    ups = np.zeros(n, dtype=np.int64)
+    downs = np.zeros(n, dtype=np.int64)
+    hold = C.NO_HOLD
+    qmemo = C.NO_Q
+    qn = NO_QN
+    for j in range(n):
+        if dw[j] != 0.0:
+            ups[j], downs[j], hold, qmemo, qn = program_weight(
+                D, r, j, dw[j], t_s, phase, hold, qmemo, qn
+            )
+    if S.v_half:
+        _disturb_line(D, ups, downs, t_s, r, False)
+    cnt = D.counters[0]
+    cnt.updated = True
+    cnt.updates += 1
+
+
+@numba.njit(cache=True)
+def scale_columns(D, factors, t_s):
+    """Scale each weight column ``j`` by ``factors[j]`` (programmed as a recovery update;
+    a factor of exactly 1 is skipped)."""
+    S = D.settings[0]
+    rows = S.rows
+    dw = np.empty(rows)
+    for j in range(S.n_out):
+        f = factors[j] - 1.0
+        if f == 0.0:
+            continue
+        for r in range(rows):
+            dw[r] = D.w[r, j] * f
+        program_column(D, j, dw, t_s, PHASE_RECOVERY)
