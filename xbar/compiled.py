@@ -33,10 +33,13 @@ parameter is named once.
 from __future__ import annotations
 
 import inspect
+import sys
 import typing
 from collections.abc import Callable
 from typing import Any
 
+import numba
+import numpy as np
 from numba.extending import overload
 
 
@@ -171,3 +174,35 @@ def constants_from(cls: type, params: Any, **derived: Any) -> Any:
             raise TypeError(f"{cls.__name__}.{name}: {type(params).__name__} has no such value")
         values[name] = hints[name](value)
     return cls(**values)
+
+
+def record_loader(dtype: np.dtype, name: str) -> tuple[type, Any]:
+    """A NamedTuple class of ``dtype``'s fields and a compiled function loading one record of
+    that dtype into it.
+
+    Compiled code reads a record's fields from memory at every use, and a store to any array
+    may alias them, so a loop cannot keep them in registers; the loaded NamedTuple is plain
+    values, which it can.  A kernel loads its settings (and a shared parameter record) once,
+    before its loop.
+
+    Parameters
+    ----------
+    dtype
+        A structured dtype of scalar fields.
+    name
+        The NamedTuple class's name.
+
+    Returns
+    -------
+    tuple
+        ``(cls, load)``: the class, and an inlined numba function ``load(record) -> cls``.
+    """
+    py_types = {"b": bool, "i": int, "u": int, "f": float}
+    fields_ = [(f, py_types[dtype[f].kind]) for f in dtype.names]
+    cls = typing.NamedTuple(name, fields_)
+    cls.__module__ = sys._getframe(1).f_globals.get("__name__", __name__)
+    args = ", ".join(f"rec.{f}" for f in dtype.names)
+    namespace = {"cls": cls}
+    exec(f"def load(rec):\n    return cls({args})\n", namespace)
+    load = numba.njit(inline="always")(namespace["load"])
+    return cls, load

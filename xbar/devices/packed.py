@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from xbar.compiled import record_loader
 from xbar.devices import rram, sno, spin
 from xbar.devices.cells import CellArray
 from xbar.errors import CardError
@@ -82,6 +83,9 @@ PARAM_PATHS: dict[str, tuple[tuple[str, str], ...]] = {
 PARAMS = np.dtype(
     [(name, np.float64) for paths in PARAM_PATHS.values() for name, _ in paths], align=True
 )
+
+#: One cell's parameters as plain values in compiled code, and their loader from a record.
+CellParams, load_params = record_loader(PARAMS, "CellParams")
 
 #: What a card says of all its cells: the model and its discrete options (levels, wall
 #: positions, abrupt set), whether a cell relaxes between pulses (``volatile``) and has an SNO
@@ -429,12 +433,18 @@ def leak_bias(pn, rate_per_s):
 
 
 @numba.njit(cache=True, inline="always")
-def leak(p, x0, x1, g_base_S, keep):
-    """SNO leak regime: both reservoirs relax toward the doping whose conductance is
-    ``g_base_S`` (equilibrium, both alike) by the factor ``keep = exp(-rate * duration)``,
-    so the conductance's distance from ``g_base_S`` shrinks by exactly ``keep``."""
+def leak_target(p, g_base_S):
+    """The doping an SNO cell's leak regime relaxes toward: equilibrium (both reservoirs
+    alike) at the conductance ``g_base_S``, within ``[0, 1]``."""
     x_b = (1.0 - g_base_S / p.sno_g0_S) / (p.sno_amp_fast + p.sno_amp_slow)
-    x_b = min(max(x_b, 0.0), 1.0)
+    return min(max(x_b, 0.0), 1.0)
+
+
+@numba.njit(cache=True, inline="always")
+def leak(x_b, x0, x1, keep):
+    """SNO leak regime: both reservoirs relax toward the doping ``x_b`` of
+    :func:`leak_target` by the factor ``keep = exp(-rate * duration)``, so the conductance's
+    distance from the target's shrinks by exactly ``keep``."""
     return x_b + (x0 - x_b) * keep, x_b + (x1 - x_b) * keep
 
 

@@ -332,9 +332,11 @@ def _trace_factors(rc, t_s):
 @numba.njit(cache=True)
 def _decay_traces(rc, traces, factors):
     f1, f2 = factors
-    for j in range(traces.post.size):
-        traces.post[j] *= f1
-        traces.post_slow[j] *= f2
+    post = traces.post
+    slow = traces.post_slow
+    for j in range(post.size):
+        post[j] *= f1
+        slow[j] *= f2
 
 
 @hooks.on_pre.register(ASPConstants)
@@ -353,13 +355,15 @@ def on_pre(rc, traces, i, step, dt_s, dw_row):
 def on_post(rc, traces, j, step, dt_s, w, dw_col):
     """A post spike of neuron ``j``: ``Post += 1`` (and the slow trace), then the recovery
     phase, eq. 4 (:func:`recovery_dw`), for every input."""
-    traces.post[j] += 1.0
-    if rc.slow:
-        traces.post_slow[j] += 1.0
-    post = traces.post[j]
+    post_trace = traces.post
+    slow = traces.post_slow
     pre_last = traces.pre_last
     acc = traces.pre_acc
     acc_step = traces.pre_acc_step
+    post_trace[j] += 1.0
+    if rc.slow:
+        slow[j] += 1.0
+    post = post_trace[j]
     for i in range(dw_col.size):
         pre_rec = math.exp(-(step - pre_last[i]) * dt_s / rc.tau_rec_s)
         a = acc[i] * math.exp(-(step - acc_step[i]) * dt_s / rc.tau_acc_s)
@@ -376,8 +380,10 @@ def _has_decay_phase(rc):
 @hooks.begin_presentation.register(ASPConstants)
 @numba.njit(cache=True)
 def _begin_presentation(rc, traces, start):
+    post = traces.post
+    slow = traces.post_slow
     for j in range(start.size):
-        start[j] = recency_trace(rc, traces.post[j], traces.post_slow[j])[0]
+        start[j] = recency_trace(rc, post[j], slow[j])[0]
 
 
 @hooks.presentation_leak.register(ASPConstants)
@@ -389,22 +395,24 @@ def _presentation_leak(rc, traces, start, counts, theta, duration_s, lam):
     any_leak = False
     for j in range(lam.size):
         lam[j] = 0.0
-        if counts[j] == 0 and rc.alpha > 0.0:
+        if (counts[j] == 0) & (rc.alpha > 0.0):
             lam[j] = neuron_leak_exponent(rc, start[j], tau_r, theta[j], duration_s)
-            any_leak = any_leak or lam[j] > 0.0
+            any_leak |= lam[j] > 0.0
     return any_leak
 
 
 @hooks.rest_leak.register(ASPConstants)
 @numba.njit(cache=True)
 def _rest_leak(rc, traces, theta, duration_s, lam):
+    post = traces.post
+    slow = traces.post_slow
     any_leak = False
     for j in range(lam.size):
         lam[j] = 0.0
         if rc.alpha > 0.0:
-            trace, tau_r = recency_trace(rc, traces.post[j], traces.post_slow[j])
+            trace, tau_r = recency_trace(rc, post[j], slow[j])
             lam[j] = neuron_leak_exponent(rc, trace, tau_r, theta[j], duration_s)
-            any_leak = any_leak or lam[j] > 0.0
+            any_leak |= lam[j] > 0.0
     return any_leak
 
 

@@ -141,8 +141,10 @@ def on_post(rc, traces, j, step, dt_s, w, dw_col):
     column ``j`` (clipped to ``[0, w_max]``) and each input's trace."""
     tau_pre = rc.tau_pre_s
     w_max = rc.w_max
+    trace = traces.pre
+    trace_step = traces.pre_step
     for i in range(dw_col.size):
-        pre = traces.pre[i] * math.exp(-(step - traces.pre_step[i]) * dt_s / tau_pre)
+        pre = trace[i] * math.exp(-(step - trace_step[i]) * dt_s / tau_pre)
         wc = w[i, j]
         wc = 0.0 if wc < 0.0 else (w_max if wc > w_max else wc)
         dw_col[i] = powerlaw_step(wc, pre, rc.eta_post, rc.x_tar, rc.mu, w_max)

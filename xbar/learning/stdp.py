@@ -133,9 +133,11 @@ def _trace_factors(rc, t_s):
 @numba.njit(cache=True)
 def _decay_traces(rc, traces, factors):
     f1, f2 = factors
-    for j in range(traces.post1.size):
-        traces.post1[j] *= f1
-        traces.post2[j] *= f2
+    post1 = traces.post1
+    post2 = traces.post2
+    for j in range(post1.size):
+        post1[j] *= f1
+        post2[j] *= f2
 
 
 @hooks.on_pre.register(STDPConstants)
@@ -144,9 +146,9 @@ def on_pre(rc, traces, i, step, dt_s, dw_row):
     """A pre spike of input ``i``: ``dw_row = -eta_pre * post1``; its trace is set."""
     eta_pre = rc.eta_pre
     post1 = traces.post1
+    traces.pre_last[i] = step
     for j in range(dw_row.size):
         dw_row[j] = -eta_pre * post1[j]
-    traces.pre_last[i] = step
     return True
 
 
@@ -158,12 +160,14 @@ def on_post(rc, traces, j, step, dt_s, w, dw_col):
     tau_pre = rc.tau_pre_s
     eta_post = rc.eta_post
     pre_last = traces.pre_last
-    p2 = traces.post2[j]
+    post1 = traces.post1
+    post2 = traces.post2
+    p2 = post2[j]
+    post1[j] = 1.0
+    post2[j] = 1.0
     for i in range(dw_col.size):
         pre = math.exp(-(step - pre_last[i]) * dt_s / tau_pre)
         dw_col[i] = eta_post * pre * p2
-    traces.post1[j] = 1.0
-    traces.post2[j] = 1.0
     return True
 
 

@@ -84,7 +84,7 @@ def run_image(ev_ptr, ev_inp, n_from, s0, net, rule, traces, neurons, store, scr
     held = np.zeros(n_exc)
     dw_row = np.zeros(n_exc)
     dw_col = np.zeros(n_in)
-    decaying = learn and hooks.has_decay_phase(rule)
+    decaying = learn & hooks.has_decay_phase(rule)
     if n_from == 0:
         for j in range(n_exc):
             counts[j] = 0

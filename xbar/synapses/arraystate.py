@@ -13,15 +13,17 @@ import numba
 import numpy as np
 
 from xbar.devices import packed as P
+from xbar.devices.packed import load_params
 from xbar.synapses import cellstep as C
 from xbar.synapses.decay import leak_column
+from xbar.synapses.layout import load_settings
 
 
 @numba.njit(cache=True)
 def derive_row(D, r):
     """Row ``r``'s weights, and for an ideal read its noise variances and conductance sum,
     from the stored conductances."""
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
     cols = S.cols
     rows = S.rows
     n = S.n_out
@@ -62,14 +64,15 @@ def derive_all(D):
 def initialise(D, w0, t_s):
     """Put every weight cell at the conductance of ``w0`` (and the other cells at ``g_min``),
     at equilibrium (:func:`xbar.devices.packed.set_state`); not part of the pulse schedule."""
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
+    p0 = load_params(D.params[0])
     rows = S.rows
     n = S.n_out
     g_other = S.g_other_S
     for r in range(rows):
         for col in range(S.cols):
             c = col * rows + r
-            p = C.param(D, c)
+            p = p0 if S.param_stride == 0 else load_params(D.params[c])
             target = g_other + w0[r, col] * S.scale_S if col < n else g_other
             x0, x1 = P.set_state(S.model, S.levels, S.positions, p, target)
             cell = D.cells[c]
@@ -84,7 +87,8 @@ def initialise(D, w0, t_s):
 @numba.njit(cache=True)
 def sync(D, t_s):
     """Bring the stored conductances (and what reads derive from them) up to ``t_s``."""
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
+    p0 = load_params(D.params[0])
     nu = S.drift_nu
     rows = S.rows
     changed = np.zeros(rows, dtype=np.bool_)
@@ -98,8 +102,8 @@ def sync(D, t_s):
             cell = D.cells[c]
             if nu <= 0.0 and cell.t_anchor_s >= t_s - 1e-9:
                 continue  # changed at t_s (within 1 ns): its stored conductance is current
-            p = C.param(D, c)
-            x0, x1, hold = C.now(D, c, p, t_s, hold)
+            p = p0 if S.param_stride == 0 else load_params(D.params[c])
+            x0, x1, hold = C.relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
             g = C.present(S, p, x0, x1, cell.stuck, t_s - cell.t_pulse_s)
             if g != cell.g_S:
                 cell.g_S = g
@@ -112,15 +116,16 @@ def sync(D, t_s):
 @numba.njit(cache=True)
 def conductances_at(D, t_s, out):
     """Every cell's presented conductance at ``t_s`` into ``out`` ``(rows, cols)``, S."""
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
+    p0 = load_params(D.params[0])
     rows = S.rows
     hold = C.NO_HOLD
     for r in range(out.shape[0]):
         for col in range(S.cols):
             c = col * rows + r
-            p = C.param(D, c)
-            x0, x1, hold = C.now(D, c, p, t_s, hold)
             cell = D.cells[c]
+            p = p0 if S.param_stride == 0 else load_params(D.params[c])
+            x0, x1, hold = C.relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
             out[r, col] = C.present(S, p, x0, x1, cell.stuck, t_s - cell.t_pulse_s)
 
 
@@ -128,7 +133,8 @@ def conductances_at(D, t_s, out):
 def replay_records(D, rec):
     """Apply recorded pulse trains and leak intervals (:data:`~xbar.synapses.records.RECORD`),
     in order, to a fresh crossbar."""
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
+    p0 = load_params(D.params[0])
     mask = np.zeros(S.rows, dtype=np.bool_)
     hold = C.NO_HOLD
     qmemo = C.NO_Q
@@ -144,7 +150,13 @@ def replay_records(D, rec):
                 leak_column(D, col, t, width, amp, mask, True)
             else:
                 c = col * S.rows + r
-                C.leak_cell(D, S, c, r, col, t, t + width, amp, C.NO_HOLD, C.NO_LEAK)
+                p = p0 if S.param_stride == 0 else load_params(D.params[c])
+                cell = D.cells[c]
+                moved, g, _, _, _ = C.leak(
+                    S, p, cell, t, t + width, amp, C.NO_HOLD, C.NO_LEAK, C.NO_BASE
+                )
+                if moved:
+                    C.set_conductance(D, r, col, g)
         else:
             hold, qmemo = C.pulse_cell(
                 D, r, col, t, rec[k].count, pol, amp, width, rec[k].phase, hold, qmemo

@@ -1,15 +1,19 @@
 """The per-cell steps of a device crossbar, written once for every kernel that moves cells.
 
 Programming (a column, a row, a verify loop, the write disturb), the decay phase, a sync to a
-time, a replay and a read of the conductances all move cells through these inlined steps on a
-:class:`~xbar.synapses.layout.DeviceState` ``D``:
+time, a replay and a read of the conductances all move cells through these inlined steps:
 
 * :func:`relax` -- a cell's state after a hold interval (the card's hold regime);
 * :func:`present` -- the conductance a state presents (levels, drift, faults);
 * :func:`train` -- the state after ``count`` pulses, and their energy;
-* :func:`set_conductance` -- store a cell's new conductance and refresh what derives from it
-  (the weight of its row, the read noise variance, the row's conductance sum);
-* :func:`pulse_cell` -- relax, pulse, re-anchor, count and record one train.
+* :func:`leak` -- the state after an SNO gate-leak interval;
+* :func:`weight_terms` -- a weight and its read noise variance from its cells' conductances.
+
+They take scalars and records (the settings ``S``, a cell's parameters ``p``, a cell) and
+return scalars: a compiled call that passes arrays costs a reference-count update per array,
+which in a loop over every cell of an array would cost more than the physics.  The kernels
+that loop over cells write the arrays themselves (the cell's conductance, its row's weight,
+noise variance and conductance sum).
 
 The exponentials many cells share are kept in small *memos* (tuples the caller carries
 through its loop and passes back in): ``hold`` ``(k0, k1, dt, f0, f1)``, ``qmemo`` (a pulse's
@@ -27,36 +31,27 @@ import numpy as np
 
 from xbar import xoshiro as X
 from xbar.devices import packed as P
+from xbar.devices.packed import load_params
+from xbar.synapses.layout import load_settings
 from xbar.synapses.records import PHASE_DECAY, PHASE_RECOVERY, PHASE_VERIFY
 
 NAN = np.nan
 NO_HOLD = (NAN, NAN, NAN, NAN, NAN)
 NO_Q = (NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN)
 NO_LEAK = (NAN, NAN, NAN, NAN, NAN, NAN)
+NO_BASE = (NAN, NAN, NAN, NAN)
 
 
 @numba.njit(cache=True, inline="always")
-def param(D, c):
-    """Cell ``c``'s parameter record."""
-    return D.params[c * D.settings[0].param_stride]
-
-
-@numba.njit(cache=True, inline="always")
-def relax(m, p, x0, x1, dt, hold):
-    """State ``(x0, x1)`` after a hold of ``dt`` seconds (none if ``dt <= 0``), and the memo."""
+def relax(m, p, x0, x1, dt, hold, fixed=False):
+    """State ``(x0, x1)`` after a hold of ``dt`` seconds (none if ``dt <= 0``), and the memo
+    (``fixed``: every cell of the caller's loop has the parameters ``p``)."""
     if dt > 0.0:
         k0, k1 = P.hold_rates(m, p)
-        if not (k0 == hold[0] and k1 == hold[1] and dt == hold[2]):
+        if not ((fixed or (k0 == hold[0] and k1 == hold[1])) and dt == hold[2]):
             hold = (k0, k1, dt, math.exp(-k0 * dt), math.exp(-k1 * dt))
         x0, x1 = P.relax(m, p, x0, x1, hold[3], hold[4])
     return x0, x1, hold
-
-
-@numba.njit(cache=True, inline="always")
-def now(D, c, p, t_s, hold):
-    """Cell ``c``'s state at ``t_s``, relaxed from its anchor, and the memo."""
-    cell = D.cells[c]
-    return relax(D.settings[0].model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
 
 
 @numba.njit(cache=True, inline="always")
@@ -78,9 +73,12 @@ def present(S, p, x0, x1, stuck, t_since_pulse_s):
 
 
 @numba.njit(cache=True, inline="always")
-def pulse_factors(m, p, amplitude_V, width_s, qmemo):
+def pulse_factors(m, p, amplitude_V, width_s, qmemo, fixed=False):
     """:func:`xbar.devices.packed.pulse_factors` of a cell, and the memo (keyed on the four
-    parameters the model's factors read, the amplitude and the width)."""
+    parameters the model's factors read, the amplitude and the width; ``fixed``: they are
+    those of the memo, which :func:`pulse_factors` filled before the caller's loop)."""
+    if fixed:
+        return qmemo[6], qmemo[7], qmemo
     if m == P.MODEL_SNO:
         a, b, c, d = p.sno_k0_fast_per_s, p.sno_k0_slow_per_s, p.sno_v_ref_V, p.sno_v_slope_V
     elif m == P.MODEL_RRAM:
@@ -101,87 +99,47 @@ def pulse_factors(m, p, amplitude_V, width_s, qmemo):
 
 
 @numba.njit(cache=True, inline="always")
-def train(D, S, p, x0, x1, stuck, count, polarity, amplitude_V, width_s, qmemo):
-    """State after ``count`` pulses (cycle noise and switching drawn per pulse; a noiseless
-    SNO cell in closed form), the energy ``sum V^2 G width`` at the conductance before each,
-    J, and the memo."""
+def train(S, p, x0, x1, stuck, count, polarity, amplitude_V, width_s, qmemo, fixed=False):
+    """State after ``count`` pulses and their energy ``sum V^2 G width`` at the conductance
+    before each, J, where it needs no random draw (a stuck cell; a noiseless SNO cell, in
+    closed form): ``(x0, x1, energy, True, qmemo)``; otherwise ``(x0, x1, 0, False, qmemo)``
+    and the caller steps the cell by :func:`noisy_train`.  ``fixed`` as
+    :func:`pulse_factors`."""
     m = S.model
-    q0, q1, qmemo = pulse_factors(m, p, amplitude_V, width_s, qmemo)
-    sigma = S.cycle_noise
+    q0, q1, qmemo = pulse_factors(m, p, amplitude_V, width_s, qmemo, fixed)
     if stuck != P.STUCK_NONE:
         g_lo, g_hi = P.window(m, p)
         g = g_hi if stuck == P.STUCK_ON else g_lo
-        return x0, x1, count * amplitude_V * amplitude_V * g * width_s, qmemo
-    if sigma == 0.0 and m == P.MODEL_SNO:
+        return x0, x1, count * amplitude_V * amplitude_V * g * width_s, True, qmemo
+    if S.cycle_noise == 0.0 and m == P.MODEL_SNO:
         x0, x1, e = P.sno_train(p, x0, x1, count, polarity, amplitude_V, width_s, q0, q1)
-        return x0, x1, e, qmemo
-    levels = S.levels
-    positions = S.positions
-    abrupt = S.abrupt
-    spin = m == P.MODEL_SPIN
-    energy = 0.0
-    for _ in range(count):
-        energy += amplitude_V * amplitude_V * P.conductance(m, positions, p, x0, x1) * width_s
-        noise = 1.0 + sigma * X.normal(D.rng_cycle) if sigma > 0.0 else 1.0
-        u = X.uniform(D.rng_switch) if spin else 0.0
-        x0, x1 = P.pulse(
-            m, levels, positions, abrupt, p, x0, x1, polarity, amplitude_V, q0, q1, noise, u
-        )
-    return x0, x1, energy, qmemo
-
-
-@numba.njit(cache=True, inline="always")
-def other_cell(S, r, j):
-    """The cell a weight ``(r, j)`` is read against: its ``G-`` or its row's reference."""
-    other = j + S.n_out if S.differential else S.n_out
-    return other * S.rows + r
+        return x0, x1, e, True, qmemo
+    return x0, x1, 0.0, False, qmemo
 
 
 @numba.njit(cache=True)
-def refresh_weight(D, r, col):
-    """Row ``r``'s weights (and, for an ideal read, noise variances) after cell ``(r, col)``'s
-    presented conductance changed."""
-    S = D.settings[0]
-    n = S.n_out
-    rows = S.rows
-    scale = S.scale_S
-    ideal = not S.nodal
-    sigma2 = S.read_noise**2 / (scale * scale)
-    cells = D.cells
-    if S.differential:
-        j = col if col < n else col - n
-        gp = cells[j * rows + r].g_S
-        gm = cells[(j + n) * rows + r].g_S
-        D.w[r, j] = (gp - gm) / scale
-        if ideal:
-            D.noise_var[r, j] = sigma2 * (gp * gp + gm * gm)
-    elif col < n:
-        g = cells[col * rows + r].g_S
-        D.w[r, col] = (g - cells[n * rows + r].g_S) / scale
-        if ideal:
-            D.noise_var[r, col] = sigma2 * g * g
-    else:  # the reference cell of row r moved: every weight of the row
-        g_ref = cells[n * rows + r].g_S
-        for j in range(n):
-            D.w[r, j] = (cells[j * rows + r].g_S - g_ref) / scale
-        if ideal:
-            D.ref_var[r] = sigma2 * g_ref * g_ref
+def noisy_train(S, p, x0, x1, count, polarity, amplitude_V, width_s, qmemo, rng_cycle, rng_sw):
+    """:func:`train` pulse by pulse: cycle-to-cycle noise (``rng_cycle``) and stochastic
+    switching (``rng_sw``) drawn per pulse; ``qmemo`` holds the cell's pulse factors."""
+    m = S.model
+    q0 = qmemo[6]
+    q1 = qmemo[7]
+    sigma = S.cycle_noise
+    spin = m == P.MODEL_SPIN
+    energy = 0.0
+    for _ in range(count):
+        energy += amplitude_V * amplitude_V * P.conductance(m, S.positions, p, x0, x1) * width_s
+        noise = 1.0 + sigma * X.normal(rng_cycle) if sigma > 0.0 else 1.0
+        u = X.uniform(rng_sw) if spin else 0.0
+        x0, x1 = P.pulse(
+            m, S.levels, S.positions, S.abrupt, p, x0, x1, polarity, amplitude_V, q0, q1, noise, u
+        )
+    return x0, x1, energy
 
 
 @numba.njit(cache=True, inline="always")
-def set_conductance(D, S, r, col, g_new):
-    """Store cell ``(r, col)``'s presented conductance and refresh what derives from it."""
-    c = col * S.rows + r
-    if not S.nodal:
-        D.row_g_S[r] += g_new - D.cells[c].g_S
-    D.cells[c].g_S = g_new
-    refresh_weight(D, r, col)
-
-
-@numba.njit(cache=True, inline="always")
-def anchor(D, c, x0, x1, t_s, count):
-    """Cell ``c`` took ``count`` pulses at ``t_s`` and is now in state ``(x0, x1)``."""
-    cell = D.cells[c]
+def anchor(cell, x0, x1, t_s, count):
+    """The cell took ``count`` pulses at ``t_s`` and is now in state ``(x0, x1)``."""
     cell.x0 = x0
     cell.x1 = x1
     cell.t_anchor_s = t_s
@@ -189,16 +147,91 @@ def anchor(D, c, x0, x1, t_s, count):
     cell.pulses += count
 
 
+@numba.njit(cache=True, inline="always")
+def leak_keep(p, bias_V, duration_s, leak, fixed=False):
+    """``exp(-rate duration)`` of an SNO cell's leak at gate bias ``bias_V``, and the memo
+    (``fixed``: the caller's loop has one cell parameter record and one bias)."""
+    same = fixed or (
+        p.sno_k_leak_per_s == leak[0]
+        and p.sno_v_ref_V == leak[1]
+        and p.sno_v_slope_V == leak[2]
+        and bias_V == leak[3]
+    )
+    if not (same and duration_s == leak[4]):
+        keep = math.exp(-P.leak_rate(p, bias_V) * duration_s)
+        leak = (p.sno_k_leak_per_s, p.sno_v_ref_V, p.sno_v_slope_V, bias_V, duration_s, keep)
+    return leak[5], leak
+
+
+@numba.njit(cache=True, inline="always")
+def leak_target(p, g_base_S, base, fixed=False):
+    """:func:`xbar.devices.packed.leak_target` of a cell, and the memo (keyed on the cell's
+    window; ``g_base_S`` is the store's one baseline; ``fixed``: the memo holds the target of
+    the one parameter record of the caller's loop, from a first call without ``fixed``)."""
+    if fixed:
+        return base[3], base
+    if not (p.sno_g0_S == base[0] and p.sno_amp_fast == base[1] and p.sno_amp_slow == base[2]):
+        base = (p.sno_g0_S, p.sno_amp_fast, p.sno_amp_slow, P.leak_target(p, g_base_S))
+    return base[3], base
+
+
+@numba.njit(cache=True, inline="always")
+def leak(S, p, cell, t0_s, t_end_s, bias_V, hold, leak, base, fixed=False, clean=False):
+    """The SNO gate leak of ``cell`` over ``[t0, t_end]`` at gate bias ``bias_V`` (from its
+    anchor, if that is later than ``t0``): the cell re-anchored at ``t_end``; returns whether
+    it moved, the conductance it then presents, and the memos (``fixed`` as the memos';
+    ``clean``: the card has no levels, drift or stuck cells, so a cell presents its
+    conductance)."""
+    t_from = max(t0_s, cell.t_anchor_s)
+    if t_end_s <= t_from:
+        return False, 0.0, hold, leak, base
+    sno = P.MODEL_SNO  # a gate leak is SNO physics: every model branch below folds
+    x0, x1, hold = relax(sno, p, cell.x0, cell.x1, t_from - cell.t_anchor_s, hold, fixed)
+    keep, leak = leak_keep(p, bias_V, t_end_s - t_from, leak, fixed)
+    x_b, base = leak_target(p, S.g_leak_S, base, fixed)
+    x0, x1 = P.leak(x_b, x0, x1, keep)
+    cell.x0 = x0
+    cell.x1 = x1
+    cell.t_anchor_s = t_end_s
+    if clean:
+        g = P.conductance(sno, 0, p, x0, x1)
+    else:
+        t_since = t_end_s - cell.t_pulse_s
+        g = P.present(sno, S.levels, 0, p, x0, x1, cell.stuck, t_since, S.drift_nu, S.drift_t0_s)
+    return True, g, hold, leak, base
+
+
+@numba.njit(cache=True, inline="always")
+def noise_scale(S):
+    """The read noise variance per S² of a cell's conductance, in weight units²."""
+    return S.read_noise**2 / (S.scale_S * S.scale_S)
+
+
+@numba.njit(cache=True, inline="always")
+def weight_terms(differential, scale_S, sigma2, g, g_other):
+    """A weight of cell conductance ``g`` read against ``g_other`` (its ``G-`` or reference),
+    and its read noise variance (weight units²; ``sigma2`` from :func:`noise_scale`)."""
+    if differential:
+        return (g - g_other) / scale_S, sigma2 * (g * g + g_other * g_other)
+    return (g - g_other) / scale_S, sigma2 * g * g
+
+
+@numba.njit(cache=True, inline="always")
+def other_cell(S, r, j):
+    """The index of the cell a weight ``(r, j)`` is read against: its ``G-`` or its row's
+    reference cell."""
+    other = j + S.n_out if S.differential else S.n_out
+    return other * S.rows + r
+
+
 @numba.njit(cache=True)
-def record(D, t_s, amplitude_V, width_s, r, col, polarity, count, phase):
-    """Append a record to the buffer (when the settings record pulses)."""
-    if not D.settings[0].record:
-        return
-    cnt = D.counters[0]
+def record(records, cnt, t_s, amplitude_V, width_s, r, col, polarity, count, phase):
+    """Append a record to the buffer ``records`` (the counters ``cnt`` hold its fill and the
+    image); the caller checks that the settings record pulses."""
     k = cnt.n_records
-    if k >= D.records.size:
+    if k >= records.size:
         raise RuntimeError("pulse record buffer full (the caller must flush it)")
-    rec = D.records[k]
+    rec = records[k]
     rec.time_s = t_s
     rec.image = cnt.image
     rec.row = r
@@ -212,9 +245,8 @@ def record(D, t_s, amplitude_V, width_s, r, col, polarity, count, phase):
 
 
 @numba.njit(cache=True, inline="always")
-def count_pulses(D, phase, count, energy):
-    """Add a train's (or a column's) pulses and energy to the counters of its phase."""
-    cnt = D.counters[0]
+def count_pulses(cnt, phase, count, energy):
+    """Add a train's (or a column's) pulses and energy to the counters ``cnt`` (record)."""
     cnt.e_program_J += energy
     if phase == PHASE_RECOVERY:
         cnt.pulses_program += count
@@ -227,53 +259,63 @@ def count_pulses(D, phase, count, energy):
 
 
 @numba.njit(cache=True)
+def set_conductance(D, r, col, g_new):
+    """Store cell ``(r, col)``'s presented conductance (of any physical column) and refresh
+    what derives from it: the row's weights, noise variances and conductance sum."""
+    S = load_settings(D.settings[0])
+    n = S.n_out
+    rows = S.rows
+    cells = D.cells
+    c = col * rows + r
+    if not S.nodal:
+        D.row_g_S[r] += g_new - cells[c].g_S
+    cells[c].g_S = g_new
+    diff = S.differential
+    scale = S.scale_S
+    sigma2 = noise_scale(S)
+    if diff:
+        j = col if col < n else col - n
+        gp = cells[j * rows + r].g_S
+        w, var = weight_terms(diff, scale, sigma2, gp, cells[(j + n) * rows + r].g_S)
+        D.w[r, j] = w
+        if not S.nodal:
+            D.noise_var[r, j] = var
+    elif col < n:
+        w, var = weight_terms(diff, scale, sigma2, g_new, cells[n * rows + r].g_S)
+        D.w[r, col] = w
+        if not S.nodal:
+            D.noise_var[r, col] = var
+    else:  # the reference cell of row r moved: every weight of the row
+        for j in range(n):
+            D.w[r, j] = weight_terms(diff, scale, sigma2, cells[j * rows + r].g_S, g_new)[0]
+        if not S.nodal:
+            D.ref_var[r] = sigma2 * g_new * g_new
+
+
+@numba.njit(cache=True)
 def pulse_cell(D, r, col, t_s, count, polarity, amplitude_V, width_s, phase, hold, qmemo):
     """Apply ``count`` pulses to cell ``(r, col)`` at ``t_s``: relax it to ``t_s``, pulse,
     make that its new anchor, refresh, count and record the train; returns the memos."""
     if count <= 0:
         return hold, qmemo
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
+    p0 = load_params(D.params[0])
     c = col * S.rows + r
-    p = param(D, c)
-    x0, x1, hold = now(D, c, p, t_s, hold)
-    stuck = D.cells[c].stuck
-    x0, x1, e, qmemo = train(D, S, p, x0, x1, stuck, count, polarity, amplitude_V, width_s, qmemo)
-    anchor(D, c, x0, x1, t_s, count)
-    set_conductance(D, S, r, col, present(S, p, x0, x1, stuck, 0.0))
-    count_pulses(D, phase, count, e)
-    record(D, t_s, amplitude_V, width_s, r, col, polarity, count, phase)
-    return hold, qmemo
-
-
-@numba.njit(cache=True, inline="always")
-def leak_keep(p, bias_V, duration_s, leak):
-    """``exp(-rate duration)`` of an SNO cell's leak at gate bias ``bias_V``, and the memo."""
-    if not (
-        p.sno_k_leak_per_s == leak[0]
-        and p.sno_v_ref_V == leak[1]
-        and p.sno_v_slope_V == leak[2]
-        and bias_V == leak[3]
-        and duration_s == leak[4]
-    ):
-        keep = math.exp(-P.leak_rate(p, bias_V) * duration_s)
-        leak = (p.sno_k_leak_per_s, p.sno_v_ref_V, p.sno_v_slope_V, bias_V, duration_s, keep)
-    return leak[5], leak
-
-
-@numba.njit(cache=True, inline="always")
-def leak_cell(D, S, c, r, col, t0_s, t_end_s, bias_V, hold, leak):
-    """SNO gate leak of cell ``c`` = ``(r, col)`` over ``[t0, t_end]`` at gate bias ``bias_V``
-    (from its anchor, if that is later than ``t0``); returns the memos."""
     cell = D.cells[c]
-    t_from = max(t0_s, cell.t_anchor_s)
-    if t_end_s <= t_from:
-        return hold, leak
-    p = param(D, c)
-    x0, x1, hold = relax(S.model, p, cell.x0, cell.x1, t_from - cell.t_anchor_s, hold)
-    keep, leak = leak_keep(p, bias_V, t_end_s - t_from, leak)
-    x0, x1 = P.leak(p, x0, x1, S.g_leak_S, keep)
-    cell.x0 = x0
-    cell.x1 = x1
-    cell.t_anchor_s = t_end_s
-    set_conductance(D, S, r, col, present(S, p, x0, x1, cell.stuck, t_end_s - cell.t_pulse_s))
-    return hold, leak
+    p = p0 if S.param_stride == 0 else load_params(D.params[c])
+    x0, x1, hold = relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
+    stuck = cell.stuck
+    y0, y1, e, exact, qmemo = train(
+        S, p, x0, x1, stuck, count, polarity, amplitude_V, width_s, qmemo
+    )
+    if not exact:
+        y0, y1, e = noisy_train(
+            S, p, x0, x1, count, polarity, amplitude_V, width_s, qmemo, D.rng_cycle, D.rng_switch
+        )
+    anchor(cell, y0, y1, t_s, count)
+    set_conductance(D, r, col, present(S, p, y0, y1, stuck, 0.0))
+    cnt = D.counters[0]
+    count_pulses(cnt, phase, count, e)
+    if S.record:
+        record(D.records, cnt, t_s, amplitude_V, width_s, r, col, polarity, count, phase)
+    return hold, qmemo

@@ -17,7 +17,9 @@ import numba
 import numpy as np
 
 from xbar.devices import packed as P
+from xbar.devices.packed import load_params
 from xbar.synapses import cellstep as C
+from xbar.synapses.layout import load_settings
 from xbar.synapses.programming import program_column
 from xbar.synapses.records import PHASE_DECAY
 
@@ -32,18 +34,54 @@ def dac(value, bits, v_max):
     return 0.0 if v < 0.0 else (v_max if v > v_max else v)
 
 
+@numba.njit(cache=True, inline="always")
+def _leak_cells(D, S, p0, j, t0_s, t_end, bias_V, rows_mask, whole, uniform, clean):
+    """The loop of :func:`leak_column` (``uniform``: every cell has the parameters ``p0``;
+    ``clean``: no levels, drift or stuck cells)."""
+    rows = S.rows
+    ideal = not S.nodal
+    diff = S.differential
+    scale = S.scale_S
+    sigma2 = C.noise_scale(S)
+    hold = C.NO_HOLD
+    keep = C.NO_LEAK
+    base = C.leak_target(p0, S.g_leak_S, C.NO_BASE)[1]
+    for r in range(rows):
+        if not (whole or rows_mask[r]):
+            continue
+        c = j * rows + r
+        cell = D.cells[c]
+        p = p0 if uniform else load_params(D.params[c])
+        moved, g_new, hold, keep, base = C.leak(
+            S, p, cell, t0_s, t_end, bias_V, hold, keep, base, uniform, clean
+        )
+        if not moved:
+            continue
+        g_other = D.cells[C.other_cell(S, r, j)].g_S
+        w, var = C.weight_terms(diff, scale, sigma2, g_new, g_other)
+        if ideal:
+            D.row_g_S[r] += g_new - cell.g_S
+            D.noise_var[r, j] = var
+        cell.g_S = g_new
+        D.w[r, j] = w
+
+
 @numba.njit(cache=True)
 def leak_column(D, j, t0_s, duration_s, bias_V, rows_mask, whole):
     """The gate leak of weight column ``j``'s cells (on ``rows_mask``, or all when ``whole``)
     over ``[t0, t0 + duration]`` at gate bias ``bias_V``."""
-    S = D.settings[0]
-    rows = S.rows
+    S = load_settings(D.settings[0])
+    p0 = load_params(D.params[0])
     t_end = t0_s + duration_s
-    hold = C.NO_HOLD
-    leak = C.NO_LEAK
-    for r in range(rows):
-        if whole or rows_mask[r]:
-            hold, leak = C.leak_cell(D, S, j * rows + r, r, j, t0_s, t_end, bias_V, hold, leak)
+    # the common cases compiled apart, so that their loops branch on nothing they share
+    clean = (S.levels == 0) & (S.drift_nu <= 0.0) & (not S.any_stuck)
+    if S.param_stride == 0:
+        if clean:
+            _leak_cells(D, S, p0, j, t0_s, t_end, bias_V, rows_mask, whole, True, True)
+        else:
+            _leak_cells(D, S, p0, j, t0_s, t_end, bias_V, rows_mask, whole, True, False)
+    else:
+        _leak_cells(D, S, p0, j, t0_s, t_end, bias_V, rows_mask, whole, False, False)
 
 
 @numba.njit(cache=True)
@@ -51,7 +89,7 @@ def decay_cells(D, lam, t0_s, duration_s, rows_mask, whole):
     """The decay phase over ``[t0, t0 + duration]``: weight column ``j``'s distance from the
     baseline shrinks by ``exp(-lam[j])`` (on rows ``rows_mask``, or every row when
     ``whole``), by the SNO leak regime or by leak pulses (see the module notes)."""
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
     rows = S.rows
     gate_leak = S.model == P.MODEL_SNO and S.has_leak
     w_base = (S.g_leak_S - S.g_other_S) / S.scale_S
@@ -64,18 +102,22 @@ def decay_cells(D, lam, t0_s, duration_s, rows_mask, whole):
             continue
         changed = True
         if gate_leak:
-            bias = P.leak_bias(D.nominal[0], lam[j] / duration_s)
+            bias = P.leak_bias(load_params(D.nominal[0]), lam[j] / duration_s)
             bias = dac(bias, S.dac_bits, S.dac_v_max_V)
             leak_column(D, j, t0_s, duration_s, bias, rows_mask, whole)
             if whole:
                 D.col_t_s[j] = max(D.col_t_s[j], t_end)
                 cnt.pulses_decay += 1
-                C.record(D, t0_s, bias, duration_s, -1, j, 0, 1, PHASE_DECAY)
+                if S.record:
+                    C.record(D.records, cnt, t0_s, bias, duration_s, -1, j, 0, 1, PHASE_DECAY)
             else:
                 for r in range(rows):
                     if rows_mask[r]:
                         cnt.pulses_decay += 1
-                        C.record(D, t0_s, bias, duration_s, r, j, 0, 1, PHASE_DECAY)
+                        if S.record:
+                            C.record(
+                                D.records, cnt, t0_s, bias, duration_s, r, j, 0, 1, PHASE_DECAY
+                            )
         else:
             keep = math.exp(-lam[j])
             for r in range(rows):

@@ -39,7 +39,7 @@ from xbar.synapses import programming as G
 from xbar.synapses import reads as R
 from xbar.synapses import seam
 from xbar.synapses.config import SynapseConfig
-from xbar.synapses.layout import CELL, COUNTERS, SETTINGS, DeviceState
+from xbar.synapses.layout import CELL, COUNTERS, SETTINGS, DeviceState, load_settings
 from xbar.synapses.records import (
     PHASE_RECOVERY,
     RECORD,
@@ -546,28 +546,42 @@ class DeviceSynapses:
 # -- the compiled entry points (xbar.synapses.seam) -------------------------------------------
 
 
+# Each entry point reads what it needs of the state record in its first lines and never
+# touches the record again: numba counts references to the record's sixteen arrays where a
+# compiled function holds it across a branch or loop, which per spike would cost more than
+# the read.
+
+
 @seam.read_row.register(DeviceState)
 @numba.njit(cache=True)
 def _read_row(store, i, gain, ge, held, learn):
-    S = store.settings[0]
+    S = load_settings(store.settings[0])
+    cnt = store.counters[0]
+    row = store.w_read[i]
+    row_g = store.row_g_S[i]
     if R.noise_or_adc(S):
-        R.add_row(store, i, held)
+        for j in range(held.size):
+            held[j] += row[j]
     else:
-        row = store.w_read[i]
         for j in range(ge.size):
             ge[j] += gain * row[j]
     if learn:
-        store.counters[0].e_read_J += S.v_read_V**2 * S.read_width_s * store.row_g_S[i]
+        cnt.e_read_J += S.v_read_V**2 * S.read_width_s * row_g
 
 
 @seam.finish_read.register(DeviceState)
 @numba.njit(cache=True)
 def _finish_read(store, ev_inp, lo, hi, gain, ge, held):
-    if hi > lo and R.noise_or_adc(store.settings[0]):
-        R.noise_and_convert(store, ev_inp, lo, hi, held)
-        for j in range(ge.size):
-            ge[j] += gain * held[j]
-            held[j] = 0.0
+    S = load_settings(store.settings[0])
+    ref_var = store.ref_var
+    noise_var = store.noise_var
+    rng = store.rng_read
+    if hi > lo:
+        if R.noise_or_adc(S):
+            R.noise_and_convert(S, ref_var, noise_var, rng, ev_inp, lo, hi, held)
+            for j in range(ge.size):
+                ge[j] += gain * held[j]
+                held[j] = 0.0
 
 
 @seam.apply_row.register(DeviceState)
@@ -597,15 +611,15 @@ def _decay(store, lam, w_base, t0_s, duration_s, rows, whole):
 @seam.pause_before_step.register(DeviceState)
 @numba.njit(cache=True)
 def _pause_before_step(store):
-    S = store.settings[0]
-    return S.record and store.counters[0].n_records + S.step_room > store.records.size
+    S = load_settings(store.settings[0])
+    full = store.counters[0].n_records + S.step_room > store.records.size
+    return S.record & full
 
 
 @seam.pause_after_step.register(DeviceState)
 @numba.njit(cache=True)
 def _pause_after_step(store):
     cnt = store.counters[0]
-    if store.settings[0].stop_on_update and cnt.updated:
-        cnt.updated = False
-        return True
-    return False
+    pause = load_settings(store.settings[0]).stop_on_update & cnt.updated
+    cnt.updated = cnt.updated ^ pause  # a pause consumes the flag
+    return pause

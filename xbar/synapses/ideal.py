@@ -156,16 +156,18 @@ def _clip(x, w_max):
 @numba.njit(cache=True)
 def _apply_row(store, i, dw_row, t_s):
     row = store.w[i]
+    w_max = store.w_max
     for j in range(dw_row.size):
-        row[j] = _clip(row[j] + dw_row[j], store.w_max)
+        row[j] = _clip(row[j] + dw_row[j], w_max)
 
 
 @seam.apply_column.register(IdealState)
 @numba.njit(cache=True)
 def _apply_column(store, j, dw_col, t_s):
     w = store.w
+    w_max = store.w_max
     for i in range(dw_col.size):
-        w[i, j] = _clip(w[i, j] + dw_col[i], store.w_max)
+        w[i, j] = _clip(w[i, j] + dw_col[i], w_max)
 
 
 @seam.programmed.register(IdealState)

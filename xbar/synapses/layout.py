@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from xbar.compiled import record_loader
 from xbar.devices.packed import CARD
 
 #: The crossbar's settings (one record): the card's (:data:`xbar.devices.packed.CARD`), then
@@ -58,6 +59,9 @@ SETTINGS = np.dtype(
     ],
     align=True,
 )
+
+#: The settings as plain values in compiled code (a kernel loads them once), and their loader.
+Settings, load_settings = record_loader(SETTINGS, "Settings")
 
 #: What a crossbar counts (one record): records waiting in the buffer, pulses by phase,
 #: energy, capped counts and failed verifies, updates; the image being presented (for the

@@ -27,7 +27,9 @@ import numpy as np
 
 from xbar import xoshiro as X
 from xbar.devices import packed as P
+from xbar.devices.packed import load_params
 from xbar.synapses import cellstep as C
+from xbar.synapses.layout import load_settings
 from xbar.synapses.records import PHASE_DECAY, PHASE_DISTURB, PHASE_RECOVERY, PHASE_VERIFY
 
 NO_QN = (np.nan, np.nan, np.nan, np.nan, np.nan, np.nan)
@@ -38,13 +40,14 @@ def _clip(x, w_max):
     return 0.0 if x < 0.0 else (w_max if x > w_max else x)
 
 
-@numba.njit(cache=True)
-def round_count(D, n_real, u):
+@numba.njit(cache=True, inline="always")
+def round_count(S, cnt, n_real, u):
     """A real pulse count as an integer: floor plus a Bernoulli remainder with the uniform
-    draw ``u``, or (``u < 0``) the nearest count, at least 1; at most ``max_pulses``."""
-    cap = D.settings[0].max_pulses
+    draw ``u``, or (``u < 0``) the nearest count, at least 1; at most ``max_pulses`` (a cut
+    count is counted in ``cnt.capped``)."""
+    cap = S.max_pulses
     if not n_real < cap:
-        D.counters[0].capped += 1
+        cnt.capped += 1
         return cap
     if u >= 0.0:
         n = int(math.floor(n_real))
@@ -66,90 +69,58 @@ def nominal_factors(m, pn, amplitude_V, width_s, qn):
 
 
 @numba.njit(cache=True, inline="always")
-def count_for(D, S, x0, x1, dg, amplitude_V, width_s, u, qn):
-    """Pulses (and polarity) the nominal response from ``(x0, x1)`` needs for ``dg``
-    (:func:`xbar.devices.packed.nominal_count`), rounded by :func:`round_count`; the memo."""
+def count_for(S, cnt, pn, x0, x1, dg, amplitude_V, width_s, u, qn):
+    """Pulses (and polarity) the nominal card ``pn`` says a cell in state ``(x0, x1)`` needs
+    for ``dg`` (:func:`xbar.devices.packed.nominal_count`), rounded by :func:`round_count`;
+    the memo."""
     if dg == 0.0:
         return 0, 0, qn
     pol = 1 if dg > 0.0 else -1
-    pn = D.nominal[0]
-    q0, q1, lq0, lq1, qn = nominal_factors(S.model, pn, amplitude_V, width_s, qn)
-    n_real = P.nominal_count(
-        S.model, S.positions, pn, x0, x1, pol, amplitude_V, q0, q1, lq0, lq1, dg
-    )
-    return round_count(D, n_real, u), pol, qn
-
-
-@numba.njit(cache=True, inline="always")
-def open_loop_cell(D, S, r, j, dw, t_s, phase, hold, qmemo, qn):
-    """Program weight ``(r, j)`` by ``dw`` at ``t_s`` open loop: count, pulse, anchor, refresh
-    and record (the caller counts the pulses and energy).  Returns ``(n, polarity, energy)``
-    and the memos."""
-    c = j * S.rows + r
-    p = C.param(D, c)
-    x0, x1, hold = C.now(D, c, p, t_s, hold)
-    cell = D.cells[c]
-    stuck = cell.stuck
-    g = C.present(S, p, x0, x1, stuck, t_s - cell.t_pulse_s)
-    g_other = D.cells[C.other_cell(S, r, j)].g_S
-    scale = S.scale_S
-    w_now = (g - g_other) / scale
-    w_tgt = _clip(w_now + dw, S.w_max)
-    u = X.uniform(D.rng_round)
-    amp = S.amplitude_V
-    width = S.width_s
-    n, pol, qn = count_for(D, S, x0, x1, (w_tgt - w_now) * scale, amp, width, u, qn)
-    e = 0.0
-    if n > 0:
-        x0, x1, e, qmemo = C.train(D, S, p, x0, x1, stuck, n, pol, amp, width, qmemo)
-        C.anchor(D, c, x0, x1, t_s, n)
-        C.set_conductance(D, S, r, j, C.present(S, p, x0, x1, stuck, 0.0))
-        C.record(D, t_s, amp, width, r, j, pol, n, phase)
-    return n, pol, e, hold, qmemo, qn
+    m = S.model
+    q0, q1, lq0, lq1, qn = nominal_factors(m, pn, amplitude_V, width_s, qn)
+    n_real = P.nominal_count(m, S.positions, pn, x0, x1, pol, amplitude_V, q0, q1, lq0, lq1, dg)
+    return round_count(S, cnt, n_real, u), pol, qn
 
 
 @numba.njit(cache=True)
-def program_weight(D, r, j, dw, t_s, phase, hold, qmemo, qn):
-    """Program weight ``(r, j)`` by ``dw`` at ``t_s`` (open loop or verify, see the module
-    notes); returns the pulses applied of each polarity, ``(n_up, n_down)`` (corrections
-    included, for the write-disturb bookkeeping), and the memos."""
-    S = D.settings[0]
-    if not S.verify or phase == PHASE_DECAY:
-        n, pol, e, hold, qmemo, qn = open_loop_cell(D, S, r, j, dw, t_s, phase, hold, qmemo, qn)
-        if n <= 0:
-            return 0, 0, hold, qmemo, qn
-        C.count_pulses(D, phase, n, e)
-        return (n, 0, hold, qmemo, qn) if pol > 0 else (0, n, hold, qmemo, qn)
-    # read - program - verify: the first train, then at most verify_iterations corrections
+def _verify_weight(D, r, j, dw, t_s, phase):
+    """Program weight ``(r, j)`` by ``dw`` at ``t_s`` by read - program - verify: the first
+    train, then at most ``verify_iterations`` corrections; returns the pulses applied of each
+    polarity ``(n_up, n_down)`` (for the write-disturb bookkeeping)."""
+    S = load_settings(D.settings[0])
+    p0 = load_params(D.params[0])
     c = j * S.rows + r
-    p = C.param(D, c)
+    cell = D.cells[c]
+    p = p0 if S.param_stride == 0 else load_params(D.params[c])
     scale = S.scale_S
     g_other = D.cells[C.other_cell(S, r, j)].g_S
-    x0, x1, hold = C.now(D, c, p, t_s, hold)
-    w_now = (
-        C.present(S, p, x0, x1, D.cells[c].stuck, t_s - D.cells[c].t_pulse_s) - g_other
-    ) / scale
+    hold = C.NO_HOLD
+    qmemo = C.NO_Q
+    qn = NO_QN
+    x0, x1, hold = C.relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
+    w_now = (C.present(S, p, x0, x1, cell.stuck, t_s - cell.t_pulse_s) - g_other) / scale
     w_tgt = _clip(w_now + dw, S.w_max)
     tol = S.verify_tol
     sigma = S.read_noise
     amp = S.amplitude_V
     width = S.width_s
     cnt = D.counters[0]
+    pn = load_params(D.nominal[0])
     n_up = 0
     n_down = 0
     corrections = S.verify_iterations
     for it in range(corrections + 2):
-        x0, x1, hold = C.now(D, c, p, t_s, hold)
-        g_read = C.present(S, p, x0, x1, D.cells[c].stuck, t_s - D.cells[c].t_pulse_s)
+        x0, x1, hold = C.relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
+        g_read = C.present(S, p, x0, x1, cell.stuck, t_s - cell.t_pulse_s)
         if sigma > 0.0:
             g_read = max(g_read * (1.0 + sigma * X.normal(D.rng_read)), 0.0)
         cnt.e_read_J += S.v_read_V**2 * g_read * S.read_width_s
         err = w_tgt - (g_read - g_other) / scale
         if abs(err) <= tol:
-            return n_up, n_down, hold, qmemo, qn
+            return n_up, n_down
         if it == corrections + 1:
             break
-        n, pol, qn = count_for(D, S, x0, x1, err * scale, amp, width, -1.0, qn)
+        n, pol, qn = count_for(S, cnt, pn, x0, x1, err * scale, amp, width, -1.0, qn)
         if n == 0:
             break
         ph = phase if it == 0 else PHASE_VERIFY
@@ -159,7 +130,88 @@ def program_weight(D, r, j, dw, t_s, phase, hold, qmemo, qn):
         else:
             n_down += n
     cnt.verify_failed += 1
-    return n_up, n_down, hold, qmemo, qn
+    return n_up, n_down
+
+
+@numba.njit(cache=True, inline="always")
+def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, uniform):
+    """The loop of :func:`_open_loop_line` (``uniform``: every cell has the parameters
+    ``p0``)."""
+    rows = S.rows
+    scale = S.scale_S
+    w_max = S.w_max
+    amp = S.amplitude_V
+    width = S.width_s
+    ideal = not S.nodal
+    diff = S.differential
+    sigma2 = C.noise_scale(S)
+    cnt = D.counters[0]
+    pn = load_params(D.nominal[0])
+    per_train = not along_column or S.v_half or S.verify
+    hold = C.NO_HOLD
+    qmemo = C.pulse_factors(S.model, p0, amp, width, C.NO_Q)[2]
+    qn = NO_QN
+    n_pulses = 0
+    energy = 0.0
+    for k in range(dw.size):
+        d = dw[k]
+        if d == 0.0:
+            continue
+        r, j = (k, line) if along_column else (line, k)
+        c = j * rows + r
+        cell = D.cells[c]
+        p = p0 if uniform else load_params(D.params[c])
+        x0, x1, hold = C.relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold, uniform)
+        stuck = cell.stuck
+        g = C.present(S, p, x0, x1, stuck, t_s - cell.t_pulse_s)
+        g_other = D.cells[C.other_cell(S, r, j)].g_S
+        w_now = (g - g_other) / scale
+        w_tgt = _clip(w_now + d, w_max)
+        u = X.uniform(D.rng_round)
+        n, pol, qn = count_for(S, cnt, pn, x0, x1, (w_tgt - w_now) * scale, amp, width, u, qn)
+        if n <= 0:
+            continue
+        y0, y1, e, exact, qmemo = C.train(S, p, x0, x1, stuck, n, pol, amp, width, qmemo, uniform)
+        if not exact:
+            y0, y1, e = C.noisy_train(
+                S, p, x0, x1, n, pol, amp, width, qmemo, D.rng_cycle, D.rng_switch
+            )
+        C.anchor(cell, y0, y1, t_s, n)
+        g_new = C.present(S, p, y0, y1, stuck, 0.0)
+        w, var = C.weight_terms(diff, scale, sigma2, g_new, g_other)
+        if ideal:
+            D.row_g_S[r] += g_new - cell.g_S
+            D.noise_var[r, j] = var
+        cell.g_S = g_new
+        D.w[r, j] = w
+        if pol > 0:
+            ups[k] = n
+        else:
+            downs[k] = n
+        if per_train:
+            C.count_pulses(cnt, phase, n, e)
+        else:
+            n_pulses += n
+            energy += e
+        if S.record:
+            C.record(D.records, cnt, t_s, amp, width, r, j, pol, n, phase)
+    if not per_train:
+        C.count_pulses(cnt, phase, n_pulses, energy)
+
+
+@numba.njit(cache=True)
+def _open_loop_line(D, line, along_column, dw, t_s, phase, ups, downs):
+    """Program a line open loop: weight column ``line`` by ``dw`` ``(rows,)`` when
+    ``along_column``, else input row ``line`` by ``dw`` ``(n_out,)`` (zeros are skipped).  Each
+    weight's pulses go to ``ups``/``downs`` by polarity (for the write disturb).  A column
+    without write disturb counts its pulses and energy once, at its end; otherwise each train
+    is counted as it is applied."""
+    S = load_settings(D.settings[0])
+    p0 = load_params(D.params[0])
+    if S.param_stride == 0:
+        _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, True)
+    else:
+        _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, False)
 
 
 @numba.njit(cache=True)
@@ -168,7 +220,7 @@ def _disturb_line(D, ups, downs, t_s, line, along_column):
     ``downs`` pulses per programmed position (rows of the column, or weight columns of the
     row): the pulse slots of each polarity run in parallel along the line, so a half-selected
     cell takes, at half the amplitude, every slot of its line it is not programmed in."""
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
     cols = S.cols
     rows = S.rows
     n = S.n_out
@@ -207,46 +259,20 @@ def _disturb_line(D, ups, downs, t_s, line, along_column):
 
 
 @numba.njit(cache=True)
-def _open_loop_column(D, j, dw, t_s, phase):
-    """:func:`program_column` for open-loop programming without write disturb: the column's
-    pulses and energy are counted once, at its end."""
-    S = D.settings[0]
-    hold = C.NO_HOLD
-    qmemo = C.NO_Q
-    qn = NO_QN
-    n_pulses = 0
-    energy = 0.0
-    for r in range(S.rows):
-        d = dw[r]
-        if d == 0.0:
-            continue
-        n, _, e, hold, qmemo, qn = open_loop_cell(D, S, r, j, d, t_s, phase, hold, qmemo, qn)
-        if n > 0:
-            n_pulses += n
-            energy += e
-    C.count_pulses(D, phase, n_pulses, energy)
-
-
-@numba.njit(cache=True)
 def program_column(D, j, dw, t_s, phase):
     """Program weight column ``j`` by ``dw`` (``(rows,)``; zeros are skipped) at ``t_s``."""
-    S = D.settings[0]
-    if not S.verify and not S.v_half:
-        _open_loop_column(D, j, dw, t_s, phase)
+    S = load_settings(D.settings[0])
+    rows = S.rows
+    ups = np.zeros(rows, dtype=np.int64)
+    downs = np.zeros(rows, dtype=np.int64)
+    if not S.verify or phase == PHASE_DECAY:
+        _open_loop_line(D, j, True, dw, t_s, phase, ups, downs)
     else:
-        rows = S.rows
-        ups = np.zeros(rows, dtype=np.int64)
-        downs = np.zeros(rows, dtype=np.int64)
-        hold = C.NO_HOLD
-        qmemo = C.NO_Q
-        qn = NO_QN
         for r in range(rows):
             if dw[r] != 0.0:
-                ups[r], downs[r], hold, qmemo, qn = program_weight(
-                    D, r, j, dw[r], t_s, phase, hold, qmemo, qn
-                )
-        if S.v_half:
-            _disturb_line(D, ups, downs, t_s, j, True)
+                ups[r], downs[r] = _verify_weight(D, r, j, dw[r], t_s, phase)
+    if S.v_half:
+        _disturb_line(D, ups, downs, t_s, j, True)
     cnt = D.counters[0]
     cnt.updated = True
     cnt.updates += 1
@@ -255,7 +281,7 @@ def program_column(D, j, dw, t_s, phase):
 @numba.njit(cache=True)
 def program_row(D, r, dw, t_s, phase):
     """Program input row ``r`` by ``dw`` (``(n_out,)``; zeros are skipped) at ``t_s``."""
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
     n = S.n_out
     any_dw = False
     for j in range(n):
@@ -266,14 +292,12 @@ def program_row(D, r, dw, t_s, phase):
         return
     ups = np.zeros(n, dtype=np.int64)
     downs = np.zeros(n, dtype=np.int64)
-    hold = C.NO_HOLD
-    qmemo = C.NO_Q
-    qn = NO_QN
-    for j in range(n):
-        if dw[j] != 0.0:
-            ups[j], downs[j], hold, qmemo, qn = program_weight(
-                D, r, j, dw[j], t_s, phase, hold, qmemo, qn
-            )
+    if not S.verify or phase == PHASE_DECAY:
+        _open_loop_line(D, r, False, dw, t_s, phase, ups, downs)
+    else:
+        for j in range(n):
+            if dw[j] != 0.0:
+                ups[j], downs[j] = _verify_weight(D, r, j, dw[j], t_s, phase)
     if S.v_half:
         _disturb_line(D, ups, downs, t_s, r, False)
     cnt = D.counters[0]
@@ -285,7 +309,7 @@ def program_row(D, r, dw, t_s, phase):
 def scale_columns(D, factors, t_s):
     """Scale each weight column ``j`` by ``factors[j]`` (programmed as a recovery update;
     a factor of exactly 1 is skipped)."""
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
     rows = S.rows
     dw = np.empty(rows)
     for j in range(S.n_out):

@@ -20,6 +20,7 @@ import numba
 import numpy as np
 
 from xbar import xoshiro as X
+from xbar.synapses.layout import load_settings
 
 
 @numba.njit(cache=True, inline="always")
@@ -34,34 +35,26 @@ def adc(x, bits, full_scale):
 @numba.njit(cache=True, inline="always")
 def noise_or_adc(S):
     """Whether a read's outputs need more than the sum of their rows (noise or an ADC)."""
-    return S.noisy_read or S.adc_bits > 0
+    return S.noisy_read | (S.adc_bits > 0)
 
 
 @numba.njit(cache=True, inline="always")
-def add_row(D, i, out):
-    """Row ``i``'s noise-free outputs added to ``out`` ``(n_out,)``."""
-    row = D.w_read[i]
-    for j in range(out.size):
-        out[j] += row[j]
-
-
-@numba.njit(cache=True)
-def noise_and_convert(D, ev_inp, lo, hi, out):
-    """A read with the rows ``ev_inp[lo:hi]`` driven: the card's read noise on its noise-free
-    outputs ``out`` (the sum of those rows), then the ADC, in place."""
-    S = D.settings[0]
+def noise_and_convert(S, ref_var, noise_var, rng_read, ev_inp, lo, hi, out):
+    """A read with the rows ``ev_inp[lo:hi]`` driven: the card's read noise (variances
+    ``noise_var``, ``ref_var``; draws from ``rng_read``) on its noise-free outputs ``out`` (the
+    sum of those rows), then the ADC, in place.  ``S`` is the settings record."""
     if S.noisy_read:
         ref = 0.0
         if not S.differential:
             var_ref = 0.0
             for q in range(lo, hi):
-                var_ref += D.ref_var[ev_inp[q]]
-            ref = math.sqrt(var_ref) * X.normal(D.rng_read)
+                var_ref += ref_var[ev_inp[q]]
+            ref = math.sqrt(var_ref) * X.normal(rng_read)
         for j in range(out.size):
             var = 0.0
             for q in range(lo, hi):
-                var += D.noise_var[ev_inp[q], j]
-            out[j] += math.sqrt(var) * X.normal(D.rng_read) - ref
+                var += noise_var[ev_inp[q], j]
+            out[j] += math.sqrt(var) * X.normal(rng_read) - ref
     if S.adc_bits > 0:
         for j in range(out.size):
             out[j] = adc(out[j], S.adc_bits, S.adc_full_scale)
@@ -71,7 +64,11 @@ def noise_and_convert(D, ev_inp, lo, hi, out):
 def read_batch(D, ev_ptr, ev_inp, out):
     """Reads ``b = 0 .. n-1`` with the rows ``ev_inp[ev_ptr[b]:ev_ptr[b+1]]`` driven, each
     into ``out[b]`` ``(n, n_out)`` (zeroed first): their rows, noise and ADC."""
-    S = D.settings[0]
+    S = load_settings(D.settings[0])
+    w_read = D.w_read
+    ref_var = D.ref_var
+    noise_var = D.noise_var
+    rng = D.rng_read
     for b in range(out.shape[0]):
         o = out[b]
         for j in range(o.size):
@@ -79,9 +76,11 @@ def read_batch(D, ev_ptr, ev_inp, out):
         lo = ev_ptr[b]
         hi = ev_ptr[b + 1]
         for q in range(lo, hi):
-            add_row(D, ev_inp[q], o)
+            row = w_read[ev_inp[q]]
+            for j in range(o.size):
+                o[j] += row[j]
         if noise_or_adc(S):
-            noise_and_convert(D, ev_inp, lo, hi, o)
+            noise_and_convert(S, ref_var, noise_var, rng, ev_inp, lo, hi, o)
 
 
 def nodal_read_terms(
