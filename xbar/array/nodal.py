@@ -41,6 +41,7 @@ from xbar.array.linesolver import ZERO_END_FRACTION, LineSolver, LineSolverFailu
 from xbar.array.newton import newton_lines
 from xbar.array.params import CrossbarParams
 from xbar.array.reads import (
+    NodalResult,
     cell_voltage,
     effective_conductance,
     element_law,
@@ -70,35 +71,6 @@ _log = logging.getLogger(__name__)
 
 #: The solve methods a :class:`CrossbarSolver` takes besides ``"auto"``.
 METHODS = ("lines", "sparse", "ideal")
-
-
-@dataclass(frozen=True)
-class NodalResult:
-    """The solution of a batch of reads.
-
-    Attributes
-    ----------
-    currents_A
-        ``(reads, cols)`` output current of each bit line into its sense amplifier, A.
-    w_V, b_V
-        ``(reads, rows, cols)`` word-side and bit-side node voltage of each cell, V.
-    cell_v_V
-        ``(reads, rows, cols)`` voltage across each cell itself (for 1T1R without
-        the transistor's drop), V.
-    iterations
-        CG iterations (ohmic, fast path) or Newton iterations (nonlinear) of the
-        last solve; 0 for direct solves.
-    method
-        The path that produced it: ``"lines"``, ``"sparse"`` or ``"ideal"``; after an
-        automatic fallback, ``"sparse (fallback: <why>)"``.
-    """
-
-    currents_A: np.ndarray
-    w_V: np.ndarray
-    b_V: np.ndarray
-    cell_v_V: np.ndarray
-    iterations: int = 0
-    method: str = ""
 
 
 # ---------------------------------------------------------------------------

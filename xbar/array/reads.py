@@ -8,7 +8,7 @@ are the net current leaving each node of a solution, each element in difference 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -16,8 +16,34 @@ from xbar.array.checks import check_voltages
 from xbar.array.iv import OhmicIV, SeriesIV
 from xbar.array.params import CrossbarParams
 
-if TYPE_CHECKING:
-    from xbar.array.nodal import NodalResult
+
+@dataclass(frozen=True)
+class NodalResult:
+    """The solution of a batch of reads.
+
+    Attributes
+    ----------
+    currents_A
+        ``(reads, cols)`` output current of each bit line into its sense amplifier, A.
+    w_V, b_V
+        ``(reads, rows, cols)`` word-side and bit-side node voltage of each cell, V.
+    cell_v_V
+        ``(reads, rows, cols)`` voltage across each cell itself (for 1T1R without
+        the transistor's drop), V.
+    iterations
+        CG iterations (ohmic, fast path) or Newton iterations (nonlinear) of the
+        last solve; 0 for direct solves.
+    method
+        The path that produced it: ``"lines"``, ``"sparse"`` or ``"ideal"``; after an
+        automatic fallback, ``"sparse (fallback: <why>)"``.
+    """
+
+    currents_A: np.ndarray
+    w_V: np.ndarray
+    b_V: np.ndarray
+    cell_v_V: np.ndarray
+    iterations: int = 0
+    method: str = ""
 
 
 def element_law(params: CrossbarParams, iv=None):
