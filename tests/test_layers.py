@@ -38,6 +38,7 @@ RANKS = {
     "records": 0,
     "resources": 0,
     "schema": 0,
+    "schemadoc": 0,
     "tomlread": 0,
     "tomlwrite": 0,
     "units": 0,
@@ -77,7 +78,9 @@ def _imports(path: Path) -> set[str]:
             for alias in node.names:
                 sub = f"{module}.{alias.name}"
                 sub_path = PACKAGE.parent / Path(*sub.split("."))
-                out.add(sub if sub_path.with_suffix(".py").is_file() or sub_path.is_dir() else module)
+                out.add(
+                    sub if sub_path.with_suffix(".py").is_file() or sub_path.is_dir() else module
+                )
     out.discard(here)
     return out
 

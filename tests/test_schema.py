@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import pytest
 
-from xbar import schema
+from xbar import schema, schemadoc
 from xbar.errors import ConfigError
 from xbar.schema import spec
 
@@ -100,7 +100,7 @@ def test_check_keys_hint():
 
 
 def test_reference_lists_every_field_with_unit_default_and_rule():
-    text = schema.reference(Doc, "doc")
+    text = schemadoc.reference(Doc, "doc")
     for name in ("t_s", "lo_V", "hi_V", "total", "seeds", "items"):
         assert f"`{name}`" in text
     assert "| `t_s` | number | 1 | s | > 0 | A time. |" in text

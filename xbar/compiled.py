@@ -14,8 +14,7 @@ store that lacks some part.
     def on_pre(rc, traces, i, step, dt_s, dw_row):
         '''The weight change of input row ``i`` at its spike.'''
 
-    @on_pre.register(STDPConstants)
-    @numba.njit(cache=True)
+    @on_pre.implement(STDPConstants)
     def _stdp_on_pre(rc, traces, i, step, dt_s, dw_row):
         ...
 
@@ -105,6 +104,15 @@ class Generic:
             self._check(fn, "implementation")
             self.implementations[cls] = fn
             return fn
+
+        return decorate
+
+    def implement(self, cls: type) -> Callable[[Callable], Callable]:
+        """A decorator compiling a function (``numba.njit(cache=True)``) and registering it as
+        the implementation for states of class ``cls``."""
+
+        def decorate(fn: Callable) -> Callable:
+            return self.register(cls)(numba.njit(cache=True)(fn))
 
         return decorate
 

@@ -9,7 +9,7 @@ regenerates the shipped copy, and a test checks that it is current.
 
 from __future__ import annotations
 
-from xbar.schema import file_reference, reference
+from xbar.schemadoc import file_reference, reference
 
 _HEADER = """\
 # Configuration reference

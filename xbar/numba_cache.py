@@ -1,10 +1,10 @@
 """Keeping numba's on-disk cache of xbar's kernels consistent with their sources.
 
 numba decides whether a cached kernel is current from its *own* source file
-only.  A kernel that calls a compiled function of another module, or reads
-another module's constants (the rules' ``RC_*`` places, the synapse layout's
-``SI_*``), has that code and those values built in: after an edit of the other
-module it would load the old build without a word.  :func:`clear_stale` closes
+only.  A kernel that calls a compiled function of another module (a rule's hook,
+a store's entry point chosen by a generic function, a device's physics), or reads
+another module's constants, has that code and those values built in: after an edit
+of the other module it would load the old build without a word.  :func:`clear_stale` closes
 that gap for the package: it keeps a digest of every source file of the
 package (a kernel may read any module's constants, not only those that
 mention numba), and when any of them changed since the digest was written it

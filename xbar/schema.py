@@ -32,7 +32,7 @@ import types
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from xbar.errors import CardError, InputError
 
@@ -120,6 +120,16 @@ def spec(
         "unique": unique,
         "default_text": default_text,
     }
+
+
+def param(default: Any = dataclasses.MISSING, doc: str = "", **rule: Any) -> Any:
+    """A record field: ``field(default=default, metadata=spec(doc, **rule))``.
+
+    ``x_s: float = param(0.02, "A time constant.", unit="s", lo=0, lo_open=True)``; without a
+    default (``param(doc="...")``) the field is required.  ``rule`` takes the keywords of
+    :func:`spec`.
+    """
+    return dataclasses.field(default=default, metadata=spec(doc, **rule))
 
 
 def closest(key: str, allowed: Any) -> str:
@@ -222,7 +232,7 @@ def build(
                     detail = f": a table [{path}]"
                 raise error(f"is required{detail}", source=source, field=path)
             continue
-        values[name] = _convert(hints[name], f, data[name], source=source, path=path, error=error)
+        values[name] = _convert(hints[name], f, data[name], _Where(source, path, error))
     record = cls(**values)
     check = getattr(record, "check", None)
     if callable(check):
@@ -263,15 +273,21 @@ def _unit(f: dataclasses.Field) -> str:
     return f" {unit}" if bounded else f" ({unit})"
 
 
+class _Where(NamedTuple):
+    """Where a value being checked came from: the file, the dotted field, the error type."""
+
+    source: str
+    path: str
+    error: type[InputError]
+
+
 def _convert(
     tp: Any,
     f: dataclasses.Field,
     value: Any,
-    *,
-    source: str,
-    path: str,
-    error: type[InputError],
+    at: _Where,
 ) -> Any:
+    source, path, error = at
     inner = _optional_inner(tp)
     if inner is not None:
         tp = inner
@@ -280,7 +296,7 @@ def _convert(
             value = to_mapping(value)
         return build(tp, value, source=source, prefix=path, error=error)
     if typing.get_origin(tp) is tuple:
-        return _sequence(tp, f, value, source=source, path=path, error=error)
+        return _sequence(tp, f, value, at)
     if typing.get_origin(tp) is dict:
         _, vtype = typing.get_args(tp)
         if not isinstance(value, Mapping):
@@ -295,20 +311,18 @@ def _convert(
             if _is_record(vtype):
                 out[str(key)] = build(vtype, sub, source=source, prefix=sub_path, error=error)
             else:
-                out[str(key)] = _scalar(vtype, f, sub, source=source, path=sub_path, error=error)
+                out[str(key)] = _scalar(vtype, f, sub, _Where(source, sub_path, error))
         return out
-    return _scalar(tp, f, value, source=source, path=path, error=error)
+    return _scalar(tp, f, value, at)
 
 
 def _sequence(
     tp: Any,
     f: dataclasses.Field,
     value: Any,
-    *,
-    source: str,
-    path: str,
-    error: type[InputError],
+    at: _Where,
 ) -> tuple:
+    source, path, error = at
     args = typing.get_args(tp)
     etype = args[0]
     if not isinstance(value, (list, tuple)):
@@ -331,7 +345,7 @@ def _sequence(
                 item = to_mapping(item)
             out.append(build(etype, item, source=source, prefix=sub, error=error))
         else:
-            out.append(_scalar(etype, f, item, source=source, path=sub, error=error))
+            out.append(_scalar(etype, f, item, _Where(source, sub, error)))
     if f.metadata.get("unique"):
         seen: list[Any] = []
         for item in out:
@@ -345,11 +359,9 @@ def _scalar(
     tp: Any,
     f: dataclasses.Field,
     value: Any,
-    *,
-    source: str,
-    path: str,
-    error: type[InputError],
+    at: _Where,
 ) -> Any:
+    source, path, error = at
     rule: Rule | None = f.metadata.get("rule")
     if hasattr(value, "dtype") and getattr(value, "shape", None) == ():
         value = value.item()  # a NumPy scalar (e.g. from a sweep's grid) as its Python value
@@ -450,121 +462,3 @@ def to_mapping(record: Any) -> dict[str, Any]:
         else:
             out[f.name] = value
     return out
-
-
-def _type_name(tp: Any) -> str:
-    inner = _optional_inner(tp)
-    if inner is not None:
-        return _type_name(inner)
-    if typing.get_origin(tp) is tuple:
-        return f"array of {_type_name(typing.get_args(tp)[0])}"
-    if typing.get_origin(tp) is dict:
-        return f"table of {_type_name(typing.get_args(tp)[1])}"
-    if _is_record(tp):
-        return "table"
-    return {float: "number", int: "integer", bool: "boolean", str: "string"}.get(tp, str(tp))
-
-
-def _default_text(f: dataclasses.Field) -> str:
-    if f.default is not dataclasses.MISSING:
-        value = f.default
-    elif f.default_factory is not dataclasses.MISSING:
-        value = f.default_factory()
-    else:
-        return "required"
-    if f.metadata.get("default_text"):
-        return str(f.metadata["default_text"])
-    if value is None:
-        return "(none)"
-    if dataclasses.is_dataclass(value):
-        return "(table)"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return f'"{value}"'
-    if isinstance(value, tuple):
-        return "[" + ", ".join(_default_text_value(v) for v in value) + "]"
-    return _default_text_value(value)
-
-
-def _default_text_value(value: Any) -> str:
-    if isinstance(value, str):
-        return f'"{value}"'
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)
-
-
-def reference(cls: type, table: str) -> str:
-    """Every field of record ``cls`` (and its nested tables) as Markdown.
-
-    Parameters
-    ----------
-    cls
-        A record dataclass.
-    table
-        Its TOML table name as a user writes it (e.g. ``"network"``, ``"[tasks]"``).
-
-    Returns
-    -------
-    str
-        One section per table: a heading and a table of key, type, default, unit,
-        allowed values and meaning.
-    """
-    hints = typing.get_type_hints(cls)
-    rows = []
-    nested: list[tuple[type, str]] = []
-    for f in dataclasses.fields(cls):
-        if not f.init:
-            continue
-        tp = hints[f.name]
-        base = _optional_inner(tp) or tp
-        meta = f.metadata
-        rule: Rule | None = meta.get("rule")
-        allowed = ""
-        if rule is not None and base is not bool:
-            allowed = rule.describe()
-            if allowed == "any finite value" and base is str:
-                allowed = "any text"
-        if meta.get("min_items"):
-            n_min = meta["min_items"]
-            least = "not empty" if n_min == 1 else f"at least {n_min} items"
-            allowed = (allowed + "; " if allowed else "") + least
-        if meta.get("unique"):
-            allowed = (allowed + "; " if allowed else "") + "no repeats"
-        doc = " ".join(str(meta.get("doc", "")).split()).replace("|", "\\|")
-        rows.append(
-            f"| `{f.name}` | {_type_name(tp)} | {_default_text(f)} | {meta.get('unit', '')} "
-            f"| {allowed} | {doc} |"
-        )
-        if _is_record(base):
-            nested.append((base, f"{table}.{f.name}"))
-        elif typing.get_origin(base) is dict and _is_record(typing.get_args(base)[1]):
-            nested.append((typing.get_args(base)[1], f"{table}.{f.name}.NAME"))
-        elif typing.get_origin(base) is tuple and _is_record(typing.get_args(base)[0]):
-            nested.append((typing.get_args(base)[0], f"[{table}.{f.name}]"))
-    title = table if table.startswith("[") else f"[{table}]"
-    doc = (cls.__doc__ or "").strip().split("\n\n")[0]
-    lines = [f"### `{title}`", "", " ".join(doc.split()), ""]
-    if rows:
-        lines += [
-            "| key | type | default | unit | allowed | meaning |",
-            "|---|---|---|---|---|---|",
-            *rows,
-            "",
-        ]
-    out = "\n".join(lines)
-    for sub, name in nested:
-        out += "\n" + reference(sub, name)
-    return out
-
-
-def file_reference(cls: type) -> str:
-    """The reference of a record that is a whole file (its fields are the file's tables):
-    each table as a section of its own, named as the file names it."""
-    hints = typing.get_type_hints(cls)
-    return "\n".join(
-        reference(_optional_inner(hints[f.name]) or hints[f.name], f.name)
-        for f in dataclasses.fields(cls)
-        if f.init
-    )

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from xbar.array.irdrop import ir_drop_V
 from xbar.cli import main
-from xbar.commands.array import ir_drop_V
 from xbar.records import config_hash
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from snn_harness import Hand
 
-from xbar.errors import DataError
+from xbar.errors import DataError, InputError
 from xbar.learning import ASPParams, STDPParams
 from xbar.snn import Network, NetworkParams
 from xbar.snn.encoding import poisson_events, poisson_events_batch, rates_Hz
@@ -150,3 +150,65 @@ def test_asp_network_runs_and_weights_stay_bounded():
     net.train(_images(20), rng=rng)
     w = net.weights()
     assert np.all(w >= 0) and np.all(w <= 1) and np.all(np.isfinite(w))
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"images": np.zeros((2, 63))}, r"images must be \(n, 64\)"),
+        ({"images": np.full((2, 64), np.nan)}, "images must be finite and >= 0"),
+        ({"batch_size": 0}, "batch_size must be >= 1"),
+        ({"batch_size": 1.5}, "batch_size must be an integer"),
+        ({"theta": np.zeros(3)}, r"theta must be \(5,\)"),
+        ({"max_intensity": 0.0}, "max_intensity must be > 0"),
+    ],
+)
+def test_the_module_respond_checks_its_inputs_as_the_method_does(change, match):
+    """``xbar.snn.respond`` refuses what ``Network.respond`` refuses, naming the argument."""
+    from xbar.snn import respond
+
+    p = NetworkParams(n_exc=5).resolve(64, 0.3)
+    args = {
+        "store": np.full((64, 5), 0.1),
+        "theta": np.zeros(5),
+        "images": np.zeros((2, 64)),
+        "params": p,
+        "max_intensity": 16.0,
+        "batch_size": 10,
+    }
+    args.update(change)
+    with pytest.raises(DataError, match=match):
+        respond(
+            args["store"],
+            args["theta"],
+            args["images"],
+            args["params"],
+            args["max_intensity"],
+            rng=np.random.default_rng(0),
+            batch_size=args["batch_size"],
+        )
+
+
+def test_a_store_of_another_size_is_refused_by_respond():
+    from xbar.errors import ConfigError
+    from xbar.snn import respond
+
+    p = NetworkParams(n_exc=5).resolve(64, 0.3)
+    with pytest.raises(ConfigError, match="store has 4 outputs, the network 5 neurons"):
+        respond(
+            np.zeros((64, 4)), np.zeros(5), np.zeros((1, 64)), p, 16.0, rng=np.random.default_rng(0)
+        )
+
+
+def test_a_decay_of_the_wrong_shape_is_refused_by_the_store():
+    from xbar.synapses import IdealWeights
+
+    store = IdealWeights(np.full((4, 3), 0.5))
+    with pytest.raises(InputError, match=r"leak must be a scalar or \(3,\)"):
+        store.decay(0.1, np.ones(4), w_base=0.1)
+    with pytest.raises(InputError, match="leak must be finite and >= 0"):
+        store.decay(0.1, -1.0, w_base=0.1)
+    with pytest.raises(InputError, match=r"rows must be a \(4,\) mask"):
+        store.decay(0.1, 0.5, w_base=0.1, rows=np.ones(3, bool))
+    store.decay(0.1, 0.5, w_base=0.1)
+    np.testing.assert_allclose(store.weights(), 0.1 + 0.4 * np.exp(-0.5))

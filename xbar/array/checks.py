@@ -12,6 +12,16 @@ from xbar.array.params import MAX_CONDUCTANCE_S, MAX_VOLTAGE_V, CrossbarParams
 from xbar.errors import DataError
 
 
+def _refuse_first(bad: np.ndarray, values: np.ndarray, message: str, name: str) -> None:
+    """Raise :class:`DataError` at the first entry where ``bad`` holds: ``message`` is
+    formatted with that entry's ``value`` and ``at`` (its index)."""
+    if bad.any():
+        index = tuple(int(k) for k in np.argwhere(bad)[0])
+        value = float(values[index])
+        at = ", ".join(map(str, index))
+        raise DataError(message.format(value=value, at=f"[{at}]"), field=name, value=value)
+
+
 def check_conductances(params: CrossbarParams, g_S: np.ndarray, *, name: str = "g_S") -> np.ndarray:
     """Validate ``(rows, cols)`` cell conductances (finite, >= 0); return them as float."""
     g = np.asarray(g_S, dtype=float)
@@ -21,21 +31,12 @@ def check_conductances(params: CrossbarParams, g_S: np.ndarray, *, name: str = "
             field=name,
             value=g.shape,
         )
-    bad = ~np.isfinite(g)
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
-        raise DataError(f"must be finite (got {g[i, j]} at [{i}, {j}])", field=name, value=g[i, j])
-    if (g < 0).any():
-        i, j = np.argwhere(g < 0)[0]
-        raise DataError(f"must be >= 0 S (got {g[i, j]} at [{i}, {j}])", field=name, value=g[i, j])
-    if (g > MAX_CONDUCTANCE_S).any():
-        i, j = np.argwhere(g > MAX_CONDUCTANCE_S)[0]
-        raise DataError(
-            f"= {float(g[i, j]):g} S at [{i}, {j}] is outside the supported range "
-            f"0 to {MAX_CONDUCTANCE_S:g} S",
-            field=name,
-            value=float(g[i, j]),
-        )
+    _refuse_first(~np.isfinite(g), g, "must be finite (got {value} at {at})", name)
+    _refuse_first(g < 0, g, "must be >= 0 S (got {value} at {at})", name)
+    outside = (
+        f"= {{value:g}} S at {{at}} is outside the supported range 0 to {MAX_CONDUCTANCE_S:g} S"
+    )
+    _refuse_first(g > MAX_CONDUCTANCE_S, g, outside, name)
     return g
 
 
@@ -50,17 +51,10 @@ def check_voltages(params: CrossbarParams, v_V: np.ndarray, *, name: str = "v_V"
             field=name,
             value=np.shape(v_V),
         )
-    if not np.isfinite(v).all():
-        k, i = np.argwhere(~np.isfinite(v))[0]
-        raise DataError(f"must be finite (got {v[k, i]} at [{k}, {i}])", field=name, value=v[k, i])
-    if (np.abs(v) > MAX_VOLTAGE_V).any():
-        k, i = np.argwhere(np.abs(v) > MAX_VOLTAGE_V)[0]
-        raise DataError(
-            f"= {float(v[k, i]):g} V at [{k}, {i}] is outside the supported range "
-            f"-{MAX_VOLTAGE_V:g} to {MAX_VOLTAGE_V:g} V",
-            field=name,
-            value=float(v[k, i]),
-        )
+    _refuse_first(~np.isfinite(v), v, "must be finite (got {value} at {at})", name)
+    lim = MAX_VOLTAGE_V
+    outside = f"= {{value:g}} V at {{at}} is outside the supported range -{lim:g} to {lim:g} V"
+    _refuse_first(np.abs(v) > lim, v, outside, name)
     return v
 
 

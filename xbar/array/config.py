@@ -32,84 +32,40 @@ import numpy as np
 
 from xbar import schema
 from xbar.array.iv import OhmicIV, SinhIV, iv_from_card
-from xbar.array.params import (
-    MAX_RESISTANCE_OHM,
-    MIN_RESISTANCE_OHM,
-    TOPOLOGIES,
-    CrossbarParams,
-)
+from xbar.array.params import RESISTANCE_KEYS, CrossbarParams, WireTable
 from xbar.errors import ConfigError, InputError
-from xbar.schema import spec
-
-_RESISTANCES = ("r_wire_row", "r_wire_col", "r_driver", "r_sense", "r_access_on")
+from xbar.schema import param
 
 
-def _resistance(doc: str) -> Any:
-    return field(default=0.0, metadata=spec(doc, unit="ohm", lo=0))
+@dataclass(frozen=True, kw_only=True)
+class ArrayTable(WireTable):
+    """The array: its topology and parasitic resistances (the keys an experiment's [synapses]
+    table shares, WireTable), and its size."""
 
-
-@dataclass(frozen=True)
-class ArrayTable:
-    """The array: its size, topology and parasitic resistances."""
-
-    rows: int = field(metadata=spec("Word lines (inputs).", lo=1))
-    cols: int = field(metadata=spec("Bit lines (outputs).", lo=1))
-    topology: str = field(
-        default="1R",
-        metadata=spec(
-            '"1R" (a cell at each crossing) or "1T1R" (an access transistor in series).',
-            choices=TOPOLOGIES,
-        ),
-    )
-    r_wire_row: float = _resistance("Resistance of each word-line segment between two cells.")
-    r_wire_col: float = _resistance("Resistance of each bit-line segment between two cells.")
-    r_driver: float = _resistance("Resistance at each word line's driven end.")
-    r_sense: float = _resistance("Resistance from each bit line's end to virtual ground.")
-    r_access_on: float = _resistance("Access transistor on-resistance (1T1R only).")
-
-    def check(self) -> list[tuple[str, str]]:
-        """Each resistance is 0 (none) or inside the range the solvers support."""
-        for key in _RESISTANCES:
-            val = getattr(self, key)
-            if 0 < val < MIN_RESISTANCE_OHM or val > MAX_RESISTANCE_OHM:
-                return [
-                    (
-                        key,
-                        f"= {val!r} ohm is outside the supported range: 0 (none), or "
-                        f"{MIN_RESISTANCE_OHM:g} to {MAX_RESISTANCE_OHM:g} ohm",
-                    )
-                ]
-        return []
+    rows: int = param(doc="Word lines (inputs).", lo=1)
+    cols: int = param(doc="Bit lines (outputs).", lo=1)
 
 
 @dataclass(frozen=True)
 class CellsTable:
     """The cells' conductances: from a file, or drawn from a device card."""
 
-    conductance_file: str | None = field(
-        default=None,
-        metadata=spec(
-            "rows x cols conductances in S (.npy or .csv), relative to the config "
-            "file's folder; or instead give card."
-        ),
+    conductance_file: str | None = param(
+        None,
+        "rows x cols conductances in S (.npy or .csv), relative to the config "
+        "file's folder; or instead give card.",
     )
-    card: str | None = field(
-        default=None,
-        metadata=spec(
-            "Device card name (see xbar devices) or path (relative to the config file's folder)."
-        ),
+    card: str | None = param(
+        None, "Device card name (see xbar devices) or path (relative to the config file's folder)."
     )
-    state: str = field(
-        default="random",
-        metadata=spec(
-            'With card: "random" (uniform in the card\'s window, snapped to its '
-            'levels) or "initial" (each cell\'s initial state).',
-            choices=("random", "initial"),
-        ),
+    state: str = param(
+        "random",
+        'With card: "random" (uniform in the card\'s window, snapped to its '
+        'levels) or "initial" (each cell\'s initial state).',
+        choices=("random", "initial"),
     )
-    seed: int = field(
-        default=0,
-        metadata=spec("With card: seed of the device-to-device spread and the random state.", lo=0),
+    seed: int = param(
+        0, "With card: seed of the device-to-device spread and the random state.", lo=0
     )
 
     def check(self) -> list[tuple[str, str]]:
@@ -125,16 +81,13 @@ class CellsTable:
 class ReadTable:
     """The word-line voltages of the reads."""
 
-    voltages_file: str | None = field(
-        default=None,
-        metadata=spec(
-            "reads x rows word-line voltages in V (.npy or .csv), relative to the "
-            "config file's folder; or instead give voltage_V."
-        ),
+    voltages_file: str | None = param(
+        None,
+        "reads x rows word-line voltages in V (.npy or .csv), relative to the "
+        "config file's folder; or instead give voltage_V.",
     )
-    voltage_V: float | None = field(
-        default=None,
-        metadata=spec("One read with every word line at this voltage.", unit="V"),
+    voltage_V: float | None = param(
+        None, "One read with every word line at this voltage.", unit="V"
     )
 
     def check(self) -> list[tuple[str, str]]:
@@ -150,9 +103,9 @@ class ReadTable:
 class ArrayFile:
     """An array config file: ``[array]``, ``[cells]`` and ``[read]``."""
 
-    array: ArrayTable = field(metadata=spec("The array."))
-    cells: CellsTable = field(metadata=spec("The cells."))
-    read: ReadTable = field(metadata=spec("The reads."))
+    array: ArrayTable = param(doc="The array.")
+    cells: CellsTable = param(doc="The cells.")
+    read: ReadTable = param(doc="The reads.")
 
 
 @dataclass(frozen=True)
@@ -280,7 +233,7 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
     folder = path.resolve().parent
     arr = doc.array
     topology = arr.topology
-    res = {key: getattr(arr, key) for key in _RESISTANCES}
+    res = {key: getattr(arr, key) for key in RESISTANCE_KEYS}
     from xbar.resources import check_fits
 
     check_fits(
@@ -289,7 +242,7 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
         source=source,
         field="array.rows",
     )
-    params = _params(arr, topology, res)
+    params = arr.crossbar(arr.rows, arr.cols)
     resolved: dict[str, Any] = {
         "array": {"rows": params.rows, "cols": params.cols, "topology": topology, **res}
     }
@@ -361,19 +314,6 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
         seed=seed,
         resolved=resolved,
         notes=tuple(notes),
-    )
-
-
-def _params(arr: ArrayTable, topology: str, res: dict[str, float]) -> CrossbarParams:
-    return CrossbarParams(
-        rows=arr.rows,
-        cols=arr.cols,
-        topology=topology,
-        r_wire_row_ohm=res["r_wire_row"],
-        r_wire_col_ohm=res["r_wire_col"],
-        r_driver_ohm=res["r_driver"],
-        r_sense_ohm=res["r_sense"],
-        r_access_on_ohm=res["r_access_on"],
     )
 
 

@@ -8,7 +8,15 @@ class SolverError(RuntimeError):
 
 
 class FloatingNodeError(SolverError):
-    """The network has nodes with no resistive path to any source; ``nodes`` names them."""
+    """The network has nodes with no resistive path to any source.
+
+    Parameters
+    ----------
+    message
+        What failed.
+    nodes
+        The floating nodes' names.
+    """
 
     def __init__(self, message: str, *, nodes: tuple[str, ...] = ()) -> None:
         super().__init__(message)
@@ -16,7 +24,15 @@ class FloatingNodeError(SolverError):
 
 
 class ConvergenceError(SolverError):
-    """An iterative solve (Newton, or preconditioned CG) missed its tolerance."""
+    """An iterative solve (Newton, or preconditioned CG) missed its tolerance.
+
+    Parameters
+    ----------
+    message
+        What failed.
+    iterations
+        The iterations it took.
+    """
 
     def __init__(self, message: str, *, iterations: int = 0) -> None:
         super().__init__(message)

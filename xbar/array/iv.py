@@ -132,6 +132,16 @@ def iv_from_card(card) -> OhmicIV | SinhIV:
     The array layer uses the card's nominal ``read.v_nl_V`` for every cell; a
     device-to-device spread of ``read.v_nl_V`` in a ``CellArray`` is not carried
     into array reads or netlists (the cells' conductances are).
+
+    Parameters
+    ----------
+    card
+        A loaded :class:`~xbar.devices.Card`.
+
+    Returns
+    -------
+    OhmicIV or SinhIV
+        The law.
     """
     read = getattr(card, "read", None)
     kind = getattr(read, "iv", "ohmic") if read is not None else "ohmic"

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from xbar.errors import ConfigError
+from xbar.schema import param, spec
 
 #: Array topologies understood by the solvers and the netlist exporter.
 TOPOLOGIES: tuple[str, ...] = ("1R", "1T1R")
@@ -118,3 +119,54 @@ class CrossbarParams:
             and self.r_driver_ohm > 0
             and self.r_sense_ohm > 0
         )
+
+
+def _resistance(doc: str):
+    return field(default=0.0, metadata=spec(doc, unit="ohm", lo=0))
+
+
+#: The config keys of the resistances (ohm) and their CrossbarParams fields.
+RESISTANCES = {
+    "r_wire_row": "r_wire_row_ohm",
+    "r_wire_col": "r_wire_col_ohm",
+    "r_driver": "r_driver_ohm",
+    "r_sense": "r_sense_ohm",
+    "r_access_on": "r_access_on_ohm",
+}
+RESISTANCE_KEYS = tuple(RESISTANCES)
+
+
+@dataclass(frozen=True, kw_only=True)
+class WireTable:
+    """An array's topology and parasitic resistances as a config table gives them: the fields
+    an array config's ``[array]`` table and an experiment's ``[synapses]`` table share."""
+
+    topology: str = param(
+        "1R",
+        '"1R" (a cell at each crossing) or "1T1R" (an access transistor in series).',
+        choices=TOPOLOGIES,
+    )
+    r_wire_row: float = _resistance("Resistance of each word-line segment between two cells.")
+    r_wire_col: float = _resistance("Resistance of each bit-line segment between two cells.")
+    r_driver: float = _resistance("Resistance at each word line's driven end.")
+    r_sense: float = _resistance("Resistance from each bit line's end to virtual ground.")
+    r_access_on: float = _resistance("Access transistor on-resistance (1T1R only).")
+
+    def check(self) -> list[tuple[str, str]]:
+        """Each resistance is 0 (none) or inside the range the solvers support."""
+        for key in RESISTANCES:
+            val = getattr(self, key)
+            if 0 < val < MIN_RESISTANCE_OHM or val > MAX_RESISTANCE_OHM:
+                return [
+                    (
+                        key,
+                        f"= {val!r} ohm is outside the supported range: 0 (none), or "
+                        f"{MIN_RESISTANCE_OHM:g} to {MAX_RESISTANCE_OHM:g} ohm",
+                    )
+                ]
+        return []
+
+    def crossbar(self, rows: int, cols: int) -> CrossbarParams:
+        """The :class:`CrossbarParams` of a ``rows x cols`` array with these wires."""
+        values = {ohm: getattr(self, key) for key, ohm in RESISTANCES.items()}
+        return CrossbarParams(rows=rows, cols=cols, topology=self.topology, **values)

@@ -55,7 +55,20 @@ def element_law(params: CrossbarParams, iv=None):
 
 
 def effective_conductance(params: CrossbarParams, g_S: np.ndarray) -> np.ndarray:
-    """Conductance of each ohmic cell element (S): ``G``, or ``G / (1 + G r_on)`` for 1T1R."""
+    """Conductance of each ohmic cell element (S): ``G``, or ``G / (1 + G r_on)`` for 1T1R.
+
+    Parameters
+    ----------
+    params
+        The array (its topology and access on-resistance).
+    g_S
+        ``(rows, cols)`` cell conductances, S.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(rows, cols)`` element conductances, S.
+    """
     g = np.asarray(g_S, dtype=float)
     if params.topology == "1T1R" and params.r_access_on_ohm > 0:
         return g / (1.0 + g * params.r_access_on_ohm)
@@ -155,6 +168,19 @@ def kcl_residual(
     An independent check of a solve: every wire segment, driver, sense resistor
     and cell current is recomputed from the node voltages and summed at each
     node.  Only for arrays with every wire, driver and sense resistance > 0.
+
+    Parameters
+    ----------
+    params
+        The array.
+    g_S
+        ``(rows, cols)`` cell conductances, S.
+    v_V
+        ``(reads, rows)`` read voltages, V.
+    result
+        The solution to check.
+    iv
+        The cells' read law (default: ohmic).
 
     Returns
     -------

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from pathlib import Path
 
 #: The placeholder of a subcommand group (``xbar device ACTION``).
 ACTION_METAVAR = "ACTION"
@@ -89,3 +90,26 @@ positive_seconds.__name__ = "duration>0"
 non_negative_int = int_at_least(0)
 #: A count of at least one (cells, samples).
 positive_int = int_at_least(1)
+
+
+def add_out(parser: argparse.ArgumentParser, *, what: str = "output folder (created)") -> None:
+    """The required ``--out DIR`` of a command that writes a folder."""
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR", help=f"{what}; required")
+
+
+def add_overwrite(parser: argparse.ArgumentParser, what: str, *, resume: bool = False) -> None:
+    """``--overwrite``: replace an earlier ``what``'s results in the output folder (with
+    ``resume``, the command also has ``--resume``, the other way past a used folder)."""
+    refused = "without --resume or --overwrite" if resume else "default:"
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help=f"replace an earlier {what}'s results in DIR ({refused} refuse a folder holding one)",
+    )
+
+
+def add_seed(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--seed SEED`` (default 0) of the random draws ``what``."""
+    parser.add_argument(
+        "--seed", type=non_negative_int, default=0, metavar="SEED", help=f"random seed of {what}"
+    )

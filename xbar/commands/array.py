@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from xbar.commands.argtypes import ACTION_METAVAR
+from xbar.commands.argtypes import ACTION_METAVAR, add_out, add_overwrite
 from xbar.errors import ConfigError
 from xbar.records import RECORD_FILES, prepare_out, refuse_input_targets
 
@@ -46,10 +46,8 @@ def register(subparsers) -> None:
         help="'nodal' (the wire network solved here), 'ngspice' (the same "
         "netlist in ngspice) or 'ideal' (no wires: I = V G)",
     )
-    solve.add_argument(
-        "--out", type=Path, required=True, metavar="DIR", help="output folder (created); required"
-    )
-    _add_overwrite(solve)
+    add_out(solve)
+    add_overwrite(solve, "array run")
     solve.set_defaults(func=cmd_solve)
 
     ir = sub.add_parser(
@@ -62,9 +60,7 @@ def register(subparsers) -> None:
         "and the run record DIR/config.toml + DIR/run.json.",
     )
     ir.add_argument("config", type=Path, metavar="CONFIG", help="array config (TOML)")
-    ir.add_argument(
-        "--out", type=Path, required=True, metavar="DIR", help="output folder (created); required"
-    )
+    add_out(ir)
     ir.add_argument(
         "--read",
         type=int,
@@ -72,7 +68,7 @@ def register(subparsers) -> None:
         metavar="K",
         help="the read (row of the voltages file, from 0) to analyse",
     )
-    _add_overwrite(ir)
+    add_overwrite(ir, "array run")
     ir.set_defaults(func=cmd_irdrop)
 
     arr.set_defaults(func=lambda args: (arr.print_help(), 2)[1])
@@ -157,14 +153,6 @@ ARRAY_RUN_FILES = (
     "config.resolved.toml",
     "cell_voltage.png",
 )
-
-
-def _add_overwrite(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace an earlier array run's results in DIR (default: refuse a folder holding one)",
-    )
 
 
 def config_inputs(cfg) -> dict[str, Path]:
@@ -284,32 +272,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
-def ir_drop_V(v_in_V: np.ndarray, cell_v_V: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The IR drop of each cell of one read: ``V_in - V_cell``.
-
-    Parameters
-    ----------
-    v_in_V
-        The read's input voltages, shape ``(rows,)``, V.
-    cell_v_V
-        The voltage across each cell, shape ``(rows, cols)``, V.
-
-    Returns
-    -------
-    v_in, v_cell, drop : ndarray
-        Each ``(rows, cols)``: the row's input, the cell's voltage and their difference, V.
-    """
-    v_in_V = np.asarray(v_in_V, float)
-    cell_v_V = np.asarray(cell_v_V, float)
-    if v_in_V.ndim != 1 or cell_v_V.shape[:1] != v_in_V.shape:
-        raise ValueError(
-            f"need v_in_V (rows,) and cell_v_V (rows, cols); got "
-            f"{v_in_V.shape} and {cell_v_V.shape}"
-        )
-    v_in = np.broadcast_to(v_in_V[:, None], cell_v_V.shape)
-    return v_in, cell_v_V, v_in - cell_v_V
-
-
 def cmd_irdrop(args: argparse.Namespace) -> int:
     """``xbar array irdrop CONFIG --out DIR [--read K]``."""
     import matplotlib
@@ -318,6 +280,7 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
     from xbar.array import CrossbarSolver, SolverError
+    from xbar.array.irdrop import ir_drop_V, relative_error
     from xbar.array.nodal import ideal_element_read
 
     cfg = _load(args)
@@ -333,10 +296,7 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
         return _fail(str(exc))
     ideal = ideal_element_read(cfg.params, cfg.g_S, v_k, cfg.iv)
     actual = res.currents_A
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(
-            ideal != 0, (actual - ideal) / np.abs(ideal), np.where(actual == 0, 0.0, np.inf)
-        )
+    rel = relative_error(actual, ideal)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "irdrop.csv", "w", encoding="utf-8", newline="\n") as fh:
@@ -412,13 +372,12 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
     """``xbar netlist DIR/config.toml --schedule DIR/pulses.parquet --cells R:C,... ...``."""
     import pandas as pd
 
-    from xbar.array.params import CrossbarParams
     from xbar.data import load_dataset
     from xbar.errors import ConfigError, DataError
     from xbar.experiments.config import load_config
     from xbar.experiments.sequential import device_store
-    from xbar.spice import crossbar_netlist
-    from xbar.synapses.schedule import parse_cells, records_before, word_line_waveforms
+    from xbar.synapses.records import RECORD
+    from xbar.synapses.schedule import parse_cells, schedule_netlist
 
     cfg = load_config(args.config)
     if cfg.synapses is None:
@@ -435,22 +394,7 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
         table = pd.read_parquet(args.schedule)
     except Exception as exc:  # pyarrow raises its own types for a damaged file
         raise DataError(f"cannot be read as Parquet: {exc}", source=str(args.schedule)) from None
-    missing = [
-        c
-        for c in (
-            "time_s",
-            "rule",
-            "seed",
-            "row",
-            "col",
-            "polarity",
-            "count",
-            "amplitude_V",
-            "width_s",
-            "phase",
-        )
-        if c not in table.columns
-    ]
+    missing = [c for c in ("rule", "seed", *RECORD.names) if c not in table.columns]
     if missing:
         raise DataError(
             f"is not a pulse schedule (missing columns {missing})", source=str(args.schedule)
@@ -482,48 +426,16 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
         )
     t1 = float(args.t_to) if args.t_to is not None else last + 1e-3
     cells = parse_cells(args.cells or "", store.n_inputs, store.n_cols)
-    store.replay(records_before(mine, t0))
-    g = store.conductances(t0)
-    wf = word_line_waveforms(mine, cells, t0, t1)
-    syn = cfg.synapses
-    params = CrossbarParams(
-        store.n_inputs,
-        store.n_cols,
-        topology=syn.topology,
-        r_wire_row_ohm=syn.r_wire_row,
-        r_wire_col_ohm=syn.r_wire_col,
-        r_driver_ohm=syn.r_driver,
-        r_sense_ohm=syn.r_sense,
-        r_access_on_ohm=syn.r_access_on,
-    )
-    # the print step; ngspice also steps to every PWL corner (a breakpoint), so each edge is
-    # resolved however coarse this is
-    step = wf.duration_s / 500
-    net = crossbar_netlist(
-        params,
-        g,
-        np.zeros(store.n_inputs),
-        sources=wf.pwl,
-        analysis=f".tran {step!r} {wf.duration_s!r}",
+    net, wf = schedule_netlist(
+        store,
+        cfg.synapses,
+        mine,
+        cells,
+        t0,
+        t1,
         title=f"xbar {rule} seed {seed}: pulses of {len(cells)} cell(s) from t = {t0!r} s",
+        schedule_name=args.schedule.name,
     )
-    net.comments += [
-        f"conductances as replayed from {args.schedule.name} up to t = {t0!r} s; netlist time 0"
-        f" is network time {t0!r} s, the window lasts {wf.duration_s!r} s",
-        "cells driven: " + ", ".join(f"{r}:{c}" for r, c in cells) + " (their word lines carry "
-        "the pulses; the other cells of those rows see them too, as in the array)",
-    ]
-    for _, leak in wf.leaks.iterrows():
-        where = (
-            f"column {int(leak['col'])}"
-            if leak["row"] < 0
-            else f"cell {int(leak['row'])}:{int(leak['col'])}"
-        )
-        net.comments.append(
-            f"not driven: SNO gate leak of {where} at "
-            f"t = {float(leak['time_s'])!r} s, bias {float(leak['amplitude_V'])!r} V for "
-            f"{float(leak['width_s'])!r} s"
-        )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(net.render())

@@ -17,12 +17,16 @@ import numpy as np
 
 from xbar.commands.argtypes import (
     ACTION_METAVAR,
+    add_out,
+    add_overwrite,
+    add_seed,
     non_negative_int,
     positive_int,
     positive_seconds,
 )
 from xbar.devices.cards import Card, Variability, load_card, shipped_cards
 from xbar.devices.cells import KERNELS, CellArray
+from xbar.devices.model import check_pulses
 from xbar.devices.protocol import parse_protocol
 from xbar.errors import CardError
 from xbar.records import RECORD_FILES, prepare_out, refuse_input_targets, write_record
@@ -64,9 +68,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="comma-separated CONDITION:DURATION items (ms, s, min, h) and N*(...), "
         "e.g. '15*(h2:30min,air:10min)'; required",
     )
-    sim.add_argument(
-        "--out", required=True, type=Path, metavar="DIR", help="output folder (created); required"
-    )
+    add_out(sim)
     sim.add_argument(
         "--cells",
         type=positive_int,
@@ -74,13 +76,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="simulate N cells sampled with the card's variability; trace.csv gets a cell "
         "column (default: one nominal cell, no cell column)",
     )
-    sim.add_argument(
-        "--seed",
-        type=non_negative_int,
-        default=0,
-        metavar="SEED",
-        help="random seed of the sampled cells",
-    )
+    add_seed(sim, "the sampled cells")
     sim.add_argument(
         "--points",
         type=positive_int,
@@ -88,12 +84,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="K",
         help="linear samples per phase in trace.csv (log-spaced early samples are added)",
     )
-    sim.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace an earlier device run's results in DIR (default: refuse a "
-        "folder holding one)",
-    )
+    add_overwrite(sim, "device run")
     sim.set_defaults(func=cmd_simulate)
 
     pul = sub.add_parser(
@@ -121,9 +112,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="D",
         help="number of depressing (conductance down) pulses, applied after; required",
     )
-    pul.add_argument(
-        "--out", required=True, type=Path, metavar="DIR", help="output folder (created); required"
-    )
+    add_out(pul)
     pul.add_argument(
         "--cells",
         type=positive_int,
@@ -131,13 +120,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="pulse N cells sampled with the card's variability; pulses.csv gets "
         "a cell column (default: one nominal cell, no cell column)",
     )
-    pul.add_argument(
-        "--seed",
-        type=non_negative_int,
-        default=0,
-        metavar="SEED",
-        help="random seed of the sampled cells and the cycle noise",
-    )
+    add_seed(pul, "the sampled cells and the cycle noise")
     pul.add_argument(
         "--interval",
         type=positive_seconds,
@@ -157,12 +140,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "window, where potentiating pulses cannot act, e.g. a pristine sno_gated "
         "cell; else initial); default: auto",
     )
-    pul.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace an earlier device run's results in DIR (default: refuse a "
-        "folder holding one)",
-    )
+    add_overwrite(pul, "device run")
     pul.set_defaults(func=cmd_pulses)
 
     fit = sub.add_parser(
@@ -204,7 +182,7 @@ def card_summary(card: Card) -> tuple[str, str]:
     """``(conditions, takes pulses)`` of a card as table text: ``"h2, air"``, ``"yes"``/``"no"``."""
     kernel = KERNELS[card.model]
     try:
-        kernel.check_pulses(card)
+        check_pulses(kernel, card)
         pulses = "yes"
     except CardError:
         pulses = "no"

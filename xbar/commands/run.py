@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from xbar.commands.argtypes import DefaultsFormatter, non_negative_int
+from xbar.commands.argtypes import DefaultsFormatter, add_out, non_negative_int
 from xbar.learning.rules import RULE_NAMES, rule_from_dict
 
 #: What the columns ``xbar run`` prints and writes mean (the help's epilog).
@@ -88,9 +88,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="CONFIG",
         help="experiment TOML, e.g. examples/sequential_digits.toml, or a run's DIR/config.toml",
     )
-    p.add_argument(
-        "--out", required=True, type=Path, metavar="DIR", help="output folder (created); required"
-    )
+    add_out(p)
     p.add_argument(
         "--data",
         metavar="SPEC",

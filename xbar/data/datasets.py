@@ -76,6 +76,11 @@ def load_digits() -> Dataset:
     Extracted once from ``sklearn.datasets.load_digits`` (UCI optical
     recognition of handwritten digits, test part) and shipped as
     ``xbar/data/digits.npz``; scikit-learn is not needed at run time.
+
+    Returns
+    -------
+    Dataset
+        ``(1797, 64)`` images (pixels 0-16) and their labels.
     """
     with np.load(_DIGITS_FILE) as z:
         images = z["images"].reshape(len(z["labels"]), -1).astype(np.float64)
@@ -101,6 +106,11 @@ def load_mnist(folder: str | Path, *, part: str = "auto") -> Dataset:
     part
         ``"test"``, ``"train"``, ``"all"`` (train then test) or ``"auto"``
         (all that is present, train first).
+
+    Returns
+    -------
+    Dataset
+        ``(n, 784)`` images (pixels 0-255) and their labels.
 
     Raises
     ------
@@ -146,6 +156,11 @@ def load_dataset(spec: str) -> Dataset:
     spec
         ``"digits"`` (embedded) or ``"mnist:DIR"`` (IDX files in ``DIR``).
         A relative ``DIR`` is taken from the current directory.
+
+    Returns
+    -------
+    Dataset
+        Images ``(n, pixels)`` and labels ``(n,)``.
 
     Raises
     ------

@@ -26,6 +26,7 @@ from typing import Any
 from xbar.errors import CardError
 from xbar.resources import device_models_dir
 from xbar.schema import build, closest, field_rule, numeric_paths, spec
+from xbar.schemadoc import documented
 
 MODELS = ("sno", "rram", "spin")
 
@@ -307,6 +308,7 @@ class Variability:
     )
 
 
+@documented
 @dataclass(frozen=True)
 class Card:
     """A validated device model card."""
@@ -337,7 +339,13 @@ class Card:
 
 
 def shipped_cards() -> list[Path]:
-    """Paths of the cards shipped in ``device_models/``, sorted by name."""
+    """Paths of the cards shipped in ``device_models/``, sorted by name.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The card files.
+    """
     return sorted(device_models_dir().glob("*.toml"))
 
 
@@ -501,41 +509,38 @@ def _check_sno(p: SnoParams, source: str) -> None:
         )
 
 
+def _require(ok: bool, message: str, source: str, field: str) -> None:
+    """Raise :class:`CardError` with ``message`` at ``field`` unless ``ok``."""
+    if not ok:
+        raise CardError(message, source=source, field=field)
+
+
 def _check_rram(p: RramParams, source: str) -> None:
-    if p.g_min_S >= p.g_max_S:
-        raise CardError(
-            f"g_min_S must be < g_max_S (got {p.g_min_S:g} >= {p.g_max_S:g})",
-            source=source,
-            field="rram.g_min_S",
-        )
-    if p.g_initial_S and not (p.g_min_S <= p.g_initial_S <= p.g_max_S):
-        raise CardError(
-            f"must be 0 or in [g_min_S, g_max_S] = [{p.g_min_S:g}, {p.g_max_S:g}] "
-            f"(got {p.g_initial_S:g})",
-            source=source,
-            field="rram.g_initial_S",
-        )
+    lo, hi = p.g_min_S, p.g_max_S
+    _require(lo < hi, f"g_min_S must be < g_max_S (got {lo:g} >= {hi:g})", source, "rram.g_min_S")
+    _require(
+        not p.g_initial_S or lo <= p.g_initial_S <= hi,
+        f"must be 0 or in [g_min_S, g_max_S] = [{lo:g}, {hi:g}] (got {p.g_initial_S:g})",
+        source,
+        "rram.g_initial_S",
+    )
 
 
 def _check_spin(p: SpinParams, source: str) -> None:
-    if p.g_ap_S >= p.g_p_S:
-        raise CardError(
-            f"g_ap_S must be < g_p_S (got {p.g_ap_S:g} >= {p.g_p_S:g})",
-            source=source,
-            field="spin.g_ap_S",
-        )
-    if p.mode == "binary" and p.positions != 2:
-        raise CardError(
-            f"must be 2 for mode = 'binary' (got {p.positions})",
-            source=source,
-            field="spin.positions",
-        )
-    if p.initial_position >= p.positions:
-        raise CardError(
-            f"must be in [0, positions - 1] = [0, {p.positions - 1}] (got {p.initial_position})",
-            source=source,
-            field="spin.initial_position",
-        )
+    lo, hi = p.g_ap_S, p.g_p_S
+    _require(lo < hi, f"g_ap_S must be < g_p_S (got {lo:g} >= {hi:g})", source, "spin.g_ap_S")
+    _require(
+        p.mode != "binary" or p.positions == 2,
+        f"must be 2 for mode = 'binary' (got {p.positions})",
+        source,
+        "spin.positions",
+    )
+    _require(
+        p.initial_position < p.positions,
+        f"must be in [0, positions - 1] = [0, {p.positions - 1}] (got {p.initial_position})",
+        source,
+        "spin.initial_position",
+    )
 
 
 def parameter_table(card: Card) -> dict[str, float]:

@@ -23,6 +23,7 @@ import numpy as np
 
 from xbar.devices import rram, sno, spin, variability
 from xbar.devices.cards import Card, load_card, parameter_table
+from xbar.devices.model import PulseStep, check_pulses
 from xbar.errors import CardError, InputError
 
 KERNELS: dict[str, ModuleType] = {"sno": sno, "rram": rram, "spin": spin}
@@ -33,6 +34,21 @@ class CellArray:
 
     Build with :meth:`create`.  Device-to-device parameters and stuck-at faults
     are drawn once there; cycle-to-cycle and read noise at each pulse and read.
+
+    Parameters
+    ----------
+    card
+        The device card.
+    shape
+        The array's shape.
+    params
+        The cells' parameters by card path (scalars, or arrays of ``shape`` where spread).
+    state
+        The cells' state by name (arrays of ``shape``).
+    stuck_on, stuck_off
+        bool arrays of ``shape``: cells stuck at the highest or lowest conductance.
+    streams
+        The random streams (:class:`xbar.devices.variability.Streams`).
     """
 
     def __init__(
@@ -208,22 +224,13 @@ class CellArray:
         for k in range(n_max):
             active = (count > k) & (polarity != 0) & ~frozen
             noise = variability.pulse_noise(self.card, self.shape, rng=self.streams.cycle)
-            self.state = self._kernel.pulse(
-                self.card,
-                self.params,
-                self.state,
-                active=active,
-                polarity=polarity,
-                amplitude_V=amplitude_V,
-                width_s=width_s,
-                noise=noise,
-                rng=self.streams.switching,
-            )
+            step = PulseStep(active, polarity, amplitude_V, width_s, noise, self.streams.switching)
+            self.state = self._kernel.pulse(self.card, self.params, self.state, step)
         self.t_since_pulse_s = np.where(pulsed, 0.0, self.t_since_pulse_s)
 
     def require_pulses(self) -> None:
         """Raise :class:`CardError` unless the card describes pulse-driven operation."""
-        self._kernel.check_pulses(self.card)
+        check_pulses(self._kernel, self.card)
 
     def _pulse_default(self, value, name: str) -> np.ndarray:
         if value is None:

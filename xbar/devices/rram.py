@@ -23,6 +23,7 @@ import numba
 import numpy as np
 
 from xbar.devices.cards import Card
+from xbar.devices.model import PulseStep, cell_ufunc
 
 # --------------------------------------------------------------------------- scalar physics
 
@@ -77,98 +78,16 @@ def pulse_strength_cell(
 
 
 @numba.njit(cache=True, inline="always")
-def pulse_cell(
-    g,
-    polarity,
-    amplitude_V,
-    width_s,
-    noise,
-    g_min_S,
-    g_max_S,
-    dg_pot_S,
-    dg_dep_S,
-    nl_pot,
-    nl_dep,
-    v_ref_V,
-    v_slope_V,
-    width_ref_s,
-    v_set_V,
-    abrupt_set,
-    levels,
-):
-    """Conductance after one programming pulse (state-dependent step, bounds, abrupt set,
-    levels); ``noise`` multiplies the gradual step."""
-    strength = strength_cell(amplitude_V, width_s, v_ref_V, v_slope_V, width_ref_s)
-    return pulse_strength_cell(
-        g,
-        polarity,
-        amplitude_V,
-        strength,
-        noise,
-        g_min_S,
-        g_max_S,
-        dg_pot_S,
-        dg_dep_S,
-        nl_pot,
-        nl_dep,
-        v_set_V,
-        abrupt_set,
-        levels,
-    )
-
-
-@numba.njit(cache=True, inline="always")
 def relax_cell(g, g_min_S, retention_tau_s, dt_s):
     """Retention loss over ``dt_s`` toward ``g_min_S``."""
     return g_min_S + (g - g_min_S) * math.exp(-dt_s / retention_tau_s)
 
 
-@numba.vectorize(
-    ["f8(f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, b1, i8)"], cache=True
+_strength_u = cell_ufunc(strength_cell, "f8(f8, f8, f8, f8, f8)")
+_pulse_u = cell_ufunc(
+    pulse_strength_cell, "f8(f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, b1, i8)"
 )
-def _pulse_u(
-    g,
-    polarity,
-    amplitude_V,
-    width_s,
-    noise,
-    g_min_S,
-    g_max_S,
-    dg_pot_S,
-    dg_dep_S,
-    nl_pot,
-    nl_dep,
-    v_ref_V,
-    v_slope_V,
-    width_ref_s,
-    v_set_V,
-    abrupt_set,
-    levels,
-):  # pragma: no cover - compiled
-    return pulse_cell(
-        g,
-        polarity,
-        amplitude_V,
-        width_s,
-        noise,
-        g_min_S,
-        g_max_S,
-        dg_pot_S,
-        dg_dep_S,
-        nl_pot,
-        nl_dep,
-        v_ref_V,
-        v_slope_V,
-        width_ref_s,
-        v_set_V,
-        abrupt_set,
-        levels,
-    )
-
-
-@numba.vectorize(["f8(f8, f8, f8, f8)"], cache=True)
-def _relax_u(g, g_min_S, retention_tau_s, dt_s):  # pragma: no cover - compiled
-    return relax_cell(g, g_min_S, retention_tau_s, dt_s)
+_relax_u = cell_ufunc(relax_cell, "f8(f8, f8, f8, f8)")
 
 
 # --------------------------------------------------------------------------- array interface
@@ -201,42 +120,31 @@ def relax(card: Card, p: dict, s: dict, dt_s: float, condition: str) -> dict[str
     return {"g": _relax_u(s["g"], p["rram.g_min_S"], p["rram.retention_tau_s"], dt_s)}
 
 
-def check_pulses(card: Card) -> None:
-    """RRAM cells always take pulses."""
-
-
-def pulse(
-    card: Card,
-    p: dict,
-    s: dict,
-    *,
-    active: np.ndarray,
-    polarity: np.ndarray,
-    amplitude_V: np.ndarray,
-    width_s: np.ndarray,
-    noise,
-    rng: np.random.Generator,
-) -> dict[str, np.ndarray]:
+def pulse(card: Card, p: dict, s: dict, step: PulseStep) -> dict[str, np.ndarray]:
     """Apply one programming pulse to the ``active`` cells."""
     g = s["g"]
     q = card.rram
+    strength = _strength_u(
+        step.amplitude_V,
+        step.width_s,
+        p["rram.v_ref_V"],
+        p["rram.v_slope_V"],
+        p["rram.width_ref_s"],
+    )
     g_new = _pulse_u(
         g,
-        polarity,
-        amplitude_V,
-        width_s,
-        noise,
+        step.polarity,
+        step.amplitude_V,
+        strength,
+        step.noise,
         p["rram.g_min_S"],
         p["rram.g_max_S"],
         p["rram.dg_pot_S"],
         p["rram.dg_dep_S"],
         p["rram.nl_pot"],
         p["rram.nl_dep"],
-        p["rram.v_ref_V"],
-        p["rram.v_slope_V"],
-        p["rram.width_ref_s"],
         p["rram.v_set_V"],
         bool(q.abrupt_set),
         int(card.variability.levels),
     )
-    return {"g": np.where(active, g_new, g)}
+    return {"g": np.where(step.active, g_new, g)}

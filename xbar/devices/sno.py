@@ -40,6 +40,7 @@ import numba
 import numpy as np
 
 from xbar.devices.cards import Card
+from xbar.devices.model import PulseStep, cell_ufunc
 from xbar.errors import CardError
 
 RESERVOIRS = ("fast", "slow")
@@ -96,29 +97,14 @@ def leak_bias_V(rate_per_s, k_leak_per_s, v_ref_V, v_slope_V):
     return v_slope_V * math.asinh(rate_per_s / k_leak_per_s * math.sinh(v_ref_V / v_slope_V))
 
 
-@numba.vectorize(["f8(f8, f8, f8, f8)"], cache=True)
-def _relax_u(x, target, k_per_s, dt_s):  # pragma: no cover - compiled
-    return relax_cell(x, target, k_per_s, dt_s)
-
+_relax_u = cell_ufunc(relax_cell, "f8(f8, f8, f8, f8)")
+_pulse_u = cell_ufunc(pulse_cell, "f8(f8, f8, f8, f8, f8)")
+_conductance_u = cell_ufunc(conductance_cell, "f8(f8, f8, f8, f8, f8)")
+_field_u = cell_ufunc(gate_field, "f8(f8, f8, f8)")
 
 #: One reservoir's exact first-order relaxation toward ``target`` over ``dt_s``, element-wise
 #: (the law :func:`relax` applies; :mod:`xbar.devices.fit` fits with it).
 relax_reservoir = _relax_u
-
-
-@numba.vectorize(["f8(f8, f8, f8, f8, f8)"], cache=True)
-def _pulse_u(x, polarity, k_per_s, width_s, noise):  # pragma: no cover - compiled
-    return pulse_cell(x, polarity, k_per_s, width_s, noise)
-
-
-@numba.vectorize(["f8(f8, f8, f8, f8, f8)"], cache=True)
-def _conductance_u(g0_S, amp_fast, amp_slow, x_fast, x_slow):  # pragma: no cover - compiled
-    return conductance_cell(g0_S, amp_fast, amp_slow, x_fast, x_slow)
-
-
-@numba.vectorize(["f8(f8, f8, f8)"], cache=True)
-def _field_u(amplitude_V, v_ref_V, v_slope_V):  # pragma: no cover - compiled
-    return gate_field(amplitude_V, v_ref_V, v_slope_V)
 
 
 # --------------------------------------------------------------------------- array interface
@@ -170,23 +156,13 @@ def check_pulses(card: Card) -> None:
         )
 
 
-def pulse(
-    card: Card,
-    p: dict,
-    s: dict,
-    *,
-    active: np.ndarray,
-    polarity: np.ndarray,
-    amplitude_V: np.ndarray,
-    width_s: np.ndarray,
-    noise,
-    rng: np.random.Generator,
-) -> dict[str, np.ndarray]:
+def pulse(card: Card, p: dict, s: dict, step: PulseStep) -> dict[str, np.ndarray]:
     """Apply one gate pulse to the ``active`` cells."""
-    field = _field_u(amplitude_V, p["sno.gate.v_ref_V"], p["sno.gate.v_slope_V"])
+    field = _field_u(step.amplitude_V, p["sno.gate.v_ref_V"], p["sno.gate.v_slope_V"])
     out = {}
     for r in RESERVOIRS:
         x = s[f"x_{r}"]
         k = p[f"sno.gate.k0_{r}_per_s"] * field
-        out[f"x_{r}"] = np.where(active, _pulse_u(x, polarity, k, width_s, noise), x)
+        x_new = _pulse_u(x, step.polarity, k, step.width_s, step.noise)
+        out[f"x_{r}"] = np.where(step.active, x_new, x)
     return out

@@ -17,6 +17,7 @@ import numba
 import numpy as np
 
 from xbar.devices.cards import Card
+from xbar.devices.model import PulseStep, cell_ufunc
 
 # --------------------------------------------------------------------------- scalar physics
 
@@ -42,19 +43,9 @@ def conductance_cell(g_ap_S, g_p_S, pos, positions):
     return g_ap_S + (g_p_S - g_ap_S) * pos / (positions - 1)
 
 
-@numba.vectorize(["f8(f8, f8, f8, f8, f8)"], cache=True)
-def _probability_u(amplitude_V, width_s, tau0_s, delta, v_c_V):  # pragma: no cover - compiled
-    return switching_probability_cell(amplitude_V, width_s, tau0_s, delta, v_c_V)
-
-
-@numba.vectorize(["f8(f8, f8, f8, f8, i8)"], cache=True)
-def _pulse_u(pos, polarity, prob, u, positions):  # pragma: no cover - compiled
-    return pulse_cell(pos, polarity, prob, u, positions)
-
-
-@numba.vectorize(["f8(f8, f8, f8, i8)"], cache=True)
-def _conductance_u(g_ap_S, g_p_S, pos, positions):  # pragma: no cover - compiled
-    return conductance_cell(g_ap_S, g_p_S, pos, positions)
+_probability_u = cell_ufunc(switching_probability_cell, "f8(f8, f8, f8, f8, f8)")
+_pulse_u = cell_ufunc(pulse_cell, "f8(f8, f8, f8, f8, i8)")
+_conductance_u = cell_ufunc(conductance_cell, "f8(f8, f8, f8, i8)")
 
 
 # --------------------------------------------------------------------------- array interface
@@ -85,29 +76,16 @@ def relax(card: Card, p: dict, s: dict, dt_s: float, condition: str) -> dict[str
     return dict(s)
 
 
-def check_pulses(card: Card) -> None:
-    """Spin cells always take pulses."""
-
-
 def switching_probability(p: dict, amplitude_V, width_s) -> np.ndarray:
     """Probability that one pulse moves the wall by one position."""
     return _probability_u(amplitude_V, width_s, p["spin.tau0_s"], p["spin.delta"], p["spin.v_c_V"])
 
 
-def pulse(
-    card: Card,
-    p: dict,
-    s: dict,
-    *,
-    active: np.ndarray,
-    polarity: np.ndarray,
-    amplitude_V: np.ndarray,
-    width_s: np.ndarray,
-    noise,
-    rng: np.random.Generator,
-) -> dict[str, np.ndarray]:
+def pulse(card: Card, p: dict, s: dict, step: PulseStep) -> dict[str, np.ndarray]:
     """Apply one pulse; each active cell steps with its switching probability."""
-    prob = np.clip(switching_probability(p, amplitude_V, width_s) * noise, 0.0, 1.0)
-    u = rng.random(s["pos"].shape)
+    prob = switching_probability(p, step.amplitude_V, step.width_s) * step.noise
+    prob = np.clip(prob, 0.0, 1.0)
+    u = step.rng.random(s["pos"].shape)
     pos = s["pos"]
-    return {"pos": np.where(active, _pulse_u(pos, polarity, prob, u, card.spin.positions), pos)}
+    moved = _pulse_u(pos, step.polarity, prob, u, card.spin.positions)
+    return {"pos": np.where(step.active, moved, pos)}

@@ -31,7 +31,8 @@ from typing import Any
 from xbar import schema
 from xbar.errors import ConfigError
 from xbar.learning.rules import RULE_NAMES, RuleParams, rule_from_dict
-from xbar.schema import spec
+from xbar.schema import param
+from xbar.schemadoc import documented
 from xbar.snn.params import NetworkParams
 from xbar.synapses.config import SynapseConfig, synapse_config
 
@@ -44,28 +45,25 @@ _TOP = ("experiment", "data", "network", "tasks", "output", "run", "synapses", *
 class ExperimentTable:
     """What the experiment is called and which rules and seeds it runs."""
 
-    name: str | None = field(
-        default=None,
-        metadata=spec(
-            "Name of the experiment (titles of figures and tables).",
-            default_text="the config file's name",
-        ),
+    name: str | None = param(
+        None,
+        "Name of the experiment (titles of figures and tables).",
+        default_text="the config file's name",
     )
-    rules: tuple[str, ...] = field(
-        default=("stdp", "asp"),
-        metadata=spec(
-            "Learning rules; each runs on every seed.", choices=RULE_NAMES, min_items=1, unique=True
-        ),
+    rules: tuple[str, ...] = param(
+        ("stdp", "asp"),
+        "Learning rules; each runs on every seed.",
+        choices=RULE_NAMES,
+        min_items=1,
+        unique=True,
     )
-    seeds: tuple[int, ...] = field(
-        default=(0,),
-        metadata=spec(
-            "Seeds; one seed fixes every random draw of a run.",
-            lo=0,
-            hi=2**63 - 1,
-            min_items=1,
-            unique=True,
-        ),
+    seeds: tuple[int, ...] = param(
+        (0,),
+        "Seeds; one seed fixes every random draw of a run.",
+        lo=0,
+        hi=2**63 - 1,
+        min_items=1,
+        unique=True,
     )
 
 
@@ -73,35 +71,25 @@ class ExperimentTable:
 class DataTable:
     """The images and how they are split into training and test sets."""
 
-    source: str = field(
-        default="digits",
-        metadata=spec(
-            '"digits" (the embedded 8 x 8 digits) or "mnist:DIR" (MNIST IDX files in '
-            "DIR; a relative DIR is relative to the config file's folder)."
-        ),
+    source: str = param(
+        "digits",
+        '"digits" (the embedded 8 x 8 digits) or "mnist:DIR" (MNIST IDX files in '
+        "DIR; a relative DIR is relative to the config file's folder).",
     )
-    train_fraction: float = field(
-        default=0.8,
-        metadata=spec(
-            "The first this fraction of the images (by index) train, the rest test.",
-            lo=0,
-            hi=1,
-            lo_open=True,
-            hi_open=True,
-        ),
+    train_fraction: float = param(
+        0.8,
+        "The first this fraction of the images (by index) train, the rest test.",
+        lo=0,
+        hi=1,
+        lo_open=True,
+        hi_open=True,
     )
-    assign_per_class: int = field(
-        default=100,
-        metadata=spec(
-            "Labelled training images per class used to assign neurons their class "
-            "after each task.",
-            lo=1,
-        ),
+    assign_per_class: int = param(
+        100,
+        "Labelled training images per class used to assign neurons their class after each task.",
+        lo=1,
     )
-    test_per_class: int = field(
-        default=0,
-        metadata=spec("Test images per class after each task (0: all).", lo=0),
-    )
+    test_per_class: int = param(0, "Test images per class after each task (0: all).", lo=0)
 
     def check(self) -> list[tuple[str, str]]:
         """``source`` is ``"digits"`` or ``"mnist:DIR"`` with a DIR."""
@@ -112,24 +100,19 @@ class DataTable:
         return []
 
 
+@documented
 @dataclass(frozen=True)
 class TaskSpec:
     """One task of a continual-learning run."""
 
-    classes: tuple[int, ...] = field(
-        metadata=spec(
-            "Classes whose training images the task shows.", lo=0, min_items=1, unique=True
-        ),
+    classes: tuple[int, ...] = param(
+        doc="Classes whose training images the task shows.", lo=0, min_items=1, unique=True
     )
-    count: int = field(
-        metadata=spec("Number of images shown (cycled if the classes have fewer).", lo=1),
-    )
-    order: str = field(
-        default="index",
-        metadata=spec(
-            '"index" (data order) or "shuffle" (seeded by the run\'s seed).',
-            choices=("index", "shuffle"),
-        ),
+    count: int = param(doc="Number of images shown (cycled if the classes have fewer).", lo=1)
+    order: str = param(
+        "index",
+        '"index" (data order) or "shuffle" (seeded by the run\'s seed).',
+        choices=("index", "shuffle"),
     )
 
 
@@ -138,32 +121,51 @@ class RunInfoTable:
     """What ``xbar run`` writes into the ``config.toml`` of its results: for information
     only, ignored when the file is read back (it is checked, not used)."""
 
-    xbar_version: str = field(default="", metadata=spec("The xbar version that ran."))
-    n_inputs: int = field(default=0, metadata=spec("Inputs (pixels) of the data.", lo=0))
-    n_train_images: int = field(default=0, metadata=spec("Training images.", lo=0))
-    n_test_images: int = field(default=0, metadata=spec("Test images.", lo=0))
-    mean_fill: float = field(
-        default=0.0, metadata=spec("The data's mean intensity over its maximum.", lo=0, hi=1)
-    )
-    column_total: float = field(
-        default=0.0, metadata=spec("The column-normalisation total used.", lo=0)
-    )
-    input_gain: float = field(default=0.0, metadata=spec("The input gain used.", lo=0))
+    xbar_version: str = param("", "The xbar version that ran.")
+    n_inputs: int = param(0, "Inputs (pixels) of the data.", lo=0)
+    n_train_images: int = param(0, "Training images.", lo=0)
+    n_test_images: int = param(0, "Test images.", lo=0)
+    mean_fill: float = param(0.0, "The data's mean intensity over its maximum.", lo=0, hi=1)
+    column_total: float = param(0.0, "The column-normalisation total used.", lo=0)
+    input_gain: float = param(0.0, "The input gain used.", lo=0)
 
 
 @dataclass(frozen=True)
 class OutputTable:
     """What a run writes besides its tables."""
 
-    figures: bool = field(
-        default=True,
-        metadata=spec("Write the accuracy figure and the weight maps (PNG)."),
-    )
+    figures: bool = param(True, "Write the accuracy figure and the weight maps (PNG).")
 
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """A whole experiment, defaults filled in."""
+    """A whole experiment, defaults filled in (:func:`load_config` builds it).
+
+    Attributes
+    ----------
+    name
+        The experiment's name (titles of figures and tables).
+    data
+        The data set: ``"digits"`` or ``"mnist:DIR"``.
+    rules
+        The learning rules, each run on every seed.
+    seeds
+        The seeds; one fixes every random draw of a run.
+    network
+        The network's parameters.
+    rule_params
+        Rule name -> its parameters.
+    tasks
+        The tasks, in order.
+    train_fraction, assign_per_class, test_per_class
+        The data split and the images that label neurons and test them.
+    figures
+        Whether a run draws its figures.
+    synapses
+        The device crossbar holding the weights (``None``: ideal synapses).
+    source
+        The config file.
+    """
 
     name: str
     data: str
@@ -177,7 +179,6 @@ class ExperimentConfig:
     test_per_class: int = 0
     figures: bool = True
     synapses: SynapseConfig | None = None
-    """The device crossbar holding the weights (``None``: ideal synapses)."""
     source: str | None = field(default=None, compare=False)
 
     @property
@@ -328,6 +329,16 @@ TABLES: dict[str, type] = {
 
 def load_config(path: str | Path) -> ExperimentConfig:
     """Read and validate an experiment config file.
+
+    Parameters
+    ----------
+    path
+        The TOML file; the paths it names are relative to its folder.
+
+    Returns
+    -------
+    ExperimentConfig
+        The validated config, defaults filled in.
 
     Raises
     ------

@@ -44,7 +44,7 @@ been erased is not left silent behind the high threshold of what it forgot.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numba
@@ -54,7 +54,8 @@ from xbar.compiled import constants_from
 from xbar.learning import hooks
 from xbar.learning.hooks import NEVER
 from xbar.learning.terms import NetworkTerms
-from xbar.schema import spec
+from xbar.schema import param
+from xbar.schemadoc import documented
 
 #: The traces ``tau_leak`` may read as recency (:attr:`ASPParams.recency`).
 RECENCY = ("post", "slow")
@@ -62,6 +63,7 @@ RECENCY = ("post", "slow")
 SIGNIFICANCE = ("theta", "none")
 
 
+@documented
 @dataclass(frozen=True)
 class ASPParams:
     """Parameters of ASP.  The paper gives none of these values; see docs/network.md.
@@ -71,95 +73,70 @@ class ASPParams:
     :meth:`check`.
     """
 
-    tau_rec_s: float = field(
-        default=0.050,
-        metadata=spec(
-            "Recent pre trace time constant; ``tau_acc = 10 tau_rec``, ``tau_post = 2 tau_acc``.",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
+    tau_rec_s: float = param(
+        0.050,
+        "Recent pre trace time constant; ``tau_acc = 10 tau_rec``, ``tau_post = 2 tau_acc``.",
+        unit="s",
+        lo=0,
+        lo_open=True,
     )
-    eta0: float = field(
-        default=0.02,
-        metadata=spec("Recovery learning rate at ``Post = 1`` (``eta = eta0 / Post``).", lo=0),
+    eta0: float = param(
+        0.02, "Recovery learning rate at ``Post = 1`` (``eta = eta0 / Post``).", lo=0
     )
-    offset: float = field(
-        default=0.55, metadata=spec("Offset subtracted from ``Pre_rec`` in eq. 4.", lo=0, hi=1)
+    offset: float = param(0.55, "Offset subtracted from ``Pre_rec`` in eq. 4.", lo=0, hi=1)
+    k_const: float = param(
+        1e-4, "Significance-dependent depression ``k / 2**Pre_acc`` of eq. 4.", lo=0
     )
-    k_const: float = field(
-        default=1e-4,
-        metadata=spec("Significance-dependent depression ``k / 2**Pre_acc`` of eq. 4.", lo=0),
+    alpha: float = param(1.0, "Decay constant of eq. 5 (0 switches the decay phase off).", lo=0)
+    tau_leak_s: float = param(
+        2000.0,
+        "Leak time constant of a neuron whose recency trace is 1 (and ``theta = 0``, where "
+        '``significance = "theta"``).  A neuron neither recent (trace 0) nor significant '
+        "leaks with time constant ``tau_leak_s * post_eps`` (100 s): 50 % of its distance "
+        "from baseline over a 140-image task (70 s).",
+        unit="s",
+        lo=0,
+        lo_open=True,
     )
-    alpha: float = field(
-        default=1.0,
-        metadata=spec("Decay constant of eq. 5 (0 switches the decay phase off).", lo=0),
+    post_eps: float = param(
+        0.05,
+        "Regularisation added to ``Post`` in ``tau_leak`` (bounds a silent neuron's leak).",
+        lo=0,
+        lo_open=True,
     )
-    tau_leak_s: float = field(
-        default=2000.0,
-        metadata=spec(
-            "Leak time constant of a neuron whose recency trace is 1 (and ``theta = 0``, where "
-            '``significance = "theta"``).  A neuron neither recent (trace 0) nor significant '
-            "leaks with time constant ``tau_leak_s * post_eps`` (100 s): 50 % of its distance "
-            "from baseline over a 140-image task (70 s).",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
+    w_base: float | None = param(
+        None,
+        "Baseline weight the decay phase leaks toward, at most ``w_max``; absent (``None``): "
+        "the flat weight ``column_total / n_inputs`` of the normalised network.",
+        lo=0,
+        default_text="column_total / n_inputs",
     )
-    post_eps: float = field(
-        default=0.05,
-        metadata=spec(
-            "Regularisation added to ``Post`` in ``tau_leak`` (bounds a silent neuron's leak).",
-            lo=0,
-            lo_open=True,
-        ),
+    w_max: float = param(1.0, "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True)
+    recency: str = param(
+        "slow",
+        'The trace ``tau_leak`` reads as recency: ``"post"`` (the paper\'s ``Post``) or '
+        '``"slow"`` (a second post trace, ``+= 1`` at a post spike, time constant '
+        "``tau_recency_s``, read only by ``tau_leak``: ``eta = eta0 / Post`` is unchanged).",
+        choices=RECENCY,
     )
-    w_base: float | None = field(
-        default=None,
-        metadata=spec(
-            "Baseline weight the decay phase leaks toward, at most ``w_max``; absent (``None``): "
-            "the flat weight ``column_total / n_inputs`` of the normalised network.",
-            lo=0,
-            default_text="column_total / n_inputs",
-        ),
+    tau_recency_s: float = param(
+        60.0,
+        'Time constant of the slow recency trace; used with ``recency = "slow"``.',
+        unit="s",
+        lo=0,
+        lo_open=True,
     )
-    w_max: float = field(
-        default=1.0, metadata=spec("Upper weight bound (the lower bound is 0).", lo=0, lo_open=True)
+    significance: str = param(
+        "none",
+        'What ``tau_leak`` reads as significance: ``"theta"`` (the factor '
+        '``(V_th_rel + theta) / V_th_rel``, the paper\'s) or ``"none"`` (factor 1).',
+        choices=SIGNIFICANCE,
     )
-    recency: str = field(
-        default="slow",
-        metadata=spec(
-            'The trace ``tau_leak`` reads as recency: ``"post"`` (the paper\'s ``Post``) or '
-            '``"slow"`` (a second post trace, ``+= 1`` at a post spike, time constant '
-            "``tau_recency_s``, read only by ``tau_leak``: ``eta = eta0 / Post`` is unchanged).",
-            choices=RECENCY,
-        ),
-    )
-    tau_recency_s: float = field(
-        default=60.0,
-        metadata=spec(
-            'Time constant of the slow recency trace; used with ``recency = "slow"``.',
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
-    )
-    significance: str = field(
-        default="none",
-        metadata=spec(
-            'What ``tau_leak`` reads as significance: ``"theta"`` (the factor '
-            '``(V_th_rel + theta) / V_th_rel``, the paper\'s) or ``"none"`` (factor 1).',
-            choices=SIGNIFICANCE,
-        ),
-    )
-    forget_theta: bool = field(
-        default=True,
-        metadata=spec(
-            "The decay phase also relaxes the neuron's adaptive threshold: over a leak of "
-            "exponent ``Lambda``, ``theta -> theta exp(-Lambda)`` (a forgotten neuron may fire "
-            "again)."
-        ),
+    forget_theta: bool = param(
+        True,
+        "The decay phase also relaxes the neuron's adaptive threshold: over a leak of "
+        "exponent ``Lambda``, ``theta -> theta exp(-Lambda)`` (a forgotten neuron may fire "
+        "again).",
     )
 
     name = "asp"
@@ -321,26 +298,18 @@ def neuron_leak_exponent(rc, recency, tau_recency_s, theta, duration_s):
     )
 
 
-@hooks.trace_factors.register(ASPConstants)
-@numba.njit(cache=True)
+@hooks.trace_factors.implement(ASPConstants)
 def _trace_factors(rc, t_s):
     slow = math.exp(-t_s / rc.tau_recency_s) if rc.slow else 1.0
     return math.exp(-t_s / rc.tau_post_s), slow
 
 
-@hooks.decay_traces.register(ASPConstants)
-@numba.njit(cache=True)
+@hooks.decay_traces.implement(ASPConstants)
 def _decay_traces(rc, traces, factors):
-    f1, f2 = factors
-    post = traces.post
-    slow = traces.post_slow
-    for j in range(post.size):
-        post[j] *= f1
-        slow[j] *= f2
+    hooks.scale_pair(traces.post, traces.post_slow, factors)
 
 
-@hooks.on_pre.register(ASPConstants)
-@numba.njit(cache=True)
+@hooks.on_pre.implement(ASPConstants)
 def on_pre(rc, traces, i, step, dt_s, dw_row):
     """A pre spike of input ``i``: ``Pre_acc += 1``, ``Pre_rec = 1`` (no weight changes)."""
     acc = traces.pre_acc
@@ -350,8 +319,7 @@ def on_pre(rc, traces, i, step, dt_s, dw_row):
     return False
 
 
-@hooks.on_post.register(ASPConstants)
-@numba.njit(cache=True)
+@hooks.on_post.implement(ASPConstants)
 def on_post(rc, traces, j, step, dt_s, w, dw_col):
     """A post spike of neuron ``j``: ``Post += 1`` (and the slow trace), then the recovery
     phase, eq. 4 (:func:`recovery_dw`), for every input."""
@@ -371,14 +339,12 @@ def on_post(rc, traces, j, step, dt_s, w, dw_col):
     return True
 
 
-@hooks.has_decay_phase.register(ASPConstants)
-@numba.njit(cache=True)
+@hooks.has_decay_phase.implement(ASPConstants)
 def _has_decay_phase(rc):
     return rc.alpha > 0.0
 
 
-@hooks.begin_presentation.register(ASPConstants)
-@numba.njit(cache=True)
+@hooks.begin_presentation.implement(ASPConstants)
 def _begin_presentation(rc, traces, start):
     post = traces.post
     slow = traces.post_slow
@@ -386,8 +352,7 @@ def _begin_presentation(rc, traces, start):
         start[j] = recency_trace(rc, post[j], slow[j])[0]
 
 
-@hooks.presentation_leak.register(ASPConstants)
-@numba.njit(cache=True)
+@hooks.presentation_leak.implement(ASPConstants)
 def _presentation_leak(rc, traces, start, counts, theta, duration_s, lam):
     """The decay phase over a presentation acts on the neurons that stayed silent, from their
     recency trace at its start."""
@@ -401,8 +366,7 @@ def _presentation_leak(rc, traces, start, counts, theta, duration_s, lam):
     return any_leak
 
 
-@hooks.rest_leak.register(ASPConstants)
-@numba.njit(cache=True)
+@hooks.rest_leak.implement(ASPConstants)
 def _rest_leak(rc, traces, theta, duration_s, lam):
     post = traces.post
     slow = traces.post_slow
@@ -416,14 +380,12 @@ def _rest_leak(rc, traces, theta, duration_s, lam):
     return any_leak
 
 
-@hooks.decay_baseline.register(ASPConstants)
-@numba.njit(cache=True)
+@hooks.decay_baseline.implement(ASPConstants)
 def _decay_baseline(rc):
     return rc.w_base
 
 
-@hooks.forget.register(ASPConstants)
-@numba.njit(cache=True)
+@hooks.forget.implement(ASPConstants)
 def _forget(rc, theta, lam):
     """With ``forget_theta``: ``theta -> theta exp(-lam)``."""
     if rc.forget_theta:

@@ -100,6 +100,15 @@ def _zero_baseline(rc):
     return 0.0
 
 
+@numba.njit(cache=True)
+def scale_pair(first, second, factors):
+    """``first *= factors[0]``, ``second *= factors[1]`` (a rule's two per-neuron traces)."""
+    f1, f2 = factors
+    for j in range(first.size):
+        first[j] *= f1
+        second[j] *= f2
+
+
 @generic(default=_unit_factors)
 def trace_factors(rc, t_s):
     """The factors ``(f1, f2)`` by which the rule's per-neuron traces decay over ``t_s``

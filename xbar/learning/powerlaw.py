@@ -16,18 +16,18 @@ depressed, which disconnects pixels that rarely precede a post spike.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numba
 import numpy as np
 
-from xbar.compiled import constants_from
 from xbar.learning import hooks
-from xbar.learning.terms import NetworkTerms
-from xbar.schema import spec
+from xbar.schema import param
+from xbar.schemadoc import documented
 
 
+@documented
 @dataclass(frozen=True)
 class PowerLawParams:
     """Parameters of power-law weight-dependent STDP.
@@ -36,23 +36,15 @@ class PowerLawParams:
     (:func:`xbar.schema.spec`).
     """
 
-    tau_pre_s: float = field(
-        default=0.020, metadata=spec("Pre trace time constant.", unit="s", lo=0, lo_open=True)
+    tau_pre_s: float = param(0.020, "Pre trace time constant.", unit="s", lo=0, lo_open=True)
+    eta_post: float = param(1e-2, "Learning rate at a post spike.", lo=0)
+    x_tar: float = param(
+        0.4, "Target pre trace (the offset of Diehl & Cook's code, ``STDP_offset``).", lo=0
     )
-    eta_post: float = field(default=1e-2, metadata=spec("Learning rate at a post spike.", lo=0))
-    x_tar: float = field(
-        default=0.4,
-        metadata=spec(
-            "Target pre trace (the offset of Diehl & Cook's code, ``STDP_offset``).", lo=0
-        ),
+    mu: float = param(
+        0.2, "Weight-dependence exponent (``exp_ee_post`` of the reference code).", lo=0
     )
-    mu: float = field(
-        default=0.2,
-        metadata=spec("Weight-dependence exponent (``exp_ee_post`` of the reference code).", lo=0),
-    )
-    w_max: float = field(
-        default=1.0, metadata=spec("Upper weight bound (the lower bound is 0).", lo=0, lo_open=True)
-    )
+    w_max: float = param(1.0, "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True)
 
     name = "powerlaw"
 
@@ -83,26 +75,6 @@ class PowerLawTraces(NamedTuple):
     pre_step: np.ndarray
 
 
-def powerlaw_constants(
-    params: PowerLawParams, net: NetworkTerms | None = None
-) -> PowerLawConstants:
-    """The power-law rule's constants for the compiled loop.
-
-    Parameters
-    ----------
-    params
-        The rule's parameters.
-    net
-        Unused (the rule reads nothing of the network); accepted so that every rule's
-        constants function has one signature.
-
-    Returns
-    -------
-    PowerLawConstants
-    """
-    return constants_from(PowerLawConstants, params)
-
-
 def powerlaw_traces(n_inputs: int, n_neurons: int) -> PowerLawTraces:
     """The power-law rule's traces before any spike (``(n_inputs,)`` arrays)."""
     return PowerLawTraces(np.zeros(n_inputs), np.zeros(n_inputs, dtype=np.int64))
@@ -124,8 +96,7 @@ def powerlaw_dw(w, pre, eta_post, x_tar, mu, w_max):
     return 0.0 if x < 0.0 else (w_max if x > w_max else x)
 
 
-@hooks.on_pre.register(PowerLawConstants)
-@numba.njit(cache=True)
+@hooks.on_pre.implement(PowerLawConstants)
 def on_pre(rc, traces, i, step, dt_s, dw_row):
     """A pre spike of input ``i``: its trace ``+= 1`` (no weight changes)."""
     pre = traces.pre
@@ -134,8 +105,7 @@ def on_pre(rc, traces, i, step, dt_s, dw_row):
     return False
 
 
-@hooks.on_post.register(PowerLawConstants)
-@numba.njit(cache=True)
+@hooks.on_post.implement(PowerLawConstants)
 def on_post(rc, traces, j, step, dt_s, w, dw_col):
     """A post spike of neuron ``j``: ``dw_col`` from :func:`powerlaw_step` at each weight of
     column ``j`` (clipped to ``[0, w_max]``) and each input's trace."""

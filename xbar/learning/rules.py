@@ -15,16 +15,16 @@ from dataclasses import dataclass
 from typing import Any
 
 from xbar import schema
+from xbar.compiled import constants_from
 from xbar.errors import ConfigError
 from xbar.learning.asp import ASPConstants, ASPParams, asp_constants, asp_traces
 from xbar.learning.hooks import NoRule, no_traces
 from xbar.learning.powerlaw import (
     PowerLawConstants,
     PowerLawParams,
-    powerlaw_constants,
     powerlaw_traces,
 )
-from xbar.learning.stdp import STDPConstants, STDPParams, stdp_constants, stdp_traces
+from xbar.learning.stdp import STDPConstants, STDPParams, stdp_traces
 from xbar.learning.terms import NetworkTerms
 
 RuleParams = STDPParams | PowerLawParams | ASPParams
@@ -41,21 +41,23 @@ class RuleEntry:
     constants_class
         The NamedTuple class of its constants (the hooks are registered for it).
     constants
-        ``constants(params, net) -> rc``: the rule's constants for compiled code.
+        ``constants(params, net) -> rc``: the rule's constants for compiled code, or
+        ``None``: every constant is the parameter record's value of its name
+        (:func:`xbar.compiled.constants_from`).
     traces
         ``traces(n_inputs, n_neurons)``: the rule's traces before any spike.
     """
 
     params: type
     constants_class: type
-    constants: Callable[[Any, NetworkTerms], Any]
+    constants: Callable[[Any, NetworkTerms], Any] | None
     traces: Callable[[int, int], Any]
 
 
 #: Rule name -> its entry.
 REGISTRY: dict[str, RuleEntry] = {
-    "stdp": RuleEntry(STDPParams, STDPConstants, stdp_constants, stdp_traces),
-    "powerlaw": RuleEntry(PowerLawParams, PowerLawConstants, powerlaw_constants, powerlaw_traces),
+    "stdp": RuleEntry(STDPParams, STDPConstants, None, stdp_traces),
+    "powerlaw": RuleEntry(PowerLawParams, PowerLawConstants, None, powerlaw_traces),
     "asp": RuleEntry(ASPParams, ASPConstants, asp_constants, asp_traces),
 }
 RULE_NAMES: tuple[str, ...] = tuple(REGISTRY)
@@ -80,6 +82,11 @@ def rule_from_dict(
         The table (``None``: every default).
     source
         The file (or other origin) the table came from, for messages.
+
+    Returns
+    -------
+    STDPParams, PowerLawParams or ASPParams
+        The rule's parameter record.
 
     Raises
     ------
@@ -133,4 +140,6 @@ def kernel_rule(
             f"registered: {', '.join(e.params.__name__ for e in REGISTRY.values())}"
         )
     schema.validate(rule, prefix=rule.name, error=ConfigError)
+    if entry.constants is None:
+        return constants_from(entry.constants_class, rule), entry.traces
     return entry.constants(rule, net), entry.traces

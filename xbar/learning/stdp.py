@@ -13,19 +13,18 @@ where ``post2_before`` is the post trace just before this spike's reset.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
-from xbar.compiled import constants_from
 from xbar.learning import hooks
 from xbar.learning.hooks import NEVER
-from xbar.learning.terms import NetworkTerms
-from xbar.schema import spec
+from xbar.schema import param
+from xbar.schemadoc import documented
 
 
+@documented
 @dataclass(frozen=True)
 class STDPParams:
     """Parameters of trace STDP (Diehl & Cook 2015 reference code).
@@ -35,37 +34,26 @@ class STDPParams:
     config table against them.
     """
 
-    tau_pre_s: float = field(
-        default=0.020,
-        metadata=spec("Pre-synaptic trace time constant.", unit="s", lo=0, lo_open=True),
+    tau_pre_s: float = param(
+        0.020, "Pre-synaptic trace time constant.", unit="s", lo=0, lo_open=True
     )
-    tau_post1_s: float = field(
-        default=0.020,
-        metadata=spec(
-            "Post trace time constant used for depression at pre spikes.",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
+    tau_post1_s: float = param(
+        0.020,
+        "Post trace time constant used for depression at pre spikes.",
+        unit="s",
+        lo=0,
+        lo_open=True,
     )
-    tau_post2_s: float = field(
-        default=0.040,
-        metadata=spec(
-            "Post trace time constant used for potentiation at post spikes.",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
+    tau_post2_s: float = param(
+        0.040,
+        "Post trace time constant used for potentiation at post spikes.",
+        unit="s",
+        lo=0,
+        lo_open=True,
     )
-    eta_pre: float = field(
-        default=1e-4, metadata=spec("Depression step at a pre spike, per unit post1 trace.", lo=0)
-    )
-    eta_post: float = field(
-        default=1e-2, metadata=spec("Potentiation step at a post spike, per unit pre trace.", lo=0)
-    )
-    w_max: float = field(
-        default=1.0, metadata=spec("Upper weight bound (the lower bound is 0).", lo=0, lo_open=True)
-    )
+    eta_pre: float = param(1e-4, "Depression step at a pre spike, per unit post1 trace.", lo=0)
+    eta_post: float = param(1e-2, "Potentiation step at a post spike, per unit pre trace.", lo=0)
+    w_max: float = param(1.0, "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True)
 
     name = "stdp"
 
@@ -98,24 +86,6 @@ class STDPTraces(NamedTuple):
     post2: np.ndarray
 
 
-def stdp_constants(params: STDPParams, net: NetworkTerms | None = None) -> STDPConstants:
-    """Trace STDP's constants for the compiled loop.
-
-    Parameters
-    ----------
-    params
-        The rule's parameters.
-    net
-        Unused (the rule reads nothing of the network); accepted so that every rule's
-        constants function has one signature.
-
-    Returns
-    -------
-    STDPConstants
-    """
-    return constants_from(STDPConstants, params)
-
-
 def stdp_traces(n_inputs: int, n_neurons: int) -> STDPTraces:
     """Trace STDP's traces before any spike: ``(n_inputs,)`` and ``(n_neurons,)`` arrays."""
     return STDPTraces(
@@ -123,25 +93,17 @@ def stdp_traces(n_inputs: int, n_neurons: int) -> STDPTraces:
     )
 
 
-@hooks.trace_factors.register(STDPConstants)
-@numba.njit(cache=True)
+@hooks.trace_factors.implement(STDPConstants)
 def _trace_factors(rc, t_s):
     return math.exp(-t_s / rc.tau_post1_s), math.exp(-t_s / rc.tau_post2_s)
 
 
-@hooks.decay_traces.register(STDPConstants)
-@numba.njit(cache=True)
+@hooks.decay_traces.implement(STDPConstants)
 def _decay_traces(rc, traces, factors):
-    f1, f2 = factors
-    post1 = traces.post1
-    post2 = traces.post2
-    for j in range(post1.size):
-        post1[j] *= f1
-        post2[j] *= f2
+    hooks.scale_pair(traces.post1, traces.post2, factors)
 
 
-@hooks.on_pre.register(STDPConstants)
-@numba.njit(cache=True)
+@hooks.on_pre.implement(STDPConstants)
 def on_pre(rc, traces, i, step, dt_s, dw_row):
     """A pre spike of input ``i``: ``dw_row = -eta_pre * post1``; its trace is set."""
     eta_pre = rc.eta_pre
@@ -152,8 +114,7 @@ def on_pre(rc, traces, i, step, dt_s, dw_row):
     return True
 
 
-@hooks.on_post.register(STDPConstants)
-@numba.njit(cache=True)
+@hooks.on_post.implement(STDPConstants)
 def on_post(rc, traces, j, step, dt_s, w, dw_col):
     """A post spike of neuron ``j``: ``dw_col = eta_post * pre * post2`` (``post2`` just
     before this spike); its traces are set to 1."""

@@ -152,7 +152,20 @@ def predict(
 def class_accuracies(
     predicted: np.ndarray, labels: np.ndarray, classes: np.ndarray
 ) -> dict[int, float]:
-    """Accuracy on each class of ``classes`` (NaN for a class without test images)."""
+    """Accuracy on each class of ``classes`` (NaN for a class without test images).
+
+    Parameters
+    ----------
+    predicted, labels
+        ``(n,)`` predicted and true classes.
+    classes
+        The classes to report.
+
+    Returns
+    -------
+    dict
+        Class -> the fraction of its images predicted right.
+    """
     predicted = np.asarray(predicted)
     labels = np.asarray(labels)
     out = {}

@@ -6,6 +6,7 @@ threshold -> one-to-one -> inhibitory LIF -> every other excitatory neuron.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -115,7 +116,7 @@ class Network:
         params.validate()
         if not max_intensity > 0:
             raise DataError(
-                f"max_intensity must be > 0 (got {max_intensity})", field="max_intensity"
+                f"must be > 0 (got {max_intensity})", field="max_intensity"
             )
         self.params = params.resolve(n_inputs, mean_fill)
         self.n_inputs = int(n_inputs)
@@ -155,14 +156,7 @@ class Network:
 
     # -- helpers ------------------------------------------------------------------------------
     def _check_images(self, images: np.ndarray) -> np.ndarray:
-        images = np.asarray(images, dtype=np.float64)
-        if images.ndim == 1:
-            images = images[None, :]
-        if images.ndim != 2 or images.shape[1] != self.n_inputs:
-            raise DataError(
-                f"images must be (n, {self.n_inputs}) (got shape {images.shape})", field="images"
-            )
-        return images
+        return check_images(images, self.n_inputs)
 
     def _rates(self, images: np.ndarray, boost: int) -> np.ndarray:
         p = self.params
@@ -302,14 +296,25 @@ class Network:
         fewer than ``min_spikes`` spikes is run again with a boosted rate (as in
         training).
 
+        Parameters
+        ----------
+        images
+            ``(n_images, n_inputs)`` pixel values in ``[0, max_intensity]`` (or one image).
+        rng
+            The generator of the input spikes.
+        batch_size
+            Images per compiled batch (>= 1).
+
         Returns
         -------
         numpy.ndarray
             ``(n_images, n_exc)`` int64 spike counts.
+
+        Raises
+        ------
+        DataError
+            Images of the wrong shape or not finite and >= 0, or a batch size below 1.
         """
-        images = self._check_images(images)
-        if batch_size < 1:
-            raise DataError(f"batch_size must be >= 1 (got {batch_size})", field="batch_size")
         return respond(
             self.store,
             self.state.theta.copy(),
@@ -326,6 +331,38 @@ class Network:
         return self.store.weights()
 
 
+def check_images(images: np.ndarray, n_inputs: int) -> np.ndarray:
+    """``images`` as a ``(n, n_inputs)`` float64 array (one image may be 1-D).
+
+    Parameters
+    ----------
+    images
+        Pixel values.
+    n_inputs
+        Pixels per image.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, n_inputs)`` float64.
+
+    Raises
+    ------
+    DataError
+        Another shape, or a value that is not finite and >= 0.
+    """
+    images = np.asarray(images, dtype=np.float64)
+    if images.ndim == 1:
+        images = images[None, :]
+    if images.ndim != 2 or images.shape[1] != n_inputs:
+        raise DataError(
+            f"must be (n, {n_inputs}) (got shape {images.shape})", field="images"
+        )
+    if not (np.isfinite(images).all() and (images >= 0).all()):
+        raise DataError("must be finite and >= 0", field="images")
+    return images
+
+
 def respond(
     store,
     theta: np.ndarray,
@@ -339,15 +376,68 @@ def respond(
 ) -> np.ndarray:
     """Batched, frozen-network spike counts (see :meth:`Network.respond`).
 
-    ``store`` is a :class:`WeightStore` (every read goes through it: a device
-    crossbar's IR drop, read noise and ADC act on these reads) or, for a quick look at
-    a weight matrix, an ``(n_inputs, n_exc)`` array (read ideally).  ``t_s`` is the
-    time of the reads on the store's clock (``None``: the store's present time).
+    Images run independently, each from rest (in parallel when the reads draw no random
+    numbers); one with fewer than ``params.min_spikes`` spikes is run again with a boosted
+    rate.
+
+    Parameters
+    ----------
+    store
+        A :class:`~xbar.synapses.WeightStore` (every read goes through it: a device
+        crossbar's IR drop, read noise and ADC act on these reads) or, for a quick look at a
+        weight matrix, an ``(n_inputs, n_exc)`` array (read ideally).
+    theta
+        ``(n_exc,)`` the excitatory neurons' adaptive thresholds, V (frozen).
+    images
+        ``(n_images, n_inputs)`` pixel values (or one image).
+    params
+        Network parameters resolved for the input count (:meth:`NetworkParams.resolve`).
+    max_intensity
+        The pixel value of the full input rate (> 0).
+    rng
+        The generator of the input spikes.
+    batch_size
+        Images per compiled batch (>= 1).
+    t_s
+        The time of the reads on the store's clock, s (``None``: the store's present time).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_images, n_exc)`` int64 spike counts.
+
+    Raises
+    ------
+    DataError
+        Images, thresholds, a batch size or an intensity that do not fit.
+    ConfigError
+        Unresolved parameters, or a store of another size.
     """
+    if isinstance(store, np.ndarray):
+        if store.ndim != 2:
+            raise DataError(f"must be 2-D (got shape {store.shape})", field="store")
+        store = IdealWeights(store, w_max=max(1.0, float(np.max(store, initial=0.0))))
+    if not isinstance(store, WeightStore):
+        raise ConfigError(f"store {type(store).__name__} does not implement WeightStore")
+    if store.n_outputs != params.n_exc:
+        raise ConfigError(
+            f"store has {store.n_outputs} outputs, the network {params.n_exc} neurons",
+            field="store",
+        )
+    images = check_images(images, store.n_inputs)
+    theta = np.asarray(theta, dtype=np.float64)
+    if theta.shape != (params.n_exc,) or not np.isfinite(theta).all():
+        raise DataError(
+            f"must be ({params.n_exc},) and finite (got shape {theta.shape})", field="theta"
+        )
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int | np.integer):
+        raise DataError(f"must be an integer (got {batch_size!r})", field="batch_size")
+    if batch_size < 1:
+        raise DataError(f"must be >= 1 (got {batch_size})", field="batch_size")
+    if not (math.isfinite(max_intensity) and max_intensity > 0):
+        raise DataError(f"must be > 0 (got {max_intensity})", field="max_intensity")
     p = params
     nc = neuron_constants(p)
-    if isinstance(store, np.ndarray):
-        store = IdealWeights(store, w_max=max(1.0, float(np.max(store, initial=0.0))))
     if callable(getattr(store, "kernel_state", None)):
         store.begin_image(t_s, learn=False)
         ks = store.kernel_state()

@@ -10,11 +10,12 @@ count and intensity range; see ``docs/network.md``.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from xbar import schema
 from xbar.errors import ConfigError
-from xbar.schema import spec
+from xbar.schema import param
+from xbar.schemadoc import documented
 
 #: The reference input count of the defaults (MNIST, 28 x 28).
 REFERENCE_INPUTS = 784
@@ -24,6 +25,7 @@ REFERENCE_INPUTS = 784
 REFERENCE_FILL = 33.79 / 255.0
 
 
+@documented
 @dataclass(frozen=True)
 class NetworkParams:
     """Neuron, synapse and presentation parameters (SI units): the ``[network]`` table.
@@ -32,243 +34,99 @@ class NetworkParams:
     (:func:`xbar.schema.spec`); ``docs/config-reference.md`` is generated from them.
     """
 
-    n_exc: int = field(
-        default=100,
-        metadata=spec(
-            "Number of excitatory (and of inhibitory) neurons.",
-            lo=1,
-        ),
+    n_exc: int = param(100, "Number of excitatory (and of inhibitory) neurons.", lo=1)
+    dt_s: float = param(0.5e-3, "Time step.", unit="s", lo=0, lo_open=True)
+    t_present_s: float = param(
+        0.350, "Presentation time of one image.", unit="s", lo=0, lo_open=True
     )
-    dt_s: float = field(default=0.5e-3, metadata=spec("Time step.", unit="s", lo=0, lo_open=True))
-    t_present_s: float = field(
-        default=0.350,
-        metadata=spec(
-            "Presentation time of one image.",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
+    t_rest_s: float = param(0.150, "Rest between images, advanced in closed form.", unit="s", lo=0)
+    max_rate_Hz: float = param(
+        63.75,
+        "Poisson rate of a pixel at the data set's maximum intensity (MNIST: 255/4 Hz).",
+        unit="Hz",
+        lo=0,
+        lo_open=True,
     )
-    t_rest_s: float = field(
-        default=0.150,
-        metadata=spec(
-            "Rest between images, advanced in closed form.",
-            unit="s",
-            lo=0,
-        ),
+    boost_rate_Hz: float = param(
+        31.875,
+        "Rate added at maximum intensity each time an image is shown again (MNIST: 255/8 Hz).",
+        unit="Hz",
+        lo=0,
     )
-    max_rate_Hz: float = field(
-        default=63.75,
-        metadata=spec(
-            "Poisson rate of a pixel at the data set's maximum intensity (MNIST: 255/4 Hz).",
-            unit="Hz",
-            lo=0,
-            lo_open=True,
-        ),
+    min_spikes: int = param(
+        5, "Show an image again, boosted, while it drew fewer excitatory spikes than this.", lo=0
     )
-    boost_rate_Hz: float = field(
-        default=31.875,
-        metadata=spec(
-            "Rate added at maximum intensity each time an image is shown again (MNIST: 255/8 Hz).",
-            unit="Hz",
-            lo=0,
-        ),
-    )
-    min_spikes: int = field(
-        default=5,
-        metadata=spec(
-            "Show an image again, boosted, while it drew fewer excitatory spikes than this.",
-            lo=0,
-        ),
-    )
-    max_boosts: int = field(
-        default=10,
-        metadata=spec(
-            "At most this many boosted repetitions of one image.",
-            lo=0,
-        ),
-    )
+    max_boosts: int = param(10, "At most this many boosted repetitions of one image.", lo=0)
     # excitatory neurons
-    tau_exc_s: float = field(
-        default=0.100,
-        metadata=spec(
-            "Excitatory membrane time constant.",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
+    tau_exc_s: float = param(
+        0.100, "Excitatory membrane time constant.", unit="s", lo=0, lo_open=True
     )
-    e_rest_exc_V: float = field(
-        default=-0.065,
-        metadata=spec(
-            "Excitatory resting potential.",
-            unit="V",
-        ),
+    e_rest_exc_V: float = param(-0.065, "Excitatory resting potential.", unit="V")
+    e_exc_V: float = param(0.0, "Reversal potential of excitatory synapses, both layers.", unit="V")
+    e_inh_exc_V: float = param(
+        -0.100, "Reversal potential of inhibitory synapses onto excitatory neurons.", unit="V"
     )
-    e_exc_V: float = field(
-        default=0.0,
-        metadata=spec(
-            "Reversal potential of excitatory synapses, both layers.",
-            unit="V",
-        ),
+    v_thresh_exc_V: float = param(-0.052, "Excitatory threshold before adaptation.", unit="V")
+    v_reset_exc_V: float = param(-0.065, "Excitatory reset potential.", unit="V")
+    t_ref_exc_s: float = param(
+        0.005,
+        "Excitatory refractory period; the membrane is clamped at reset.",
+        unit="s",
+        lo=0,
+        lo_open=True,
     )
-    e_inh_exc_V: float = field(
-        default=-0.100,
-        metadata=spec(
-            "Reversal potential of inhibitory synapses onto excitatory neurons.",
-            unit="V",
-        ),
+    tau_ge_s: float = param(
+        0.001, "Excitatory conductance time constant, both layers.", unit="s", lo=0, lo_open=True
     )
-    v_thresh_exc_V: float = field(
-        default=-0.052,
-        metadata=spec(
-            "Excitatory threshold before adaptation.",
-            unit="V",
-        ),
+    tau_gi_s: float = param(
+        0.002, "Inhibitory conductance time constant, both layers.", unit="s", lo=0, lo_open=True
     )
-    v_reset_exc_V: float = field(
-        default=-0.065,
-        metadata=spec(
-            "Excitatory reset potential.",
-            unit="V",
-        ),
-    )
-    t_ref_exc_s: float = field(
-        default=0.005,
-        metadata=spec(
-            "Excitatory refractory period; the membrane is clamped at reset.",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
-    )
-    tau_ge_s: float = field(
-        default=0.001,
-        metadata=spec(
-            "Excitatory conductance time constant, both layers.",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
-    )
-    tau_gi_s: float = field(
-        default=0.002,
-        metadata=spec(
-            "Inhibitory conductance time constant, both layers.",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
-    )
-    theta_plus_V: float = field(
-        default=0.05e-3,
-        metadata=spec(
-            "Adaptive threshold increment per spike.",
-            unit="V",
-            lo=0,
-        ),
-    )
-    tau_theta_s: float = field(
-        default=1e4,
-        metadata=spec(
-            "Adaptive threshold decay time constant (1e7 ms).",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
+    theta_plus_V: float = param(0.05e-3, "Adaptive threshold increment per spike.", unit="V", lo=0)
+    tau_theta_s: float = param(
+        1e4, "Adaptive threshold decay time constant (1e7 ms).", unit="s", lo=0, lo_open=True
     )
     # inhibitory neurons
-    tau_inh_s: float = field(
-        default=0.010,
-        metadata=spec(
-            "Inhibitory membrane time constant.",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
+    tau_inh_s: float = param(
+        0.010, "Inhibitory membrane time constant.", unit="s", lo=0, lo_open=True
     )
-    e_rest_inh_V: float = field(
-        default=-0.060,
-        metadata=spec(
-            "Inhibitory resting potential.",
-            unit="V",
-        ),
+    e_rest_inh_V: float = param(-0.060, "Inhibitory resting potential.", unit="V")
+    e_inh_inh_V: float = param(
+        -0.085,
+        "Reversal potential of inhibitory synapses onto inhibitory neurons (none are connected).",
+        unit="V",
     )
-    e_inh_inh_V: float = field(
-        default=-0.085,
-        metadata=spec(
-            "Reversal potential of inhibitory synapses onto inhibitory neurons "
-            "(none are connected).",
-            unit="V",
-        ),
-    )
-    v_thresh_inh_V: float = field(default=-0.040, metadata=spec("Inhibitory threshold.", unit="V"))
-    v_reset_inh_V: float = field(
-        default=-0.045,
-        metadata=spec(
-            "Inhibitory reset potential.",
-            unit="V",
-        ),
-    )
-    t_ref_inh_s: float = field(
-        default=0.002,
-        metadata=spec(
-            "Inhibitory refractory period.",
-            unit="s",
-            lo=0,
-            lo_open=True,
-        ),
-    )
+    v_thresh_inh_V: float = param(-0.040, "Inhibitory threshold.", unit="V")
+    v_reset_inh_V: float = param(-0.045, "Inhibitory reset potential.", unit="V")
+    t_ref_inh_s: float = param(0.002, "Inhibitory refractory period.", unit="s", lo=0, lo_open=True)
     # connections
-    w_ei: float = field(
-        default=10.4,
-        metadata=spec(
-            "Excitatory -> inhibitory weight (one-to-one), in units of the leak conductance.",
-            lo=0,
-        ),
+    w_ei: float = param(
+        10.4,
+        "Excitatory -> inhibitory weight (one-to-one), in units of the leak conductance.",
+        lo=0,
     )
-    w_ie: float = field(
-        default=17.0,
-        metadata=spec(
-            "Inhibitory -> every other excitatory weight.",
-            lo=0,
-        ),
+    w_ie: float = param(17.0, "Inhibitory -> every other excitatory weight.", lo=0)
+    w_init_scale: float = param(
+        0.3, "Initial input weights are ``(U[0,1) + w_init_offset) * w_init_scale``.", lo=0
     )
-    w_init_scale: float = field(
-        default=0.3,
-        metadata=spec(
-            "Initial input weights are ``(U[0,1) + w_init_offset) * w_init_scale``.",
-            lo=0,
-        ),
+    w_init_offset: float = param(0.01, "See ``w_init_scale``.", lo=0)
+    column_total: float | None = param(
+        None,
+        "Sum each excitatory neuron's input weights are normalised to before each "
+        "training image; left out: 0.1 per input.",
+        lo=0,
+        lo_open=True,
+        default_text="78 × n_inputs / 784",
     )
-    w_init_offset: float = field(default=0.01, metadata=spec("See ``w_init_scale``.", lo=0))
-    column_total: float | None = field(
-        default=None,
-        metadata=spec(
-            "Sum each excitatory neuron's input weights are normalised to before each "
-            "training image; left out: 0.1 per input.",
-            lo=0,
-            lo_open=True,
-            default_text="78 × n_inputs / 784",
-        ),
+    input_gain: float | None = param(
+        None,
+        "Conductance per unit weight at an input spike; left out, it is chosen so that a "
+        "normalised column delivers the same mean drive per image as at 784 MNIST inputs "
+        "(mean_fill: the data's mean intensity over its maximum; 1 on MNIST).",
+        lo=0,
+        lo_open=True,
+        default_text="(784 / n_inputs) × (33.79/255 / mean_fill)",
     )
-    input_gain: float | None = field(
-        default=None,
-        metadata=spec(
-            "Conductance per unit weight at an input spike; left out, it is chosen so that a "
-            "normalised column delivers the same mean drive per image as at 784 MNIST inputs "
-            "(mean_fill: the data's mean intensity over its maximum; 1 on MNIST).",
-            lo=0,
-            lo_open=True,
-            default_text="(784 / n_inputs) × (33.79/255 / mean_fill)",
-        ),
-    )
-    normalise: bool = field(
-        default=True,
-        metadata=spec(
-            "Normalise the input weight columns before each training image.",
-        ),
-    )
+    normalise: bool = param(True, "Normalise the input weight columns before each training image.")
 
     def check(self) -> list[tuple[str, str]]:
         """Rules that tie fields together, as ``(field, message)`` problems (see xbar.schema)."""

@@ -34,7 +34,18 @@ LIBRARIES: tuple[str, ...] = ("xbar_cells.lib", "xbar_tia.lib")
 
 
 def node_names(params: CrossbarParams) -> tuple[np.ndarray, np.ndarray]:
-    """``(rows, cols)`` arrays of the word-side and bit-side node name of each cell."""
+    """The word-side and bit-side node name of each cell of a netlist.
+
+    Parameters
+    ----------
+    params
+        The array.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(word, bit)``, each ``(rows, cols)`` of str.
+    """
     R, C = params.shape
     ii, jj = np.meshgrid(np.arange(R), np.arange(C), indexing="ij")
     if params.r_wire_row_ohm > 0:

@@ -22,6 +22,16 @@ _BAD_CHARS = re.compile(r"[^a-z0-9_]")
 def sanitize_name(name: str) -> str:
     """A SPICE-safe name: lower case, ``[a-z0-9_]`` only, never empty.
 
+    Parameters
+    ----------
+    name
+        Any text.
+
+    Returns
+    -------
+    str
+        The name.
+
     Examples
     --------
     >>> sanitize_name("Col 3/A+")
@@ -33,6 +43,23 @@ def sanitize_name(name: str) -> str:
 
 def format_value(value: float, *, what: str = "value") -> str:
     """Format a number for a netlist, round-trip exact; refuse NaN and infinities.
+
+    Parameters
+    ----------
+    value
+        The number.
+    what
+        What it is, for the error message.
+
+    Returns
+    -------
+    str
+        The shortest text that reads back as ``value``.
+
+    Raises
+    ------
+    InputError
+        For NaN or an infinity.
 
     Examples
     --------
@@ -95,6 +122,21 @@ class Netlist:
     """An ordered SPICE netlist.
 
     Render order: title, comments, libraries, options, elements, analyses, ``.end``.
+
+    Parameters
+    ----------
+    title
+        The title line.
+    comments
+        Comment lines after the title.
+    libraries
+        ``(path, section)`` pairs of ``.lib`` lines.
+    options
+        ``.options`` names and values.
+    elements
+        The circuit's elements.
+    analyses
+        Analysis lines (``.op``, ``.tran ...``).
     """
 
     title: str

@@ -52,6 +52,11 @@ def find_library() -> Path | None:
     Looked up in ``$XBAR_NGSPICE_LIBRARY``, ``$NGSPICE_LIBRARY_PATH``, the
     linker's search path, then the usual Debian/Ubuntu, Fedora and local places
     (Debian ships only the versioned ``libngspice.so.0``).
+
+    Returns
+    -------
+    pathlib.Path or None
+        The library.
     """
     for var in ("XBAR_NGSPICE_LIBRARY", "NGSPICE_LIBRARY_PATH"):
         val = os.environ.get(var)
@@ -83,7 +88,13 @@ def find_library() -> Path | None:
 
 
 def find_program() -> Path | None:
-    """Path of the ``ngspice`` program, or None (``$XBAR_NGSPICE`` overrides the search)."""
+    """Path of the ``ngspice`` program, or None (``$XBAR_NGSPICE`` overrides the search).
+
+    Returns
+    -------
+    pathlib.Path or None
+        The program.
+    """
     val = os.environ.get("XBAR_NGSPICE")
     if val:
         return Path(val) if Path(val).is_file() else None
@@ -92,7 +103,13 @@ def find_program() -> Path | None:
 
 
 def available() -> bool:
-    """Whether any ngspice backend can run."""
+    """Whether any ngspice backend can run.
+
+    Returns
+    -------
+    bool
+        True when the shared library or the program is found.
+    """
     return find_program() is not None or _shared() is not None
 
 

@@ -46,6 +46,16 @@ class RawPlot:
 def read_raw(path: str | Path) -> list[RawPlot]:
     """Read every plot of a raw file.
 
+    Parameters
+    ----------
+    path
+        An ngspice raw file (binary or ASCII).
+
+    Returns
+    -------
+    list of RawPlot
+        Its plots, in order.
+
     Raises
     ------
     DataError

@@ -118,7 +118,23 @@ class SweepTable:
 
 @dataclass(frozen=True)
 class SweepSpec:
-    """A parsed, validated sweep file."""
+    """A parsed, validated sweep file (:func:`load_sweep` builds it).
+
+    Attributes
+    ----------
+    source
+        The sweep file.
+    kind
+        What a point runs: ``"run"``, ``"array"`` or ``"device"``.
+    base
+        The base config every point changes, an absolute path.
+    combine
+        How the axes combine: ``"grid"``, ``"zip"`` or ``"random"``.
+    axes
+        Dotted config path -> its values.
+    points
+        The expanded points, in order.
+    """
 
     source: str
     kind: str
@@ -285,6 +301,16 @@ def _validator(kind: str):
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read a sweep file, expand its points and validate every point's config.
+
+    Parameters
+    ----------
+    path
+        The sweep TOML file.
+
+    Returns
+    -------
+    SweepSpec
+        The sweep, its points expanded.
 
     Raises
     ------

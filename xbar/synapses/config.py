@@ -26,163 +26,110 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from xbar.array.params import TOPOLOGIES
+from xbar.array.params import WireTable
 from xbar.devices.cards import Card, load_card
 from xbar.errors import CardError, ConfigError
-from xbar.schema import build, spec
+from xbar.schema import build, param
+from xbar.schemadoc import documented
 
 
-@dataclass(frozen=True)
-class SynapseConfig:
-    """A device crossbar as the input -> excitatory weight store (see the module notes)."""
+@documented
+@dataclass(frozen=True, kw_only=True)
+class SynapseConfig(WireTable):
+    """A device crossbar as the input -> excitatory weight store (see the module notes). The
+    topology and wire keys, first, are an array config's (WireTable); the nodal read uses them."""
 
-    card: str = field(metadata=spec("Device card: a shipped card's name or a path to a TOML card."))
-    mapping: str = field(
-        default="reference",
-        metadata=spec(
-            "Weight -> conductance map: one cell per weight against a reference column at "
-            "g_min ('reference', cols + 1 columns), or a G+/G- pair with G- at g_min "
-            "('differential', 2 cols columns).",
-            choices=("reference", "differential"),
-        ),
+    card: str = param(doc="Device card: a shipped card's name or a path to a TOML card.")
+    mapping: str = param(
+        "reference",
+        "Weight -> conductance map: one cell per weight against a reference column at "
+        "g_min ('reference', cols + 1 columns), or a G+/G- pair with G- at g_min "
+        "('differential', 2 cols columns).",
+        choices=("reference", "differential"),
     )
-    read: str = field(
-        default="ideal",
-        metadata=spec(
-            "How column currents are computed: the ideal read I = G^T V, or the exact nodal "
-            "solution with the wire, driver and sense resistances below.",
-            choices=("ideal", "nodal"),
-        ),
+    read: str = param(
+        "ideal",
+        "How column currents are computed: the ideal read I = G^T V, or the exact nodal "
+        "solution with the wire, driver and sense resistances below.",
+        choices=("ideal", "nodal"),
     )
-    topology: str = field(
-        default="1R", metadata=spec("Array topology of the nodal read.", choices=TOPOLOGIES)
+    refresh: str = param(
+        "image",
+        "When a nodal read's transfer matrix is recomputed from the conductances: at the "
+        "start of every refresh_images-th training image ('image'), or after every "
+        "update ('update': every read sees the present conductances exactly).",
+        choices=("image", "update"),
     )
-    r_wire_row: float = field(
-        default=0.0, metadata=spec("Word-line segment resistance.", unit="ohm", lo=0)
+    refresh_images: int = param(
+        1, "With refresh = 'image': recompute every this many images.", lo=1
     )
-    r_wire_col: float = field(
-        default=0.0, metadata=spec("Bit-line segment resistance.", unit="ohm", lo=0)
+    dac_bits: int = param(
+        0,
+        "Resolution of the bias DAC (0: exact). Spikes drive a word line at v_read or 0, "
+        "which any DAC represents exactly; the DAC rounds the analog SNO leak bias.",
+        lo=0,
+        hi=32,
     )
-    r_driver: float = field(
-        default=0.0, metadata=spec("Word-line driver resistance.", unit="ohm", lo=0)
+    adc_bits: int = param(0, "Resolution of the column ADC on every read (0: exact).", lo=0, hi=32)
+    adc_full_scale: float = param(
+        4.0,
+        "ADC input range [0, adc_full_scale] of one read's column output, in weight units "
+        "(the sum of the spiking rows' weights).",
+        lo=0,
+        lo_open=True,
     )
-    r_sense: float = field(
-        default=0.0, metadata=spec("Bit-line sense (virtual ground) resistance.", unit="ohm", lo=0)
+    programming: str = param(
+        "open_loop",
+        "Programming: count pulses from the nominal card's response at the cell's present "
+        "state ('open_loop'), or read - program - verify ('verify').",
+        choices=("open_loop", "verify"),
     )
-    r_access_on: float = field(
-        default=0.0, metadata=spec("Access transistor on-resistance (1T1R).", unit="ohm", lo=0)
+    verify_tol: float = param(
+        0.01, "Verify: stop when the read weight is this close to the target.", lo=0, lo_open=True
     )
-    refresh: str = field(
-        default="image",
-        metadata=spec(
-            "When a nodal read's transfer matrix is recomputed from the conductances: at the "
-            "start of every refresh_images-th training image ('image'), or after every "
-            "update ('update': every read sees the present conductances exactly).",
-            choices=("image", "update"),
-        ),
+    verify_iterations: int = param(5, "Verify: at most this many corrections per update.", lo=1)
+    scheme: str = param(
+        "none",
+        "Write scheme: 'v_half' puts half the pulse amplitude on the half-selected cells of "
+        "the programmed rows and column (write disturb); 'none' ignores them.",
+        choices=("none", "v_half"),
     )
-    refresh_images: int = field(
-        default=1, metadata=spec("With refresh = 'image': recompute every this many images.", lo=1)
+    pulse_amplitude_V: float = param(
+        0.0, "Programming pulse amplitude (0: the card's [pulse] value).", unit="V", lo=0
     )
-    dac_bits: int = field(
-        default=0,
-        metadata=spec(
-            "Resolution of the bias DAC (0: exact). Spikes drive a word line at v_read or 0, "
-            "which any DAC represents exactly; the DAC rounds the analog SNO leak bias.",
-            lo=0,
-            hi=32,
-        ),
+    pulse_width_s: float = param(
+        0.0, "Programming pulse width (0: the card's [pulse] value).", unit="s", lo=0
     )
-    adc_bits: int = field(
-        default=0,
-        metadata=spec("Resolution of the column ADC on every read (0: exact).", lo=0, hi=32),
+    normalise_tol: float = param(
+        1e-3,
+        "Column normalisation: a column whose weight sum is within this relative "
+        "tolerance of the target is not reprogrammed (0: every column, every image).",
+        lo=0,
     )
-    adc_full_scale: float = field(
-        default=4.0,
-        metadata=spec(
-            "ADC input range [0, adc_full_scale] of one read's column output, in weight units "
-            "(the sum of the spiking rows' weights).",
-            lo=0,
-            lo_open=True,
-        ),
+    max_pulses: int = param(
+        100,
+        "At most this many pulses per cell and update: near a bound the step of a "
+        "saturating cell vanishes, and an open-loop count would grow without limit.",
+        lo=1,
     )
-    programming: str = field(
-        default="open_loop",
-        metadata=spec(
-            "Programming: count pulses from the nominal card's response at the cell's present "
-            "state ('open_loop'), or read - program - verify ('verify').",
-            choices=("open_loop", "verify"),
-        ),
+    read_width_s: float = param(
+        1e-6, "Duration of one read pulse, for the read energy.", unit="s", lo=0, lo_open=True
     )
-    verify_tol: float = field(
-        default=0.01,
-        metadata=spec(
-            "Verify: stop when the read weight is this close to the target.", lo=0, lo_open=True
-        ),
+    g_min_S: float = param(
+        0.0, "Lowest conductance the mapping uses (0: the card's).", unit="S", lo=0
     )
-    verify_iterations: int = field(
-        default=5, metadata=spec("Verify: at most this many corrections per update.", lo=1)
+    g_max_S: float = param(
+        0.0, "Highest conductance the mapping uses (0: the card's).", unit="S", lo=0
     )
-    scheme: str = field(
-        default="none",
-        metadata=spec(
-            "Write scheme: 'v_half' puts half the pulse amplitude on the half-selected cells of "
-            "the programmed rows and column (write disturb); 'none' ignores them.",
-            choices=("none", "v_half"),
-        ),
+    record_pulses: bool = param(True, "Save every applied pulse to DIR/pulses.parquet.")
+    compare_ideal: bool = param(
+        False, "Also run every rule and seed on ideal synapses, for comparison."
     )
-    pulse_amplitude_V: float = field(
-        default=0.0,
-        metadata=spec("Programming pulse amplitude (0: the card's [pulse] value).", unit="V", lo=0),
-    )
-    pulse_width_s: float = field(
-        default=0.0,
-        metadata=spec("Programming pulse width (0: the card's [pulse] value).", unit="s", lo=0),
-    )
-    normalise_tol: float = field(
-        default=1e-3,
-        metadata=spec(
-            "Column normalisation: a column whose weight sum is within this relative "
-            "tolerance of the target is not reprogrammed (0: every column, every image).",
-            lo=0,
-        ),
-    )
-    max_pulses: int = field(
-        default=100,
-        metadata=spec(
-            "At most this many pulses per cell and update: near a bound the step of a "
-            "saturating cell vanishes, and an open-loop count would grow without limit.",
-            lo=1,
-        ),
-    )
-    read_width_s: float = field(
-        default=1e-6,
-        metadata=spec(
-            "Duration of one read pulse, for the read energy.", unit="s", lo=0, lo_open=True
-        ),
-    )
-    g_min_S: float = field(
-        default=0.0,
-        metadata=spec("Lowest conductance the mapping uses (0: the card's).", unit="S", lo=0),
-    )
-    g_max_S: float = field(
-        default=0.0,
-        metadata=spec("Highest conductance the mapping uses (0: the card's).", unit="S", lo=0),
-    )
-    record_pulses: bool = field(
-        default=True, metadata=spec("Save every applied pulse to DIR/pulses.parquet.")
-    )
-    compare_ideal: bool = field(
-        default=False,
-        metadata=spec("Also run every rule and seed on ideal synapses, for comparison."),
-    )
-    d2d_sigma: float | None = field(
-        default=None,
-        metadata=spec(
-            "Device-to-device spread (relative sigma, normal) of the card's window and rate "
-            "parameters (D2D_PATHS), replacing the card's own spreads; unset: the card's.",
-            lo=0,
-        ),
+    d2d_sigma: float | None = param(
+        None,
+        "Device-to-device spread (relative sigma, normal) of the card's window and rate "
+        "parameters (D2D_PATHS), replacing the card's own spreads; unset: the card's.",
+        lo=0,
     )
     source: str = field(default="", init=False, compare=False)
     card_path: str = field(default="", init=False, compare=False)
@@ -259,6 +206,20 @@ def synapse_config(
     table: dict[str, Any], *, source: str | None, base_dir: Path | None
 ) -> SynapseConfig:
     """Validate a ``[synapses]`` table (see :class:`SynapseConfig`), load and check its card.
+
+    Parameters
+    ----------
+    table
+        The table as read from TOML.
+    source
+        The config file, for messages.
+    base_dir
+        The folder a relative card path is relative to (``None``: the working directory).
+
+    Returns
+    -------
+    SynapseConfig
+        The validated table, its card loaded.
 
     Raises
     ------

@@ -28,7 +28,6 @@ import numpy as np
 import pandas as pd
 
 from xbar import xoshiro
-from xbar.array.params import CrossbarParams
 from xbar.devices import CellArray
 from xbar.devices import packed as P
 from xbar.errors import ConfigError, InputError
@@ -38,6 +37,7 @@ from xbar.synapses import entry  # noqa: F401  (registers the loop's entry point
 from xbar.synapses import programming as G
 from xbar.synapses import reads as R
 from xbar.synapses.config import SynapseConfig
+from xbar.synapses.interface import WeightStore
 from xbar.synapses.layout import CELL, COUNTERS, SETTINGS, DeviceState
 from xbar.synapses.records import (
     PHASE_RECOVERY,
@@ -109,7 +109,7 @@ def _step_room(config: SynapseConfig, rows: int, n_out: int) -> int:
     return n_out * col_op + rows * row_op + n_out * rows
 
 
-class DeviceSynapses:
+class DeviceSynapses(WeightStore):
     """Weights ``(n_inputs, n_outputs)`` in ``[0, w_max]`` held by a crossbar of device cells.
 
     Parameters
@@ -254,16 +254,7 @@ class DeviceSynapses:
         self.refresh_count = 0
         self._volatile = bool(settings["volatile"][0])
         if config.read == "nodal":
-            self._solver_params = CrossbarParams(
-                rows=n_in,
-                cols=self.n_cols,
-                topology=config.topology,
-                r_wire_row_ohm=config.r_wire_row,
-                r_wire_col_ohm=config.r_wire_col,
-                r_driver_ohm=config.r_driver,
-                r_sense_ohm=config.r_sense,
-                r_access_on_ohm=config.r_access_on,
-            )
+            self._solver_params = config.crossbar(n_in, self.n_cols)
             self._refresh_nodal()
 
     @property
@@ -367,27 +358,17 @@ class DeviceSynapses:
             )
         self._after_update()
 
-    def decay(
-        self,
-        duration_s: float,
-        leak: np.ndarray,
-        *,
-        w_base: float,
-        rows: np.ndarray | None = None,
-        t_s: float = 0.0,
-    ) -> None:
-        """A decay phase over ``[t_s, t_s + duration_s]`` (see :mod:`xbar.synapses.decay`)."""
+    def _decay(self, duration_s, leak, w_base, rows, whole, t_s) -> None:
+        """A decay phase (see :mod:`xbar.synapses.decay`); the arguments checked by
+        :meth:`WeightStore.decay <xbar.synapses.interface.WeightStore.decay>`."""
         if not math.isclose(w_base, self.w_base, rel_tol=1e-12, abs_tol=1e-15):
             raise InputError(
                 f"this store leaks toward w_base = {self.w_base:g}, built for its "
                 f"rule (asked {w_base:g})",
                 field="w_base",
             )
-        leak = np.ascontiguousarray(np.broadcast_to(np.asarray(leak, float), (self.n_outputs,)))
-        whole = rows is None
-        mask = np.ones(self.n_inputs, bool) if whole else np.asarray(rows, dtype=np.bool_)
         self._make_room(self.n_outputs * self.n_inputs * 2)
-        K.decay_cells(self._state, leak, t_s, duration_s, mask, whole)
+        K.decay_cells(self._state, leak, t_s, duration_s, rows, whole)
         self._t_s = t_s + duration_s
         self._counters["updates"] += 1
         self._after_update()

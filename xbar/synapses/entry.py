@@ -9,8 +9,6 @@ buffer or a read refreshed after every update asks for.
 
 from __future__ import annotations
 
-import numba
-
 from xbar.synapses import decay as K
 from xbar.synapses import programming as G
 from xbar.synapses import reads as R
@@ -24,8 +22,7 @@ from xbar.synapses.records import PHASE_RECOVERY
 # the read.
 
 
-@seam.read_row.register(DeviceState)
-@numba.njit(cache=True)
+@seam.read_row.implement(DeviceState)
 def _read_row(store, i, gain, ge, held, learn):
     S = load_settings(store.settings[0])
     cnt = store.counters[0]
@@ -41,8 +38,7 @@ def _read_row(store, i, gain, ge, held, learn):
         cnt.e_read_J += S.v_read_V**2 * S.read_width_s * row_g
 
 
-@seam.finish_read.register(DeviceState)
-@numba.njit(cache=True)
+@seam.finish_read.implement(DeviceState)
 def _finish_read(store, ev_inp, lo, hi, gain, ge, held):
     S = load_settings(store.settings[0])
     ref_var = store.ref_var
@@ -56,40 +52,34 @@ def _finish_read(store, ev_inp, lo, hi, gain, ge, held):
                 held[j] = 0.0
 
 
-@seam.apply_row.register(DeviceState)
-@numba.njit(cache=True)
+@seam.apply_row.implement(DeviceState)
 def _apply_row(store, i, dw_row, t_s):
     G.program_row(store, i, dw_row, t_s, PHASE_RECOVERY)
 
 
-@seam.apply_column.register(DeviceState)
-@numba.njit(cache=True)
+@seam.apply_column.implement(DeviceState)
 def _apply_column(store, j, dw_col, t_s):
     G.program_column(store, j, dw_col, t_s, PHASE_RECOVERY)
 
 
-@seam.programmed.register(DeviceState)
-@numba.njit(cache=True)
+@seam.programmed.implement(DeviceState)
 def _programmed(store):
     return store.w
 
 
-@seam.decay.register(DeviceState)
-@numba.njit(cache=True)
+@seam.decay.implement(DeviceState)
 def _decay(store, lam, w_base, t0_s, duration_s, rows, whole):
     K.decay_cells(store, lam, t0_s, duration_s, rows, whole)
 
 
-@seam.pause_before_step.register(DeviceState)
-@numba.njit(cache=True)
+@seam.pause_before_step.implement(DeviceState)
 def _pause_before_step(store):
     S = load_settings(store.settings[0])
     full = store.counters[0].n_records + S.step_room > store.records.size
     return S.record & full
 
 
-@seam.pause_after_step.register(DeviceState)
-@numba.njit(cache=True)
+@seam.pause_after_step.implement(DeviceState)
 def _pause_after_step(store):
     cnt = store.counters[0]
     pause = load_settings(store.settings[0]).stop_on_update & cnt.updated

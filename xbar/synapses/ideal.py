@@ -17,6 +17,7 @@ import numpy as np
 
 from xbar.errors import InputError
 from xbar.synapses import seam
+from xbar.synapses.interface import WeightStore
 
 
 class IdealState(NamedTuple):
@@ -34,7 +35,7 @@ class IdealState(NamedTuple):
     w_max: float
 
 
-class IdealWeights:
+class IdealWeights(WeightStore):
     """Weights as exact numbers in ``[0, w_max]``.
 
     Parameters
@@ -84,21 +85,8 @@ class IdealWeights:
             raise InputError(f"dw has shape {dw.shape}, store has {self._w.shape}", field="dw")
         np.clip(self._w + dw, 0.0, self.w_max, out=self._w)
 
-    def decay(
-        self,
-        duration_s: float,
-        leak: np.ndarray,
-        *,
-        w_base: float,
-        rows: np.ndarray | None = None,
-        t_s: float = 0.0,
-    ) -> None:
-        leak = np.ascontiguousarray(
-            np.broadcast_to(np.asarray(leak, dtype=np.float64), (self.n_outputs,))
-        )
-        whole = rows is None
-        mask = np.ones(self.n_inputs, dtype=np.bool_) if whole else np.asarray(rows, np.bool_)
-        _decay(self.kernel_state(), leak, float(w_base), t_s, duration_s, mask, whole)
+    def _decay(self, duration_s, leak, w_base, rows, whole, t_s) -> None:
+        _decay(self.kernel_state(), leak, w_base, t_s, duration_s, rows, whole)
 
     def normalise(self, total: float, *, t_s: float = 0.0) -> None:
         normalise_columns(self._w, total)
@@ -139,8 +127,7 @@ def normalise_columns(w, total):
 # -- the compiled entry points (xbar.synapses.seam) -------------------------------------------
 
 
-@seam.read_row.register(IdealState)
-@numba.njit(cache=True)
+@seam.read_row.implement(IdealState)
 def _read_row(store, i, gain, ge, held, learn):
     row = store.w[i]
     for j in range(ge.size):
@@ -152,8 +139,7 @@ def _clip(x, w_max):
     return 0.0 if x < 0.0 else (w_max if x > w_max else x)
 
 
-@seam.apply_row.register(IdealState)
-@numba.njit(cache=True)
+@seam.apply_row.implement(IdealState)
 def _apply_row(store, i, dw_row, t_s):
     row = store.w[i]
     w_max = store.w_max
@@ -161,8 +147,7 @@ def _apply_row(store, i, dw_row, t_s):
         row[j] = _clip(row[j] + dw_row[j], w_max)
 
 
-@seam.apply_column.register(IdealState)
-@numba.njit(cache=True)
+@seam.apply_column.implement(IdealState)
 def _apply_column(store, j, dw_col, t_s):
     w = store.w
     w_max = store.w_max
@@ -170,14 +155,12 @@ def _apply_column(store, j, dw_col, t_s):
         w[i, j] = _clip(w[i, j] + dw_col[i], w_max)
 
 
-@seam.programmed.register(IdealState)
-@numba.njit(cache=True)
+@seam.programmed.implement(IdealState)
 def _programmed(store):
     return store.w
 
 
-@seam.decay.register(IdealState)
-@numba.njit(cache=True)
+@seam.decay.implement(IdealState)
 def _decay(store, lam, w_base, t0_s, duration_s, rows, whole):
     """``w[i, j] <- w_base + (w[i, j] - w_base) exp(-lam[j])`` on the chosen rows."""
     w = store.w

@@ -26,14 +26,25 @@ and :class:`~xbar.synapses.DeviceSynapses` are two such stores.  Any other store
 
 from __future__ import annotations
 
+import math
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from xbar.errors import InputError
+
 
 @runtime_checkable
 class WeightStore(Protocol):
-    """What the network needs from its input -> excitatory synapses."""
+    """What the network needs from its input -> excitatory synapses (see the module notes).
+
+    Attributes
+    ----------
+    n_inputs
+        Rows: the input neurons.
+    n_outputs
+        Columns: the excitatory neurons.
+    """
 
     n_inputs: int
     n_outputs: int
@@ -57,8 +68,49 @@ class WeightStore(Protocol):
         t_s: float = 0.0,
     ) -> None:
         """Let ``duration_s`` pass from ``t_s``; column ``j``'s distance from ``w_base``
-        shrinks by ``exp(-leak[j])`` (only on ``rows``, a boolean mask, when given)."""
-        ...
+        shrinks by ``exp(-leak[j])`` (only on ``rows``, a boolean mask, when given).
+
+        The stores of this package inherit this method, which checks and shapes the
+        arguments and hands them to their own ``_decay(duration_s, leak, w_base, rows,
+        whole, t_s)``: ``leak`` ``(n_outputs,)`` float64, ``rows`` ``(n_inputs,)`` bool, and
+        ``whole`` whether every row leaks.
+
+        Parameters
+        ----------
+        duration_s
+            The decay phase's length, s (>= 0).
+        leak
+            The exponent per column, ``(n_outputs,)`` or a scalar (>= 0).
+        w_base
+            The baseline weight.
+        rows
+            The rows that leak (default: all).
+        t_s
+            The decay phase's start on the store's clock, s.
+
+        Raises
+        ------
+        InputError
+            ``leak`` or ``rows`` of the wrong shape, a negative or non-finite value.
+        """
+        leak = np.asarray(leak, dtype=np.float64)
+        if leak.ndim > 1 or (leak.ndim == 1 and leak.shape != (self.n_outputs,)):
+            raise InputError(
+                f"must be a scalar or ({self.n_outputs},) (got shape {leak.shape})",
+                field="leak",
+            )
+        if not (np.isfinite(leak).all() and (leak >= 0).all()):
+            raise InputError("must be finite and >= 0", field="leak")
+        if not (math.isfinite(duration_s) and duration_s >= 0):
+            raise InputError(f"must be >= 0 (got {duration_s})", field="duration_s")
+        whole = rows is None
+        mask = np.ones(self.n_inputs, dtype=np.bool_) if whole else np.asarray(rows, np.bool_)
+        if mask.shape != (self.n_inputs,):
+            raise InputError(
+                f"must be a ({self.n_inputs},) mask (got shape {mask.shape})", field="rows"
+            )
+        leak = np.ascontiguousarray(np.broadcast_to(leak, (self.n_outputs,)))
+        self._decay(float(duration_s), leak, float(w_base), mask, whole, float(t_s))
 
     def normalise(self, total: float, *, t_s: float = 0.0) -> None:
         """Scale each column to sum to ``total`` (zero columns untouched)."""

@@ -259,50 +259,42 @@ def _disturb_line(D, ups, downs, t_s, line, along_column):
 
 
 @numba.njit(cache=True)
-def program_column(D, j, dw, t_s, phase):
-    """Program weight column ``j`` by ``dw`` (``(rows,)``; zeros are skipped) at ``t_s``."""
+def _program_line(D, line, along_column, dw, t_s, phase):
+    """Program weight column ``line`` by ``dw`` ``(rows,)`` when ``along_column``, else input
+    row ``line`` by ``dw`` ``(n_out,)``: open loop or verified, then the line's write
+    disturb."""
     S = load_settings(D.settings[0])
-    rows = S.rows
-    ups = np.zeros(rows, dtype=np.int64)
-    downs = np.zeros(rows, dtype=np.int64)
-    if not S.verify or phase == PHASE_DECAY:
-        _open_loop_line(D, j, True, dw, t_s, phase, ups, downs)
+    n = dw.size
+    ups = np.zeros(n, dtype=np.int64)
+    downs = np.zeros(n, dtype=np.int64)
+    if (not S.verify) | (phase == PHASE_DECAY):
+        _open_loop_line(D, line, along_column, dw, t_s, phase, ups, downs)
     else:
-        for r in range(rows):
-            if dw[r] != 0.0:
-                ups[r], downs[r] = _verify_weight(D, r, j, dw[r], t_s, phase)
+        for k in range(n):
+            if dw[k] != 0.0:
+                r, j = (k, line) if along_column else (line, k)
+                ups[k], downs[k] = _verify_weight(D, r, j, dw[k], t_s, phase)
     if S.v_half:
-        _disturb_line(D, ups, downs, t_s, j, True)
+        _disturb_line(D, ups, downs, t_s, line, along_column)
     cnt = D.counters[0]
     cnt.updated = True
     cnt.updates += 1
 
 
 @numba.njit(cache=True)
+def program_column(D, j, dw, t_s, phase):
+    """Program weight column ``j`` by ``dw`` (``(rows,)``; zeros are skipped) at ``t_s``."""
+    _program_line(D, j, True, dw, t_s, phase)
+
+
+@numba.njit(cache=True)
 def program_row(D, r, dw, t_s, phase):
-    """Program input row ``r`` by ``dw`` (``(n_out,)``; zeros are skipped) at ``t_s``."""
-    S = load_settings(D.settings[0])
-    n = S.n_out
-    any_dw = False
-    for j in range(n):
+    """Program input row ``r`` by ``dw`` (``(n_out,)``; zeros are skipped, and a row of zeros
+    is no update) at ``t_s``."""
+    for j in range(dw.size):
         if dw[j] != 0.0:
-            any_dw = True
-            break
-    if not any_dw:
-        return
-    ups = np.zeros(n, dtype=np.int64)
-    downs = np.zeros(n, dtype=np.int64)
-    if not S.verify or phase == PHASE_DECAY:
-        _open_loop_line(D, r, False, dw, t_s, phase, ups, downs)
-    else:
-        for j in range(n):
-            if dw[j] != 0.0:
-                ups[j], downs[j] = _verify_weight(D, r, j, dw[j], t_s, phase)
-    if S.v_half:
-        _disturb_line(D, ups, downs, t_s, r, False)
-    cnt = D.counters[0]
-    cnt.updated = True
-    cnt.updates += 1
+            _program_line(D, r, False, dw, t_s, phase)
+            return
 
 
 @numba.njit(cache=True)

@@ -151,3 +151,82 @@ def records_before(records: pd.DataFrame, t_s: float) -> pd.DataFrame:
     over = leak & (before["time_s"] + before["width_s"] > t_s)
     before.loc[over, "width_s"] = t_s - before.loc[over, "time_s"]
     return before
+
+
+def schedule_netlist(
+    store,
+    wires,
+    records: pd.DataFrame,
+    cells: list[tuple[int, int]],
+    t0_s: float,
+    t1_s: float,
+    *,
+    title: str,
+    schedule_name: str = "the schedule",
+):
+    """A transient netlist of a device run's array driving ``cells`` with their recorded
+    pulses over ``[t0, t1)``.
+
+    The store (a fresh :class:`~xbar.synapses.DeviceSynapses` of the run) replays every record
+    before ``t0``; its conductances at ``t0`` and the wires (``[synapses]``, a
+    :class:`~xbar.array.params.WireTable`) make the array, and the chosen cells' pulse trains
+    in the window drive their word lines (:func:`word_line_waveforms`).  Netlist time 0 is
+    network time ``t0``; gate-leak intervals are listed as comments, not driven.
+
+    Parameters
+    ----------
+    store
+        A fresh device store built as the run built it.
+    wires
+        The array's topology and resistances.
+    records
+        The run's records of one rule and seed (``pulses.parquet`` rows).
+    cells
+        ``(row, col)`` cells to drive (:func:`parse_cells`).
+    t0_s, t1_s
+        The window, s.
+    title
+        The netlist's title line.
+    schedule_name
+        The schedule file's name, for the comments.
+
+    Returns
+    -------
+    tuple
+        ``(netlist, waveforms)``: the :class:`xbar.spice.netlist.Netlist` and the
+        :class:`Waveforms`.
+    """
+    from xbar.spice import crossbar_netlist
+
+    store.replay(records_before(records, t0_s))
+    g = store.conductances(t0_s)
+    wf = word_line_waveforms(records, cells, t0_s, t1_s)
+    # the print step; ngspice also steps to every PWL corner (a breakpoint), so each edge is
+    # resolved however coarse this is
+    step = wf.duration_s / 500
+    net = crossbar_netlist(
+        wires.crossbar(store.n_inputs, store.n_cols),
+        g,
+        np.zeros(store.n_inputs),
+        sources=wf.pwl,
+        analysis=f".tran {step!r} {wf.duration_s!r}",
+        title=title,
+    )
+    net.comments += [
+        f"conductances as replayed from {schedule_name} up to t = {t0_s!r} s; netlist time 0"
+        f" is network time {t0_s!r} s, the window lasts {wf.duration_s!r} s",
+        "cells driven: " + ", ".join(f"{r}:{c}" for r, c in cells) + " (their word lines carry "
+        "the pulses; the other cells of those rows see them too, as in the array)",
+    ]
+    for _, leak in wf.leaks.iterrows():
+        where = (
+            f"column {int(leak['col'])}"
+            if leak["row"] < 0
+            else f"cell {int(leak['row'])}:{int(leak['col'])}"
+        )
+        net.comments.append(
+            f"not driven: SNO gate leak of {where} at "
+            f"t = {float(leak['time_s'])!r} s, bias {float(leak['amplitude_V'])!r} V for "
+            f"{float(leak['width_s'])!r} s"
+        )
+    return net, wf
