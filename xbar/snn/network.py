@@ -115,9 +115,7 @@ class Network:
     ) -> None:
         params.validate()
         if not max_intensity > 0:
-            raise DataError(
-                f"must be > 0 (got {max_intensity})", field="max_intensity"
-            )
+            raise DataError(f"must be > 0 (got {max_intensity})", field="max_intensity")
         self.params = params.resolve(n_inputs, mean_fill)
         self.n_inputs = int(n_inputs)
         self.max_intensity = float(max_intensity)
@@ -355,9 +353,7 @@ def check_images(images: np.ndarray, n_inputs: int) -> np.ndarray:
     if images.ndim == 1:
         images = images[None, :]
     if images.ndim != 2 or images.shape[1] != n_inputs:
-        raise DataError(
-            f"must be (n, {n_inputs}) (got shape {images.shape})", field="images"
-        )
+        raise DataError(f"must be (n, {n_inputs}) (got shape {images.shape})", field="images")
     if not (np.isfinite(images).all() and (images >= 0).all()):
         raise DataError("must be finite and >= 0", field="images")
     return images
