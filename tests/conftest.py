@@ -4,6 +4,10 @@
 that need it use the ``shared_dir`` fixture and skip with a clear reason when
 it is absent.
 
+``small_run`` is one finished two-task run, made once per session; tests that read its
+files use it as it is, and ``done_run`` gives a test its own copy to resume, damage or
+overwrite.
+
 Property tests (hypothesis) draw the same examples on every run, so the suite gives the
 same result every time; ``HYPOTHESIS_PROFILE=explore python -m pytest`` searches anew.
 """
@@ -11,6 +15,7 @@ same result every time; ``HYPOTHESIS_PROFILE=explore python -m pytest`` searches
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -38,3 +43,34 @@ def shared_dir() -> Path:
             f"shared data folder not found at {SHARED_DIR} (expected ../shared beside the repo)"
         )
     return SHARED_DIR
+
+
+SMALL_RUN = (Path(__file__).parent / "small_run.toml").read_text()
+
+
+@pytest.fixture(scope="session")
+def small_run_toml() -> str:
+    """The text of a small two-task config (digits, 3 neurons, STDP, seed 0)."""
+    return SMALL_RUN
+
+
+@pytest.fixture(scope="session")
+def small_run(tmp_path_factory) -> tuple[Path, Path]:
+    """``(config, out)``: ``small_run_toml`` run once by ``xbar run``; read it, never change it."""
+    from xbar.cli import main
+
+    root = tmp_path_factory.mktemp("small_run")
+    cfg = root / "c.toml"
+    cfg.write_text(SMALL_RUN)
+    out = root / "out"
+    assert main(["run", str(cfg), "--out", str(out), "--no-progress"]) == 0
+    return cfg, out
+
+
+@pytest.fixture
+def done_run(small_run, tmp_path) -> tuple[Path, Path]:
+    """``(config, out)``: this test's own copy of ``small_run``, in its ``tmp_path``."""
+    cfg, out = small_run
+    shutil.copy2(cfg, tmp_path / cfg.name)
+    shutil.copytree(out, tmp_path / out.name)
+    return tmp_path / cfg.name, tmp_path / out.name

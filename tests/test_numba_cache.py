@@ -8,6 +8,8 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
+
 from xbar import numba_cache
 
 RUN = textwrap.dedent(
@@ -55,6 +57,7 @@ def _run(root: Path, mode: str, cache_dir: Path | None = None) -> float:
     return float(out.split()[-1])
 
 
+@pytest.mark.slow
 def test_a_constant_of_another_module_is_not_served_stale(tmp_path):
     # numba alone (mode "bare") loads b.f's first build after a.C changes: it checks only
     # b.py's own stamp, and a.C is a constant built into that build
@@ -70,6 +73,7 @@ def test_a_constant_of_another_module_is_not_served_stale(tmp_path):
     assert _run(tmp_path, "guard") == 20.0
 
 
+@pytest.mark.slow
 def test_the_same_under_numba_cache_dir(tmp_path):
     # numba's own layout under NUMBA_CACHE_DIR (<parent>_<sha1 of its path>), and a digest of
     # its own: the in-tree run above must not make this location's old builds look current

@@ -1,4 +1,5 @@
-"""The wheel carries device_models/ and circuits/, and the package finds them there."""
+"""The wheel carries device_models/ and circuits/, and the package finds them there; CI runs
+the README's test command."""
 
 from __future__ import annotations
 
@@ -64,3 +65,11 @@ def test_wheel_ships_the_cards_and_finds_them_when_installed(repo_root, tmp_path
     ).stdout.split()
     assert out[0] == str(site / "xbar" / "device_models")
     assert out[1] == "sno_gated"
+
+
+def test_ci_runs_exactly_the_readme_s_test_command(repo_root):
+    readme = (repo_root / "README.md").read_text().splitlines()
+    (command,) = [line for line in readme if line.startswith('pip install -e ".[test]"')]
+    ci = (repo_root / ".ci" / "run").read_text().splitlines()
+    assert command in ci
+    assert ci.index(command) == len(ci) - 1, "the test command is the last line of .ci/run"

@@ -97,6 +97,7 @@ def test_solve_ngspice_backend(cfg, tmp_path):
     assert np.max(np.abs(got - CrossbarSolver(p, g).read(v)) / np.abs(got)) <= 1e-9
 
 
+@pytest.mark.slow
 def test_irdrop_writes_csv_and_heatmaps(cfg, tmp_path):
     path, g, v = cfg
     out = tmp_path / "ir"
@@ -189,6 +190,7 @@ def test_read_index_out_of_range(cfg, capsys, tmp_path):
     assert "--read 5 is out of range" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example", sorted(p.name for p in EXAMPLES.glob("*.toml")))
 def test_examples_run(example, tmp_path):
     work = tmp_path / "ex"

@@ -474,6 +474,7 @@ def test_newton_on_lines_is_damped_and_agrees_with_sparse():
     np.testing.assert_allclose(lines.currents_A, sparse.currents_A, rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_strongly_nonlinear_read_converges_without_overflow(recwarn):
     """v_nl = 0.02 V with reads to 2 V: sinh(V/v_nl) of the small-signal start overflowed and
     SuperLU's bare RuntimeError escaped; now both paths converge (the line path may hand a

@@ -54,6 +54,7 @@ def _refused(capsys, argv: list[str], *fragments: str) -> str:
     return err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("action", ["solve", "irdrop"])
 @pytest.mark.parametrize("overwrite", [[], ["--overwrite"]])
 def test_a_config_named_config_toml_is_not_replaced_by_the_record(

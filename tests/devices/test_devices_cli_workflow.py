@@ -55,6 +55,7 @@ def _pulses(tmp_path, name, *args) -> pd.DataFrame:
     return pd.read_csv(out / "pulses.csv")
 
 
+@pytest.mark.slow
 def test_sno_gated_train_starts_mid_window_and_acts_both_ways(tmp_path):
     cells = CellArray.create("sno_gated", (1,), rng=0)
     g_lo, g_hi = cells.g_min_S, cells.g_max_S
@@ -121,6 +122,7 @@ def test_pulse_interval_relaxes_as_the_rest_kinetics_say(interval_s):
     np.testing.assert_allclose(table.conductance_S, _gated_closed_form(6, interval_s), rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_a_longer_interval_leaves_a_depressed_gated_cell_higher(tmp_path):
     """Between pulses the protons drift back out (rest): the longer the rest, the less a
     depressing train achieves; the interval's unit form equals its seconds form."""
@@ -193,6 +195,7 @@ def test_pulse_train_checks_its_arguments():
 # ------------------------------------------------------------------ fit
 
 
+@pytest.mark.slow
 def test_fit_takes_the_trace_of_simulate_cells_3_and_fits_each_cell(tmp_path, capsys):
     text = shipped_text("sno_gas").replace(
         "[variability]", '[variability.spread."sno.conditions.h2.k_slow_per_s"]\nsigma = 0.2', 1
@@ -259,6 +262,7 @@ def test_fit_refuses_a_cell_column_that_is_not_integers(tmp_path, capsys):
 # ------------------------------------------------------------------ run record
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "command",
     [
@@ -286,6 +290,7 @@ def test_device_run_record_is_the_card_and_the_options(tmp_path, command):
     assert json.loads((b / "run.json").read_text())["config_hash"] == record["config_hash"]
 
 
+@pytest.mark.slow
 def test_overwrite_replaces_a_device_run_but_never_another_commands_record(tmp_path, capsys):
     out = tmp_path / "o"
     args = ("device", "pulses", "rram", "--potentiate", "2", "--depress", "2", "--out", out)

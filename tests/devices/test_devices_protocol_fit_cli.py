@@ -156,6 +156,7 @@ def test_devices_lists_one_line_per_card(capsys):
     assert lines[1].split()[0] == "rram"
 
 
+@pytest.mark.slow
 def test_console_script_runs():
     done = subprocess.run(
         [sys.executable, "-m", "xbar.cli", "devices"], capture_output=True, text=True, check=True
@@ -266,6 +267,7 @@ def test_a_fit_that_does_not_converge_is_a_clear_error(tmp_path, capsys, monkeyp
     assert "did not converge (iteration limit)" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_fit_recovers_rates_from_the_habituation_protocol_itself(tmp_path, seed):
     """The 15-cycle protocol of Fig. S2a, 1% noise: every rate within 10%."""
@@ -278,6 +280,7 @@ def test_fit_recovers_rates_from_the_habituation_protocol_itself(tmp_path, seed)
     assert res.poorly_determined == {}
 
 
+@pytest.mark.slow
 def test_fit_reports_a_rate_the_data_cannot_pin_down(tmp_path, capsys):
     """1 ms rests cannot show a 500 ms slow rate: the fit says so instead of pretending."""
     cells = CellArray.create("sno_gated", (1,), rng=0)

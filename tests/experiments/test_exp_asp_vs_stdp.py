@@ -25,6 +25,7 @@ def _script():
     return mod
 
 
+@pytest.mark.slow
 def test_asp_vs_stdp_script_small(tmp_path, capsys):
     import csv
     import tomllib

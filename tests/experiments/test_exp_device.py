@@ -32,6 +32,7 @@ def _doc(synapses: dict, rules=("asp",), count=12) -> dict:
     }
 
 
+@pytest.mark.slow
 def test_device_run_writes_metrics_pulses_and_figures(tmp_path):
     cfg = config_from_dict(
         _doc({"card": "sno_synapse", "compare_ideal": True}, rules=("stdp", "asp")),
@@ -64,6 +65,7 @@ def test_device_run_writes_metrics_pulses_and_figures(tmp_path):
     assert again.synapses is not None and again.synapses.card_name == "sno_synapse"
 
 
+@pytest.mark.slow
 def test_record_pulses_off_writes_no_schedule(tmp_path):
     cfg = config_from_dict(
         _doc({"card": "sno_synapse", "record_pulses": False}, count=4),
@@ -74,6 +76,7 @@ def test_record_pulses_off_writes_no_schedule(tmp_path):
     assert not (tmp_path / "pulses.parquet").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("card", ["sno_synapse", "rram"])
 def test_replaying_the_schedule_reproduces_the_conductances_exactly(tmp_path, card):
     syn = {"card": card, "mapping": "differential"}
@@ -181,6 +184,7 @@ def test_bad_synapses_in_a_run_config_exit_2_naming_the_field(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_a_resume_with_fewer_seeds_keeps_every_kept_run_s_pulses(tmp_path):
     doc = _doc({"card": "sno_synapse"}, rules=("stdp",), count=3)
     doc["experiment"]["seeds"] = [0, 1]

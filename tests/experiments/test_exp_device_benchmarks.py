@@ -7,6 +7,8 @@ import importlib.util
 import re
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -17,6 +19,7 @@ def _script(name: str):
     return mod
 
 
+@pytest.mark.slow
 def test_device_accuracy_script_small(tmp_path, capsys):
     out = tmp_path / "acc.csv"
     args = [

@@ -20,6 +20,7 @@ from xbar.experiments.sequential import run_experiment
 GOLDEN = Path(__file__).resolve().parents[1] / "golden"
 
 
+@pytest.mark.slow
 def test_ideal_run_is_bit_identical_to_the_stored_one(tmp_path):
     cfg = load_config(GOLDEN / "ideal_run.toml")
     run_experiment(cfg, tmp_path, progress=False)
@@ -50,6 +51,7 @@ def _golden_tools():
 DEVICE_RUNS = sorted(p.stem for p in GOLDEN.glob("device_*.toml"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", DEVICE_RUNS)
 def test_device_run_is_bit_identical_to_the_stored_one(tmp_path, name):
     """Each stored device run (SNO with its gate leak; the variable SNO card through a nodal

@@ -89,6 +89,7 @@ def test_readout_keeps_labels_unless_a_neuron_becomes_as_selective_for_the_new_t
         r.after_task(np.array([[1, 1, 1]]), np.array([0]), [1])
 
 
+@pytest.mark.slow
 def test_continual_readout_never_sees_a_finished_task_s_images(tmp_path, monkeypatch):
     """A spy on the images the network is shown for each readout."""
     cfg = dataclasses.replace(config_from_dict(tomllib.loads(THREE_TASKS)), figures=False)

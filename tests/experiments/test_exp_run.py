@@ -39,6 +39,7 @@ def _small(path: Path, tmp: Path, count: int = 12, n_exc: int | None = None) -> 
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example", SNN_EXAMPLES, ids=lambda p: p.name)
 def test_example_config_runs_small(example, tmp_path, capsys):
     cfg = load_config(example)  # the shipped file itself validates
@@ -65,6 +66,7 @@ def test_example_config_runs_small(example, tmp_path, capsys):
     assert "mean acc_seen after the last task" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_overrides_resume_and_rules(tmp_path, capsys):
     small = _small(REPO / "examples" / "sequential_digits.toml", tmp_path, count=8)
     out = tmp_path / "o"

@@ -317,6 +317,7 @@ def test_asp_new_fields_are_checked():
         rule_from_dict("asp", {"tau_recency_s": 0.0})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "reference"])
 def test_powerlaw_weights_stay_finite_when_normalisation_passes_w_max(compiled):
     """A column total of 40 on 64 inputs puts the learnt pixels of a column above w_max after

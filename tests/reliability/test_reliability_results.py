@@ -15,28 +15,11 @@ from xbar.cli import main
 from xbar.tomlwrite import dumps
 
 REPO = Path(__file__).resolve().parents[2]
-SMALL = """
-[experiment]
-name = "small"
-rules = ["stdp"]
-seeds = [0]
-[data]
-source = "digits"
-assign_per_class = 5
-test_per_class = 5
-[network]
-n_exc = 3
-[[tasks]]
-classes = [0]
-count = 4
-[[tasks]]
-classes = [1]
-count = 4
-"""
+SMALL_RUN = (REPO / "tests" / "small_run.toml").read_text()
 
 
 def _cfg(tmp: Path, name: str = "c.toml", **changes) -> Path:
-    doc = tomllib.loads(SMALL)
+    doc = tomllib.loads(SMALL_RUN)
     for path, value in changes.items():
         node = doc
         *head, last = path.split("__")
@@ -50,14 +33,6 @@ def _cfg(tmp: Path, name: str = "c.toml", **changes) -> Path:
 
 def _run(cfg: Path, out: Path, *extra: str) -> int:
     return main(["run", str(cfg), "--out", str(out), "--no-progress", *extra])
-
-
-@pytest.fixture
-def done_run(tmp_path):
-    cfg = _cfg(tmp_path)
-    out = tmp_path / "out"
-    assert _run(cfg, out) == 0
-    return cfg, out
 
 
 @pytest.mark.parametrize(

@@ -102,6 +102,7 @@ def _forget_then_learn(rule, seed, data, means):
     )
 
 
+@pytest.mark.slow
 def test_a_forgotten_neuron_fires_for_and_learns_the_next_class():
     data = load_dataset("digits")
     means = class_mean_images(data.images, data.labels, list(range(10)))
@@ -119,6 +120,7 @@ def test_a_forgotten_neuron_fires_for_and_learns_the_next_class():
     assert silent_without >= 1
 
 
+@pytest.mark.slow
 def test_forgetting_theta_keeps_leaked_neurons_responsive(tmp_path):
     """A fast leak with the paper's Post and theta: keeping theta leaves leaked neurons
     silent (no label after the last task); forgetting it with the weights does not."""

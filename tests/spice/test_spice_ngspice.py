@@ -46,6 +46,7 @@ def _rel(a, b):
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-30)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("topology", ["1R", "1T1R"])
 @pytest.mark.parametrize("n", [3, 17, 64])
 def test_nodal_agrees_with_ngspice(topology, n):

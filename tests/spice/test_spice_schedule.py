@@ -47,6 +47,7 @@ def _a_train(run: Path):
     return table, trains.iloc[0]
 
 
+@pytest.mark.slow
 def test_schedule_netlist_runs_in_ngspice_and_shows_the_pulses(device_run, tmp_path, capsys):
     table, train = _a_train(device_run)
     r, c, t0 = int(train.row), int(train.col), float(train.time_s)

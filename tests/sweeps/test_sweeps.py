@@ -152,6 +152,7 @@ def test_run_sweep_paths_are_checked_by_the_experiment_loader(tmp_path):
 # -- running ----------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_run_sweep_gives_a_row_per_rule_and_seed_and_the_same_numbers_twice(tmp_path):
     path = _write(
         tmp_path,
@@ -182,6 +183,7 @@ def test_a_run_sweep_gives_a_row_per_rule_and_seed_and_the_same_numbers_twice(tm
     pd.testing.assert_frame_equal(_metrics(t1), _metrics(t2))
 
 
+@pytest.mark.slow
 def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, capsys):
     path = _write(
         tmp_path,
@@ -200,6 +202,7 @@ def _records(out: Path) -> int:
     return len(list((out / "points").glob("*.json"))) if (out / "points").is_dir() else 0
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_loses_no_finished_point(tmp_path):
     path = _array_sweep(tmp_path, 'seed = [0, 1, 2, 3, 4, 5]\n"array.rows" = [64, 96]\n')
     out = tmp_path / "o"
@@ -276,6 +279,7 @@ def test_summary_means_and_intervals_by_hand():
     assert "| 2 | 1 ± 0 (3) |" in text
 
 
+@pytest.mark.slow
 def test_overhead_benchmark_prints_its_line(capsys):
     import importlib.util
 

@@ -99,6 +99,7 @@ def cluster(tmp_path):
                 p.kill()
 
 
+@pytest.mark.slow
 def test_a_killed_worker_loses_no_point_and_duplicates_none(tmp_path, cluster):
     addr, workers = cluster
     path = _write(
