@@ -512,3 +512,47 @@ def nominal_count(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1, lq0, 
         n = (math.exp(nl * y1) - math.exp(nl * y0)) / (nl * c)
     # a target on the window's bound within one step: one pulse, clipped there, reaches it
     return max(n, 1.0) if at_bound else n
+
+
+@numba.njit(cache=True, inline="always")
+def nominal_train(m, levels, positions, abrupt, pn, x0, x1, count, polarity, amplitude_V, q0, q1):
+    """The state a *nominal* cell (parameters ``pn``, factors ``q0, q1`` of
+    :func:`pulse_factors` at ``pn``) reaches after ``count`` noiseless pulses: what a
+    controller that knows only the card and the pulses it applied believes.  SNO in closed
+    form, RRAM pulse by pulse; spin the expected wall position (a switch with probability
+    ``q0`` per pulse), which need not be a whole position."""
+    if count <= 0:
+        return x0, x1
+    if m == MODEL_SNO:
+        y0, y1, _ = sno_train(pn, x0, x1, count, polarity, amplitude_V, 0.0, q0, q1)
+        return y0, y1
+    if m == MODEL_SPIN:
+        last = positions - 1.0
+        x = x0 + (q0 * count if polarity > 0 else -q0 * count)
+        return (0.0 if x < 0.0 else (last if x > last else x)), x1
+    for _ in range(count):
+        x0, x1 = pulse(
+            m, levels, positions, abrupt, pn, x0, x1, polarity, amplitude_V, q0, q1, 1.0, 0.0
+        )
+    return x0, x1
+
+
+@numba.njit(cache=True, inline="always")
+def state_reading(m, positions, pn, x0, x1, g_S):
+    """A believed state ``(x0, x1)`` moved to present the read conductance ``g_S`` under the
+    nominal card: SNO moves its fast reservoir (where programming acts), then the slow one if
+    the fast one is at a bound; RRAM's state is its conductance; spin the (fractional) wall
+    position.  Unchanged where the read equals what the state presents."""
+    g_lo, g_hi = window(m, pn)
+    g = min(max(g_S, g_lo), g_hi)
+    if m == MODEL_RRAM:
+        return g, x1
+    if m == MODEL_SPIN:
+        return (g - pn.spin_g_ap_S) / (pn.spin_g_p_S - pn.spin_g_ap_S) * (positions - 1.0), x1
+    d = (conductance(m, positions, pn, x0, x1) - g) / pn.sno_g0_S  # dopant the read says more
+    if d == 0.0:
+        return x0, x1
+    y0 = min(max(x0 + d / pn.sno_amp_fast, 0.0), 1.0)
+    rest = d - (y0 - x0) * pn.sno_amp_fast
+    y1 = min(max(x1 + rest / pn.sno_amp_slow, 0.0), 1.0) if pn.sno_amp_slow > 0.0 else x1
+    return y0, y1

@@ -21,8 +21,8 @@ from xbar.synapses.layout import load_settings
 
 @numba.njit(cache=True)
 def derive_row(D, r):
-    """Row ``r``'s weights, and for an ideal read its noise variances and conductance sum,
-    from the stored conductances."""
+    """Row ``r``'s weights (true and believed), and for an ideal read its noise variances and
+    conductance sum, from the stored conductances."""
     S = load_settings(D.settings[0])
     cols = S.cols
     rows = S.rows
@@ -35,6 +35,11 @@ def derive_row(D, r):
         g = cells[j * rows + r].g_S
         g_other = cells[(j + n if differential else n) * rows + r].g_S
         D.w[r, j] = (g - g_other) / scale
+    if not S.oracle:
+        B = D.belief
+        for j in range(n):
+            g = B[j * rows + r].g_S
+            D.w_belief[r, j] = (g - B[(j + n if differential else n) * rows + r].g_S) / scale
     if S.nodal:
         return
     total = 0.0
@@ -63,9 +68,11 @@ def derive_all(D):
 @numba.njit(cache=True)
 def initialise(D, w0, t_s):
     """Put every weight cell at the conductance of ``w0`` (and the other cells at ``g_min``),
-    at equilibrium (:func:`xbar.devices.packed.set_state`); not part of the pulse schedule."""
+    at equilibrium (:func:`xbar.devices.packed.set_state`); not part of the pulse schedule.
+    The model controller's belief is the same target's state under the nominal card."""
     S = load_settings(D.settings[0])
     p0 = load_params(D.params[0])
+    pn = load_params(D.nominal[0])
     rows = S.rows
     n = S.n_out
     g_other = S.g_other_S
@@ -81,14 +88,24 @@ def initialise(D, w0, t_s):
             cell.t_anchor_s = t_s
             cell.t_pulse_s = t_s
             cell.g_S = C.present(S, p, x0, x1, cell.stuck, 0.0)
+            if not S.oracle:  # the controller knows the state it wrote, by the nominal card
+                b = D.belief[c]
+                bx0, bx1 = P.set_state(S.model, S.levels, S.positions, pn, target)
+                b.x0 = bx0
+                b.x1 = bx1
+                b.t_anchor_s = t_s
+                b.t_pulse_s = t_s
+                b.g_S = C.present(S, pn, bx0, bx1, P.STUCK_NONE, 0.0)
     derive_all(D)
 
 
 @numba.njit(cache=True)
 def sync(D, t_s):
-    """Bring the stored conductances (and what reads derive from them) up to ``t_s``."""
+    """Bring the stored conductances, true and believed (and what derives from them), up to
+    ``t_s``."""
     S = load_settings(D.settings[0])
     p0 = load_params(D.params[0])
+    pn = load_params(D.nominal[0])
     nu = S.drift_nu
     rows = S.rows
     changed = np.zeros(rows, dtype=np.bool_)
@@ -108,6 +125,15 @@ def sync(D, t_s):
             if g != cell.g_S:
                 cell.g_S = g
                 changed[r] = True
+        if not S.oracle:  # the controller's belief relaxes by the nominal card
+            for r in range(rows):
+                b = D.belief[col * rows + r]
+                if nu <= 0.0 and b.t_anchor_s >= t_s - 1e-9:
+                    continue
+                g = C.believed(S, pn, b, t_s, C.NO_HOLD)[2]
+                if g != b.g_S:
+                    b.g_S = g
+                    changed[r] = True
     for r in range(rows):
         if changed[r]:
             derive_row(D, r)

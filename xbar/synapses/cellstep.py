@@ -7,7 +7,9 @@ time, a replay and a read of the conductances all move cells through these inlin
 * :func:`present` -- the conductance a state presents (levels, drift, faults);
 * :func:`train` -- the state after ``count`` pulses, and their energy;
 * :func:`leak` -- the state after an SNO gate-leak interval;
-* :func:`weight_terms` -- a weight and its read noise variance from its cells' conductances.
+* :func:`weight_terms` -- a weight and its read noise variance from its cells' conductances;
+* :func:`believed`, :func:`believe` -- the controller's model of a cell (the nominal card
+  through the pulses it applied), read and advanced.
 
 They take scalars and records (the settings ``S``, a cell's parameters ``p``, a cell) and
 return scalars: a compiled call that passes arrays costs a reference-count update per array,
@@ -258,6 +260,51 @@ def count_pulses(cnt, phase, count, energy):
         cnt.pulses_disturb += count
 
 
+@numba.njit(cache=True, inline="always")
+def believed(S, pn, b, t_s, hold):
+    """The controller's belief ``b`` (a cell record) of a cell at ``t_s``: its state relaxed
+    by the nominal card ``pn`` and the conductance that state presents (no fault: the
+    controller does not know of one); ``(x0, x1, g, hold)``."""
+    x0, x1, hold = relax(S.model, pn, b.x0, b.x1, t_s - b.t_anchor_s, hold)
+    return x0, x1, present(S, pn, x0, x1, P.STUCK_NONE, t_s - b.t_pulse_s), hold
+
+
+@numba.njit(cache=True, inline="always")
+def believe(S, pn, b, x0, x1, count, polarity, amplitude_V, q0, q1, t_s):
+    """The controller applied ``count`` pulses at ``t_s`` to a cell it believed in state
+    ``(x0, x1)``: its belief ``b`` becomes the nominal card's answer
+    (:func:`xbar.devices.packed.nominal_train`, factors ``q0, q1`` at ``pn``), anchored at
+    ``t_s``; returns the believed conductance, S."""
+    m = S.model
+    y0, y1 = P.nominal_train(
+        m, S.levels, S.positions, S.abrupt, pn, x0, x1, count, polarity, amplitude_V, q0, q1
+    )
+    anchor(b, y0, y1, t_s, count)
+    g = present(S, pn, y0, y1, P.STUCK_NONE, 0.0)
+    b.g_S = g
+    return g
+
+
+@numba.njit(cache=True)
+def set_believed_conductance(D, r, col, g_new):
+    """Store the controller's believed conductance of cell ``(r, col)`` and the believed
+    weights that derive from it (the model controller's; the oracle's belief is the cell)."""
+    S = load_settings(D.settings[0])
+    n = S.n_out
+    rows = S.rows
+    B = D.belief
+    B[col * rows + r].g_S = g_new
+    scale = S.scale_S
+    if S.differential:
+        j = col if col < n else col - n
+        D.w_belief[r, j] = (B[j * rows + r].g_S - B[(j + n) * rows + r].g_S) / scale
+    elif col < n:
+        D.w_belief[r, col] = (g_new - B[n * rows + r].g_S) / scale
+    else:
+        for j in range(n):
+            D.w_belief[r, j] = (B[j * rows + r].g_S - g_new) / scale
+
+
 @numba.njit(cache=True)
 def set_conductance(D, r, col, g_new):
     """Store cell ``(r, col)``'s presented conductance (of any physical column) and refresh
@@ -314,6 +361,13 @@ def pulse_cell(D, r, col, t_s, count, polarity, amplitude_V, width_s, phase, hol
         )
     anchor(cell, y0, y1, t_s, count)
     set_conductance(D, r, col, present(S, p, y0, y1, stuck, 0.0))
+    if not S.oracle:
+        pn = load_params(D.nominal[0])
+        b = D.belief[c]
+        bx0, bx1, _ = relax(S.model, pn, b.x0, b.x1, t_s - b.t_anchor_s, NO_HOLD)
+        q0, q1 = P.pulse_factors(S.model, pn, amplitude_V, width_s)
+        g_b = believe(S, pn, b, bx0, bx1, count, polarity, amplitude_V, q0, q1, t_s)
+        set_believed_conductance(D, r, col, g_b)
     cnt = D.counters[0]
     count_pulses(cnt, phase, count, e)
     if S.record:

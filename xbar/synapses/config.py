@@ -12,6 +12,7 @@
     r_sense = 1.0             # ohm
     refresh = "image"         # when a nodal read's transfer matrix is recomputed
     programming = "open_loop" # "open_loop" | "verify"
+    controller = "model"      # "model" (nominal card + what it applied) | "oracle"
 
 Every field is a :func:`xbar.schema.spec` record field (unit and range in its
 metadata); :func:`synapse_config` validates the table, loads the card (it must
@@ -83,6 +84,14 @@ class SynapseConfig(WireTable):
         "Programming: count pulses from the nominal card's response at the cell's present "
         "state ('open_loop'), or read - program - verify ('verify').",
         choices=("open_loop", "verify"),
+    )
+    controller: str = param(
+        "model",
+        "What the programming controller knows: the nominal card, each cell's initial state, "
+        "the pulses it applied and the time, tracking a believed state per cell by the "
+        "nominal kinetics ('model'); or each cell's true hidden state ('oracle', an upper "
+        "bound no real controller reaches).",
+        choices=("model", "oracle"),
     )
     verify_tol: float = param(
         0.01, "Verify: stop when the read weight is this close to the target.", lo=0, lo_open=True

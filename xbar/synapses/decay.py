@@ -46,18 +46,33 @@ def _leak_cells(D, S, p0, j, t0_s, t_end, bias_V, rows_mask, whole, uniform, cle
     hold = C.NO_HOLD
     keep = C.NO_LEAK
     base = C.leak_target(p0, S.g_leak_S, C.NO_BASE)[1]
+    oracle = S.oracle
+    belief = D.belief
+    pn = load_params(D.nominal[0])
+    hold_b = C.NO_HOLD
+    keep_b = C.NO_LEAK
+    base_b = C.NO_BASE
     for r in range(rows):
         if not (whole or rows_mask[r]):
             continue
         c = j * rows + r
         cell = D.cells[c]
         p = p0 if uniform else load_params(D.params[c])
+        oc = C.other_cell(S, r, j)
+        if not oracle:  # the controller's belief leaks by the nominal card at the same bias
+            b = belief[c]
+            moved_b, g_b, hold_b, keep_b, base_b = C.leak(
+                S, pn, b, t0_s, t_end, bias_V, hold_b, keep_b, base_b, False, clean
+            )
+            if moved_b:
+                b.g_S = g_b
+                D.w_belief[r, j] = (g_b - belief[oc].g_S) / scale
         moved, g_new, hold, keep, base = C.leak(
             S, p, cell, t0_s, t_end, bias_V, hold, keep, base, uniform, clean
         )
         if not moved:
             continue
-        g_other = D.cells[C.other_cell(S, r, j)].g_S
+        g_other = D.cells[oc].g_S
         w, var = C.weight_terms(diff, scale, sigma2, g_new, g_other)
         if ideal:
             D.row_g_S[r] += g_new - cell.g_S
@@ -95,6 +110,7 @@ def decay_cells(D, lam, t0_s, duration_s, rows_mask, whole):
     w_base = (S.g_leak_S - S.g_other_S) / S.scale_S
     t_end = t0_s + duration_s
     cnt = D.counters[0]
+    w_belief = D.w_belief
     dw = np.zeros(rows)
     changed = False
     for j in range(S.n_out):
@@ -121,7 +137,7 @@ def decay_cells(D, lam, t0_s, duration_s, rows_mask, whole):
         else:
             keep = math.exp(-lam[j])
             for r in range(rows):
-                dw[r] = (w_base - D.w[r, j]) * (1.0 - keep) if (whole or rows_mask[r]) else 0.0
+                dw[r] = (w_base - w_belief[r, j]) * (1.0 - keep) if (whole or rows_mask[r]) else 0.0
             program_column(D, j, dw, t_end, PHASE_DECAY)
     if changed:
         cnt.updated = True

@@ -191,6 +191,7 @@ class DeviceSynapses(WeightStore):
         settings["cols"] = self.n_cols
         settings["param_stride"] = int(spread)
         settings["any_stuck"] = bool(pk.stuck.any())
+        settings["oracle"] = config.controller == "oracle"
         settings["verify"] = config.programming == "verify"
         settings["verify_iterations"] = config.verify_iterations
         settings["v_half"] = config.scheme == "v_half"
@@ -223,13 +224,16 @@ class DeviceSynapses(WeightStore):
         cells["stuck"] = pk.stuck
         streams = self.cells.streams
         w = np.zeros((n_in, n))
+        oracle = config.controller == "oracle"
         self._state = DeviceState(
             settings=settings,
             counters=np.zeros(1, dtype=COUNTERS),
             cells=cells,
+            belief=cells if oracle else np.zeros_like(cells),
             params=np.ascontiguousarray(pk.params if spread else pk.params[:1]),
             nominal=pk.nominal,
             w=w,
+            w_belief=w if oracle else np.zeros((n_in, n)),
             w_read=w if config.read != "nodal" else np.zeros((n_in, n)),
             noise_var=np.zeros((n_in, n)),
             ref_var=np.zeros(n_in),
@@ -374,8 +378,9 @@ class DeviceSynapses(WeightStore):
         self._after_update()
 
     def normalise(self, total: float, *, t_s: float = 0.0) -> None:
-        """Scale each column to sum to ``total``, programmed as a recovery update."""
-        sums = self._state.w.sum(axis=0)
+        """Scale each column to sum to ``total`` (the sums of the weights the controller
+        believes), programmed as a recovery update."""
+        sums = self._state.w_belief.sum(axis=0)
         factors = np.where(sums > 0, total / np.where(sums > 0, sums, 1.0), 1.0)
         factors[np.abs(factors - 1.0) <= self.config.normalise_tol] = 1.0
         self._t_s = t_s
@@ -384,8 +389,15 @@ class DeviceSynapses(WeightStore):
         self._after_update()
 
     def weights(self) -> np.ndarray:
-        """The programmed weights (noise-free conductances through the mapping)."""
+        """The programmed weights: the cells' true conductances through the mapping, noise
+        free, ``(n_inputs, n_outputs)``."""
         return self._state.w.copy()
+
+    def believed_weights(self) -> np.ndarray:
+        """The weights the controller believes it programmed (:data:`controller
+        <xbar.synapses.config.SynapseConfig>`; the oracle's are :meth:`weights`),
+        ``(n_inputs, n_outputs)``."""
+        return self._state.w_belief.copy()
 
     def conductances(self, t_s: float | None = None) -> np.ndarray:
         """Every cell's presented conductance ``(n_inputs, n_cols)`` at ``t_s`` (default: the

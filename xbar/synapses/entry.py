@@ -3,8 +3,8 @@
 Registered for :class:`~xbar.synapses.layout.DeviceState`: a read of one spiking row (the
 crossbar's ideal or nodal read matrix; the read energy of a training read), the step's read
 noise and ADC, the programming of a row or a column (:mod:`xbar.synapses.programming`), the
-programmed weights, a decay phase (:mod:`xbar.synapses.decay`), and the pauses a full record
-buffer or a read refreshed after every update asks for.
+weights the controller believes it programmed, a decay phase (:mod:`xbar.synapses.decay`),
+and the pauses a full record buffer or a read refreshed after every update asks for.
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def _apply_column(store, j, dw_col, t_s):
 
 @seam.programmed.implement(DeviceState)
 def _programmed(store):
-    return store.w
+    return store.w_belief
 
 
 @seam.decay.implement(DeviceState)

@@ -8,6 +8,11 @@ reference cell ``(i, n)`` at ``g_min``); either way ``w = (G - G_other) / scale_
 ``scale_S = (g_max - g_min) / w_max``.  Cells are stored column by column: cell ``(r, col)``
 is ``cells[col * rows + r]``, so a column's cells are contiguous.
 
+A *controller* programs the cells.  It knows what a real one would: the nominal card, each
+cell's initial state, the pulses it applied and the clock; it keeps a believed state per cell
+(``belief``), advanced by the nominal kinetics, and decides from it.  The ``oracle``
+controller decides from the cells' true states instead, an upper bound.
+
 Each cell keeps an *anchor*: its state just after its last change and that time
 (``t_anchor_s``).  Between changes it relaxes under the card's hold regime; its state at a
 later time is computed from the anchor in one closed-form step, so a read changes nothing and
@@ -34,6 +39,7 @@ SETTINGS = np.dtype(
         ("cols", np.int64),
         ("param_stride", np.int64),  # 1: a parameter record per cell (spread); 0: one for all
         ("any_stuck", np.bool_),
+        ("oracle", np.bool_),  # the controller reads the cells' true states (upper bound)
         ("verify", np.bool_),
         ("verify_iterations", np.int64),
         ("v_half", np.bool_),
@@ -112,13 +118,21 @@ class DeviceState(NamedTuple):
         ``(1,)`` :data:`COUNTERS`.
     cells
         ``(cols * rows,)`` :data:`CELL`, column by column.
+    belief
+        ``(cols * rows,)`` :data:`CELL`: the controller's model of each cell, advanced by the
+        nominal card through every pulse it applied and every hold (``pulses`` and ``stuck``
+        unused).  The oracle controller's belief is ``cells`` itself.
     params
         The cells' parameters, :data:`xbar.devices.packed.PARAMS`: one record per cell where a
         device-to-device spread makes them differ, else one record (``param_stride`` 0).
     nominal
         ``(1,)`` :data:`~xbar.devices.packed.PARAMS`: the nominal card, all a controller knows.
     w
-        ``(rows, n_out)``: the programmed weights (what the rules see, and an ideal read).
+        ``(rows, n_out)``: the programmed weights, the cells' true ones (what an ideal read
+        sees).
+    w_belief
+        ``(rows, n_out)``: the weights the controller believes it programmed, from ``belief``
+        (what the rules see and the normalisation scales); ``w`` itself for the oracle.
     w_read
         ``(rows, n_out)``: what a read sees (``w`` itself for an ideal read; the nodal read's
         weights, refreshed from the transfer matrix, otherwise).
@@ -141,9 +155,11 @@ class DeviceState(NamedTuple):
     settings: np.ndarray
     counters: np.ndarray
     cells: np.ndarray
+    belief: np.ndarray
     params: np.ndarray
     nominal: np.ndarray
     w: np.ndarray
+    w_belief: np.ndarray
     w_read: np.ndarray
     noise_var: np.ndarray
     ref_var: np.ndarray

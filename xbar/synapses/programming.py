@@ -1,19 +1,22 @@
 r"""Pulse programming of a device crossbar: weight change -> pulses -> device update (compiled).
 
-The rule asks for ``dw``; the target is ``clip(w + dw, 0, w_max)`` and the conductance
-change ``dG = (w* - w) scale_S`` (:mod:`xbar.synapses.layout` for the mapping).
+The rule asks for ``dw``; the target is ``clip(w + dw, 0, w_max)`` and the conductance change
+``dG = (w* - w) scale_S`` (:mod:`xbar.synapses.layout` for the mapping).
 
-*Open loop*: the count of pulses is what the nominal card's response needs from the cell's
-present state for ``dG`` (:func:`xbar.devices.packed.nominal_count`), rounded stochastically
-(floor plus a Bernoulli remainder, so the expected change is the one asked for and small
-changes are not lost), at most ``max_pulses``.  *Verify*: read (with the card's read noise)
-- program - read again, at most ``verify_iterations`` corrections, until the read weight is
-within ``verify_tol``; correction pulses are recorded as phase ``verify``.  The cell's own
+The *controller* decides from what it knows (:mod:`xbar.synapses.layout`): the model controller
+from its believed state of each cell (the nominal card through every pulse it applied), the
+oracle from the cell's true state. *Open loop*: the count of pulses is what the nominal card's
+response needs from the (believed) state for ``dG``
+(:func:`xbar.devices.packed.nominal_count`), rounded stochastically (floor plus a Bernoulli
+remainder, so the expected change is the one asked for and small changes are not lost), at most
+``max_pulses``. *Verify*: read (with the card's read noise and, for the model controller, the
+ADC) - program - read again, at most ``verify_iterations`` corrections, until the read weight
+is within ``verify_tol``; correction pulses are recorded as phase ``verify``. The cell's own
 (spread) parameters, cycle-to-cycle noise, levels and stuck faults decide what the pulses do.
 
 **Write disturb** (``v_half``): while pulses program cells of one column (or row), the other
-cells of the programmed rows (columns) and the unprogrammed cells of that column (row) see
-half the amplitude for the same slots, and change by the card's own voltage response.
+cells of the programmed rows (columns) and the unprogrammed cells of that column (row) see half
+the amplitude for the same slots, and change by the card's own voltage response.
 
 Every cell moves through the steps of :mod:`xbar.synapses.cellstep`.
 """
@@ -30,6 +33,7 @@ from xbar.devices import packed as P
 from xbar.devices.packed import load_params
 from xbar.synapses import cellstep as C
 from xbar.synapses.layout import load_settings
+from xbar.synapses.reads import adc
 from xbar.synapses.records import PHASE_DECAY, PHASE_DISTURB, PHASE_RECOVERY, PHASE_VERIFY
 
 NO_QN = (np.nan, np.nan, np.nan, np.nan, np.nan, np.nan)
@@ -82,44 +86,80 @@ def count_for(S, cnt, pn, x0, x1, dg, amplitude_V, width_s, u, qn):
     return round_count(S, cnt, n_real, u), pol, qn
 
 
+@numba.njit(cache=True, inline="always")
+def _read_back(S, D, b, r, j, w_read, g_b_other, t_s):
+    """The model controller takes a verify read (weight ``w_read``) as its belief: the
+    believed state moves to present the read conductance
+    (:func:`xbar.devices.packed.state_reading`), unless it already reads so."""
+    pn = load_params(D.nominal[0])
+    x0, x1, g_b, _ = C.believed(S, pn, b, t_s, C.NO_HOLD)
+    if w_read == (g_b - g_b_other) / S.scale_S:
+        return
+    g = w_read * S.scale_S + g_b_other
+    y0, y1 = P.state_reading(S.model, S.positions, pn, x0, x1, g)
+    b.x0 = y0
+    b.x1 = y1
+    b.t_anchor_s = t_s
+    C.set_believed_conductance(D, r, j, C.present(S, pn, y0, y1, P.STUCK_NONE, t_s - b.t_pulse_s))
+
+
 @numba.njit(cache=True)
 def _verify_weight(D, r, j, dw, t_s, phase):
     """Program weight ``(r, j)`` by ``dw`` at ``t_s`` by read - program - verify: the first
     train, then at most ``verify_iterations`` corrections; returns the pulses applied of each
-    polarity ``(n_up, n_down)`` (for the write-disturb bookkeeping)."""
+    polarity ``(n_up, n_down)`` (for the write-disturb bookkeeping).  The model controller
+    reads through the card's read noise and the ADC, counts pulses at its believed state and
+    takes the last read as its belief; the oracle reads without the ADC and counts at the
+    true state."""
     S = load_settings(D.settings[0])
     p0 = load_params(D.params[0])
     c = j * S.rows + r
     cell = D.cells[c]
+    b = D.belief[c]
     p = p0 if S.param_stride == 0 else load_params(D.params[c])
     scale = S.scale_S
-    g_other = D.cells[C.other_cell(S, r, j)].g_S
+    oc = C.other_cell(S, r, j)
+    g_other = D.cells[oc].g_S
+    g_b_other = D.belief[oc].g_S
+    oracle = S.oracle
+    adc_bits = 0 if oracle else S.adc_bits
     hold = C.NO_HOLD
     qmemo = C.NO_Q
     qn = NO_QN
+    pn = load_params(D.nominal[0])
     x0, x1, hold = C.relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
-    w_now = (C.present(S, p, x0, x1, cell.stuck, t_s - cell.t_pulse_s) - g_other) / scale
+    if oracle:
+        w_now = (C.present(S, p, x0, x1, cell.stuck, t_s - cell.t_pulse_s) - g_other) / scale
+    else:
+        w_now = (C.believed(S, pn, b, t_s, C.NO_HOLD)[2] - g_b_other) / scale
     w_tgt = _clip(w_now + dw, S.w_max)
     tol = S.verify_tol
     sigma = S.read_noise
     amp = S.amplitude_V
     width = S.width_s
     cnt = D.counters[0]
-    pn = load_params(D.nominal[0])
     n_up = 0
     n_down = 0
     corrections = S.verify_iterations
+    w_read = 0.0
     for it in range(corrections + 2):
         x0, x1, hold = C.relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
         g_read = C.present(S, p, x0, x1, cell.stuck, t_s - cell.t_pulse_s)
         if sigma > 0.0:
             g_read = max(g_read * (1.0 + sigma * X.normal(D.rng_read)), 0.0)
         cnt.e_read_J += S.v_read_V**2 * g_read * S.read_width_s
-        err = w_tgt - (g_read - g_other) / scale
+        w_read = (g_read - g_other) / scale
+        if adc_bits > 0:
+            w_read = adc(w_read, adc_bits, S.adc_full_scale)
+        err = w_tgt - w_read
         if abs(err) <= tol:
+            if not oracle:
+                _read_back(S, D, b, r, j, w_read, g_b_other, t_s)
             return n_up, n_down
         if it == corrections + 1:
             break
+        if not oracle:
+            x0, x1, _, _ = C.believed(S, pn, b, t_s, C.NO_HOLD)
         n, pol, qn = count_for(S, cnt, pn, x0, x1, err * scale, amp, width, -1.0, qn)
         if n == 0:
             break
@@ -130,6 +170,8 @@ def _verify_weight(D, r, j, dw, t_s, phase):
         else:
             n_down += n
     cnt.verify_failed += 1
+    if not oracle:
+        _read_back(S, D, b, r, j, w_read, g_b_other, t_s)
     return n_up, n_down
 
 
@@ -148,7 +190,11 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
     cnt = D.counters[0]
     pn = load_params(D.nominal[0])
     per_train = not along_column or S.v_half or S.verify
+    oracle = S.oracle
+    belief = D.belief
+    w_belief = D.w_belief
     hold = C.NO_HOLD
+    hold_b = C.NO_HOLD
     qmemo = C.pulse_factors(S.model, p0, amp, width, C.NO_Q)[2]
     qn = NO_QN
     n_pulses = 0
@@ -160,17 +206,29 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
         r, j = (k, line) if along_column else (line, k)
         c = j * rows + r
         cell = D.cells[c]
+        b = belief[c]
         p = p0 if uniform else load_params(D.params[c])
         x0, x1, hold = C.relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold, uniform)
         stuck = cell.stuck
-        g = C.present(S, p, x0, x1, stuck, t_s - cell.t_pulse_s)
-        g_other = D.cells[C.other_cell(S, r, j)].g_S
-        w_now = (g - g_other) / scale
+        oc = C.other_cell(S, r, j)
+        g_other = D.cells[oc].g_S
+        if oracle:  # decide at the true state
+            bx0 = x0
+            bx1 = x1
+            g_b = C.present(S, p, x0, x1, stuck, t_s - cell.t_pulse_s)
+            g_b_other = g_other
+        else:  # decide at the believed state
+            bx0, bx1, g_b, hold_b = C.believed(S, pn, b, t_s, hold_b)
+            g_b_other = belief[oc].g_S
+        w_now = (g_b - g_b_other) / scale
         w_tgt = _clip(w_now + d, w_max)
         u = X.uniform(D.rng_round)
-        n, pol, qn = count_for(S, cnt, pn, x0, x1, (w_tgt - w_now) * scale, amp, width, u, qn)
+        n, pol, qn = count_for(S, cnt, pn, bx0, bx1, (w_tgt - w_now) * scale, amp, width, u, qn)
         if n <= 0:
             continue
+        if not oracle:
+            g_b = C.believe(S, pn, b, bx0, bx1, n, pol, amp, qn[2], qn[3], t_s)
+            w_belief[r, j] = (g_b - g_b_other) / scale
         y0, y1, e, exact, qmemo = C.train(S, p, x0, x1, stuck, n, pol, amp, width, qmemo, uniform)
         if not exact:
             y0, y1, e = C.noisy_train(
@@ -299,15 +357,16 @@ def program_row(D, r, dw, t_s, phase):
 
 @numba.njit(cache=True)
 def scale_columns(D, factors, t_s):
-    """Scale each weight column ``j`` by ``factors[j]`` (programmed as a recovery update;
-    a factor of exactly 1 is skipped)."""
+    """Scale each weight column ``j`` by ``factors[j]`` (of the weights the controller
+    believes; programmed as a recovery update; a factor of exactly 1 is skipped)."""
     S = load_settings(D.settings[0])
     rows = S.rows
+    w_belief = D.w_belief
     dw = np.empty(rows)
     for j in range(S.n_out):
         f = factors[j] - 1.0
         if f == 0.0:
             continue
         for r in range(rows):
-            dw[r] = D.w[r, j] * f
+            dw[r] = w_belief[r, j] * f
         program_column(D, j, dw, t_s, PHASE_RECOVERY)
