@@ -14,7 +14,10 @@ figures and pulse records off) for every rule and seed on these synapses:
   ideal read: the cost of variability alone;
 * ``sno_wires`` -- the noiseless card read by nodal analysis with 2.5 ohm wires: the cost of
   wire resistance alone;
-* ``sno_variable_wires`` -- both (``examples/sequential_digits_sno_variable.toml``).
+* ``sno_variable_wires`` -- both (``examples/sequential_digits_sno_variable.toml``);
+* ``<kind>_oracle`` -- ``rram``, ``spin``, ``sno_variable`` and ``sno_variable_wires``
+  programmed by the oracle controller (each cell's hidden state: an upper bound) in place of
+  the model controller (the nominal card and the pulses applied).
 
 and prints, per seed set, the mean ``acc_seen`` after the last task and paired comparisons
 (mean difference, 95 % paired-t confidence interval, wins/losses): each device against ideal
@@ -59,6 +62,12 @@ SYNAPSES: dict[str, tuple[str, dict]] = {
     "sno_wires": ("sequential_digits_sno.toml", WIRES),
     "sno_variable_wires": ("sequential_digits_sno_variable.toml", {}),
 }
+#: The same arrays programmed by the oracle controller (it reads each cell's hidden state: an
+#: upper bound) instead of the model controller of the configs.
+ORACLE = {"controller": "oracle"}
+for _kind in ("rram", "spin", "sno_variable", "sno_variable_wires"):
+    _name, _changes = SYNAPSES[_kind]
+    SYNAPSES[f"{_kind}_oracle"] = (_name, {**_changes, **ORACLE})
 
 
 def _config(kind: str, rule: str, seed: int, data: str, count: int | None = None):
@@ -180,6 +189,10 @@ def main(argv=None) -> int:
         if "asp" in a.rules and "powerlaw" in a.rules:
             for k in a.synapses:
                 print(f"  asp - powerlaw on {k}: {paired(acc(k, 'asp'), acc(k, 'powerlaw'))}")
+        for k in a.synapses:
+            if f"{k}_oracle" in a.synapses:
+                for r in a.rules:
+                    print(f"  {k} model - oracle, {r}: {paired(acc(k, r), acc(f'{k}_oracle', r))}")
         for k in ("sno_variable", "sno_wires", "sno_variable_wires"):
             if k in a.synapses and "sno" in a.synapses:
                 for r in a.rules:

@@ -28,6 +28,8 @@ def test_device_accuracy_script_small(tmp_path, capsys):
         "--synapses",
         "ideal",
         "sno",
+        "rram",
+        "rram_oracle",
         "--rules",
         "powerlaw",
         "asp",
@@ -41,11 +43,12 @@ def test_device_accuracy_script_small(tmp_path, capsys):
     assert _script("device_accuracy").main(args) == 0
     text = capsys.readouterr().out
     assert "sno - ideal, asp:" in text and "asp - powerlaw on sno:" in text
+    assert "rram model - oracle, asp:" in text
     rows = list(csv.DictReader(open(out)))
-    assert len(rows) == 2 * 2 * 2
+    assert len(rows) == 4 * 2 * 2
     # a rerun finds every row done and runs nothing
     assert _script("device_accuracy").main(args) == 0
-    assert len(list(csv.DictReader(open(out)))) == 8
+    assert len(list(csv.DictReader(open(out)))) == 16
 
 
 def test_device_learning_script_small(shared_dir, capsys):

@@ -22,14 +22,14 @@ REPO = Path(__file__).resolve().parents[2]
 PERFECT = str(REPO / "examples" / "devices" / "perfect_rram.toml")
 
 
-def _store(card, controller, *, sigma=None, w0=None, **extra):
+def _store(card, controller, *, sigma=None, w0=None, track_belief=None, **extra):
     doc = {"card": card, "controller": controller, "max_pulses": 1000, **extra}
     if sigma is not None:
         doc["d2d_sigma"] = sigma
     cfg = synapse_config(doc, source="t.toml", base_dir=None)
     if w0 is None:
         w0 = np.random.default_rng(0).uniform(0.2, 0.8, (32, 8))
-    return DeviceSynapses(cfg, w0, w_base=0.1, rng=1)
+    return DeviceSynapses(cfg, w0, w_base=0.1, rng=1, track_belief=track_belief)
 
 
 def _updates(store, n_updates, seed=2):
@@ -57,7 +57,12 @@ def _belief_error(store):
     ],
 )
 def test_on_a_noiseless_nominal_card_both_controllers_give_the_same_store(card, extra):
-    stores = [_updates(_store(card, c, **extra), 12) for c in ("model", "oracle")]
+    """The model controller's belief kept apart from the cells (as on a card with spread)
+    stays the cells' own state, bit for bit: so where nothing can part them the store uses
+    the cells as the belief."""
+    stores = [
+        _updates(_store(card, c, track_belief=True, **extra), 12) for c in ("model", "oracle")
+    ]
     for s in stores:
         s.decay(5.0, np.full(s.n_outputs, 0.3), w_base=0.1, t_s=20.0)
         s.normalise(12.0, t_s=30.0)
@@ -80,7 +85,7 @@ def test_a_noiseless_network_run_is_the_same_under_either_controller():
         cfg = synapse_config(
             {"card": "sno_synapse", "controller": controller}, source="t.toml", base_dir=None
         )
-        store = DeviceSynapses(cfg, w0, w_base=w_base, rng=1)
+        store = DeviceSynapses(cfg, w0, w_base=w_base, rng=1, track_belief=True)
         net = Network(
             p,
             64,

@@ -128,6 +128,10 @@ class DeviceSynapses(WeightStore):
         Seed, :class:`numpy.random.SeedSequence` or Generator for every draw: the cells'
         device-to-device spread and faults, cycle noise, stochastic switching, read noise and
         stochastic rounding, each on its own stream.
+    track_belief
+        Whether the model controller keeps its belief apart from the cells (``None``: only
+        where the card has something that could part them; they are then the same numbers).
+        Ignored by the oracle controller.
 
     Raises
     ------
@@ -145,6 +149,7 @@ class DeviceSynapses(WeightStore):
         w_max: float = 1.0,
         w_base: float = 0.0,
         rng=None,
+        track_belief: bool | None = None,
     ) -> None:
         w0 = np.ascontiguousarray(w0, dtype=np.float64)
         if w0.ndim != 2:
@@ -191,7 +196,23 @@ class DeviceSynapses(WeightStore):
         settings["cols"] = self.n_cols
         settings["param_stride"] = int(spread)
         settings["any_stuck"] = bool(pk.stuck.any())
-        settings["oracle"] = config.controller == "oracle"
+        # where nothing can part a model controller's belief from the cells (every cell the
+        # nominal card, no cycle noise, faults or stochastic switching, no verify read it
+        # could take for its belief), the belief is the cells themselves: the same numbers
+        # (tests/synapses/test_synapses_controller.py) at half the work
+        var = card.variability
+        belief_is_truth = (
+            not spread
+            and pk.params[:1].tobytes() == pk.nominal.tobytes()
+            and var.cycle_noise == 0
+            and not pk.stuck.any()
+            and card.model != "spin"
+            and not (config.programming == "verify" and (var.read_noise > 0 or config.adc_bits))
+        )
+        if track_belief is None:
+            track_belief = not belief_is_truth
+        oracle = config.controller == "oracle" or not track_belief
+        settings["oracle"] = oracle
         settings["verify"] = config.programming == "verify"
         settings["verify_iterations"] = config.verify_iterations
         settings["v_half"] = config.scheme == "v_half"
@@ -224,7 +245,6 @@ class DeviceSynapses(WeightStore):
         cells["stuck"] = pk.stuck
         streams = self.cells.streams
         w = np.zeros((n_in, n))
-        oracle = config.controller == "oracle"
         self._state = DeviceState(
             settings=settings,
             counters=np.zeros(1, dtype=COUNTERS),
