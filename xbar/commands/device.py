@@ -145,7 +145,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     fit = sub.add_parser(
         "fit",
-        help="fit relaxation data to the SNO kinetics and write a card",
+        help="fit relaxation or pulse-response data to a card's model and write a card",
         description="Fit measured relaxation data (time_s,condition,conductance_S) to the "
         "two-reservoir SNO kinetics of the template card; write the fitted card CARD.toml and "
         "CARD.fit.csv (one double-exponential fit per phase). Data with a cell column (the "
@@ -153,14 +153,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "being one device: CARD.cell<K>.toml and CARD.cell<K>.fit.csv per cell, and "
         "CARD.cells.csv with one row of fitted values per cell (the device-to-device spread); "
         "CARD.toml itself is not written then. A mean trace is not fitted: the mean of cells "
-        "with different rates follows no one device's kinetics.",
+        "with different rates follows no one device's kinetics. Pulse-response data "
+        "(pulse,polarity,conductance_S and optionally cell: what `xbar device pulses` writes) "
+        "are fitted cell by cell to the template's pulse law (RRAM dg_pot_S, dg_dep_S, nl_pot, "
+        "nl_dep; SNO the gate's k0_fast_per_s, k0_slow_per_s; spin tau0_s) at the template's "
+        "[pulse] amplitude and width: CARD.toml holds the cells' median as nominal values and "
+        "their spread as [variability.spread] (lognormal, robust sigma of the logarithms) and "
+        "the cycle noise of the steps; CARD.cells.csv one row per cell; CARD.png data and fit.",
     )
     fit.add_argument(
         "data",
         type=Path,
         metavar="DATA",
         help="CSV with columns time_s,condition,conductance_S in time order (and optionally "
-        "cell: then one fit per cell)",
+        "cell: then one fit per cell), or pulse,polarity,conductance_S (and optionally cell)",
     )
     fit.add_argument(
         "--out",
@@ -173,7 +179,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--template",
         default="sno_gas",
         metavar="CARD",
-        help="card whose conditions, targets and structure the fitted card keeps",
+        help="card whose conditions, targets and structure the fitted card keeps (for pulse "
+        "data: the model, window and pulse; e.g. rram, sno_synapse, spin_dw)",
     )
     fit.set_defaults(func=cmd_fit)
 
@@ -385,7 +392,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
     per_cell = has_cell_column(args.data)
     stem = args.out.stem
     outs = [args.out.with_name(stem + ".fit.csv"), args.out.with_name(stem + ".cells.csv")]
-    outs.append(args.out)
+    outs += [args.out, args.out.with_suffix(".png")]
     for out in outs:
         for inp in (args.data, Path(args.template) if args.template else None):
             if inp is not None and Path(inp).exists() and out.resolve() == Path(inp).resolve():
@@ -393,6 +400,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
                     f"--out would overwrite the input {inp}", source=str(args.out), field="--out"
                 )
     template = load_card(args.template)
+    if _is_pulse_data(args.data):
+        return _fit_pulse_data(args, template)
     if not per_cell:
         result = fit_relaxation(
             args.data, template=template, name=stem, progress=sys.stderr.isatty()
@@ -421,6 +430,37 @@ def cmd_fit(args: argparse.Namespace) -> int:
     summary = args.out.with_name(stem + ".cells.csv")
     cell_table(results).to_csv(summary, index=False, float_format="%.10g")
     print(f"{len(results)} cells fitted one by one; fitted values per cell -> {summary}")
+    return 0
+
+
+def _is_pulse_data(path: Path) -> bool:
+    """Whether a CSV's header names ``pulse`` and ``polarity`` (pulse-response data)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            header = {c.strip() for c in fh.readline().strip().split(",")}
+    except OSError:
+        return False
+    return {"pulse", "polarity"} <= header
+
+
+def _fit_pulse_data(args: argparse.Namespace, template) -> int:
+    """``xbar device fit`` of pulse-response data: the fitted card, per-cell table, figure."""
+    from xbar.devices.fit import read_table
+    from xbar.devices.pulsefit import fit_pulses, write_pulse_fit
+
+    frame = read_table(args.data)
+    result = fit_pulses(frame, template, source=str(args.data))
+    card, cells, png = write_pulse_fit(result, template, frame, args.out, data_name=args.data.name)
+    n = len(result.cells)
+    print(f"{n} cell{'s' if n != 1 else ''} fitted to the {template.model} pulse law -> {card}")
+    for path, value in result.nominal.items():
+        sigma = result.spread.get(path)
+        print(
+            f"  {path} = {value:.4g}" + (f", spread sigma {sigma:.3g}" if sigma is not None else "")
+        )
+    if result.cycle_noise == result.cycle_noise:
+        print(f"  cycle noise (step residuals) {result.cycle_noise:.3g}")
+    print(f"  per cell -> {cells}; data and fit -> {png}")
     return 0
 
 

@@ -88,10 +88,10 @@ def read_relaxation_csv(path: str | Path, *, conditions: tuple[str, ...]) -> pd.
         Missing columns, non-numeric or non-finite values, time not strictly
         increasing, non-positive conductance, or a condition not in ``conditions``.
     """
-    return check_relaxation_frame(_read_csv(path), conditions=conditions, source=str(path))
+    return check_relaxation_frame(read_table(path), conditions=conditions, source=str(path))
 
 
-def _read_csv(path: str | Path) -> pd.DataFrame:
+def read_table(path: str | Path) -> pd.DataFrame:
     """The CSV as read (memory and format checked, contents not)."""
     source = str(path)
     from xbar.resources import memory_limit_bytes
@@ -374,7 +374,7 @@ def fit_relaxation_cells(
         unusable (the message names the cell).
     """
     source = "<data>" if isinstance(data, pd.DataFrame) else str(data)
-    df = data if isinstance(data, pd.DataFrame) else _read_csv(data)
+    df = data if isinstance(data, pd.DataFrame) else read_table(data)
     if "cell" not in df.columns:
         raise DataError("has no cell column: fit it with fit_relaxation", source=source)
     results = {}
