@@ -121,7 +121,7 @@ GOOD_DOWN = [(12 + k, -1, 6e-5 - 4e-6 * k) for k in range(12)]
         ([(0, 0, 1e-6), (2, 1, 2e-6), (1, 1, 3e-6)], "pulse index is not increasing"),
         (GOOD_UP, "usable depressing step"),
         ([(0, 0, 1e-6), (1, 1, 5e-3)], "outside the template's window"),
-        ([(0, 0, 1e-6), (1, 7, 2e-6)], "is not -1, 0 or +1"),
+        ([(0, 0, 1e-6), (1, 7, 2e-6)], "must be -1, 0 or +1"),
         ([(0, 0, 1e-6), (1, 1, 2e-6), (2, -1, 1.5e-6)], "usable potentiating step"),
     ],
 )

@@ -72,3 +72,12 @@ def test_device_learning_script_small(shared_dir, capsys):
         speed,
     )
     assert re.fullmatch(r"pulses_per_image device=\d+", pulses) and int(pulses.split("=")[1]) > 0
+
+
+@pytest.mark.slow
+def test_controller_error_script_prints_a_row_per_case(capsys):
+    assert _script("controller_error").main(["--spreads", "0.05", "--updates", "2"]) == 0
+    rows = capsys.readouterr().out.strip().splitlines()[1:]
+    assert len(rows) == 2 * 2 * 2
+    oracle = [r for r in rows if " oracle " in r]
+    assert all(float(r.split()[-1]) == 0.0 for r in oracle)

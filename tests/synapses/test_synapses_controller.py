@@ -109,8 +109,8 @@ def test_the_oracle_s_belief_is_the_truth(card):
 @pytest.mark.parametrize("card", ["sno_synapse", "rram"])
 def test_the_model_controller_s_error_grows_with_the_spread_and_the_updates(card):
     """Measured (32 x 8 array, 30 % of the weights changed by N(0, 0.05) per update): SNO
-    0.010 -> 0.028 (spread 0.05, 5 -> 50 updates) and 0.054 -> 0.116 (spread 0.2); RRAM
-    0.007 -> 0.024 and 0.036 -> 0.094."""
+    0.010 -> 0.028 (spread 0.05, 5 -> 50 updates) and 0.051 -> 0.117 (spread 0.2); RRAM
+    0.007 -> 0.024 and 0.035 -> 0.095 (``python benchmarks/controller_error.py``)."""
     err = {
         (s, n): _belief_error(_updates(_store(card, "model", sigma=s), n))
         for s in (0.05, 0.2)
@@ -126,7 +126,7 @@ def test_the_model_controller_s_error_grows_with_the_spread_and_the_updates(card
 @pytest.mark.parametrize("card", ["sno_synapse", "rram"])
 def test_verify_bounds_the_model_controller_s_error(card):
     """A verify read becomes the controller's belief: after 50 updates its error is the read's
-    (measured 0.0003-0.0009 against 0.023-0.12 open loop), whatever the spread."""
+    (measured at most 0.0006 against 0.024-0.12 open loop), whatever the spread."""
     for sigma in (0.05, 0.2):
         open_loop = _belief_error(_updates(_store(card, "model", sigma=sigma), 50))
         verified = _belief_error(

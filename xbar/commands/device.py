@@ -385,6 +385,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
         fit_relaxation,
         fit_relaxation_cells,
         has_cell_column,
+        header_columns,
         write_fit,
     )
     from xbar.errors import ConfigError
@@ -400,7 +401,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
                     f"--out would overwrite the input {inp}", source=str(args.out), field="--out"
                 )
     template = load_card(args.template)
-    if _is_pulse_data(args.data):
+    if {"pulse", "polarity"} <= header_columns(args.data):
         return _fit_pulse_data(args, template)
     if not per_cell:
         result = fit_relaxation(
@@ -431,16 +432,6 @@ def cmd_fit(args: argparse.Namespace) -> int:
     cell_table(results).to_csv(summary, index=False, float_format="%.10g")
     print(f"{len(results)} cells fitted one by one; fitted values per cell -> {summary}")
     return 0
-
-
-def _is_pulse_data(path: Path) -> bool:
-    """Whether a CSV's header names ``pulse`` and ``polarity`` (pulse-response data)."""
-    try:
-        with open(path, encoding="utf-8", errors="replace") as fh:
-            header = {c.strip() for c in fh.readline().strip().split(",")}
-    except OSError:
-        return False
-    return {"pulse", "polarity"} <= header
 
 
 def _fit_pulse_data(args: argparse.Namespace, template) -> int:

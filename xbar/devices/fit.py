@@ -115,14 +115,42 @@ def read_table(path: str | Path) -> pd.DataFrame:
         raise DataError(f"is not a readable CSV ({exc})", source=source) from None
 
 
-def has_cell_column(path: str | Path) -> bool:
-    """Whether the CSV's header names a ``cell`` column (a multi-cell trace)."""
+def header_columns(path: str | Path) -> set[str]:
+    """The column names of a CSV's header (empty if it cannot be read)."""
     try:
         with open(path, encoding="utf-8", errors="replace") as fh:
             header = fh.readline()
     except OSError:
-        return False
-    return "cell" in [c.strip() for c in header.strip().split(",")]
+        return set()
+    return {c.strip() for c in header.strip().split(",")}
+
+
+def has_cell_column(path: str | Path) -> bool:
+    """Whether the CSV's header names a ``cell`` column (a multi-cell trace)."""
+    return "cell" in header_columns(path)
+
+
+def finite_columns(df: pd.DataFrame, columns, *, source: str) -> pd.DataFrame:
+    """``df`` with ``columns`` as floats; a copy.
+
+    Raises
+    ------
+    DataError
+        A value of one of them is not a finite number (naming the column and the row).
+    """
+    df = df.copy()
+    for col in columns:
+        values = pd.to_numeric(df[col], errors="coerce")
+        bad = ~np.isfinite(values.to_numpy(dtype=float))
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise DataError(
+                f"must be finite numbers (row {row + 2} has {_show(df[col].iloc[row])})",
+                source=source,
+                field=col,
+            )
+        df[col] = values.astype(float)
+    return df
 
 
 def split_cells(df: pd.DataFrame, *, source: str = "<data>") -> dict[int, pd.DataFrame]:
@@ -154,18 +182,7 @@ def check_relaxation_frame(
             f"(found {', '.join(map(str, df.columns))})",
             source=source,
         )
-    df = df.copy()
-    for col in ("time_s", "conductance_S"):
-        values = pd.to_numeric(df[col], errors="coerce")
-        bad = ~np.isfinite(values.to_numpy(dtype=float))
-        if bad.any():
-            row = int(np.flatnonzero(bad)[0])
-            raise DataError(
-                f"must be finite numbers (row {row + 2} has {_show(df[col].iloc[row])})",
-                source=source,
-                field=col,
-            )
-        df[col] = values.astype(float)
+    df = finite_columns(df, ("time_s", "conductance_S"), source=source)
     if len(df) < MIN_POINTS_PER_PHASE:
         raise DataError(
             f"has {len(df)} rows; need at least {MIN_POINTS_PER_PHASE} per phase", source=source

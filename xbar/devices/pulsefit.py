@@ -36,6 +36,7 @@ import pandas as pd
 from scipy.optimize import least_squares
 
 from xbar.devices.cards import Card
+from xbar.devices.fit import finite_columns, split_cells
 from xbar.errors import DataError
 from xbar.schema import to_mapping
 from xbar.tomlwrite import dumps
@@ -77,12 +78,8 @@ class PulseFit:
     cycle_noise: float
 
 
-def is_pulse_data(frame: pd.DataFrame) -> bool:
-    """Whether a table is pulse-response data (it has ``pulse`` and ``polarity`` columns)."""
-    return {"pulse", "polarity"} <= set(frame.columns)
-
-
 def _cells(frame: pd.DataFrame, source: str) -> dict[int, pd.DataFrame]:
+    """Each cell's rows (checked), keyed by cell (one cell 0 without a ``cell`` column)."""
     missing = [c for c in PULSE_COLUMNS if c not in frame.columns]
     if missing:
         raise DataError(
@@ -90,45 +87,32 @@ def _cells(frame: pd.DataFrame, source: str) -> dict[int, pd.DataFrame]:
             f"{', '.join(missing)})",
             source=source,
         )
-    cols = [*PULSE_COLUMNS, *(["cell"] if "cell" in frame.columns else [])]
-    for c in cols:
-        values = pd.to_numeric(frame[c], errors="coerce")
-        bad = ~np.isfinite(values.to_numpy(dtype=float))
-        if bad.any():
-            row = int(np.flatnonzero(bad)[0])
-            raise DataError(
-                f"column {c!r}, row {row + 2}: {frame[c].iloc[row]!r} is not a finite number",
-                source=source,
-            )
-        frame = frame.assign(**{c: values})
-    for c in ("pulse", "polarity", *(["cell"] if "cell" in frame.columns else [])):
-        v = frame[c].to_numpy(dtype=float)
+    frame = finite_columns(frame, PULSE_COLUMNS, source=source)
+    for c in ("pulse", "polarity"):
+        v = frame[c].to_numpy()
         if not np.all(v == np.rint(v)):
             row = int(np.flatnonzero(v != np.rint(v))[0])
-            raise DataError(f"column {c!r}, row {row + 2}: not an integer", source=source)
+            raise DataError(f"must be integers (row {row + 2})", source=source, field=c)
     pol = frame["polarity"].to_numpy()
     if not np.isin(pol, (-1, 0, 1)).all():
         row = int(np.flatnonzero(~np.isin(pol, (-1, 0, 1)))[0])
         raise DataError(
-            f"column 'polarity', row {row + 2}: {pol[row]:g} is not -1, 0 or +1", source=source
+            f"must be -1, 0 or +1 (row {row + 2} has {pol[row]:g})", source=source, field="polarity"
         )
     if (frame["conductance_S"] <= 0).any():
         row = int(np.flatnonzero((frame["conductance_S"] <= 0).to_numpy())[0])
-        raise DataError(f"column 'conductance_S', row {row + 2}: not positive", source=source)
-    frame = frame.reset_index(drop=True)
-    groups = frame.groupby("cell", sort=True) if "cell" in frame.columns else [(0, frame)]
-    out = {}
-    for cell, rows in groups:
+        raise DataError(f"must be > 0 (row {row + 2})", source=source, field="conductance_S")
+    cells = split_cells(frame, source=source) if "cell" in frame.columns else {0: frame}
+    for cell, rows in cells.items():
         pulse = rows["pulse"].to_numpy()
         if np.any(np.diff(pulse) <= 0):
             k = int(np.flatnonzero(np.diff(pulse) <= 0)[0]) + 1
             raise DataError(
-                f"cell {int(cell)}: the pulse index is not increasing (row "
-                f"{int(rows.index[k]) + 2}: pulse {int(pulse[k])} after {int(pulse[k - 1])})",
+                f"cell {cell}: the pulse index is not increasing (pulse {int(pulse[k])} after "
+                f"{int(pulse[k - 1])})",
                 source=source,
             )
-        out[int(cell)] = rows
-    return out
+    return cells
 
 
 def _window(card: Card) -> tuple[float, float]:
@@ -232,6 +216,11 @@ def _sno_train(q, x0, pol, g0, a):
     return g0 * (1.0 - states @ a)
 
 
+def _logit(v: np.ndarray) -> np.ndarray:
+    v = np.clip(v, 1e-12, 1.0 - 1e-12)
+    return np.log(v / (1.0 - v))
+
+
 def _fit_sno(card: Card, cell: int, rows: pd.DataFrame, source: str) -> CellFit:
     from xbar.devices.sno import gate_field
 
@@ -255,10 +244,9 @@ def _fit_sno(card: Card, cell: int, rows: pd.DataFrame, source: str) -> CellFit:
     w = card.pulse.width_s
     q_guess = np.exp(-np.array([s.gate.k0_fast_per_s, s.gate.k0_slow_per_s]) * f * w)
     best = None
-    logit = lambda v: np.log(np.clip(v, 1e-12, 1 - 1e-12) / (1 - np.clip(v, 1e-12, 1 - 1e-12)))  # noqa: E731
     for scale in (1.0, 0.3, 3.0):
         qs = np.exp(np.log(q_guess) * scale)
-        z0 = np.concatenate([logit(qs), logit(np.array([x_eq, x_eq]))])
+        z0 = np.concatenate([_logit(qs), _logit(np.array([x_eq, x_eq]))])
         sol = least_squares(residual, z0, x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14)
         if best is None or sol.cost < best.cost:
             best = sol

@@ -35,7 +35,7 @@ def derive_row(D, r):
         g = cells[j * rows + r].g_S
         g_other = cells[(j + n if differential else n) * rows + r].g_S
         D.w[r, j] = (g - g_other) / scale
-    if not S.oracle:
+    if not S.belief_is_cells:
         B = D.belief
         for j in range(n):
             g = B[j * rows + r].g_S
@@ -88,7 +88,7 @@ def initialise(D, w0, t_s):
             cell.t_anchor_s = t_s
             cell.t_pulse_s = t_s
             cell.g_S = C.present(S, p, x0, x1, cell.stuck, 0.0)
-            if not S.oracle:  # the controller knows the state it wrote, by the nominal card
+            if not S.belief_is_cells:  # the controller knows the state it wrote (nominal card)
                 b = D.belief[c]
                 bx0, bx1 = P.set_state(S.model, S.levels, S.positions, pn, target)
                 b.x0 = bx0
@@ -125,7 +125,7 @@ def sync(D, t_s):
             if g != cell.g_S:
                 cell.g_S = g
                 changed[r] = True
-        if not S.oracle:  # the controller's belief relaxes by the nominal card
+        if not S.belief_is_cells:  # the controller's belief relaxes by the nominal card
             for r in range(rows):
                 b = D.belief[col * rows + r]
                 if nu <= 0.0 and b.t_anchor_s >= t_s - 1e-9:

@@ -361,7 +361,7 @@ def pulse_cell(D, r, col, t_s, count, polarity, amplitude_V, width_s, phase, hol
         )
     anchor(cell, y0, y1, t_s, count)
     set_conductance(D, r, col, present(S, p, y0, y1, stuck, 0.0))
-    if not S.oracle:
+    if not S.belief_is_cells:
         pn = load_params(D.nominal[0])
         b = D.belief[c]
         bx0, bx1, _ = relax(S.model, pn, b.x0, b.x1, t_s - b.t_anchor_s, NO_HOLD)

@@ -46,7 +46,7 @@ def _leak_cells(D, S, p0, j, t0_s, t_end, bias_V, rows_mask, whole, uniform, cle
     hold = C.NO_HOLD
     keep = C.NO_LEAK
     base = C.leak_target(p0, S.g_leak_S, C.NO_BASE)[1]
-    oracle = S.oracle
+    is_cells = S.belief_is_cells
     belief = D.belief
     pn = load_params(D.nominal[0])
     hold_b = C.NO_HOLD
@@ -59,7 +59,7 @@ def _leak_cells(D, S, p0, j, t0_s, t_end, bias_V, rows_mask, whole, uniform, cle
         cell = D.cells[c]
         p = p0 if uniform else load_params(D.params[c])
         oc = C.other_cell(S, r, j)
-        if not oracle:  # the controller's belief leaks by the nominal card at the same bias
+        if not is_cells:  # the controller's belief leaks by the nominal card at the same bias
             b = belief[c]
             moved_b, g_b, hold_b, keep_b, base_b = C.leak(
                 S, pn, b, t0_s, t_end, bias_V, hold_b, keep_b, base_b, False, clean

@@ -211,8 +211,8 @@ class DeviceSynapses(WeightStore):
         )
         if track_belief is None:
             track_belief = not belief_is_truth
-        oracle = config.controller == "oracle" or not track_belief
-        settings["oracle"] = oracle
+        is_cells = config.controller == "oracle" or not track_belief
+        settings["belief_is_cells"] = is_cells
         settings["verify"] = config.programming == "verify"
         settings["verify_iterations"] = config.verify_iterations
         settings["v_half"] = config.scheme == "v_half"
@@ -249,11 +249,11 @@ class DeviceSynapses(WeightStore):
             settings=settings,
             counters=np.zeros(1, dtype=COUNTERS),
             cells=cells,
-            belief=cells if oracle else np.zeros_like(cells),
+            belief=cells if is_cells else np.zeros_like(cells),
             params=np.ascontiguousarray(pk.params if spread else pk.params[:1]),
             nominal=pk.nominal,
             w=w,
-            w_belief=w if oracle else np.zeros((n_in, n)),
+            w_belief=w if is_cells else np.zeros((n_in, n)),
             w_read=w if config.read != "nodal" else np.zeros((n_in, n)),
             noise_var=np.zeros((n_in, n)),
             ref_var=np.zeros(n_in),

@@ -39,7 +39,9 @@ SETTINGS = np.dtype(
         ("cols", np.int64),
         ("param_stride", np.int64),  # 1: a parameter record per cell (spread); 0: one for all
         ("any_stuck", np.bool_),
-        ("oracle", np.bool_),  # the controller reads the cells' true states (upper bound)
+        # the controller decides from the cells' own states: the oracle, or a model controller
+        # whose belief nothing can part from them (then ``belief`` is ``cells``)
+        ("belief_is_cells", np.bool_),
         ("verify", np.bool_),
         ("verify_iterations", np.int64),
         ("v_half", np.bool_),
@@ -121,7 +123,8 @@ class DeviceState(NamedTuple):
     belief
         ``(cols * rows,)`` :data:`CELL`: the controller's model of each cell, advanced by the
         nominal card through every pulse it applied and every hold (``pulses`` and ``stuck``
-        unused).  The oracle controller's belief is ``cells`` itself.
+        unused).  ``cells`` itself where ``belief_is_cells`` (the oracle, or a card on which
+        nothing could part the two).
     params
         The cells' parameters, :data:`xbar.devices.packed.PARAMS`: one record per cell where a
         device-to-device spread makes them differ, else one record (``param_stride`` 0).
@@ -132,7 +135,8 @@ class DeviceState(NamedTuple):
         sees).
     w_belief
         ``(rows, n_out)``: the weights the controller believes it programmed, from ``belief``
-        (what the rules see and the normalisation scales); ``w`` itself for the oracle.
+        (what the rules see and the normalisation scales); ``w`` itself where
+        ``belief_is_cells``.
     w_read
         ``(rows, n_out)``: what a read sees (``w`` itself for an ideal read; the nodal read's
         weights, refreshed from the transfer matrix, otherwise).

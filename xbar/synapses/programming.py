@@ -121,14 +121,14 @@ def _verify_weight(D, r, j, dw, t_s, phase):
     oc = C.other_cell(S, r, j)
     g_other = D.cells[oc].g_S
     g_b_other = D.belief[oc].g_S
-    oracle = S.oracle
-    adc_bits = 0 if oracle else S.adc_bits
+    is_cells = S.belief_is_cells
+    adc_bits = 0 if is_cells else S.adc_bits
     hold = C.NO_HOLD
     qmemo = C.NO_Q
     qn = NO_QN
     pn = load_params(D.nominal[0])
     x0, x1, hold = C.relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
-    if oracle:
+    if is_cells:
         w_now = (C.present(S, p, x0, x1, cell.stuck, t_s - cell.t_pulse_s) - g_other) / scale
     else:
         w_now = (C.believed(S, pn, b, t_s, C.NO_HOLD)[2] - g_b_other) / scale
@@ -153,12 +153,12 @@ def _verify_weight(D, r, j, dw, t_s, phase):
             w_read = adc(w_read, adc_bits, S.adc_full_scale)
         err = w_tgt - w_read
         if abs(err) <= tol:
-            if not oracle:
+            if not is_cells:
                 _read_back(S, D, b, r, j, w_read, g_b_other, t_s)
             return n_up, n_down
         if it == corrections + 1:
             break
-        if not oracle:
+        if not is_cells:
             x0, x1, _, _ = C.believed(S, pn, b, t_s, C.NO_HOLD)
         n, pol, qn = count_for(S, cnt, pn, x0, x1, err * scale, amp, width, -1.0, qn)
         if n == 0:
@@ -170,7 +170,7 @@ def _verify_weight(D, r, j, dw, t_s, phase):
         else:
             n_down += n
     cnt.verify_failed += 1
-    if not oracle:
+    if not is_cells:
         _read_back(S, D, b, r, j, w_read, g_b_other, t_s)
     return n_up, n_down
 
@@ -190,7 +190,7 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
     cnt = D.counters[0]
     pn = load_params(D.nominal[0])
     per_train = not along_column or S.v_half or S.verify
-    oracle = S.oracle
+    is_cells = S.belief_is_cells
     belief = D.belief
     w_belief = D.w_belief
     hold = C.NO_HOLD
@@ -212,7 +212,7 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
         stuck = cell.stuck
         oc = C.other_cell(S, r, j)
         g_other = D.cells[oc].g_S
-        if oracle:  # decide at the true state
+        if is_cells:  # decide at the cell's own state
             bx0 = x0
             bx1 = x1
             g_b = C.present(S, p, x0, x1, stuck, t_s - cell.t_pulse_s)
@@ -226,7 +226,7 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
         n, pol, qn = count_for(S, cnt, pn, bx0, bx1, (w_tgt - w_now) * scale, amp, width, u, qn)
         if n <= 0:
             continue
-        if not oracle:
+        if not is_cells:
             g_b = C.believe(S, pn, b, bx0, bx1, n, pol, amp, qn[2], qn[3], t_s)
             w_belief[r, j] = (g_b - g_b_other) / scale
         y0, y1, e, exact, qmemo = C.train(S, p, x0, x1, stuck, n, pol, amp, width, qmemo, uniform)
