@@ -105,3 +105,23 @@ def test_clear_stale_removes_only_the_kernel_modules_caches_and_only_after_a_cha
     (pkg / "plain.py").write_text("x = 2\n")  # a kernel may read any module's constants
     assert numba_cache.clear_stale(pkg) == 2
     assert other.exists()  # only kernel caches go
+
+
+def test_the_parts_left_out_of_the_digest_compile_nothing():
+    """An edit of the parts above the network leaves the kernels cached: they define no
+    compiled function (and tests/test_layers.py holds that nothing below imports them)."""
+    package = Path(numba_cache.__file__).resolve().parent
+    left_out = [
+        p
+        for p in package.rglob("*.py")
+        if "__pycache__" not in p.parts
+        and p.relative_to(package).parts[0] in numba_cache.ABOVE_KERNELS
+    ]
+    assert left_out, "ABOVE_KERNELS names no part of the package"
+    for path in left_out:
+        text = path.read_text()
+        for word in ("njit", "vectorize", "@numba.jit", "generated_jit"):
+            assert word not in text, f"{path.relative_to(package)} compiles ({word})"
+    kept = {p.relative_to(package).parts[0] for p in numba_cache.kernel_sources(package)}
+    assert not kept & set(numba_cache.ABOVE_KERNELS)
+    assert {"snn", "synapses", "devices", "learning", "array"} <= kept

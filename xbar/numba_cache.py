@@ -29,10 +29,20 @@ from pathlib import Path
 STAMP_NAME = "numba_sources.sha256"
 
 
+#: The parts of the package above the network (``tests/test_layers.py`` ranks them): they
+#: compile nothing, and no compiled code can reach them, for a part imports only parts
+#: below it -- so an edit of them leaves every kernel current.
+ABOVE_KERNELS = ("cli.py", "commands", "configref.py", "sweeps", "experiments")
+
+
 def kernel_sources(package: Path) -> list[Path]:
-    """The package's source files (all of them: a kernel may read any module's constants),
-    sorted."""
-    return sorted(p for p in package.rglob("*.py") if "__pycache__" not in p.parts)
+    """The source files a kernel can depend on, sorted: every module of the package (a
+    kernel may read any module's constants) except those of :data:`ABOVE_KERNELS`."""
+    return sorted(
+        p
+        for p in package.rglob("*.py")
+        if "__pycache__" not in p.parts and p.relative_to(package).parts[0] not in ABOVE_KERNELS
+    )
 
 
 def sources_digest(package: Path, sources: list[Path]) -> str:
