@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from xbar.cli import main
-from xbar.devices.cards import load_card
+from xbar.devices.cards import load_card, parameter_table
 from xbar.devices.pulsefit import fit_pulses
 
 RRAM_SPREAD = """
@@ -27,14 +27,13 @@ sigma = 0.1
 distribution = "lognormal"
 """
 
-SNO_SPREAD = """
-[variability.spread."sno.gate.k0_fast_per_s"]
-sigma = 0.1
-distribution = "lognormal"
-[variability.spread."sno.gate.k0_slow_per_s"]
-sigma = 0.1
-distribution = "lognormal"
-"""
+SNO_RATES = tuple(
+    f"conditions.{c}.k_{r}_per_s" for c in ("dope", "undope") for r in ("fast", "slow")
+)
+SNO_SPREAD = "".join(
+    f'[variability.spread."sno.{path}"]\nsigma = 0.1\ndistribution = "lognormal"\n'
+    for path in SNO_RATES
+)
 
 
 def _card_with_spread(tmp: Path, shipped: str, spread: str, **pulse) -> Path:
@@ -60,7 +59,7 @@ def _pulses(card: Path, out: Path, n: int, cells: int) -> Path:
     "shipped,spread,paths,n",
     [
         ("rram", RRAM_SPREAD, ("dg_pot_S", "dg_dep_S", "nl_pot", "nl_dep"), 40),
-        ("sno_synapse", SNO_SPREAD, ("gate.k0_fast_per_s", "gate.k0_slow_per_s"), 400),
+        ("sno_synapse", SNO_SPREAD, SNO_RATES, 400),
     ],
 )
 def test_pulses_of_a_card_with_spread_fit_back_to_its_nominal_and_spread(
@@ -74,12 +73,10 @@ def test_pulses_of_a_card_with_spread_fit_back_to_its_nominal_and_spread(
     fitted = load_card(out)
     truth = load_card(card)
     model = truth.model
+    got, want = parameter_table(fitted), parameter_table(truth)
     for path in paths:
-        node_f, node_t = getattr(fitted, model), getattr(truth, model)
-        for key in path.split(".")[:-1]:
-            node_f, node_t = getattr(node_f, key), getattr(node_t, key)
-        key = path.split(".")[-1]
-        assert getattr(node_f, key) == pytest.approx(getattr(node_t, key), rel=0.10), path
+        full = f"{model}.{path}"
+        assert got[full] == pytest.approx(want[full], rel=0.10), path
         sigma = fitted.variability.spread[f"{model}.{path}"].sigma
         assert sigma == pytest.approx(0.1, rel=0.30), path
     cells = pd.read_csv(tmp_path / "fit.cells.csv")

@@ -94,24 +94,28 @@ def test_verify_reaches_its_tolerance_on_a_noiseless_card():
     assert c.verify_failed == 0 and c.pulses_verify > 0
 
 
-def test_noiseless_sno_leak_matches_the_ideal_asp_leak():
-    """The gate leak regime over a rest realises exp(-lam) of each column's distance from
-    w_base (the same factor the ideal store applies), to rounding."""
+def test_commanded_sno_gate_leak_matches_the_ideal_asp_leak(tmp_path):
+    """decay = 'commanded' on a card with a gate leak regime: over a rest it realises
+    exp(-lam) of each column's distance from w_base (the factor the ideal store applies), to
+    rounding."""
+    card = tmp_path / "sno_leaky.toml"
+    text = (device_models_dir() / "sno_synapse.toml").read_text()
+    assert "v_slope_V = 0.25\n" in text
+    card.write_text(text.replace("v_slope_V = 0.25\n", "v_slope_V = 0.25\nk_leak_per_s = 1.0\n", 1))
     w0 = w_init(32, 4, seed=5)
-    s = store({"card": "sno_synapse"}, w0, w_base=0.1)
+    s = store({"card": str(card), "decay": "commanded"}, w0, w_base=0.1, tmp=tmp_path)
     lam = np.array([0.0, 1e-4, 0.05, 1.3])
     s.decay(0.15, lam, w_base=0.1, t_s=0.0)
     ideal = 0.1 + (w0 - 0.1) * np.exp(-lam)[None, :]
-    # the hold regime (hours) adds a relative drift of ~1e-6 over 0.15 s on column 0
-    np.testing.assert_allclose(s.weights(), ideal, atol=2e-6)
-    np.testing.assert_allclose(s.weights()[:, 1:], ideal[:, 1:], atol=2e-6)
+    # the hold regime (hours) adds a relative drift of ~1e-5 over 0.15 s
+    np.testing.assert_allclose(s.weights(), ideal, atol=2e-5)
     assert s.counters().pulses_decay == 3  # one gate-leak interval per leaking column
 
 
 @pytest.mark.parametrize("card", ["rram", "spin_dw"])
-def test_leak_pulses_move_non_volatile_cells_toward_the_baseline(card):
+def test_commanded_leak_pulses_move_non_volatile_cells_toward_the_baseline(card):
     w0 = np.full((200, 2), 0.6)
-    s = store({"card": card, "max_pulses": 1000}, w0, w_base=0.1)
+    s = store({"card": card, "max_pulses": 1000, "decay": "commanded"}, w0, w_base=0.1)
     before = s.weights()
     s.decay(0.15, np.array([0.0, 0.7]), w_base=0.1, t_s=0.0)
     w = s.weights()
@@ -168,7 +172,7 @@ def test_cycle_noise_and_spread_act_during_learning(tmp_path):
         .replace(
             "[variability]",
             "[variability]\ncycle_noise = 0.3\n"
-            '[variability.spread."sno.gate.k0_fast_per_s"]\nsigma = 0.2',
+            '[variability.spread."sno.conditions.dope.k_fast_per_s"]\nsigma = 0.2',
         )
     )
     w0 = np.full((40, 3), 0.3)
@@ -209,7 +213,7 @@ def test_read_noise_acts_per_read(tmp_path):
     spikes[:, :10] = 1
     out = s.forward(spikes)
     g = s.conductances()
-    expected_sd = 0.05 * np.sqrt((g[:10, 0] ** 2 + g[:10, 2] ** 2).sum()) / s.scale_S
+    expected_sd = 0.05 * np.sqrt((g[:10, 0] ** 2 + g[:10, 2] ** 2).sum()) / abs(s.scale_S)
     assert out[:, 0].mean() == pytest.approx(10 * s.weights()[0, 0], rel=0.01)
     assert out[:, 0].std() == pytest.approx(expected_sd, rel=0.05)
 

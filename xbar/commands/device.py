@@ -1,4 +1,4 @@
-"""``xbar devices`` and ``xbar device simulate|pulses|fit``.
+"""``xbar devices`` and ``xbar device simulate|pulses|fit|derive``.
 
 ``simulate`` and ``pulses`` leave the project's run record in ``--out DIR``
 (:mod:`xbar.records`): ``config.toml`` is the card used, as a TOML card that the
@@ -156,7 +156,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "with different rates follows no one device's kinetics. Pulse-response data "
         "(pulse,polarity,conductance_S and optionally cell: what `xbar device pulses` writes) "
         "are fitted cell by cell to the template's pulse law (RRAM dg_pot_S, dg_dep_S, nl_pot, "
-        "nl_dep; SNO the gate's k0_fast_per_s, k0_slow_per_s; spin tau0_s) at the template's "
+        "nl_dep; SNO the doping and undoping conditions' rates of a derived synapse card, or the "
+        "gate's k0_fast_per_s, k0_slow_per_s; spin tau0_s) at the template's "
         "[pulse] amplitude and width: CARD.toml holds the cells' median as nominal values and "
         "their spread as [variability.spread] (lognormal, robust sigma of the logarithms) and "
         "the cycle noise of the steps; CARD.cells.csv one row per cell; CARD.png data and fit.",
@@ -183,6 +184,107 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "data: the model, window and pulse; e.g. rram, sno_synapse, spin_dw)",
     )
     fit.set_defaults(func=cmd_fit)
+
+    der = sub.add_parser(
+        "derive",
+        help="turn an SNO film card into a synapse card: its kinetics, time-compressed",
+        description="Write a synapse card from an SNO film card (shipped, e.g. sno_gas, or "
+        "written by `xbar device fit`): the film's two reservoirs, amplitudes and targets with "
+        "every rate divided by F; its doping condition (sno.stimulus, H2) becomes the doping "
+        "pulse (polarity -1) and its undoping condition (sno.rest_condition, air) the undoping "
+        "pulse (+1), so that back-to-back pulses of width w are the film's exposure for w/F. "
+        "What the film cannot give (retention while the gate floats, pulse width, amplitude "
+        "law, conductance scale) is written in [card.assumptions].",
+    )
+    der.add_argument("card", metavar="CARD", help="the film card: a shipped name or a TOML file")
+    der.add_argument(
+        "--time-scale",
+        required=True,
+        type=float,
+        metavar="F",
+        help="time compression F > 0: one synapse second is 1/F film seconds (the shipped "
+        "sno_synapse: F = 1/360000, a 10 us pulse is 3.6 s of gas exposure); required",
+    )
+    der.add_argument(
+        "--out", required=True, type=Path, metavar="SYN_TOML", help="the synapse card; required"
+    )
+    der.add_argument("--name", default=None, help="the card's name (default: the file's stem)")
+    der.add_argument("--width-s", type=float, default=1.0e-5, help="pulse width, s (default 1e-5)")
+    der.add_argument(
+        "--amplitude-V",
+        type=float,
+        default=1.0,
+        help="pulse amplitude at which a pulse is exactly the film's exposure, V (default 1)",
+    )
+    der.add_argument(
+        "--v-slope-V",
+        type=float,
+        default=0.25,
+        help="voltage of an e-fold change of the rates, V (default 0.25)",
+    )
+    der.add_argument(
+        "--retention-s",
+        type=float,
+        default=36000.0,
+        help="fast-reservoir time constant while the gate floats, s (default 36000: 10 h)",
+    )
+    der.add_argument(
+        "--g-pristine-S",
+        type=float,
+        default=None,
+        help="the synapse's undoped conductance, S (default: the film's)",
+    )
+    der.add_argument("--overwrite", action="store_true", help="replace an existing SYN_TOML")
+    der.set_defaults(func=cmd_derive)
+
+
+def cmd_derive(args: argparse.Namespace) -> int:
+    """``xbar device derive``: a synapse card from a film card."""
+    from xbar.devices.cards import card_from_mapping
+    from xbar.devices.derive import SynapseAssumptions, synapse_table
+    from xbar.errors import ConfigError
+    from xbar.tomlwrite import dumps
+
+    film = load_card(args.card)
+    source = Path(film.source) if film.source else None
+    if source is not None and source.exists() and args.out.resolve() == source.resolve():
+        raise ConfigError(
+            f"--out would overwrite the input {source}", source=str(args.out), field="--out"
+        )
+    if args.out.exists() and not args.overwrite:
+        raise ConfigError(
+            f"{args.out} exists (pass --overwrite to replace it)",
+            source=str(args.out),
+            field="--out",
+        )
+    table = synapse_table(
+        film,
+        args.time_scale,
+        name=args.name or args.out.stem,
+        assumptions=SynapseAssumptions(
+            width_s=args.width_s,
+            amplitude_V=args.amplitude_V,
+            v_slope_V=args.v_slope_V,
+            retention_s=args.retention_s,
+            g_pristine_S=args.g_pristine_S,
+        ),
+    )
+    header = (
+        f"Synapse card derived from {film.name} by `xbar device derive --time-scale "
+        f"{args.time_scale:g}`: the film's two-reservoir kinetics with every rate divided by F.\n"
+        "Measured (the source card): amplitudes, targets, the rates' ratios. Assumed: see "
+        "[card.assumptions]. The numbers are as good as the source card's: see its own notes."
+    )
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(dumps(table, header=header), encoding="utf-8")
+    card = card_from_mapping(table, source=str(args.out))
+    s = card.sno
+    print(f"{card.name}: derived from {film.name}, F = {args.time_scale:g} -> {args.out}")
+    for cond in ("dope", "undope", "hold"):
+        c = s.conditions[cond]
+        tau_f, tau_s = 1 / c.k_fast_per_s, 1 / c.k_slow_per_s
+        print(f"  {cond}: tau_fast = {tau_f:.4g} s, tau_slow = {tau_s:.4g} s")
+    return 0
 
 
 def card_summary(card: Card) -> tuple[str, str]:

@@ -32,12 +32,39 @@ MODELS = ("sno", "rram", "spin")
 
 
 @dataclass(frozen=True)
+class Assumptions:
+    """What a derived card assumes where its source card's data say nothing (each with its
+    reason), written by ``xbar device derive``."""
+
+    retention: str = field(default="", metadata=spec("Retention while the gate floats."))
+    pulse_width: str = field(default="", metadata=spec("The programming pulse's width."))
+    amplitude_law: str = field(default="", metadata=spec("How the rates depend on amplitude."))
+    conductance: str = field(default="", metadata=spec("The cell's conductance scale."))
+
+
+@dataclass(frozen=True)
 class CardInfo:
     """Identification of a card."""
 
     name: str = field(metadata=spec("Short name of the card, e.g. 'sno_gas'."))
     model: str = field(metadata=spec("Device model the card parametrises.", choices=MODELS))
     description: str = field(default="", metadata=spec("One line shown by `xbar devices`."))
+    derived_from: str = field(
+        default="",
+        metadata=spec("The card this one was derived from by `xbar device derive` ('' = none)."),
+    )
+    time_scale: float = field(
+        default=1.0,
+        metadata=spec(
+            "Time compression F of a derived card: its rates are the source's divided by F "
+            "(1 = not compressed).",
+            lo=0,
+            lo_open=True,
+        ),
+    )
+    assumptions: Assumptions | None = field(
+        default=None, metadata=spec("What a derived card assumes, with the reasons.")
+    )
 
 
 # --------------------------------------------------------------------------- SNO
@@ -69,10 +96,12 @@ class SnoCondition:
 class SnoGate:
     """Electrically gated (pulse-driven) operation of an SNO cell (Supp. I).
 
-    During a pulse of amplitude ``V`` and width ``w`` both reservoirs relax
-    toward 0 (polarity +1: protons pulled out, conductance up, potentiation) or
-    toward 1 (polarity -1: protons driven in, conductance down, depression)
-    at the field-dependent rates ``k = k0 * exp((|V| - v_ref_V) / v_slope_V)``.
+    A pulse of polarity +1 pulls protons out (undoping, conductance up), -1 drives them in
+    (doping, conductance down).  With ``dope`` and ``undope`` naming conditions (a synapse
+    derived from a film: the doping condition is the film's H2, the undoping one its air),
+    a pulse of amplitude ``V`` and width ``w`` is that condition's exposure for ``w`` with
+    every rate times ``exp((|V| - v_ref_V) / v_slope_V)``.  Otherwise both reservoirs relax
+    toward 0 (+1) or 1 (-1) at ``k = k0 * exp((|V| - v_ref_V) / v_slope_V)``.
 
     Leak regime (optional, ``k_leak_per_s > 0``): with the gate held at a small bias
     ``V`` against the equilibrium of a baseline doping, both reservoirs relax
@@ -80,15 +109,33 @@ class SnoGate:
     (zero at zero bias; the exponential law above at high bias).
     """
 
-    k0_fast_per_s: float = field(
-        metadata=spec("Fast-reservoir rate at |V| = v_ref_V.", unit="1/s", lo=0, lo_open=True)
-    )
-    k0_slow_per_s: float = field(
-        metadata=spec("Slow-reservoir rate at |V| = v_ref_V.", unit="1/s", lo=0, lo_open=True)
-    )
     v_ref_V: float = field(metadata=spec("Reference gate amplitude.", unit="V", lo=0, lo_open=True))
     v_slope_V: float = field(
         metadata=spec("Voltage for an e-fold change of the rates.", unit="V", lo=0, lo_open=True)
+    )
+    k0_fast_per_s: float = field(
+        default=0.0,
+        metadata=spec(
+            "Fast-reservoir rate at |V| = v_ref_V (when the gate names no conditions).",
+            unit="1/s",
+            lo=0,
+        ),
+    )
+    k0_slow_per_s: float = field(
+        default=0.0,
+        metadata=spec(
+            "Slow-reservoir rate at |V| = v_ref_V (when the gate names no conditions).",
+            unit="1/s",
+            lo=0,
+        ),
+    )
+    dope: str = field(
+        default="",
+        metadata=spec("Condition a doping pulse (polarity -1) applies ('' = use k0_*)."),
+    )
+    undope: str = field(
+        default="",
+        metadata=spec("Condition an undoping pulse (polarity +1) applies ('' = use k0_*)."),
     )
     k_leak_per_s: float = field(
         default=0.0,
@@ -500,6 +547,32 @@ def _check_sno(p: SnoParams, source: str) -> None:
             source=source,
             field="sno.stimulus",
         )
+    g = p.gate
+    if g is not None:
+        if bool(g.dope) != bool(g.undope):
+            raise CardError(
+                "name both the doping and the undoping condition, or neither (then k0_fast_per_s "
+                "and k0_slow_per_s give the pulse law)",
+                source=source,
+                field="sno.gate.dope" if not g.dope else "sno.gate.undope",
+            )
+        for key in ("dope", "undope"):
+            name = getattr(g, key)
+            if name and name not in p.conditions:
+                raise CardError(
+                    f"must name a condition of sno.conditions ({', '.join(p.conditions)}); "
+                    f"got {name!r}",
+                    source=source,
+                    field=f"sno.gate.{key}",
+                )
+        if not g.dope:
+            for key in ("k0_fast_per_s", "k0_slow_per_s"):
+                if not getattr(g, key) > 0:
+                    raise CardError(
+                        "must be > 0 when the gate names no dope/undope conditions",
+                        source=source,
+                        field=f"sno.gate.{key}",
+                    )
     if p.rest_condition and p.rest_condition not in p.conditions:
         raise CardError(
             f"must be '' or a condition of sno.conditions ({', '.join(p.conditions)}); "

@@ -41,7 +41,9 @@ MODEL_SNO, MODEL_RRAM, MODEL_SPIN = 0, 1, 2
 MODEL_CODES = {"sno": MODEL_SNO, "rram": MODEL_RRAM, "spin": MODEL_SPIN}
 
 #: Each model's per-cell parameters: (field of :data:`PARAMS`, path in the card).  An SNO
-#: cell's hold regime is the card's rest condition (``sno.conditions.<rest>.*``).
+#: cell's hold regime is the card's rest condition (``sno.conditions.<rest>.*``); its pulse
+#: law per polarity (``up`` +1, ``down`` -1) is :func:`xbar.devices.sno.gate_law`'s, a card path
+#: or a constant target.
 PARAM_PATHS: dict[str, tuple[tuple[str, str], ...]] = {
     "sno": (
         ("sno_g0_S", "sno.g_pristine_S"),
@@ -51,8 +53,14 @@ PARAM_PATHS: dict[str, tuple[tuple[str, str], ...]] = {
         ("sno_hold_k_slow_per_s", "sno.conditions.{rest}.k_slow_per_s"),
         ("sno_hold_target_fast", "sno.conditions.{rest}.target_fast"),
         ("sno_hold_target_slow", "sno.conditions.{rest}.target_slow"),
-        ("sno_k0_fast_per_s", "sno.gate.k0_fast_per_s"),
-        ("sno_k0_slow_per_s", "sno.gate.k0_slow_per_s"),
+        ("sno_up_k_fast_per_s", "{up.k_fast}"),
+        ("sno_up_k_slow_per_s", "{up.k_slow}"),
+        ("sno_up_target_fast", "{up.target_fast}"),
+        ("sno_up_target_slow", "{up.target_slow}"),
+        ("sno_down_k_fast_per_s", "{down.k_fast}"),
+        ("sno_down_k_slow_per_s", "{down.k_slow}"),
+        ("sno_down_target_fast", "{down.target_fast}"),
+        ("sno_down_target_slow", "{down.target_slow}"),
         ("sno_v_ref_V", "sno.gate.v_ref_V"),
         ("sno_v_slope_V", "sno.gate.v_slope_V"),
         ("sno_k_leak_per_s", "sno.gate.k_leak_per_s"),
@@ -120,7 +128,15 @@ def _param_paths(cells: CellArray) -> tuple[tuple[str, str], ...]:
                 source=card.source or card.name,
                 field="sno.rest_condition",
             )
-        return tuple((f, path.format(rest=hold)) for f, path in PARAM_PATHS["sno"])
+        law = sno.gate_law(card)
+        out = []
+        for f, path in PARAM_PATHS["sno"]:
+            if path.startswith("{") and path != "{rest}":
+                way, key = path[1:-1].split(".")
+                out.append((f, law[way][key]))
+            else:
+                out.append((f, path.format(rest=hold)))
+        return tuple(out)
     return PARAM_PATHS[card.model]
 
 
@@ -185,8 +201,12 @@ def pack(cells: CellArray) -> PackedCells:
     params = np.zeros(n, dtype=PARAMS)
     nominal = np.zeros(1, dtype=PARAMS)
     for name, path in _param_paths(cells):
-        params[name] = np.broadcast_to(np.asarray(cells.params[path], float), cells.shape).ravel()
-        nominal[name] = nominal_table[path]
+        if isinstance(path, str):
+            value = cells.params[path]
+            nominal[name] = nominal_table[path]
+        else:  # a constant of the card's law (an SNO k0 gate's targets)
+            value = nominal[name] = path
+        params[name] = np.broadcast_to(np.asarray(value, float), cells.shape).ravel()
     x0 = np.zeros(n)
     x1 = np.zeros(n)
     if card.model == "sno":
@@ -295,15 +315,33 @@ def relax(m, p, x0, x1, f0, f1):
 
 
 @numba.njit(cache=True, inline="always")
-def pulse_factors(m, p, amplitude_V, width_s):
-    """What one pulse of this amplitude and width does, per cell: SNO the two reservoirs'
-    per-pulse factors ``q = exp(-k w)``; RRAM the pulse strength
+def sno_law(p, polarity):
+    """An SNO cell's pulse law for ``polarity``: the two reservoirs' rates at ``v_ref`` and
+    their targets, ``(k_fast, k_slow, target_fast, target_slow)``."""
+    if polarity > 0:
+        return (
+            p.sno_up_k_fast_per_s,
+            p.sno_up_k_slow_per_s,
+            p.sno_up_target_fast,
+            p.sno_up_target_slow,
+        )
+    return (
+        p.sno_down_k_fast_per_s,
+        p.sno_down_k_slow_per_s,
+        p.sno_down_target_fast,
+        p.sno_down_target_slow,
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def pulse_factors(m, p, polarity, amplitude_V, width_s):
+    """What one pulse of this polarity, amplitude and width does, per cell: SNO the two
+    reservoirs' per-pulse factors ``q = exp(-k w)``; RRAM the pulse strength
     ``(w / w_ref) exp((|V| - v_ref) / v_slope)``; spin the switching probability."""
     if m == MODEL_SNO:
         f = sno.gate_field(amplitude_V, p.sno_v_ref_V, p.sno_v_slope_V)
-        return math.exp(-p.sno_k0_fast_per_s * f * width_s), math.exp(
-            -p.sno_k0_slow_per_s * f * width_s
-        )
+        k_f, k_s, _, _ = sno_law(p, polarity)
+        return math.exp(-k_f * f * width_s), math.exp(-k_s * f * width_s)
     if m == MODEL_RRAM:
         return rram.strength_cell(
             amplitude_V, width_s, p.rram_v_ref_V, p.rram_v_slope_V, p.rram_width_ref_s
@@ -319,9 +357,10 @@ def pulse(m, levels, positions, abrupt, p, x0, x1, polarity, amplitude_V, q0, q1
     :func:`pulse_factors` (``noise``: cycle-to-cycle factor; ``u``: a uniform draw for
     stochastic spin switching)."""
     if m == MODEL_SNO:
+        _, _, t_f, t_s = sno_law(p, polarity)
         return (
-            sno.pulse_step_cell(x0, polarity, q0, noise),
-            sno.pulse_step_cell(x1, polarity, q1, noise),
+            sno.pulse_step_cell(x0, t_f, q0, noise),
+            sno.pulse_step_cell(x1, t_s, q1, noise),
         )
     if m == MODEL_RRAM:
         return rram.pulse_strength_cell(
@@ -349,13 +388,14 @@ def sno_train(p, x0, x1, count, polarity, amplitude_V, width_s, q0, q1):
     """``count`` noiseless SNO gate pulses in closed form: each maps ``x -> t + (x - t) q``,
     so ``x_n = t + (x - t) q^n``; returns the state and the energy, which sums the
     geometric series of the conductances before each pulse, J."""
-    target = 0.0 if polarity > 0 else 1.0
+    _, _, t_f, t_s = sno_law(p, polarity)
     sum_g = float(count)
     out0 = x0
     out1 = x1
     for k in range(2):
         q = q0 if k == 0 else q1
         x = x0 if k == 0 else x1
+        target = t_f if k == 0 else t_s
         amp = p.sno_amp_fast if k == 0 else p.sno_amp_slow
         qn = q**count
         d = x - target
@@ -381,9 +421,9 @@ def nominal_step(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1):
         dg = (pn.spin_g_p_S - pn.spin_g_ap_S) / last
         return q0 * dg if polarity > 0 else -q0 * dg
     if m == MODEL_SNO:
-        target = 0.0 if polarity > 0 else 1.0
-        dxf = (target - x0) * (1.0 - q0)
-        dxs = (target - x1) * (1.0 - q1)
+        _, _, t_f, t_s = sno_law(pn, polarity)
+        dxf = (t_f - x0) * (1.0 - q0)
+        dxs = (t_s - x1) * (1.0 - q1)
         return -pn.sno_g0_S * (pn.sno_amp_fast * dxf + pn.sno_amp_slow * dxs)
     g1 = rram.pulse_strength_cell(
         x0,
@@ -406,14 +446,35 @@ def nominal_step(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1):
 
 @numba.njit(cache=True, inline="always")
 def set_state(m, levels, positions, p, g_S):
-    """The state whose conductance is nearest ``g_S`` (clipped to the window): SNO at
-    equilibrium doping (both reservoirs alike), RRAM ``g_S``, spin the nearest position."""
+    """The state whose conductance is nearest ``g_S`` (clipped to the window): SNO the state a
+    doping exposure of the pristine cell reaches (the doping pulses' law, as a continuous
+    time: the fast reservoir fills first), RRAM ``g_S``, spin the nearest position."""
     g_lo, g_hi = window(m, p)
     g = min(max(g_S, g_lo), g_hi)
     if m == MODEL_SNO:
-        x = (1.0 - g / p.sno_g0_S) / (p.sno_amp_fast + p.sno_amp_slow)
-        x = min(max(x, 0.0), 1.0)
-        return x, x
+        k_f, k_s, t_f, t_s = sno_law(p, -1)
+        a_f = p.sno_amp_fast * t_f
+        a_s = p.sno_amp_slow * t_s
+        d = 1.0 - g / p.sno_g0_S  # the relative drop to reach
+        if d <= 0.0:
+            return 0.0, 0.0
+        if d >= (a_f + a_s) * (1.0 - 1e-12):
+            return t_f, t_s
+        # drop(t) = a_f (1 - e^{-k_f t}) + a_s (1 - e^{-k_s t}) is concave: Newton from t = 0
+        # climbs to the root from below
+        t = 0.0
+        for _ in range(100):
+            ef = math.exp(-k_f * t)
+            es = math.exp(-k_s * t)
+            h = a_f * (1.0 - ef) + a_s * (1.0 - es) - d
+            dh = a_f * k_f * ef + a_s * k_s * es
+            if dh <= 0.0:
+                break
+            dt = h / dh
+            t -= dt
+            if abs(dt) <= 1e-13 * t:
+                break
+        return t_f * (1.0 - math.exp(-k_f * t)), t_s * (1.0 - math.exp(-k_s * t))
     if m == MODEL_RRAM:
         return rram.quantize_cell(g, g_lo, g_hi, levels), 0.0
     last = positions - 1.0
@@ -466,9 +527,9 @@ def nominal_count(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1, lq0, 
         step = nominal_step(m, positions, pn, x0, x1, polarity, amplitude_V, q0, q1)
         return dg_S / step if step * polarity > 0.0 else np.inf
     if m == MODEL_SNO:
-        target = 0.0 if polarity > 0 else 1.0
-        a_f = -pn.sno_g0_S * pn.sno_amp_fast * (target - x0)
-        a_s = -pn.sno_g0_S * pn.sno_amp_slow * (target - x1)
+        _, _, t_f, t_s = sno_law(pn, polarity)
+        a_f = -pn.sno_g0_S * pn.sno_amp_fast * (t_f - x0)
+        a_s = -pn.sno_g0_S * pn.sno_amp_slow * (t_s - x1)
         reach = a_f + a_s
         if reach * polarity <= 0.0 or abs(dg_S) >= abs(reach) * (1.0 - 1e-12):
             return np.inf

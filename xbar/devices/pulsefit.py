@@ -12,9 +12,11 @@ law:
   least-squares line (steps that end on a bound of the window are left out; a slope of the
   wrong sign, steps growing toward the bound, fits as ``nl = 0``);
 * **SNO** -- each gate pulse moves both reservoirs a fixed fraction of their distance to the
-  polarity's target, ``x -> t + (x - t) q``; the two factors ``q`` (and the cell's starting
-  doping) are fitted to the whole train by least squares and turned into the gate's rates
-  ``k0 = -ln q / (f w)`` at the template's field factor ``f``;
+  polarity's target, ``x -> t + (x - t) q``; the factors ``q`` (and the cell's starting
+  doping) are fitted to the whole train by least squares and turned into rates
+  ``k = -ln q / (f w)`` at the template's field factor ``f``: one pair for both polarities
+  (``sno.gate.k0_*``), or, where the gate names a doping and an undoping condition (a
+  derived synapse card), a pair per polarity (those conditions' rates);
 * **spin** -- a pulse moves the wall one position with probability ``P``; ``P`` is the
   fraction of the pulses that moved it (those not stopped at an end), turned into the
   attempt time ``tau0_s`` of the template's switching law.
@@ -35,7 +37,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from xbar.devices.cards import Card
+from xbar.devices.cards import Card, parameter_table
 from xbar.devices.fit import finite_columns, split_cells
 from xbar.errors import DataError
 from xbar.schema import to_mapping
@@ -53,6 +55,17 @@ FITTED = {
     "sno": ("sno.gate.k0_fast_per_s", "sno.gate.k0_slow_per_s"),
     "spin": ("spin.tau0_s",),
 }
+
+
+def fitted_paths(template: Card) -> tuple[str, ...]:
+    """The card paths a fit of pulse data to ``template`` gives: :data:`FITTED`, or an SNO
+    gate's doping and undoping conditions' rates where it names them."""
+    if template.model == "sno" and template.sno.gate is not None and template.sno.gate.dope:
+        from xbar.devices.sno import gate_law
+
+        law = gate_law(template)
+        return tuple(law[w][f"k_{r}"] for w in ("up", "down") for r in ("fast", "slow"))
+    return FITTED[template.model]
 
 
 @dataclass(frozen=True)
@@ -193,10 +206,11 @@ def _fit_rram(card: Card, cell: int, rows: pd.DataFrame, source: str) -> CellFit
     return CellFit(cell, values, np.concatenate(residuals), g_fit)
 
 
-def _sno_train(q, x0, pol, g0, a):
+def _sno_train(q, x0, pol, g0, a, targets=None):
     """Conductances of an SNO train (polarities ``pol``, 0 for none) from the doping ``x0``
-    of the two reservoirs with per-pulse factors ``q``: within a run of one polarity
-    ``x_n = t + (x - t) q^n`` (``t`` 0 for +1, 1 for -1)."""
+    of the two reservoirs with per-pulse factors ``q`` (``(2,)``, or ``{+1: (2,), -1: (2,)}``
+    per polarity): within a run of one polarity ``x_n = t + (x - t) q^n`` (``t`` from
+    ``targets`` ``{+1: (2,), -1: (2,)}``, else 0 for +1 and 1 for -1)."""
     x = np.array(x0, dtype=float)
     states = np.empty((pol.size + 1, 2))
     states[0] = x
@@ -209,8 +223,10 @@ def _sno_train(q, x0, pol, g0, a):
         if pol[k] == 0:
             states[k + 1 : end + 1] = x
         else:
-            t = 0.0 if pol[k] > 0 else 1.0
-            states[k + 1 : end + 1] = t + (x - t) * q**n
+            sign = 1 if pol[k] > 0 else -1
+            t = targets[sign] if targets is not None else (0.0 if sign > 0 else 1.0)
+            qk = q[sign] if isinstance(q, dict) else q
+            states[k + 1 : end + 1] = t + (x - t) * qk**n
         x = states[end]
         k = end
     return g0 * (1.0 - states @ a)
@@ -235,14 +251,40 @@ def _fit_sno(card: Card, cell: int, rows: pd.DataFrame, source: str) -> CellFit:
     a = np.array([s.amp_fast, s.amp_slow])
     x_eq = min(max((1.0 - g[0] / g0) / a.sum(), 0.0), 1.0)
 
-    def residual(z):
-        q = 1.0 / (1.0 + np.exp(-z[:2]))  # factors in (0, 1)
-        x0 = 1.0 / (1.0 + np.exp(-z[2:]))
-        return _sno_train(q, x0, pol, g0, a) / g - 1.0
-
     f = gate_field(card.pulse.amplitude_V, s.gate.v_ref_V, s.gate.v_slope_V)
     w = card.pulse.width_s
-    q_guess = np.exp(-np.array([s.gate.k0_fast_per_s, s.gate.k0_slow_per_s]) * f * w)
+    paths = fitted_paths(card)
+    nominal = parameter_table(card)
+    per_polarity = len(paths) == 4
+    if per_polarity:
+        from xbar.devices.sno import gate_law
+
+        law = gate_law(card)
+
+        def target(v):
+            return nominal[v] if isinstance(v, str) else v
+
+        targets = {
+            sign: np.array([target(rule["target_fast"]), target(rule["target_slow"])])
+            for sign, rule in ((1, law["up"]), (-1, law["down"]))
+        }
+        for sign in (1, -1):
+            if int((pol == sign).sum()) < MIN_STEPS:
+                raise _too_few(cell, "up" if sign > 0 else "down", int((pol == sign).sum()), source)
+    else:
+        targets = None
+    nq = len(paths)
+    k_guess = np.array([nominal[path] for path in paths])
+
+    def factors(z):
+        q = 1.0 / (1.0 + np.exp(-z[:nq]))  # factors in (0, 1)
+        return {1: q[:2], -1: q[2:]} if per_polarity else q
+
+    def residual(z):
+        x0 = 1.0 / (1.0 + np.exp(-z[nq:]))
+        return _sno_train(factors(z), x0, pol, g0, a, targets) / g - 1.0
+
+    q_guess = np.exp(-k_guess * f * w)
     best = None
     for scale in (1.0, 0.3, 3.0):
         qs = np.exp(np.log(q_guess) * scale)
@@ -250,16 +292,16 @@ def _fit_sno(card: Card, cell: int, rows: pd.DataFrame, source: str) -> CellFit:
         sol = least_squares(residual, z0, x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14)
         if best is None or sol.cost < best.cost:
             best = sol
-    q = np.sort(1.0 / (1.0 + np.exp(-best.x[:2])))  # the faster reservoir has the smaller q
+    q = 1.0 / (1.0 + np.exp(-best.x[:nq]))
+    if not per_polarity:
+        q = np.sort(q)  # the faster reservoir has the smaller q
     k = -np.log(q) / (f * w)
-    g_fit = _sno_train(
-        1.0 / (1.0 + np.exp(-best.x[:2])), 1.0 / (1.0 + np.exp(-best.x[2:])), pol, g0, a
-    )
+    g_fit = _sno_train(factors(best.x), 1.0 / (1.0 + np.exp(-best.x[nq:])), pol, g0, a, targets)
     steps_obs = np.diff(g)
     steps_fit = g_fit[1:] - g[:-1]
     use = (pol != 0) & (np.abs(steps_fit) > 0)
     res = steps_obs[use] / steps_fit[use] - 1.0
-    values = {"sno.gate.k0_fast_per_s": float(k[0]), "sno.gate.k0_slow_per_s": float(k[1])}
+    values = {path: float(v) for path, v in zip(paths, k, strict=True)}
     return CellFit(cell, values, res, g_fit)
 
 
@@ -321,7 +363,7 @@ def fit_pulses(frame: pd.DataFrame, template: Card, *, source: str = "<data>") -
     cells = tuple(
         _FITS[model](template, cell, rows, source) for cell, rows in _cells(frame, source).items()
     )
-    paths = FITTED[model]
+    paths = fitted_paths(template)
     nominal, spread = {}, {}
     for path in paths:
         v = np.array([c.values[path] for c in cells])

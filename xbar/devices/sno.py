@@ -17,9 +17,14 @@ double exponential, with ``C = a_f x_f,c + a_s x_s,c``,
 comes from dopant left over from earlier exposures (the slow reservoir empties
 in air much more slowly than it fills in H2) and from saturation at full doping.
 
-Gated operation (Supp. I): a pulse drives both reservoirs toward 0 (polarity
-+1, conductance up) or 1 (polarity -1) at ``k0 exp((|V| - v_ref)/v_slope)``
-for the pulse width.
+Gated operation (Supp. I): a pulse of polarity +1 undopes (conductance up), -1
+dopes.  A card whose gate names a doping and an undoping condition (``[sno.gate]
+dope``, ``undope``; a synapse derived from a film by :mod:`xbar.devices.derive`)
+makes a pulse of width ``w`` that condition's exposure for ``w``: each reservoir
+relaxes toward the condition's target at its rate times the field factor
+``exp((|V| - v_ref)/v_slope)``.  A card with ``k0_fast_per_s``, ``k0_slow_per_s``
+instead drives both reservoirs toward 0 (+1) or 1 (-1) at ``k0`` times the field
+factor (:func:`gate_law`).
 
 Leak regime (a synapse's forgetting, :func:`leak_rate_per_s`): the gate held at
 a small bias ``V`` against the equilibrium of a baseline doping lets both
@@ -67,22 +72,21 @@ def gate_field(amplitude_V, v_ref_V, v_slope_V):
 
 
 @numba.njit(cache=True, inline="always")
-def pulse_step_cell(x, polarity, q, noise):
-    """One reservoir after one gate pulse of per-pulse factor ``q = exp(-k w)``: toward 0
-    (polarity > 0) or 1 by ``(1 - q)`` of the distance times ``noise``, clipped to [0, 1]."""
-    target = 0.0 if polarity > 0 else 1.0
+def pulse_step_cell(x, target, q, noise):
+    """One reservoir after one gate pulse of per-pulse factor ``q = exp(-k w)``: toward
+    ``target`` by ``(1 - q)`` of the distance times ``noise``, clipped to [0, 1]."""
     x2 = x + (target - x) * (1.0 - q) * noise
     return 0.0 if x2 < 0.0 else (1.0 if x2 > 1.0 else x2)
 
 
 @numba.njit(cache=True, inline="always")
-def pulse_cell(x, polarity, k_per_s, width_s, noise):
-    """One reservoir after one gate pulse: toward 0 (polarity > 0) or 1, clipped to [0, 1].
+def pulse_cell(x, target, k_per_s, width_s, noise):
+    """One reservoir after one gate pulse toward ``target``, clipped to [0, 1].
 
     ``k_per_s`` is the reservoir's rate at this pulse's amplitude, ``noise`` the
     cycle-to-cycle factor multiplying the step.
     """
-    return pulse_step_cell(x, polarity, math.exp(-k_per_s * width_s), noise)
+    return pulse_step_cell(x, target, math.exp(-k_per_s * width_s), noise)
 
 
 @numba.njit(cache=True, inline="always")
@@ -156,13 +160,45 @@ def check_pulses(card: Card) -> None:
         )
 
 
+def gate_law(card: Card) -> dict[str, dict[str, str | float]]:
+    """Where a pulse of each polarity takes each reservoir: for ``"up"`` (+1, undoping) and
+    ``"down"`` (-1, doping), ``{"k_<r>": path of its rate at v_ref, "target_<r>": path of its
+    target, or the target itself}`` for both reservoirs ``r``.
+
+    A gate naming conditions (``dope``, ``undope``) points at them; otherwise the rates are
+    ``sno.gate.k0_<r>_per_s`` and the targets 0 (up) and 1 (down).
+    """
+    gate = card.sno.gate
+    law: dict[str, dict[str, str | float]] = {}
+    for way, name, target in (("up", gate.undope, 0.0), ("down", gate.dope, 1.0)):
+        rule: dict[str, str | float] = {}
+        for r in RESERVOIRS:
+            if name:
+                rule[f"k_{r}"] = f"sno.conditions.{name}.k_{r}_per_s"
+                rule[f"target_{r}"] = f"sno.conditions.{name}.target_{r}"
+            else:
+                rule[f"k_{r}"] = f"sno.gate.k0_{r}_per_s"
+                rule[f"target_{r}"] = target
+        law[way] = rule
+    return law
+
+
+def _value(p: dict, path_or_value: str | float):
+    return p[path_or_value] if isinstance(path_or_value, str) else path_or_value
+
+
 def pulse(card: Card, p: dict, s: dict, step: PulseStep) -> dict[str, np.ndarray]:
     """Apply one gate pulse to the ``active`` cells."""
     field = _field_u(step.amplitude_V, p["sno.gate.v_ref_V"], p["sno.gate.v_slope_V"])
+    law = gate_law(card)
+    up = np.asarray(step.polarity) > 0
     out = {}
     for r in RESERVOIRS:
         x = s[f"x_{r}"]
-        k = p[f"sno.gate.k0_{r}_per_s"] * field
-        x_new = _pulse_u(x, step.polarity, k, step.width_s, step.noise)
+        k = np.where(up, _value(p, law["up"][f"k_{r}"]), _value(p, law["down"][f"k_{r}"]))
+        target = np.where(
+            up, _value(p, law["up"][f"target_{r}"]), _value(p, law["down"][f"target_{r}"])
+        )
+        x_new = _pulse_u(x, target, k * field, step.width_s, step.noise)
         out[f"x_{r}"] = np.where(step.active, x_new, x)
     return out

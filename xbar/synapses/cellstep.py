@@ -39,7 +39,7 @@ from xbar.synapses.records import PHASE_DECAY, PHASE_RECOVERY, PHASE_VERIFY
 
 NAN = np.nan
 NO_HOLD = (NAN, NAN, NAN, NAN, NAN)
-NO_Q = (NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN)
+NO_Q = (NAN,) * 12
 NO_LEAK = (NAN, NAN, NAN, NAN, NAN, NAN)
 NO_BASE = (NAN, NAN, NAN, NAN)
 
@@ -75,29 +75,36 @@ def present(S, p, x0, x1, stuck, t_since_pulse_s):
 
 
 @numba.njit(cache=True, inline="always")
-def pulse_factors(m, p, amplitude_V, width_s, qmemo, fixed=False):
-    """:func:`xbar.devices.packed.pulse_factors` of a cell, and the memo (keyed on the four
-    parameters the model's factors read, the amplitude and the width; ``fixed``: they are
-    those of the memo, which :func:`pulse_factors` filled before the caller's loop)."""
-    if fixed:
-        return qmemo[6], qmemo[7], qmemo
-    if m == P.MODEL_SNO:
-        a, b, c, d = p.sno_k0_fast_per_s, p.sno_k0_slow_per_s, p.sno_v_ref_V, p.sno_v_slope_V
-    elif m == P.MODEL_RRAM:
-        a, b, c, d = p.rram_v_ref_V, p.rram_v_slope_V, p.rram_width_ref_s, 0.0
-    else:
-        a, b, c, d = p.spin_tau0_s, p.spin_delta, p.spin_v_c_V, 0.0
-    if not (
-        a == qmemo[0]
-        and b == qmemo[1]
-        and c == qmemo[2]
-        and d == qmemo[3]
-        and amplitude_V == qmemo[4]
-        and width_s == qmemo[5]
-    ):
-        q0, q1 = P.pulse_factors(m, p, amplitude_V, width_s)
-        qmemo = (a, b, c, d, amplitude_V, width_s, q0, q1)
-    return qmemo[6], qmemo[7], qmemo
+def pulse_factors(m, p, polarity, amplitude_V, width_s, qmemo, fixed=False):
+    """:func:`xbar.devices.packed.pulse_factors` of a cell for ``polarity``, and the memo,
+    which holds both polarities' (keyed on the six parameters the model's factors read, the
+    amplitude and the width; ``fixed``: they are those of the memo, which
+    :func:`pulse_factors` filled before the caller's loop)."""
+    if not fixed:
+        if m == P.MODEL_SNO:
+            a, b = p.sno_up_k_fast_per_s, p.sno_up_k_slow_per_s
+            c, d = p.sno_down_k_fast_per_s, p.sno_down_k_slow_per_s
+            e, f = p.sno_v_ref_V, p.sno_v_slope_V
+        elif m == P.MODEL_RRAM:
+            a, b, c, d, e, f = p.rram_v_ref_V, p.rram_v_slope_V, p.rram_width_ref_s, 0.0, 0.0, 0.0
+        else:
+            a, b, c, d, e, f = p.spin_tau0_s, p.spin_delta, p.spin_v_c_V, 0.0, 0.0, 0.0
+        if not (
+            a == qmemo[0]
+            and b == qmemo[1]
+            and c == qmemo[2]
+            and d == qmemo[3]
+            and e == qmemo[4]
+            and f == qmemo[5]
+            and amplitude_V == qmemo[6]
+            and width_s == qmemo[7]
+        ):
+            u0, u1 = P.pulse_factors(m, p, 1, amplitude_V, width_s)
+            d0, d1 = P.pulse_factors(m, p, -1, amplitude_V, width_s)
+            qmemo = (a, b, c, d, e, f, amplitude_V, width_s, u0, u1, d0, d1)
+    if polarity > 0:
+        return qmemo[8], qmemo[9], qmemo
+    return qmemo[10], qmemo[11], qmemo
 
 
 @numba.njit(cache=True, inline="always")
@@ -108,7 +115,7 @@ def train(S, p, x0, x1, stuck, count, polarity, amplitude_V, width_s, qmemo, fix
     and the caller steps the cell by :func:`noisy_train`.  ``fixed`` as
     :func:`pulse_factors`."""
     m = S.model
-    q0, q1, qmemo = pulse_factors(m, p, amplitude_V, width_s, qmemo, fixed)
+    q0, q1, qmemo = pulse_factors(m, p, polarity, amplitude_V, width_s, qmemo, fixed)
     if stuck != P.STUCK_NONE:
         g_lo, g_hi = P.window(m, p)
         g = g_hi if stuck == P.STUCK_ON else g_lo
@@ -124,8 +131,7 @@ def noisy_train(S, p, x0, x1, count, polarity, amplitude_V, width_s, qmemo, rng_
     """:func:`train` pulse by pulse: cycle-to-cycle noise (``rng_cycle``) and stochastic
     switching (``rng_sw``) drawn per pulse; ``qmemo`` holds the cell's pulse factors."""
     m = S.model
-    q0 = qmemo[6]
-    q1 = qmemo[7]
+    q0, q1, _ = pulse_factors(m, p, polarity, amplitude_V, width_s, qmemo, True)
     sigma = S.cycle_noise
     spin = m == P.MODEL_SPIN
     energy = 0.0
@@ -365,7 +371,7 @@ def pulse_cell(D, r, col, t_s, count, polarity, amplitude_V, width_s, phase, hol
         pn = load_params(D.nominal[0])
         b = D.belief[c]
         bx0, bx1, _ = relax(S.model, pn, b.x0, b.x1, t_s - b.t_anchor_s, NO_HOLD)
-        q0, q1 = P.pulse_factors(S.model, pn, amplitude_V, width_s)
+        q0, q1 = P.pulse_factors(S.model, pn, polarity, amplitude_V, width_s)
         g_b = believe(S, pn, b, bx0, bx1, count, polarity, amplitude_V, q0, q1, t_s)
         set_believed_conductance(D, r, col, g_b)
     cnt = D.counters[0]

@@ -13,6 +13,7 @@
     refresh = "image"         # when a nodal read's transfer matrix is recomputed
     programming = "open_loop" # "open_loop" | "verify"
     controller = "model"      # "model" (nominal card + what it applied) | "oracle"
+    decay = "pulses"          # "pulses" (trains toward the relaxed state) | "commanded"
 
 Every field is a :func:`xbar.schema.spec` record field (unit and range in its
 metadata); :func:`synapse_config` validates the table, loads the card (it must
@@ -92,6 +93,17 @@ class SynapseConfig(WireTable):
         "nominal kinetics ('model'); or each cell's true hidden state ('oracle', an upper "
         "bound no real controller reaches).",
         choices=("model", "oracle"),
+    )
+    decay: str = param(
+        "pulses",
+        "How a decay phase (ASP's forgetting) acts on the cells: 'pulses' -- per weight column "
+        "one train of pulses toward the cells' relaxed state (SNO: undoping, the film's air "
+        "recovery; RRAM, spin: depression), of one count for the whole column from the "
+        "nominal card and what the controller applied, each cell answering by its own "
+        "kinetics; 'commanded' -- each weight made to shrink by exactly exp(-lambda) toward "
+        "the rule's baseline (an SNO card's gate leak regime, else pulses counted per cell): "
+        "an idealisation.",
+        choices=("pulses", "commanded"),
     )
     verify_tol: float = param(
         0.01, "Verify: stop when the read weight is this close to the target.", lo=0, lo_open=True
@@ -183,14 +195,10 @@ class SynapseConfig(WireTable):
 
 
 #: The parameters ``d2d_sigma`` spreads, per model: the conductance window and the rates of
-#: change (those present in the card).
+#: change (those present in the card; an SNO card's pulse rates are its gate law's,
+#: :func:`xbar.devices.sno.gate_law`, added by :func:`with_d2d_sigma`).
 D2D_PATHS: dict[str, tuple[str, ...]] = {
-    "sno": (
-        "sno.g_pristine_S",
-        "sno.gate.k0_fast_per_s",
-        "sno.gate.k0_slow_per_s",
-        "sno.gate.k_leak_per_s",
-    ),
+    "sno": ("sno.g_pristine_S", "sno.gate.k_leak_per_s"),
     "rram": ("rram.g_min_S", "rram.g_max_S", "rram.dg_pot_S", "rram.dg_dep_S"),
     "spin": ("spin.g_p_S", "spin.g_ap_S", "spin.v_c_V"),
 }
@@ -198,13 +206,19 @@ D2D_PATHS: dict[str, tuple[str, ...]] = {
 
 def with_d2d_sigma(card: Card, sigma: float) -> Card:
     """``card`` whose device-to-device spreads are ``sigma`` (normal) on :data:`D2D_PATHS`
-    of its model, and on nothing else."""
+    of its model (those not zero in the card) and an SNO card's pulse rates, and on nothing
+    else."""
     import dataclasses
 
     from xbar.devices.cards import Spread, parameter_table
 
-    present = set(parameter_table(card))
-    paths = [p for p in D2D_PATHS.get(card.model, ()) if p in present]
+    table = parameter_table(card)
+    paths = [p for p in D2D_PATHS.get(card.model, ()) if table.get(p, 0.0) != 0.0]
+    if card.model == "sno" and card.sno.gate is not None:
+        from xbar.devices.sno import gate_law
+
+        law = gate_law(card)
+        paths += sorted({law[w][f"k_{r}"] for w in law for r in ("fast", "slow")} - set(paths))
     spread = {p: Spread(sigma=float(sigma)) for p in paths}
     return dataclasses.replace(
         card, variability=dataclasses.replace(card.variability, spread=spread)

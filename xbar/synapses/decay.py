@@ -1,12 +1,27 @@
-"""A decay phase on a device crossbar: the SNO gate's leak regime, or leak pulses (compiled).
+"""A decay phase on a device crossbar: leak-pulse trains, or a commanded exponential (compiled).
 
-A decay phase over ``[t0, t0 + T]`` asks column ``j``'s weights to shrink their distance from
-the baseline (the weight of conductance ``g_leak_S``) by ``exp(-lam[j])``.  An SNO card with a
-leak regime biases column ``j``'s gate so that its rate is ``lam[j] / T`` -- the bias from the
-*nominal* card, through the bias DAC; each cell then leaks at its own rate at that bias.  Other
-cards get leak pulses programming ``dw = (w_base - w)(1 - exp(-lam[j]))`` (phase ``decay``).
-A leak interval is one record: ``count`` 1, ``polarity`` 0, ``amplitude_V`` the gate bias,
-``width_s`` the interval and ``row`` -1 for a whole column.
+A decay phase over ``[t0, t0 + T]`` asks column ``j``'s weights to shrink by ``exp(-lam[j])``
+(ASP's Eq. 5, ``tau_leak dw/dt = -alpha w``: the same exponent for every weight of a neuron).
+
+``decay = "pulses"`` (the default, what a chip can do): at ``t0 + T`` the controller applies to
+every cell of each physical column of weight column ``j`` one train of pulses toward the
+cells' relaxed state, ``w = 0`` (SNO: undoping, the film's air recovery; RRAM, spin:
+depression).  The count is the same for every cell of the column: the pulses a *nominal* cell
+in the column's mean believed state needs for its distance from ``w = 0`` to shrink by
+``exp(-lam[j])`` (:func:`xbar.devices.packed.nominal_count`), the fraction of a pulse carried
+to the column's next decay (``col_carry``); with ``v_half`` the train disturbs the other
+columns' cells of its rows and the column's rows outside it, as programming does.  Each cell
+answers by its own kinetics: an SNO cell whose slow reservoir holds much dopant (a weight
+potentiated many times) loses less of it -- habituation -- so the realised leak is not
+``exp(-lam)``; ``benchmarks/decay_fidelity.py`` measures how far it is.
+
+``decay = "commanded"``: the idealisation, each weight made to shrink its distance from the
+baseline (the weight of conductance ``g_leak_S``) by exactly ``exp(-lam[j])``: an SNO card with a
+gate leak regime biases column ``j``'s gate so that its rate is ``lam[j] / T`` (the bias from
+the *nominal* card, through the bias DAC; each cell then leaks at its own rate at that bias);
+other cards get pulses counted per cell, ``dw = (w_base - w)(1 - exp(-lam[j]))``.  A gate-leak
+interval is one record: ``count`` 1, ``polarity`` 0, ``amplitude_V`` the gate bias, ``width_s``
+the interval and ``row`` -1 for a whole column.  Pulses are recorded per cell, phase ``decay``.
 """
 
 from __future__ import annotations
@@ -20,7 +35,7 @@ from xbar.devices import packed as P
 from xbar.devices.packed import load_params
 from xbar.synapses import cellstep as C
 from xbar.synapses.layout import load_settings
-from xbar.synapses.programming import program_column
+from xbar.synapses.programming import disturb_line, program_column
 from xbar.synapses.records import PHASE_DECAY
 
 
@@ -100,13 +115,105 @@ def leak_column(D, j, t0_s, duration_s, bias_V, rows_mask, whole):
 
 
 @numba.njit(cache=True)
-def decay_cells(D, lam, t0_s, duration_s, rows_mask, whole):
-    """The decay phase over ``[t0, t0 + duration]``: weight column ``j``'s distance from the
-    baseline shrinks by ``exp(-lam[j])`` (on rows ``rows_mask``, or every row when
-    ``whole``), by the SNO leak regime or by leak pulses (see the module notes)."""
+def leak_pulse_count(D, col, lam, t_s, rows_mask, whole):
+    """The leak pulses (count, polarity) physical column ``col`` takes at ``t_s`` for the
+    exponent ``lam`` (module notes): from the column's mean believed state, plus its carry
+    (updated); ``(0, 0)`` when the column is at ``w = 0``."""
+    S = load_settings(D.settings[0])
+    m = S.model
+    rows = S.rows
+    pn = load_params(D.nominal[0])
+    p0 = load_params(D.params[0])
+    own = S.belief_is_cells  # the oracle's belief is the cell, relaxed by its own parameters
+    hold = C.NO_HOLD
+    s0 = 0.0
+    s1 = 0.0
+    sg = 0.0
+    k = 0
+    for r in range(rows):
+        if not (whole or rows_mask[r]):
+            continue
+        c = col * rows + r
+        b = D.belief[c]
+        p = p0 if (not own or S.param_stride == 0) else load_params(D.params[c])
+        p = p if own else pn
+        x0, x1, hold = C.relax(m, p, b.x0, b.x1, t_s - b.t_anchor_s, hold)
+        s0 += x0
+        s1 += x1
+        sg += P.conductance(m, S.positions, p, x0, x1)
+        k += 1
+    if k == 0:
+        return 0, 0
+    x0 = s0 / k
+    x1 = s1 / k
+    g_zero = S.g_other_S
+    g_mean = sg / k
+    if g_mean == g_zero:
+        return 0, 0
+    pol = 1 if g_zero > g_mean else -1
+    dg = (g_zero - g_mean) * (1.0 - math.exp(-lam))
+    amp = S.amplitude_V
+    width = S.width_s
+    q0, q1 = P.pulse_factors(m, pn, pol, amp, width)
+    lq0 = math.log(q0) if q0 > 0.0 else -np.inf
+    lq1 = math.log(q1) if q1 > 0.0 else -np.inf
+    n_real = P.nominal_count(m, S.positions, pn, x0, x1, pol, amp, q0, q1, lq0, lq1, dg)
+    n_real += D.col_carry[col]
+    cnt = D.counters[0]
+    if not n_real < S.max_pulses:
+        cnt.capped += 1
+        D.col_carry[col] = 0.0
+        return S.max_pulses, pol
+    n = int(math.floor(n_real))
+    D.col_carry[col] = n_real - n
+    return n, pol
+
+
+@numba.njit(cache=True)
+def leak_pulses(D, j, lam, t_s, rows_mask, whole):
+    """Weight column ``j``'s decay by leak pulses at ``t_s`` (module notes): each of its
+    physical columns one train, of one count for all its cells on ``rows_mask`` (or all);
+    returns whether any pulse was applied."""
     S = load_settings(D.settings[0])
     rows = S.rows
-    gate_leak = S.model == P.MODEL_SNO and S.has_leak
+    amp = S.amplitude_V
+    width = S.width_s
+    n_phys = 2 if S.differential else 1
+    pulsed = False
+    for side in range(n_phys):
+        col = j + side * S.n_out
+        n, pol = leak_pulse_count(D, col, lam, t_s, rows_mask, whole)
+        if n <= 0:
+            continue
+        pulsed = True
+        hold = C.NO_HOLD
+        qmemo = C.NO_Q
+        ups = np.zeros(rows, dtype=np.int64)
+        downs = np.zeros(rows, dtype=np.int64)
+        for r in range(rows):
+            if whole or rows_mask[r]:
+                hold, qmemo = C.pulse_cell(
+                    D, r, col, t_s, n, pol, amp, width, PHASE_DECAY, hold, qmemo
+                )
+                if pol > 0:
+                    ups[r] = n
+                else:
+                    downs[r] = n
+        if S.v_half:  # the trained rows' other cells, and the column's other rows, see V/2
+            disturb_line(D, ups, downs, t_s, col, True)
+        if whole:
+            D.col_t_s[col] = max(D.col_t_s[col], t_s)
+    return pulsed
+
+
+@numba.njit(cache=True)
+def decay_cells(D, lam, t0_s, duration_s, rows_mask, whole):
+    """The decay phase over ``[t0, t0 + duration]`` of exponents ``lam`` (per weight column;
+    on rows ``rows_mask``, or every row when ``whole``): leak-pulse trains, or the commanded
+    exponential (see the module notes)."""
+    S = load_settings(D.settings[0])
+    rows = S.rows
+    gate_leak = S.model == P.MODEL_SNO and S.has_leak and not S.pulse_decay
     w_base = (S.g_leak_S - S.g_other_S) / S.scale_S
     t_end = t0_s + duration_s
     cnt = D.counters[0]
@@ -115,6 +222,9 @@ def decay_cells(D, lam, t0_s, duration_s, rows_mask, whole):
     changed = False
     for j in range(S.n_out):
         if lam[j] <= 0.0:
+            continue
+        if S.pulse_decay:
+            changed |= leak_pulses(D, j, lam[j], t_end, rows_mask, whole)
             continue
         changed = True
         if gate_leak:

@@ -38,7 +38,7 @@ from xbar.synapses import programming as G
 from xbar.synapses import reads as R
 from xbar.synapses.config import SynapseConfig
 from xbar.synapses.interface import WeightStore
-from xbar.synapses.layout import CELL, COUNTERS, SETTINGS, DeviceState
+from xbar.synapses.layout import CELL, COUNTERS, SETTINGS, DeviceState, zero_weight_conductance
 from xbar.synapses.records import (
     PHASE_RECOVERY,
     RECORD,
@@ -175,7 +175,10 @@ class DeviceSynapses(WeightStore):
         g_min = config.g_min_S or self.cells.g_min_S
         g_max = config.g_max_S or self.cells.g_max_S
         self.w_max = float(w_max)
-        self.scale_S = (g_max - g_min) / self.w_max
+        #: the conductance of weight 0 (the cells' relaxed state); ``scale_S`` is negative
+        #: where that is the window's top (SNO: a weight is the conductance dopant took away)
+        self.g_zero_S = zero_weight_conductance(card, g_min, g_max)
+        self.scale_S = (g_max - g_min) / self.w_max * (1.0 if self.g_zero_S == g_min else -1.0)
         self.g_min_S, self.g_max_S = float(g_min), float(g_max)
         self.w_base = float(w_base)
         room = _step_room(config, n_in, n)
@@ -232,12 +235,13 @@ class DeviceSynapses(WeightStore):
         settings["read_width_s"] = config.read_width_s
         settings["verify_tol"] = config.verify_tol
         settings["adc_full_scale"] = config.adc_full_scale
-        settings["g_other_S"] = g_min
+        settings["g_other_S"] = self.g_zero_S
         # the leak-bias DAC spans [0, v_ref] of the gate: at v_ref the leak rate is k_leak
         settings["dac_v_max_V"] = (
             card.sno.gate.v_ref_V if card.model == "sno" else config.amplitude_V
         )
-        settings["g_leak_S"] = g_min + self.w_base * self.scale_S
+        settings["g_leak_S"] = self.g_zero_S + self.w_base * self.scale_S
+        settings["pulse_decay"] = config.decay == "pulses"
         cap = int(min(MAX_RECORD_BUFFER, max(1 << 16, 4 * room))) if config.record_pulses else 1
         cells = np.zeros(n_in * self.n_cols, dtype=CELL)
         cells["x0"] = pk.x0
@@ -264,6 +268,7 @@ class DeviceSynapses(WeightStore):
             rng_switch=xoshiro.stream_from(streams.switching),
             rng_read=xoshiro.stream_from(streams.read),
             col_t_s=np.zeros(self.n_cols),
+            col_carry=np.zeros(self.n_cols),
         )
         A.initialise(self._state, w0, 0.0)
         self._records: list[pd.DataFrame] = []

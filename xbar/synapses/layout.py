@@ -3,10 +3,14 @@
 :class:`DeviceState` is what :class:`~xbar.synapses.DeviceSynapses` hands the network's loop
 and its own compiled kernels.  A *mapping* ties the network's weights ``W[i, j]`` (input ``i``
 -> neuron ``j``, in ``[0, w_max]``) to the cells: ``differential`` (cell ``(i, j)`` is ``G+``,
-cell ``(i, j + n)`` is ``G-``, held at ``g_min``) or ``reference`` (cell ``(i, j)`` against the
-reference cell ``(i, n)`` at ``g_min``); either way ``w = (G - G_other) / scale_S`` with
-``scale_S = (g_max - g_min) / w_max``.  Cells are stored column by column: cell ``(r, col)``
-is ``cells[col * rows + r]``, so a column's cells are contiguous.
+cell ``(i, j + n)`` is ``G-``) or ``reference`` (cell ``(i, j)`` against the reference cell
+``(i, n)``); either way ``w = (G - G_other) / scale_S``.  ``w = 0`` is the conductance
+``G_other`` a cell relaxes to (:func:`zero_weight_conductance`): an SNO cell's undoped state,
+``g_max`` (so ``scale_S = -(g_max - g_min) / w_max``: a weight is the conductance its dopant
+took away), an RRAM or spin cell's ``g_min`` (``scale_S = (g_max - g_min) / w_max``); the
+``G-`` and reference cells sit there.  So relaxation, and a decay phase's leak pulses, take
+a weight toward 0, as ASP's Eq. 5.  Cells are stored column by column: cell ``(r, col)`` is
+``cells[col * rows + r]``, so a column's cells are contiguous.
 
 A *controller* programs the cells.  It knows what a real one would: the nominal card, each
 cell's initial state, the pulses it applied and the clock; it keeps a believed state per cell
@@ -64,6 +68,7 @@ SETTINGS = np.dtype(
         ("g_other_S", np.float64),
         ("dac_v_max_V", np.float64),
         ("g_leak_S", np.float64),
+        ("pulse_decay", np.bool_),  # a decay phase is leak-pulse trains (else commanded)
     ],
     align=True,
 )
@@ -154,6 +159,9 @@ class DeviceState(NamedTuple):
     col_t_s
         ``(cols,)``: per physical column, the latest time at which all its cells were made
         current (a whole-column leak, a sync), so a sync can pass over it.
+    col_carry
+        ``(cols,)``: per physical column, the fraction of a leak pulse the decay phases owe
+        it (a column's leak-pulse count is whole; the remainder carries to its next decay).
     """
 
     settings: np.ndarray
@@ -174,3 +182,17 @@ class DeviceState(NamedTuple):
     rng_switch: np.ndarray
     rng_read: np.ndarray
     col_t_s: np.ndarray
+    col_carry: np.ndarray
+
+
+def zero_weight_conductance(card, g_min_S: float, g_max_S: float) -> float:
+    """The conductance of weight 0: where a cell of ``card`` relaxes to, of the mapping window
+    ``[g_min_S, g_max_S]`` -- an SNO cell's rest condition (the undoped ``g_max`` for every
+    shipped card), an RRAM cell's ``g_min`` (retention), a spin cell's ``g_min``."""
+    if card.model == "sno":
+        s = card.sno
+        rest = s.conditions[s.rest_condition]
+        drop = s.amp_fast * rest.target_fast + s.amp_slow * rest.target_slow
+        g_rest = s.g_pristine_S * (1.0 - drop)
+        return g_max_S if g_rest >= 0.5 * (g_min_S + g_max_S) else g_min_S
+    return g_min_S

@@ -36,7 +36,7 @@ from xbar.synapses.layout import load_settings
 from xbar.synapses.reads import adc
 from xbar.synapses.records import PHASE_DECAY, PHASE_DISTURB, PHASE_RECOVERY, PHASE_VERIFY
 
-NO_QN = (np.nan, np.nan, np.nan, np.nan, np.nan, np.nan)
+NO_QN = (np.nan,) * 10
 
 
 @numba.njit(cache=True, inline="always")
@@ -62,14 +62,20 @@ def round_count(S, cnt, n_real, u):
 
 
 @numba.njit(cache=True, inline="always")
-def nominal_factors(m, pn, amplitude_V, width_s, qn):
-    """Pulse factors of the nominal card and their logarithms, and the memo."""
+def _log(q):
+    return math.log(q) if q > 0.0 else -np.inf
+
+
+@numba.njit(cache=True, inline="always")
+def nominal_factors(m, pn, polarity, amplitude_V, width_s, qn):
+    """Pulse factors of the nominal card for ``polarity`` and their logarithms, and the memo
+    (which holds both polarities')."""
     if not (amplitude_V == qn[0] and width_s == qn[1]):
-        q0, q1 = P.pulse_factors(m, pn, amplitude_V, width_s)
-        lq0 = math.log(q0) if q0 > 0.0 else -np.inf
-        lq1 = math.log(q1) if q1 > 0.0 else -np.inf
-        qn = (amplitude_V, width_s, q0, q1, lq0, lq1)
-    return qn[2], qn[3], qn[4], qn[5], qn
+        u0, u1 = P.pulse_factors(m, pn, 1, amplitude_V, width_s)
+        d0, d1 = P.pulse_factors(m, pn, -1, amplitude_V, width_s)
+        qn = (amplitude_V, width_s, u0, u1, _log(u0), _log(u1), d0, d1, _log(d0), _log(d1))
+    k = 2 if polarity > 0 else 6
+    return qn[k], qn[k + 1], qn[k + 2], qn[k + 3], qn
 
 
 @numba.njit(cache=True, inline="always")
@@ -81,7 +87,7 @@ def count_for(S, cnt, pn, x0, x1, dg, amplitude_V, width_s, u, qn):
         return 0, 0, qn
     pol = 1 if dg > 0.0 else -1
     m = S.model
-    q0, q1, lq0, lq1, qn = nominal_factors(m, pn, amplitude_V, width_s, qn)
+    q0, q1, lq0, lq1, qn = nominal_factors(m, pn, pol, amplitude_V, width_s, qn)
     n_real = P.nominal_count(m, S.positions, pn, x0, x1, pol, amplitude_V, q0, q1, lq0, lq1, dg)
     return round_count(S, cnt, n_real, u), pol, qn
 
@@ -195,7 +201,7 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
     w_belief = D.w_belief
     hold = C.NO_HOLD
     hold_b = C.NO_HOLD
-    qmemo = C.pulse_factors(S.model, p0, amp, width, C.NO_Q)[2]
+    qmemo = C.pulse_factors(S.model, p0, 1, amp, width, C.NO_Q)[2]
     qn = NO_QN
     n_pulses = 0
     energy = 0.0
@@ -227,7 +233,8 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
         if n <= 0:
             continue
         if not is_cells:
-            g_b = C.believe(S, pn, b, bx0, bx1, n, pol, amp, qn[2], qn[3], t_s)
+            iq = 2 if pol > 0 else 6  # the polarity's factors in the memo
+            g_b = C.believe(S, pn, b, bx0, bx1, n, pol, amp, qn[iq], qn[iq + 1], t_s)
             w_belief[r, j] = (g_b - g_b_other) / scale
         y0, y1, e, exact, qmemo = C.train(S, p, x0, x1, stuck, n, pol, amp, width, qmemo, uniform)
         if not exact:
@@ -273,7 +280,7 @@ def _open_loop_line(D, line, along_column, dw, t_s, phase, ups, downs):
 
 
 @numba.njit(cache=True)
-def _disturb_line(D, ups, downs, t_s, line, along_column):
+def disturb_line(D, ups, downs, t_s, line, along_column):
     """V/2 disturb of programming ``line`` (a weight column, or an input row) with ``ups`` and
     ``downs`` pulses per programmed position (rows of the column, or weight columns of the
     row): the pulse slots of each polarity run in parallel along the line, so a half-selected
@@ -333,7 +340,7 @@ def _program_line(D, line, along_column, dw, t_s, phase):
                 r, j = (k, line) if along_column else (line, k)
                 ups[k], downs[k] = _verify_weight(D, r, j, dw[k], t_s, phase)
     if S.v_half:
-        _disturb_line(D, ups, downs, t_s, line, along_column)
+        disturb_line(D, ups, downs, t_s, line, along_column)
     cnt = D.counters[0]
     cnt.updated = True
     cnt.updates += 1
