@@ -7,8 +7,12 @@ Runs ``examples/sequential_digits.toml`` (9 neurons, digits 0, 1, 2 one after an
 figures and pulse records off) for every rule and seed on these synapses:
 
 * ``ideal`` -- floating-point weights;
+* ``ideal_w0`` -- the same with ASP's decay toward ``w = 0`` (``[asp] w_base = 0``; the paper's
+  Eq. 5), the target a device's leak pulses take its cells to;
 * ``sno`` -- ``sno_synapse`` cells, ideal read, noiseless card, open-loop programming
   (``examples/sequential_digits_sno.toml``);
+* ``sno_commanded`` -- the same with ``decay = "commanded"`` (every weight shrunk by exactly
+  ``exp(-lambda)`` toward the rule's baseline: the idealisation leak pulses replace);
 * ``rram``, ``spin`` -- ``examples/sequential_digits_rram.toml``, ``..._spin.toml``;
 * ``sno_variable`` -- the variable card (spread, cycle and read noise, stuck cells) with an
   ideal read: the cost of variability alone;
@@ -21,10 +25,10 @@ figures and pulse records off) for every rule and seed on these synapses:
 
 and prints, per seed set, the mean ``acc_seen`` after the last task and paired comparisons
 (mean difference, 95 % paired-t confidence interval, wins/losses): each device against ideal
-synapses with the same rule, ASP against power-law STDP on each device, and the variable and
-wired SNO arrays against the noiseless SNO array.  Every row goes to ``--out`` (CSV:
-``synapses,rule,seed,acc_seen``) as it finishes; a rerun with the same ``--out`` skips the
-rows already there.
+synapses with the same rule (and, for ASP, against ``ideal_w0``, the same leak target), ASP
+against power-law STDP on each device, and the variable and wired SNO arrays against the
+noiseless SNO array. Every row goes to ``--out`` (CSV: ``synapses,rule,seed,acc_seen``) as it
+finishes; a rerun with the same ``--out`` skips the rows already there.
 """
 
 from __future__ import annotations
@@ -55,13 +59,17 @@ WIRES = {
 }
 SYNAPSES: dict[str, tuple[str, dict]] = {
     "ideal": ("sequential_digits.toml", {}),
+    "ideal_w0": ("sequential_digits.toml", {}),
     "sno": ("sequential_digits_sno.toml", {}),
+    "sno_commanded": ("sequential_digits_sno.toml", {"decay": "commanded"}),
     "rram": ("sequential_digits_rram.toml", {}),
     "spin": ("sequential_digits_spin.toml", {}),
     "sno_variable": ("sequential_digits_sno.toml", {"card": VARIABLE_CARD}),
     "sno_wires": ("sequential_digits_sno.toml", WIRES),
     "sno_variable_wires": ("sequential_digits_sno_variable.toml", {}),
 }
+#: Changes to the rules' tables, per kind.
+RULE_CHANGES: dict[str, dict] = {"ideal_w0": {"asp": {"w_base": 0.0}}}
 #: The same arrays programmed by the oracle controller (it reads each cell's hidden state: an
 #: upper bound) instead of the model controller of the configs.
 ORACLE = {"controller": "oracle"}
@@ -80,11 +88,14 @@ def _config(kind: str, rule: str, seed: int, data: str, count: int | None = None
         cfg = dataclasses.replace(
             cfg, tasks=tuple(dataclasses.replace(t, count=count) for t in cfg.tasks)
         )
-    if cfg.synapses is not None:
-        table = cfg.synapses.to_dict()
-        table.update(changes, record_pulses=False, compare_ideal=False)
+    if cfg.synapses is not None or kind in RULE_CHANGES:
         doc = cfg.to_dict()
-        doc["synapses"] = table
+        if cfg.synapses is not None:
+            table = cfg.synapses.to_dict()
+            table.update(changes, record_pulses=False, compare_ideal=False)
+            doc["synapses"] = table
+        for section, values in RULE_CHANGES.get(kind, {}).items():
+            doc.setdefault(section, {}).update(values)
         cfg = config_from_dict(doc, source=str(EXAMPLES / name), base_dir=EXAMPLES)
     return cfg
 
@@ -186,6 +197,8 @@ def main(argv=None) -> int:
                 continue
             for r in a.rules:
                 print(f"  {k} - ideal, {r}: {paired(acc(k, r), acc('ideal', r))}")
+            if "asp" in a.rules and "ideal_w0" in a.synapses and k != "ideal_w0":
+                print(f"  {k} - ideal_w0, asp: {paired(acc(k, 'asp'), acc('ideal_w0', 'asp'))}")
         if "asp" in a.rules and "powerlaw" in a.rules:
             for k in a.synapses:
                 print(f"  asp - powerlaw on {k}: {paired(acc(k, 'asp'), acc(k, 'powerlaw'))}")
@@ -193,7 +206,7 @@ def main(argv=None) -> int:
             if f"{k}_oracle" in a.synapses:
                 for r in a.rules:
                     print(f"  {k} model - oracle, {r}: {paired(acc(k, r), acc(f'{k}_oracle', r))}")
-        for k in ("sno_variable", "sno_wires", "sno_variable_wires"):
+        for k in ("sno_commanded", "sno_variable", "sno_wires", "sno_variable_wires"):
             if k in a.synapses and "sno" in a.synapses:
                 for r in a.rules:
                     print(f"  {k} - sno, {r}: {paired(acc(k, r), acc('sno', r))}")

@@ -102,7 +102,13 @@ def _pair(rule, normalise: bool):
     p = NetworkParams(n_exc=9, normalise=normalise)
     w0 = IdealWeights.random(64, 9, rng=np.random.default_rng(0)).weights()
     cfg = synapse_config(
-        {"card": str(PERFECT), "normalise_tol": 0.0, "max_pulses": 100000, "record_pulses": False},
+        {
+            "card": str(PERFECT),
+            "normalise_tol": 0.0,
+            "max_pulses": 100000,
+            "record_pulses": False,
+            "decay": "commanded",  # the ideal store's exponential, toward its baseline
+        },
         source="t.toml",
         base_dir=None,
     )

@@ -109,18 +109,23 @@ def test_the_oracle_s_belief_is_the_truth(card):
 @pytest.mark.parametrize("card", ["sno_synapse", "rram"])
 def test_the_model_controller_s_error_grows_with_the_spread_and_the_updates(card):
     """Measured (32 x 8 array, 30 % of the weights changed by N(0, 0.05) per update): SNO
-    0.010 -> 0.028 (spread 0.05, 5 -> 50 updates) and 0.051 -> 0.117 (spread 0.2); RRAM
-    0.007 -> 0.024 and 0.035 -> 0.095 (``python benchmarks/controller_error.py``)."""
+    0.044 -> 0.048 (spread 0.05, 5 -> 50 updates) and 0.176 -> 0.191 (spread 0.2); RRAM
+    0.007 -> 0.024 and 0.035 -> 0.095 (``python benchmarks/controller_error.py``).  An SNO
+    weight's zero is the undoped cell, whose conductance carries the pristine conductance's
+    spread: the controller cannot know it, so most of the SNO error is there before any
+    update (0.044 at none), and each update adds a little."""
     err = {
         (s, n): _belief_error(_updates(_store(card, "model", sigma=s), n))
-        for s in (0.05, 0.2)
-        for n in (5, 50)
+        for s in (0.0, 0.05, 0.2)
+        for n in (0, 5, 50)
     }
+    growth = 1.5 if card == "rram" else 1.03
     for s in (0.05, 0.2):
-        assert err[s, 50] > 1.5 * err[s, 5]
+        assert err[s, 50] > growth * err[s, 5] > err[s, 0]
     for n in (5, 50):
         assert err[0.2, n] > 2.0 * err[0.05, n]
     assert err[0.05, 5] > 0.003  # the belief has parted from the cells
+    assert err[0.0, 50] == 0.0  # and does not without a spread
 
 
 @pytest.mark.parametrize("card", ["sno_synapse", "rram"])

@@ -32,6 +32,7 @@ import numba
 import numpy as np
 
 from xbar import xoshiro as X
+from xbar.devices import nominal as N
 from xbar.devices import packed as P
 from xbar.devices.packed import load_params
 from xbar.synapses.layout import load_settings
@@ -279,10 +280,10 @@ def believed(S, pn, b, t_s, hold):
 def believe(S, pn, b, x0, x1, count, polarity, amplitude_V, q0, q1, t_s):
     """The controller applied ``count`` pulses at ``t_s`` to a cell it believed in state
     ``(x0, x1)``: its belief ``b`` becomes the nominal card's answer
-    (:func:`xbar.devices.packed.nominal_train`, factors ``q0, q1`` at ``pn``), anchored at
+    (:func:`xbar.devices.nominal.nominal_train`, factors ``q0, q1`` at ``pn``), anchored at
     ``t_s``; returns the believed conductance, S."""
     m = S.model
-    y0, y1 = P.nominal_train(
+    y0, y1 = N.nominal_train(
         m, S.levels, S.positions, S.abrupt, pn, x0, x1, count, polarity, amplitude_V, q0, q1
     )
     anchor(b, y0, y1, t_s, count)

@@ -8,7 +8,7 @@ every cell of each physical column of weight column ``j`` one train of pulses to
 cells' relaxed state, ``w = 0`` (SNO: undoping, the film's air recovery; RRAM, spin:
 depression).  The count is the same for every cell of the column: the pulses a *nominal* cell
 in the column's mean believed state needs for its distance from ``w = 0`` to shrink by
-``exp(-lam[j])`` (:func:`xbar.devices.packed.nominal_count`), the fraction of a pulse carried
+``exp(-lam[j])`` (:func:`xbar.devices.nominal.nominal_count`), the fraction of a pulse carried
 to the column's next decay (``col_carry``); with ``v_half`` the train disturbs the other
 columns' cells of its rows and the column's rows outside it, as programming does.  Each cell
 answers by its own kinetics: an SNO cell whose slow reservoir holds much dopant (a weight
@@ -31,6 +31,7 @@ import math
 import numba
 import numpy as np
 
+from xbar.devices import nominal as N
 from xbar.devices import packed as P
 from xbar.devices.packed import load_params
 from xbar.synapses import cellstep as C
@@ -157,7 +158,7 @@ def leak_pulse_count(D, col, lam, t_s, rows_mask, whole):
     q0, q1 = P.pulse_factors(m, pn, pol, amp, width)
     lq0 = math.log(q0) if q0 > 0.0 else -np.inf
     lq1 = math.log(q1) if q1 > 0.0 else -np.inf
-    n_real = P.nominal_count(m, S.positions, pn, x0, x1, pol, amp, q0, q1, lq0, lq1, dg)
+    n_real = N.nominal_count(m, S.positions, pn, x0, x1, pol, amp, q0, q1, lq0, lq1, dg)
     n_real += D.col_carry[col]
     cnt = D.counters[0]
     if not n_real < S.max_pulses:

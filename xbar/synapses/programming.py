@@ -7,7 +7,7 @@ The *controller* decides from what it knows (:mod:`xbar.synapses.layout`): the m
 from its believed state of each cell (the nominal card through every pulse it applied), the
 oracle from the cell's true state. *Open loop*: the count of pulses is what the nominal card's
 response needs from the (believed) state for ``dG``
-(:func:`xbar.devices.packed.nominal_count`), rounded stochastically (floor plus a Bernoulli
+(:func:`xbar.devices.nominal.nominal_count`), rounded stochastically (floor plus a Bernoulli
 remainder, so the expected change is the one asked for and small changes are not lost), at most
 ``max_pulses``. *Verify*: read (with the card's read noise and, for the model controller, the
 ADC) - program - read again, at most ``verify_iterations`` corrections, until the read weight
@@ -29,6 +29,7 @@ import numba
 import numpy as np
 
 from xbar import xoshiro as X
+from xbar.devices import nominal as N
 from xbar.devices import packed as P
 from xbar.devices.packed import load_params
 from xbar.synapses import cellstep as C
@@ -81,14 +82,14 @@ def nominal_factors(m, pn, polarity, amplitude_V, width_s, qn):
 @numba.njit(cache=True, inline="always")
 def count_for(S, cnt, pn, x0, x1, dg, amplitude_V, width_s, u, qn):
     """Pulses (and polarity) the nominal card ``pn`` says a cell in state ``(x0, x1)`` needs
-    for ``dg`` (:func:`xbar.devices.packed.nominal_count`), rounded by :func:`round_count`;
+    for ``dg`` (:func:`xbar.devices.nominal.nominal_count`), rounded by :func:`round_count`;
     the memo."""
     if dg == 0.0:
         return 0, 0, qn
     pol = 1 if dg > 0.0 else -1
     m = S.model
     q0, q1, lq0, lq1, qn = nominal_factors(m, pn, pol, amplitude_V, width_s, qn)
-    n_real = P.nominal_count(m, S.positions, pn, x0, x1, pol, amplitude_V, q0, q1, lq0, lq1, dg)
+    n_real = N.nominal_count(m, S.positions, pn, x0, x1, pol, amplitude_V, q0, q1, lq0, lq1, dg)
     return round_count(S, cnt, n_real, u), pol, qn
 
 
@@ -96,13 +97,13 @@ def count_for(S, cnt, pn, x0, x1, dg, amplitude_V, width_s, u, qn):
 def _read_back(S, D, b, r, j, w_read, g_b_other, t_s):
     """The model controller takes a verify read (weight ``w_read``) as its belief: the
     believed state moves to present the read conductance
-    (:func:`xbar.devices.packed.state_reading`), unless it already reads so."""
+    (:func:`xbar.devices.nominal.state_reading`), unless it already reads so."""
     pn = load_params(D.nominal[0])
     x0, x1, g_b, _ = C.believed(S, pn, b, t_s, C.NO_HOLD)
     if w_read == (g_b - g_b_other) / S.scale_S:
         return
     g = w_read * S.scale_S + g_b_other
-    y0, y1 = P.state_reading(S.model, S.positions, pn, x0, x1, g)
+    y0, y1 = N.state_reading(S.model, S.positions, pn, x0, x1, g)
     b.x0 = y0
     b.x1 = y1
     b.t_anchor_s = t_s
