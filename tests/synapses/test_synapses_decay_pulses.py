@@ -117,3 +117,27 @@ def test_a_bad_decay_names_the_field():
     with pytest.raises(ConfigError) as e:
         synapse_config({"card": "sno_synapse", "decay": "gate"}, source="t.toml", base_dir=None)
     assert "synapses.decay" in str(e.value)
+
+
+@pytest.mark.parametrize("controller", ["model", "oracle"])
+def test_leak_pulses_only_ever_go_toward_the_relaxed_state(controller):
+    """With a spread of the window, a column's mean may sit on either side of the nominal
+    zero (the G- cells of a differential pair at w = 0): the leak still only depresses RRAM
+    cells, never potentiates them, and a column at its zero takes no train."""
+    w0 = np.random.default_rng(2).uniform(0.1, 0.5, (16, 3))
+    table = {
+        "card": "rram",
+        "mapping": "differential",
+        "d2d_sigma": 0.1,
+        "controller": controller,
+        "record_pulses": True,
+        "max_pulses": 10000,
+    }
+    s = store(table, w0)
+    before = s.weights().copy()
+    s.decay(1e-3, np.full(3, 0.5), w_base=0.0, t_s=0.0)
+    rec = s.take_records()
+    decay = rec[rec["phase"].astype(str) == "decay"]
+    assert len(decay) > 0 and set(decay["polarity"]) == {-1}
+    assert s.counters().capped == 0
+    assert np.all(s.weights().mean(axis=0) < before.mean(axis=0))

@@ -129,7 +129,6 @@ def leak_pulse_count(D, col, lam, t_s, rows_mask, whole):
     hold = C.NO_HOLD
     s0 = 0.0
     s1 = 0.0
-    sg = 0.0
     k = 0
     for r in range(rows):
         if not (whole or rows_mask[r]):
@@ -141,18 +140,20 @@ def leak_pulse_count(D, col, lam, t_s, rows_mask, whole):
         x0, x1, hold = C.relax(m, p, b.x0, b.x1, t_s - b.t_anchor_s, hold)
         s0 += x0
         s1 += x1
-        sg += P.conductance(m, S.positions, p, x0, x1)
         k += 1
     if k == 0:
         return 0, 0
     x0 = s0 / k
     x1 = s1 / k
+    # the distance and the count in one model, the nominal card's, at the mean state; the
+    # leak's direction is the card's (toward the relaxed state): a column already there or
+    # beyond takes nothing
     g_zero = S.g_other_S
-    g_mean = sg / k
-    if g_mean == g_zero:
+    g_mean = P.conductance(m, S.positions, pn, x0, x1)
+    pol = 1 if S.scale_S < 0.0 else -1
+    if (g_zero - g_mean) * pol <= 0.0:
         return 0, 0
-    pol = 1 if g_zero > g_mean else -1
-    dg = (g_zero - g_mean) * (1.0 - math.exp(-lam))
+    dg = (g_zero - g_mean) * min(1.0 - math.exp(-lam), 1.0 - 1e-9)
     amp = S.amplitude_V
     width = S.width_s
     q0, q1 = P.pulse_factors(m, pn, pol, amp, width)
