@@ -41,3 +41,23 @@ def test_d2d_sigma_spreads_the_window_and_rates_of_each_model(card, paths):
     assert np.all(g0 == g0[0])  # zero spread: the nominal cell everywhere
     with pytest.raises(ConfigError, match=r"synapses\.d2d_sigma"):
         synapse_config({"card": card, "d2d_sigma": -0.1}, source="t.toml", base_dir=None)
+
+
+@pytest.mark.parametrize(
+    "table,field",
+    [
+        ({"card": "sno_synapse", "g_max_S": 8e-6}, "synapses.g_max_S"),
+        ({"card": "rram", "g_min_S": 2e-5}, "synapses.g_min_S"),
+    ],
+)
+def test_a_window_that_leaves_out_weight_zero_is_refused(table, field):
+    """Weight 0 is where the cells relax to (SNO undoped at g_max, RRAM g_min): a mapping
+    window without it would read relaxed cells as negative weights."""
+    from xbar.synapses.config import synapse_config
+
+    with pytest.raises(ConfigError, match="weight 0") as e:
+        synapse_config(table, source="t.toml", base_dir=None)
+    assert e.value.field == field
+    # narrowing the other end is fine
+    other = {"g_min_S": 3e-6} if table["card"] == "sno_synapse" else {"g_max_S": 5e-5}
+    synapse_config({"card": table["card"], **other}, source="t.toml", base_dir=None)

@@ -33,6 +33,7 @@ from xbar.devices.cards import Card, load_card
 from xbar.errors import CardError, ConfigError
 from xbar.schema import build, param
 from xbar.schemadoc import documented
+from xbar.synapses.layout import zero_weight_conductance
 
 
 @documented
@@ -137,10 +138,18 @@ class SynapseConfig(WireTable):
         1e-6, "Duration of one read pulse, for the read energy.", unit="s", lo=0, lo_open=True
     )
     g_min_S: float = param(
-        0.0, "Lowest conductance the mapping uses (0: the card's).", unit="S", lo=0
+        0.0,
+        "Lowest conductance the mapping uses (0: the card's; for RRAM and spin it is weight 0, "
+        "where the cells relax to, and stays the card's).",
+        unit="S",
+        lo=0,
     )
     g_max_S: float = param(
-        0.0, "Highest conductance the mapping uses (0: the card's).", unit="S", lo=0
+        0.0,
+        "Highest conductance the mapping uses (0: the card's; for SNO it is weight 0, the "
+        "undoped cell, and stays the card's).",
+        unit="S",
+        lo=0,
     )
     record_pulses: bool = param(True, "Save every applied pulse to DIR/pulses.parquet.")
     compare_ideal: bool = param(
@@ -328,6 +337,20 @@ def _check_card(cfg: SynapseConfig, card: Card, src: str) -> None:
             source=src,
             field="synapses.g_min_S",
             value=g_min,
+        )
+    zero = zero_weight_conductance(card, lo, hi)
+    at_top = zero == hi
+    if (at_top and cfg.g_max_S and g_max < hi * (1 - 1e-12)) or (
+        not at_top and cfg.g_min_S and g_min > lo * (1 + 1e-12)
+    ):
+        name = "g_max_S" if at_top else "g_min_S"
+        raise ConfigError(
+            f"would leave out the conductance of weight 0, {zero:g} S, where card "
+            f"{card.name!r}'s cells relax to: relaxed cells would read as negative weights "
+            f"(narrow the window at its other end, {'g_min_S' if at_top else 'g_max_S'})",
+            source=src,
+            field=f"synapses.{name}",
+            value=g_max if at_top else g_min,
         )
     if cfg.read == "nodal":
         wires = (cfg.r_wire_row, cfg.r_wire_col, cfg.r_driver, cfg.r_sense)
