@@ -8,7 +8,7 @@ Trains the Diehl & Cook network with ASP (N excitatory neurons, 784 MNIST inputs
 * ``ideal`` -- floating-point weights (the compiled ideal path);
 * ``device`` -- every synapse an ``sno_synapse`` cell of a reference-mapped crossbar
   (784 x 101), ideal read, open-loop pulse programming, noiseless card, the decay phase
-  by the gate leak regime, pulse records off;
+  by leak pulses (``--decay commanded``: the exact exponential), pulse records off;
 * ``device_nodal`` -- the same with the exact nodal read of 2.5 ohm wires (1 ohm driver
   and sense), the transfer matrix recomputed at every training image.
 
@@ -48,7 +48,9 @@ NODAL = {
 }
 
 
-def rate(kind: str, images: np.ndarray, data, n_exc: int, seed: int) -> tuple[float, float]:
+def rate(
+    kind: str, images: np.ndarray, data, n_exc: int, seed: int, decay: str = "pulses"
+) -> tuple[float, float]:
     """Training images per second of one configuration (after a one-image warm-up), and the
     programming pulses per timed image (0 on ideal synapses)."""
     params = NetworkParams(n_exc=n_exc)
@@ -57,7 +59,12 @@ def rate(kind: str, images: np.ndarray, data, n_exc: int, seed: int) -> tuple[fl
     if kind == "ideal":
         store = IdealWeights(w0)
     else:
-        table = {"card": "sno_synapse", "mapping": "reference", "record_pulses": False}
+        table = {
+            "card": "sno_synapse",
+            "mapping": "reference",
+            "record_pulses": False,
+            "decay": decay,
+        }
         if kind == "device_nodal":
             table.update(NODAL)
         cfg = synapse_config(table, source="device_learning.py", base_dir=None)
@@ -90,6 +97,12 @@ def main(argv=None) -> int:
     ap.add_argument("--n-exc", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument(
+        "--decay",
+        choices=("pulses", "commanded"),
+        default="pulses",
+        help="the device runs' [synapses] decay (default pulses)",
+    )
+    ap.add_argument(
         "--repeats",
         type=int,
         default=3,
@@ -108,9 +121,10 @@ def main(argv=None) -> int:
     train = images[: args.n_train + 1]
     for _ in range(args.repeats):
         r_ideal = max(r_ideal, rate("ideal", train, data, args.n_exc, args.seed)[0])
-        r, pulses = rate("device", train, data, args.n_exc, args.seed)
+        r, pulses = rate("device", train, data, args.n_exc, args.seed, args.decay)
         r_device = max(r_device, r)
-    r_nodal = rate("device_nodal", images[: args.n_nodal + 1], data, args.n_exc, args.seed)[0]
+    nodal_images = images[: args.n_nodal + 1]
+    r_nodal = rate("device_nodal", nodal_images, data, args.n_exc, args.seed, args.decay)[0]
     print(
         f"images_per_s ideal={r_ideal:.1f} device={r_device:.1f} device_nodal={r_nodal:.2f} "
         f"ratio_device={r_device / r_ideal:.3f}"

@@ -133,3 +133,15 @@ def test_a_gate_naming_one_condition_only_is_refused():
     m["sno"]["gate"]["undope"] = "nowhere"
     with pytest.raises(CardError, match="must name a condition"):
         card_from_mapping(m, source="syn.toml")
+
+
+def test_derive_never_replaces_its_input(tmp_path, capsys):
+    from xbar.resources import device_models_dir
+
+    film = tmp_path / "film.toml"
+    film.write_text((device_models_dir() / "sno_gas.toml").read_text())
+    before = film.read_text()
+    argv = ["device", "derive", str(film), "--time-scale", "1e-5", "--out", str(film)]
+    assert main([*argv, "--overwrite"]) == 2
+    assert "would overwrite an input" in capsys.readouterr().err
+    assert film.read_text() == before

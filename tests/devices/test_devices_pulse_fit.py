@@ -12,28 +12,22 @@ from xbar.cli import main
 from xbar.devices.cards import load_card, parameter_table
 from xbar.devices.pulsefit import fit_pulses
 
-RRAM_SPREAD = """
-[variability.spread."rram.dg_pot_S"]
-sigma = 0.1
-distribution = "lognormal"
-[variability.spread."rram.dg_dep_S"]
-sigma = 0.1
-distribution = "lognormal"
-[variability.spread."rram.nl_pot"]
-sigma = 0.1
-distribution = "lognormal"
-[variability.spread."rram.nl_dep"]
-sigma = 0.1
-distribution = "lognormal"
-"""
-
+RRAM_RATES = ("dg_pot_S", "dg_dep_S", "nl_pot", "nl_dep")
 SNO_RATES = tuple(
     f"conditions.{c}.k_{r}_per_s" for c in ("dope", "undope") for r in ("fast", "slow")
 )
-SNO_SPREAD = "".join(
-    f'[variability.spread."sno.{path}"]\nsigma = 0.1\ndistribution = "lognormal"\n'
-    for path in SNO_RATES
-)
+
+
+def _spread(model: str, paths: tuple[str, ...]) -> str:
+    """``[variability.spread]`` tables of a 10 % lognormal spread on ``paths``."""
+    return "".join(
+        f'[variability.spread."{model}.{path}"]\nsigma = 0.1\ndistribution = "lognormal"\n'
+        for path in paths
+    )
+
+
+RRAM_SPREAD = _spread("rram", RRAM_RATES)
+SNO_SPREAD = _spread("sno", SNO_RATES)
 
 
 def _card_with_spread(tmp: Path, shipped: str, spread: str, **pulse) -> Path:
@@ -58,7 +52,7 @@ def _pulses(card: Path, out: Path, n: int, cells: int) -> Path:
 @pytest.mark.parametrize(
     "shipped,spread,paths,n",
     [
-        ("rram", RRAM_SPREAD, ("dg_pot_S", "dg_dep_S", "nl_pot", "nl_dep"), 40),
+        ("rram", RRAM_SPREAD, RRAM_RATES, 40),
         ("sno_synapse", SNO_SPREAD, SNO_RATES, 400),
     ],
 )

@@ -246,11 +246,7 @@ def cmd_derive(args: argparse.Namespace) -> int:
     from xbar.tomlwrite import dumps
 
     film = load_card(args.card)
-    source = Path(film.source) if film.source else None
-    if source is not None and source.exists() and args.out.resolve() == source.resolve():
-        raise ConfigError(
-            f"--out would overwrite the input {source}", source=str(args.out), field="--out"
-        )
+    refuse_input_targets(args.out.parent, {"card file": film.source}, files=(args.out.name,))
     if args.out.exists() and not args.overwrite:
         raise ConfigError(
             f"{args.out} exists (pass --overwrite to replace it)",

@@ -162,8 +162,7 @@ def replay_records(D, rec):
     S = load_settings(D.settings[0])
     p0 = load_params(D.params[0])
     mask = np.zeros(S.rows, dtype=np.bool_)
-    hold = C.NO_HOLD
-    qmemo = C.NO_Q
+    memo = C.NO_CELL_MEMO
     for k in range(rec.size):
         t = rec[k].time_s
         amp = rec[k].amplitude_V
@@ -184,6 +183,4 @@ def replay_records(D, rec):
                 if moved:
                     C.set_conductance(D, r, col, g)
         else:
-            hold, qmemo = C.pulse_cell(
-                D, r, col, t, rec[k].count, pol, amp, width, rec[k].phase, hold, qmemo
-            )
+            memo = C.pulse_cell(D, r, col, t, rec[k].count, pol, amp, width, rec[k].phase, memo)

@@ -19,8 +19,9 @@ noise variance and conductance sum).
 
 The exponentials many cells share are kept in small *memos* (tuples the caller carries
 through its loop and passes back in): ``hold`` ``(k0, k1, dt, f0, f1)``, ``qmemo`` (a pulse's
-per-pulse factors at a cell's parameters), ``leak`` (a leak interval's keep factor).  A memo
-starts as :data:`NO_HOLD`, :data:`NO_Q` or :data:`NO_LEAK`; it changes no number, only how
+per-pulse factors at a cell's parameters), ``leak`` (a leak interval's keep factor), and
+:func:`pulse_cell`'s four of a cell and its belief.  A memo starts as :data:`NO_HOLD`,
+:data:`NO_Q`, :data:`NO_LEAK` or :data:`NO_CELL_MEMO`; it changes no number, only how
 often the same exponential is computed.
 """
 
@@ -43,6 +44,8 @@ NO_HOLD = (NAN, NAN, NAN, NAN, NAN)
 NO_Q = (NAN,) * 12
 NO_LEAK = (NAN, NAN, NAN, NAN, NAN, NAN)
 NO_BASE = (NAN, NAN, NAN, NAN)
+#: The memos of :func:`pulse_cell`: the cell's hold and pulse factors, and its belief's.
+NO_CELL_MEMO = (NO_HOLD, NO_Q, NO_HOLD, NO_Q)
 
 
 @numba.njit(cache=True, inline="always")
@@ -347,11 +350,13 @@ def set_conductance(D, r, col, g_new):
 
 
 @numba.njit(cache=True)
-def pulse_cell(D, r, col, t_s, count, polarity, amplitude_V, width_s, phase, hold, qmemo):
+def pulse_cell(D, r, col, t_s, count, polarity, amplitude_V, width_s, phase, memo):
     """Apply ``count`` pulses to cell ``(r, col)`` at ``t_s``: relax it to ``t_s``, pulse,
-    make that its new anchor, refresh, count and record the train; returns the memos."""
+    make that its new anchor, refresh, count and record the train; ``memo`` (from
+    :data:`NO_CELL_MEMO`) carries the exponentials a caller's loop shares, and is returned."""
     if count <= 0:
-        return hold, qmemo
+        return memo
+    hold, qmemo, hold_b, qmemo_b = memo
     S = load_settings(D.settings[0])
     p0 = load_params(D.params[0])
     c = col * S.rows + r
@@ -371,12 +376,12 @@ def pulse_cell(D, r, col, t_s, count, polarity, amplitude_V, width_s, phase, hol
     if not S.belief_is_cells:
         pn = load_params(D.nominal[0])
         b = D.belief[c]
-        bx0, bx1, _ = relax(S.model, pn, b.x0, b.x1, t_s - b.t_anchor_s, NO_HOLD)
-        q0, q1 = P.pulse_factors(S.model, pn, polarity, amplitude_V, width_s)
+        bx0, bx1, hold_b = relax(S.model, pn, b.x0, b.x1, t_s - b.t_anchor_s, hold_b)
+        q0, q1, qmemo_b = pulse_factors(S.model, pn, polarity, amplitude_V, width_s, qmemo_b)
         g_b = believe(S, pn, b, bx0, bx1, count, polarity, amplitude_V, q0, q1, t_s)
         set_believed_conductance(D, r, col, g_b)
     cnt = D.counters[0]
     count_pulses(cnt, phase, count, e)
     if S.record:
         record(D.records, cnt, t_s, amplitude_V, width_s, r, col, polarity, count, phase)
-    return hold, qmemo
+    return hold, qmemo, hold_b, qmemo_b

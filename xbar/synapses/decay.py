@@ -36,7 +36,7 @@ from xbar.devices import packed as P
 from xbar.devices.packed import load_params
 from xbar.synapses import cellstep as C
 from xbar.synapses.layout import load_settings
-from xbar.synapses.programming import disturb_line, program_column
+from xbar.synapses.programming import NO_QN, disturb_line, nominal_factors, program_column
 from xbar.synapses.records import PHASE_DECAY
 
 
@@ -135,8 +135,12 @@ def leak_pulse_count(D, col, lam, t_s, rows_mask, whole):
             continue
         c = col * rows + r
         b = D.belief[c]
-        p = p0 if (not own or S.param_stride == 0) else load_params(D.params[c])
-        p = p if own else pn
+        if not own:
+            p = pn
+        elif S.param_stride == 0:
+            p = p0
+        else:
+            p = load_params(D.params[c])
         x0, x1, hold = C.relax(m, p, b.x0, b.x1, t_s - b.t_anchor_s, hold)
         s0 += x0
         s1 += x1
@@ -155,10 +159,7 @@ def leak_pulse_count(D, col, lam, t_s, rows_mask, whole):
         return 0, 0
     dg = (g_zero - g_mean) * min(1.0 - math.exp(-lam), 1.0 - 1e-9)
     amp = S.amplitude_V
-    width = S.width_s
-    q0, q1 = P.pulse_factors(m, pn, pol, amp, width)
-    lq0 = math.log(q0) if q0 > 0.0 else -np.inf
-    lq1 = math.log(q1) if q1 > 0.0 else -np.inf
+    q0, q1, lq0, lq1, _ = nominal_factors(m, pn, pol, amp, S.width_s, NO_QN)
     n_real = N.nominal_count(m, S.positions, pn, x0, x1, pol, amp, q0, q1, lq0, lq1, dg)
     n_real += D.col_carry[col]
     cnt = D.counters[0]
@@ -188,15 +189,12 @@ def leak_pulses(D, j, lam, t_s, rows_mask, whole):
         if n <= 0:
             continue
         pulsed = True
-        hold = C.NO_HOLD
-        qmemo = C.NO_Q
+        memo = C.NO_CELL_MEMO
         ups = np.zeros(rows, dtype=np.int64)
         downs = np.zeros(rows, dtype=np.int64)
         for r in range(rows):
             if whole or rows_mask[r]:
-                hold, qmemo = C.pulse_cell(
-                    D, r, col, t_s, n, pol, amp, width, PHASE_DECAY, hold, qmemo
-                )
+                memo = C.pulse_cell(D, r, col, t_s, n, pol, amp, width, PHASE_DECAY, memo)
                 if pol > 0:
                     ups[r] = n
                 else:

@@ -31,6 +31,7 @@ import numpy as np
 
 from xbar.compiled import record_loader
 from xbar.devices.packed import CARD
+from xbar.devices.sno import conductance_cell
 
 #: The crossbar's settings (one record): the card's (:data:`xbar.devices.packed.CARD`), then
 #: the mapping, programming and read of the ``[synapses]`` table.
@@ -192,7 +193,8 @@ def zero_weight_conductance(card, g_min_S: float, g_max_S: float) -> float:
     if card.model == "sno":
         s = card.sno
         rest = s.conditions[s.rest_condition]
-        drop = s.amp_fast * rest.target_fast + s.amp_slow * rest.target_slow
-        g_rest = s.g_pristine_S * (1.0 - drop)
+        g_rest = conductance_cell(
+            s.g_pristine_S, s.amp_fast, s.amp_slow, rest.target_fast, rest.target_slow
+        )
         return g_max_S if g_rest >= 0.5 * (g_min_S + g_max_S) else g_min_S
     return g_min_S

@@ -131,7 +131,7 @@ def _verify_weight(D, r, j, dw, t_s, phase):
     is_cells = S.belief_is_cells
     adc_bits = 0 if is_cells else S.adc_bits
     hold = C.NO_HOLD
-    qmemo = C.NO_Q
+    memo = C.NO_CELL_MEMO
     qn = NO_QN
     pn = load_params(D.nominal[0])
     x0, x1, hold = C.relax(S.model, p, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
@@ -171,7 +171,7 @@ def _verify_weight(D, r, j, dw, t_s, phase):
         if n == 0:
             break
         ph = phase if it == 0 else PHASE_VERIFY
-        hold, qmemo = C.pulse_cell(D, r, j, t_s, n, pol, amp, width, ph, hold, qmemo)
+        memo = C.pulse_cell(D, r, j, t_s, n, pol, amp, width, ph, memo)
         if pol > 0:
             n_up += n
         else:
@@ -234,8 +234,8 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
         if n <= 0:
             continue
         if not is_cells:
-            iq = 2 if pol > 0 else 6  # the polarity's factors in the memo
-            g_b = C.believe(S, pn, b, bx0, bx1, n, pol, amp, qn[iq], qn[iq + 1], t_s)
+            q0, q1, _, _, qn = nominal_factors(S.model, pn, pol, amp, width, qn)
+            g_b = C.believe(S, pn, b, bx0, bx1, n, pol, amp, q0, q1, t_s)
             w_belief[r, j] = (g_b - g_b_other) / scale
         y0, y1, e, exact, qmemo = C.train(S, p, x0, x1, stuck, n, pol, amp, width, qmemo, uniform)
         if not exact:
@@ -297,31 +297,30 @@ def disturb_line(D, ups, downs, t_s, line, along_column):
     for k in range(ups.size):
         n_up = max(n_up, ups[k])
         n_down = max(n_down, downs[k])
-    hold = C.NO_HOLD
-    q = C.NO_Q
+    memo = C.NO_CELL_MEMO
     ph = PHASE_DISTURB
     if along_column:
         j = line
         for r in range(rows):  # the column's own cells, outside their slots
-            hold, q = C.pulse_cell(D, r, j, t_s, n_up - ups[r], 1, amp, width, ph, hold, q)
-            hold, q = C.pulse_cell(D, r, j, t_s, n_down - downs[r], -1, amp, width, ph, hold, q)
+            memo = C.pulse_cell(D, r, j, t_s, n_up - ups[r], 1, amp, width, ph, memo)
+            memo = C.pulse_cell(D, r, j, t_s, n_down - downs[r], -1, amp, width, ph, memo)
         for r in range(rows):  # the programmed rows' other cells, in those rows' slots
             for col in range(cols):
                 if col != j:
-                    hold, q = C.pulse_cell(D, r, col, t_s, ups[r], 1, amp, width, ph, hold, q)
-                    hold, q = C.pulse_cell(D, r, col, t_s, downs[r], -1, amp, width, ph, hold, q)
+                    memo = C.pulse_cell(D, r, col, t_s, ups[r], 1, amp, width, ph, memo)
+                    memo = C.pulse_cell(D, r, col, t_s, downs[r], -1, amp, width, ph, memo)
     else:
         r = line
         for col in range(cols):  # the row's own cells, outside their slots
             up = n_up - (ups[col] if col < n else 0)
             down = n_down - (downs[col] if col < n else 0)
-            hold, q = C.pulse_cell(D, r, col, t_s, up, 1, amp, width, ph, hold, q)
-            hold, q = C.pulse_cell(D, r, col, t_s, down, -1, amp, width, ph, hold, q)
+            memo = C.pulse_cell(D, r, col, t_s, up, 1, amp, width, ph, memo)
+            memo = C.pulse_cell(D, r, col, t_s, down, -1, amp, width, ph, memo)
         for j in range(n):  # the programmed columns' cells in the other rows
             for other in range(rows):
                 if other != r:
-                    hold, q = C.pulse_cell(D, other, j, t_s, ups[j], 1, amp, width, ph, hold, q)
-                    hold, q = C.pulse_cell(D, other, j, t_s, downs[j], -1, amp, width, ph, hold, q)
+                    memo = C.pulse_cell(D, other, j, t_s, ups[j], 1, amp, width, ph, memo)
+                    memo = C.pulse_cell(D, other, j, t_s, downs[j], -1, amp, width, ph, memo)
 
 
 @numba.njit(cache=True)
