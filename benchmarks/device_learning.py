@@ -1,6 +1,7 @@
 """Benchmark: training speed of the network on device synapses against ideal synapses.
 
     python benchmarks/device_learning.py [--n-train 300] [--n-nodal 20] [--n-exc 100] [--repeats 3]
+        [--decay pulses|commanded] [--normalise gain|program]
 
 Trains the Diehl & Cook network with ASP (N excitatory neurons, 784 MNIST inputs from
 ../shared/data/mnist, the same initial weights and input spikes) three ways, in one run:
@@ -8,12 +9,20 @@ Trains the Diehl & Cook network with ASP (N excitatory neurons, 784 MNIST inputs
 * ``ideal`` -- floating-point weights (the compiled ideal path);
 * ``device`` -- every synapse an ``sno_synapse`` cell of a reference-mapped crossbar
   (784 x 101), ideal read, open-loop pulse programming, noiseless card, the decay phase
-  by leak pulses (``--decay commanded``: the exact exponential), pulse records off;
-* ``device_nodal`` -- the same with the exact nodal read of 2.5 ohm wires (1 ohm driver
-  and sense), the transfer matrix recomputed at every training image.
+  by leak pulses (``--decay commanded``: the exact exponential), the column normalisation
+  by each column's digital gain (``--normalise program``: by reprogramming the cells),
+  pulse records off;
+* ``device_nodal`` -- the same with the exact nodal read of one 784 x 101 array with
+  2.5 ohm wires (1 ohm driver and sense), the transfer matrix recomputed at every training
+  image;
+* ``device_tiled`` -- the same split over 196-row tiles (four 196 x 101 arrays), each
+  refreshed at every training image and calibrated once.
 
-Prints one line ``images_per_s ideal=... device=... device_nodal=... ratio_device=...``
-(numba compilation excluded by a warm-up image; the nodal rate includes the refresh).  The
+Prints one line ``images_per_s ideal=... device=... device_nodal=... device_tiled=...
+ratio_device=...`` (numba compilation excluded by a warm-up image; the nodal rates include
+the refresh), then the programming and decay pulses and the programming energy per image of
+the device run under each normalisation (``normalise_program``, ``normalise_gain``): what
+a normalisation by gain saves.  The
 ideal and device runs alternate ``--repeats`` times and each reports its best rate (the run
 least disturbed by other work on the machine, as :mod:`timeit` does), so the ratio compares
 like with like on a shared machine.
@@ -46,13 +55,21 @@ NODAL = {
     "r_sense": 1.0,
     "refresh": "image",
 }
+TILED = {**NODAL, "tile_rows": 196, "calibrate": "once"}
 
 
 def rate(
-    kind: str, images: np.ndarray, data, n_exc: int, seed: int, decay: str = "pulses"
-) -> tuple[float, float]:
+    kind: str,
+    images: np.ndarray,
+    data,
+    n_exc: int,
+    seed: int,
+    decay: str = "pulses",
+    normalise: str = "gain",
+) -> tuple[float, float, float]:
     """Training images per second of one configuration (after a one-image warm-up), and the
-    programming pulses per timed image (0 on ideal synapses)."""
+    programming and decay pulses and programming energy per timed image (0 on ideal
+    synapses)."""
     params = NetworkParams(n_exc=n_exc)
     resolved = params.resolve(data.n_pixels, data.mean_fill)
     w0 = IdealWeights.random(data.n_pixels, n_exc, rng=np.random.default_rng(seed)).weights()
@@ -64,9 +81,12 @@ def rate(
             "mapping": "reference",
             "record_pulses": False,
             "decay": decay,
+            "normalise": normalise,
         }
         if kind == "device_nodal":
             table.update(NODAL)
+        if kind == "device_tiled":
+            table.update(TILED)
         cfg = synapse_config(table, source="device_learning.py", base_dir=None)
         store = DeviceSynapses(cfg, w0, w_base=resolved.column_total / data.n_pixels, rng=seed)
     net = Network(
@@ -85,9 +105,10 @@ def rate(
     net.train(images[1:], rng=rng)
     per_s = (len(images) - 1) / (time.perf_counter() - t0)
     if before is None:
-        return per_s, 0.0
+        return per_s, 0.0, 0.0
     d = store.counters().minus(before)
-    return per_s, (d.pulses_program + d.pulses_decay) / (len(images) - 1)
+    k = len(images) - 1
+    return per_s, (d.pulses_program + d.pulses_decay) / k, d.e_program_J / k
 
 
 def main(argv=None) -> int:
@@ -101,6 +122,12 @@ def main(argv=None) -> int:
         choices=("pulses", "commanded"),
         default="pulses",
         help="the device runs' [synapses] decay (default pulses)",
+    )
+    ap.add_argument(
+        "--normalise",
+        choices=("gain", "program"),
+        default="gain",
+        help="the device runs' [synapses] normalise (default gain)",
     )
     ap.add_argument(
         "--repeats",
@@ -121,15 +148,24 @@ def main(argv=None) -> int:
     train = images[: args.n_train + 1]
     for _ in range(args.repeats):
         r_ideal = max(r_ideal, rate("ideal", train, data, args.n_exc, args.seed)[0])
-        r, pulses = rate("device", train, data, args.n_exc, args.seed, args.decay)
+        r, pulses, energy = rate(
+            "device", train, data, args.n_exc, args.seed, args.decay, args.normalise
+        )
         r_device = max(r_device, r)
     nodal_images = images[: args.n_nodal + 1]
-    r_nodal = rate("device_nodal", nodal_images, data, args.n_exc, args.seed, args.decay)[0]
+    opts = (data, args.n_exc, args.seed, args.decay, args.normalise)
+    r_nodal = rate("device_nodal", nodal_images, *opts)[0]
+    r_tiled = rate("device_tiled", nodal_images, *opts)[0]
     print(
         f"images_per_s ideal={r_ideal:.1f} device={r_device:.1f} device_nodal={r_nodal:.2f} "
-        f"ratio_device={r_device / r_ideal:.3f}"
+        f"device_tiled={r_tiled:.2f} ratio_device={r_device / r_ideal:.3f}"
     )
-    print(f"pulses_per_image device={pulses:.0f}")
+    other = "program" if args.normalise == "gain" else "gain"
+    _, pulses_o, energy_o = rate("device", train, data, args.n_exc, args.seed, args.decay, other)
+    per = {args.normalise: (pulses, energy), other: (pulses_o, energy_o)}
+    for name in ("program", "gain"):
+        p, e = per[name]
+        print(f"normalise_{name} pulses_per_image={p:.0f} e_program_per_image_J={e:.3g}")
     return 0
 
 

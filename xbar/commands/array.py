@@ -128,6 +128,13 @@ def register(subparsers) -> None:
         help="with --schedule: window end, s (default: the last pulse + 1 ms)",
     )
     net.add_argument(
+        "--tile",
+        type=int,
+        metavar="K",
+        help="with --schedule: the array of a tiled run (tiles numbered row by row, from 0; "
+        "required when the run's [synapses] splits the weights over several tiles)",
+    )
+    net.add_argument(
         "--rule",
         metavar="RULE",
         help="with --schedule: the run's rule (default: the first in the schedule)",
@@ -352,6 +359,12 @@ def cmd_netlist(args: argparse.Namespace) -> int:
 
     if args.schedule is not None:
         return _schedule_netlist(args)
+    if args.tile is not None:
+        raise ConfigError(
+            "--tile selects an array of a tiled device run: give it with --schedule",
+            source=str(args.config),
+            field="--tile",
+        )
     cfg = _load(args)
     _check_read(cfg, args.read)
     if any(args.out.resolve() == p.resolve() for p in config_inputs(cfg).values()):
@@ -425,7 +438,16 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
             field="--from",
         )
     t1 = float(args.t_to) if args.t_to is not None else last + 1e-3
-    cells = parse_cells(args.cells or "", store.n_inputs, store.n_cols)
+    grid = store.tiles
+    if args.tile is None and grid.n_tiles > 1:
+        raise ConfigError(
+            f"the run's weights are split over {grid.n_tiles} tiles: give --tile K "
+            f"(0 .. {grid.n_tiles - 1})",
+            source=str(args.config),
+            field="--tile",
+        )
+    tile = grid.check_tile(0 if args.tile is None else args.tile, field="--tile")
+    cells = parse_cells(args.cells or "", *grid.shape_of(tile))
     net, wf = schedule_netlist(
         store,
         cfg.synapses,
@@ -435,6 +457,7 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
         t1,
         title=f"xbar {rule} seed {seed}: pulses of {len(cells)} cell(s) from t = {t0!r} s",
         schedule_name=args.schedule.name,
+        tile=tile,
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w", encoding="utf-8", newline="\n") as fh:

@@ -27,19 +27,19 @@ def derive_row(D, r):
     cols = S.cols
     rows = S.rows
     n = S.n_out
-    scale = S.scale_S
-    sigma2 = S.read_noise**2 / (scale * scale)
+    scale = D.col_scale_S
+    sigma2 = C.noise_scale(S)
     differential = S.differential
     cells = D.cells
     for j in range(n):
         g = cells[j * rows + r].g_S
-        g_other = cells[(j + n if differential else n) * rows + r].g_S
-        D.w[r, j] = (g - g_other) / scale
+        g_other = cells[C.other_cell(S, r, j)].g_S
+        D.w[r, j] = (g - g_other) / scale[j]
     if not S.belief_is_cells:
         B = D.belief
         for j in range(n):
             g = B[j * rows + r].g_S
-            D.w_belief[r, j] = (g - B[(j + n if differential else n) * rows + r].g_S) / scale
+            D.w_belief[r, j] = (g - B[C.other_cell(S, r, j)].g_S) / scale[j]
     if S.nodal:
         return
     total = 0.0
@@ -54,8 +54,9 @@ def derive_row(D, r):
         else:
             D.noise_var[r, j] = sigma2 * g * g
     if not differential:
-        g_ref = cells[n * rows + r].g_S
-        D.ref_var[r] = sigma2 * g_ref * g_ref
+        for ct in range(S.n_col_tiles):
+            g_ref = cells[(n + ct) * rows + r].g_S
+            D.ref_var[r, ct] = sigma2 * g_ref * g_ref
 
 
 @numba.njit(cache=True)
@@ -80,7 +81,7 @@ def initialise(D, w0, t_s):
         for col in range(S.cols):
             c = col * rows + r
             p = p0 if S.param_stride == 0 else load_params(D.params[c])
-            target = g_other + w0[r, col] * S.scale_S if col < n else g_other
+            target = g_other + w0[r, col] * D.col_scale_S[col] if col < n else g_other
             x0, x1 = P.set_state(S.model, S.levels, S.positions, p, target)
             cell = D.cells[c]
             cell.x0 = x0

@@ -215,25 +215,49 @@ def leak(S, p, cell, t0_s, t_end_s, bias_V, hold, leak, base, fixed=False, clean
 
 @numba.njit(cache=True, inline="always")
 def noise_scale(S):
-    """The read noise variance per S² of a cell's conductance, in weight units²."""
+    """The read noise variance per S² of a cell's conductance, in raw weight units²
+    (``scale_S``, before any digital gain)."""
     return S.read_noise**2 / (S.scale_S * S.scale_S)
 
 
 @numba.njit(cache=True, inline="always")
 def weight_terms(differential, scale_S, sigma2, g, g_other):
-    """A weight of cell conductance ``g`` read against ``g_other`` (its ``G-`` or reference),
-    and its read noise variance (weight units²; ``sigma2`` from :func:`noise_scale`)."""
+    """A weight of cell conductance ``g`` read against ``g_other`` (its ``G-`` or reference)
+    at its column's ``scale_S``, and its read noise variance (raw weight units²; ``sigma2``
+    from :func:`noise_scale`)."""
     if differential:
         return (g - g_other) / scale_S, sigma2 * (g * g + g_other * g_other)
     return (g - g_other) / scale_S, sigma2 * g * g
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
+def other_col(S, j):
+    """The physical column weight column ``j`` is read against: its ``G-`` column, or its
+    tile's reference column (:mod:`xbar.synapses.tiles`)."""
+    return j + S.n_out if S.differential else S.n_out + j // S.tile_cols
+
+
+@numba.njit(cache=True)
 def other_cell(S, r, j):
     """The index of the cell a weight ``(r, j)`` is read against: its ``G-`` or its row's
-    reference cell."""
-    other = j + S.n_out if S.differential else S.n_out
-    return other * S.rows + r
+    reference cell in its tile."""
+    return other_col(S, j) * S.rows + r
+
+
+@numba.njit(cache=True)
+def col_tile(S, col):
+    """The column tile of physical column ``col``."""
+    n = S.n_out
+    if col < n:
+        return col // S.tile_cols
+    return (col - n) // S.tile_cols if S.differential else col - n
+
+
+@numba.njit(cache=True)
+def tile_cols_span(S, ct):
+    """The weight columns ``[lo, hi)`` of column tile ``ct``."""
+    lo = ct * S.tile_cols
+    return lo, min(S.n_out, lo + S.tile_cols)
 
 
 @numba.njit(cache=True)
@@ -304,15 +328,16 @@ def set_believed_conductance(D, r, col, g_new):
     rows = S.rows
     B = D.belief
     B[col * rows + r].g_S = g_new
-    scale = S.scale_S
+    scale = D.col_scale_S
     if S.differential:
         j = col if col < n else col - n
-        D.w_belief[r, j] = (B[j * rows + r].g_S - B[(j + n) * rows + r].g_S) / scale
+        D.w_belief[r, j] = (B[j * rows + r].g_S - B[(j + n) * rows + r].g_S) / scale[j]
     elif col < n:
-        D.w_belief[r, col] = (g_new - B[n * rows + r].g_S) / scale
-    else:
-        for j in range(n):
-            D.w_belief[r, j] = (B[j * rows + r].g_S - g_new) / scale
+        D.w_belief[r, col] = (g_new - B[other_cell(S, r, col)].g_S) / scale[col]
+    else:  # a reference cell: every weight of its row in its tile
+        lo, hi = tile_cols_span(S, col - n)
+        for j in range(lo, hi):
+            D.w_belief[r, j] = (B[j * rows + r].g_S - g_new) / scale[j]
 
 
 @numba.njit(cache=True)
@@ -328,25 +353,27 @@ def set_conductance(D, r, col, g_new):
         D.row_g_S[r] += g_new - cells[c].g_S
     cells[c].g_S = g_new
     diff = S.differential
-    scale = S.scale_S
+    scale = D.col_scale_S
     sigma2 = noise_scale(S)
     if diff:
         j = col if col < n else col - n
         gp = cells[j * rows + r].g_S
-        w, var = weight_terms(diff, scale, sigma2, gp, cells[(j + n) * rows + r].g_S)
+        w, var = weight_terms(diff, scale[j], sigma2, gp, cells[(j + n) * rows + r].g_S)
         D.w[r, j] = w
         if not S.nodal:
             D.noise_var[r, j] = var
     elif col < n:
-        w, var = weight_terms(diff, scale, sigma2, g_new, cells[n * rows + r].g_S)
+        w, var = weight_terms(diff, scale[col], sigma2, g_new, cells[other_cell(S, r, col)].g_S)
         D.w[r, col] = w
         if not S.nodal:
             D.noise_var[r, col] = var
-    else:  # the reference cell of row r moved: every weight of the row
-        for j in range(n):
-            D.w[r, j] = weight_terms(diff, scale, sigma2, cells[j * rows + r].g_S, g_new)[0]
+    else:  # the reference cell of row r in its tile moved: every weight of the row there
+        ct = col - n
+        lo, hi = tile_cols_span(S, ct)
+        for j in range(lo, hi):
+            D.w[r, j] = weight_terms(diff, scale[j], sigma2, cells[j * rows + r].g_S, g_new)[0]
         if not S.nodal:
-            D.ref_var[r] = sigma2 * g_new * g_new
+            D.ref_var[r, ct] = sigma2 * g_new * g_new
 
 
 @numba.njit(cache=True)

@@ -81,6 +81,42 @@ class SynapseConfig(WireTable):
         lo=0,
         lo_open=True,
     )
+    tile_rows: int = param(
+        0,
+        "Rows (inputs) per physical array: the weight matrix is split over a grid of "
+        "crossbars, each with its own wires, driver and sense resistances, reference "
+        "column and read, and a neuron's input is the digital sum of its tiles' outputs "
+        "(0, or at least the inputs: one array).",
+        lo=0,
+    )
+    tile_cols: int = param(
+        0,
+        "Weight columns (neurons) per physical array; a tile's physical width is "
+        "tile_cols + 1 (reference mapping) or 2 tile_cols (differential) (0, or at least "
+        "the neurons: one array across).",
+        lo=0,
+    )
+    calibrate: str = param(
+        "none",
+        "Per-column gain and offset calibration of each tile's read: known inputs drive "
+        "the tile's rows, and each column's reads are fitted against the weights the "
+        "controller believes it programmed; the fit corrects every later read digitally. "
+        "'once' (when the store is built), 'every' (every calibrate_images training "
+        "images, with a nodal refresh) or 'none'. Acts on a nodal read only: an ideal read "
+        "has no periphery to calibrate.",
+        choices=("none", "once", "every"),
+    )
+    calibrate_images: int = param(
+        1, "With calibrate = 'every': calibrate every this many training images.", lo=1
+    )
+    normalise: str = param(
+        "program",
+        "Column normalisation (Diehl & Cook's fixed column sum): reprogram the cells so "
+        "that each column's believed weights sum to the target ('program'), or set the "
+        "column's digital gain after the ADC so that its effective weights do, no cell "
+        "reprogrammed ('gain'; the rules then see the effective weights).",
+        choices=("program", "gain"),
+    )
     programming: str = param(
         "open_loop",
         "Programming: count pulses from the nominal card's response at the cell's present "
@@ -351,6 +387,13 @@ def _check_card(cfg: SynapseConfig, card: Card, src: str) -> None:
             source=src,
             field=f"synapses.{name}",
             value=g_max if at_top else g_min,
+        )
+    if cfg.tile_rows == 1:
+        raise ConfigError(
+            "a tile needs at least 2 rows (got 1; 0: one array)",
+            source=src,
+            field="synapses.tile_rows",
+            value=1,
         )
     if cfg.read == "nodal":
         wires = (cfg.r_wire_row, cfg.r_wire_col, cfg.r_driver, cfg.r_sense)

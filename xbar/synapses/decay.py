@@ -6,10 +6,11 @@ A decay phase over ``[t0, t0 + T]`` asks column ``j``'s weights to shrink by ``e
 ``decay = "pulses"`` (the default, what a chip can do): at ``t0 + T`` the controller applies to
 every cell of each physical column of weight column ``j`` one train of pulses toward the
 cells' relaxed state, ``w = 0`` (SNO: undoping, the film's air recovery; RRAM, spin:
-depression).  The count is the same for every cell of the column: the pulses a *nominal* cell
-in the column's mean believed state needs for its distance from ``w = 0`` to shrink by
+depression), one train per tile the column crosses (:mod:`xbar.synapses.tiles`).  The count
+is the same for every cell of the column in a tile: the pulses a *nominal* cell in their
+mean believed state needs for its distance from ``w = 0`` to shrink by
 ``exp(-lam[j])`` (:func:`xbar.devices.nominal.nominal_count`), the fraction of a pulse carried
-to the column's next decay (``col_carry``); with ``v_half`` the train disturbs the other
+to the column's next decay there (``col_carry``); with ``v_half`` the train disturbs the other
 columns' cells of its rows and the column's rows outside it, as programming does.  Each cell
 answers by its own kinetics: an SNO cell whose slow reservoir holds much dopant (a weight
 potentiated many times) loses less of it -- habituation -- so the realised leak is not
@@ -57,7 +58,7 @@ def _leak_cells(D, S, p0, j, t0_s, t_end, bias_V, rows_mask, whole, uniform, cle
     rows = S.rows
     ideal = not S.nodal
     diff = S.differential
-    scale = S.scale_S
+    scale = D.col_scale_S[j]
     sigma2 = C.noise_scale(S)
     hold = C.NO_HOLD
     keep = C.NO_LEAK
@@ -116,10 +117,10 @@ def leak_column(D, j, t0_s, duration_s, bias_V, rows_mask, whole):
 
 
 @numba.njit(cache=True)
-def leak_pulse_count(D, col, lam, t_s, rows_mask, whole):
-    """The leak pulses (count, polarity) physical column ``col`` takes at ``t_s`` for the
-    exponent ``lam`` (module notes): from the column's mean believed state, plus its carry
-    (updated); ``(0, 0)`` when the column is at ``w = 0``."""
+def leak_pulse_count(D, col, rt, lam, t_s, rows_mask, whole):
+    """The leak pulses (count, polarity) physical column ``col`` of row tile ``rt`` takes at
+    ``t_s`` for the exponent ``lam`` (module notes): from the mean believed state of its
+    cells in the tile, plus its carry (updated); ``(0, 0)`` when they are at ``w = 0``."""
     S = load_settings(D.settings[0])
     m = S.model
     rows = S.rows
@@ -130,7 +131,8 @@ def leak_pulse_count(D, col, lam, t_s, rows_mask, whole):
     s0 = 0.0
     s1 = 0.0
     k = 0
-    for r in range(rows):
+    lo = rt * S.tile_rows
+    for r in range(lo, min(rows, lo + S.tile_rows)):
         if not (whole or rows_mask[r]):
             continue
         c = col * rows + r
@@ -161,47 +163,55 @@ def leak_pulse_count(D, col, lam, t_s, rows_mask, whole):
     amp = S.amplitude_V
     q0, q1, lq0, lq1, _ = nominal_factors(m, pn, pol, amp, S.width_s, NO_QN)
     n_real = N.nominal_count(m, S.positions, pn, x0, x1, pol, amp, q0, q1, lq0, lq1, dg)
-    n_real += D.col_carry[col]
+    n_real += D.col_carry[rt, col]
     cnt = D.counters[0]
     if not n_real < S.max_pulses:
         cnt.capped += 1
-        D.col_carry[col] = 0.0
+        D.col_carry[rt, col] = 0.0
         return S.max_pulses, pol
     n = int(math.floor(n_real))
-    D.col_carry[col] = n_real - n
+    D.col_carry[rt, col] = n_real - n
     return n, pol
 
 
 @numba.njit(cache=True)
 def leak_pulses(D, j, lam, t_s, rows_mask, whole):
     """Weight column ``j``'s decay by leak pulses at ``t_s`` (module notes): each of its
-    physical columns one train, of one count for all its cells on ``rows_mask`` (or all);
-    returns whether any pulse was applied."""
+    physical columns one train in each row tile, of one count for all its cells there on
+    ``rows_mask`` (or all); returns whether any pulse was applied."""
     S = load_settings(D.settings[0])
     rows = S.rows
     amp = S.amplitude_V
     width = S.width_s
     n_phys = 2 if S.differential else 1
     pulsed = False
+    tr = S.tile_rows
     for side in range(n_phys):
         col = j + side * S.n_out
-        n, pol = leak_pulse_count(D, col, lam, t_s, rows_mask, whole)
-        if n <= 0:
-            continue
-        pulsed = True
         memo = C.NO_CELL_MEMO
         ups = np.zeros(rows, dtype=np.int64)
         downs = np.zeros(rows, dtype=np.int64)
-        for r in range(rows):
-            if whole or rows_mask[r]:
-                memo = C.pulse_cell(D, r, col, t_s, n, pol, amp, width, PHASE_DECAY, memo)
-                if pol > 0:
-                    ups[r] = n
-                else:
-                    downs[r] = n
+        trained = False
+        every_tile = True  # every cell of the column made current at t_s
+        for rt in range(S.n_row_tiles):
+            n, pol = leak_pulse_count(D, col, rt, lam, t_s, rows_mask, whole)
+            if n <= 0:
+                every_tile = False
+                continue
+            trained = True
+            for r in range(rt * tr, min(rows, (rt + 1) * tr)):
+                if whole or rows_mask[r]:
+                    memo = C.pulse_cell(D, r, col, t_s, n, pol, amp, width, PHASE_DECAY, memo)
+                    if pol > 0:
+                        ups[r] = n
+                    else:
+                        downs[r] = n
+        if not trained:
+            continue
+        pulsed = True
         if S.v_half:  # the trained rows' other cells, and the column's other rows, see V/2
             disturb_line(D, ups, downs, t_s, col, True)
-        if whole:
+        if whole and every_tile:
             D.col_t_s[col] = max(D.col_t_s[col], t_s)
     return pulsed
 
@@ -214,7 +224,6 @@ def decay_cells(D, lam, t0_s, duration_s, rows_mask, whole):
     S = load_settings(D.settings[0])
     rows = S.rows
     gate_leak = S.model == P.MODEL_SNO and S.has_leak and not S.pulse_decay
-    w_base = (S.g_leak_S - S.g_other_S) / S.scale_S
     t_end = t0_s + duration_s
     cnt = D.counters[0]
     w_belief = D.w_belief
@@ -246,6 +255,7 @@ def decay_cells(D, lam, t0_s, duration_s, rows_mask, whole):
                             )
         else:
             keep = math.exp(-lam[j])
+            w_base = (S.g_leak_S - S.g_other_S) / D.col_scale_S[j]
             for r in range(rows):
                 dw[r] = (w_base - w_belief[r, j]) * (1.0 - keep) if (whole or rows_mask[r]) else 0.0
             program_column(D, j, dw, t_end, PHASE_DECAY)

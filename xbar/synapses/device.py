@@ -39,6 +39,7 @@ from xbar.synapses import reads as R
 from xbar.synapses.config import SynapseConfig
 from xbar.synapses.interface import WeightStore
 from xbar.synapses.layout import CELL, COUNTERS, SETTINGS, DeviceState, zero_weight_conductance
+from xbar.synapses.tiles import TileGrid
 from xbar.synapses.records import (
     PHASE_RECOVERY,
     RECORD,
@@ -96,10 +97,9 @@ class Counters:
         return tuple(getattr(self, f.name) for f in fields(self))
 
 
-def _step_room(config: SynapseConfig, rows: int, n_out: int) -> int:
+def _step_room(config: SynapseConfig, rows: int, n_out: int, cols: int) -> int:
     """Records one time step can produce at most (post spikes on every column and a row
-    update on every input)."""
-    cols = 2 * n_out if config.mapping == "differential" else n_out + 1
+    update on every input) on an array of ``cols`` physical columns."""
     trains = 1 + (config.verify_iterations if config.programming == "verify" else 0)
     col_op = rows * trains
     row_op = n_out * trains
@@ -160,7 +160,12 @@ class DeviceSynapses(WeightStore):
         self.n_inputs, self.n_outputs = w0.shape
         n_in, n = w0.shape
         differential = config.mapping == "differential"
-        self.n_cols = 2 * n if differential else n + 1
+        #: the grid of physical arrays the weights are split over (one, untiled)
+        self.tiles = TileGrid.create(
+            n_in, n, differential=differential, tile_rows=config.tile_rows,
+            tile_cols=config.tile_cols,
+        )
+        self.n_cols = self.tiles.n_cols
         card = config.card_record
         ss = (
             rng
@@ -181,7 +186,7 @@ class DeviceSynapses(WeightStore):
         self.scale_S = (g_max - g_min) / self.w_max * (1.0 if self.g_zero_S == g_min else -1.0)
         self.g_min_S, self.g_max_S = float(g_min), float(g_max)
         self.w_base = float(w_base)
-        room = _step_room(config, n_in, n)
+        room = _step_room(config, n_in, n, self.n_cols)
         if config.record_pulses and room > MAX_RECORD_BUFFER // 4:
             raise ConfigError(
                 f"record_pulses: one time step of this {n_in}x{self.n_cols} array could record up "
@@ -197,6 +202,10 @@ class DeviceSynapses(WeightStore):
         settings["rows"] = n_in
         settings["n_out"] = n
         settings["cols"] = self.n_cols
+        settings["tile_rows"] = self.tiles.tile_rows
+        settings["tile_cols"] = self.tiles.tile_cols
+        settings["n_row_tiles"] = self.tiles.n_row_tiles
+        settings["n_col_tiles"] = self.tiles.n_col_tiles
         settings["param_stride"] = int(spread)
         settings["any_stuck"] = bool(pk.stuck.any())
         # where nothing can part a model controller's belief from the cells (every cell the
@@ -249,6 +258,7 @@ class DeviceSynapses(WeightStore):
         cells["stuck"] = pk.stuck
         streams = self.cells.streams
         w = np.zeros((n_in, n))
+        n_rt, n_ct = self.tiles.n_row_tiles, self.tiles.n_col_tiles
         self._state = DeviceState(
             settings=settings,
             counters=np.zeros(1, dtype=COUNTERS),
@@ -259,16 +269,21 @@ class DeviceSynapses(WeightStore):
             w=w,
             w_belief=w if is_cells else np.zeros((n_in, n)),
             w_read=w if config.read != "nodal" else np.zeros((n_in, n)),
+            col_scale_S=np.full(n, self.scale_S),
+            cal_gain=np.ones((n_rt, n)),
+            cal_offset=np.zeros((n_rt, n)),
             noise_var=np.zeros((n_in, n)),
-            ref_var=np.zeros(n_in),
+            ref_var=np.zeros((n_in, n_ct)),
             row_g_S=np.zeros(n_in),
+            tile_acc=np.zeros((n_rt, 2 * n)),
+            ref_acc=np.zeros((n_rt, n_ct + 1)),
             records=np.zeros(cap, dtype=RECORD),
             rng_round=xoshiro.stream_from(np.random.default_rng(round_ss)),
             rng_cycle=xoshiro.stream_from(streams.cycle),
             rng_switch=xoshiro.stream_from(streams.switching),
             rng_read=xoshiro.stream_from(streams.read),
             col_t_s=np.zeros(self.n_cols),
-            col_carry=np.zeros(self.n_cols),
+            col_carry=np.zeros((n_rt, self.n_cols)),
         )
         A.initialise(self._state, w0, 0.0)
         self._records: list[pd.DataFrame] = []
@@ -280,11 +295,15 @@ class DeviceSynapses(WeightStore):
         self._refresh_pending = False
         self._synced_at = 0.0
         self._solver_params = None
+        self._w_raw = None  # a nodal read's raw weights (before calibration and gain)
         self.refresh_count = 0
+        #: calibrations carried out, and images since the last
+        self.calibration_count = 0
+        self._images_since_calibration = 0
         self._volatile = bool(settings["volatile"][0])
         if config.read == "nodal":
-            self._solver_params = config.crossbar(n_in, self.n_cols)
-            self._refresh_nodal()
+            self._solver_params = [config.crossbar(*self.tiles.shape_of(k)) for k in range(self.tiles.n_tiles)]
+            self._refresh_nodal(calibrate=config.calibrate != "none")
 
     @property
     def _settings(self):
@@ -295,26 +314,77 @@ class DeviceSynapses(WeightStore):
         return self._state.counters[0]
 
     # -- reads ---------------------------------------------------------------------------
-    def _refresh_nodal(self) -> None:
-        """Recompute the reads from the exact transfer matrix of the present conductances."""
+    def _refresh_nodal(self, *, calibrate: bool = False) -> None:
+        """Recompute the reads from the exact transfer matrix of each tile's present
+        conductances; with ``calibrate``, fit each tile's column calibration first."""
         from xbar.array.nodal import CrossbarSolver
 
         D = self._state
+        grid = self.tiles
         G = D.cells["g_S"].reshape(self.n_cols, self.n_inputs).T
-        T = CrossbarSolver(self._solver_params, G).transfer_matrix()
-        terms = R.nodal_read_terms(
-            T,
-            n_out=self.n_outputs,
-            differential=self.config.mapping == "differential",
-            scale_S=self.scale_S,
-            read_noise=self.cells.card.variability.read_noise,
-        )
-        for target, value in zip((D.w_read, D.noise_var, D.ref_var, D.row_g_S), terms, strict=True):
-            target[...] = value
+        sigma = self.cells.card.variability.read_noise
+        w_raw = np.empty((self.n_inputs, self.n_outputs))
+        D.row_g_S[...] = 0.0
+        for k in range(grid.n_tiles):
+            rows, cols = grid.rows_of(k), grid.cols_of(k)
+            wcols = grid.weight_cols_of(k)
+            T = CrossbarSolver(self._solver_params[k], G[rows][:, cols]).transfer_matrix()
+            raw, noise_var, ref_var, row_g = R.nodal_read_terms(
+                T,
+                n_out=wcols.size,
+                differential=grid.differential,
+                scale_S=self.scale_S,
+                read_noise=sigma,
+            )
+            w_raw[rows, wcols] = raw
+            D.noise_var[rows, wcols] = noise_var
+            D.ref_var[rows, k % grid.n_col_tiles] = ref_var
+            D.row_g_S[rows] += row_g
+            if calibrate:
+                self._calibrate_tile(k, raw, row_g)
+        self._w_raw = w_raw
+        self._apply_read_corrections()
+        if calibrate:
+            self.calibration_count += 1
+            self._images_since_calibration = 0
         self._refreshed_updates = int(self._counters["updates"])
         self._refreshed_at = self._t_s
         self._since_refresh = 0
         self.refresh_count += 1
+
+    def _calibrate_tile(self, k: int, raw: np.ndarray, row_g: np.ndarray) -> None:
+        """Fit tile ``k``'s column calibration: its known-input reads (``raw``, the tile's raw
+        read weights) against the weights the controller believes it programmed; the reads'
+        energy is counted."""
+        D = self._state
+        grid = self.tiles
+        rows, wcols = grid.rows_of(k), grid.weight_cols_of(k)
+        gain = self.scale_S / D.col_scale_S[wcols]
+        expected = D.w_belief[rows][:, wcols] / gain
+        patterns = R.calibration_patterns(raw.shape[0])
+        a, b = R.fit_calibration(raw, expected, patterns)
+        rt = k // grid.n_col_tiles
+        D.cal_gain[rt, wcols] = a
+        D.cal_offset[rt, wcols] = b
+        v = self.cells.card.read.v_read_V
+        self._counters["e_read_J"] += v * v * self.config.read_width_s * float((patterns @ row_g).sum())
+
+    def _apply_read_corrections(self) -> None:
+        """A nodal read's weights from its raw ones: each tile's calibration, then each
+        column's digital gain."""
+        D = self._state
+        rt_of_row = np.arange(self.n_inputs) // self.tiles.tile_rows
+        gain = self.scale_S / D.col_scale_S
+        a = D.cal_gain[rt_of_row]
+        b = D.cal_offset[rt_of_row]
+        D.w_read[...] = (self._w_raw - b) / a * gain
+
+    def _calibration_due(self) -> bool:
+        return (
+            self.config.read == "nodal"
+            and self.config.calibrate == "every"
+            and self._images_since_calibration >= self.config.calibrate_images
+        )
 
     def _stale(self) -> bool:
         moved = int(self._counters["updates"]) != self._refreshed_updates
@@ -404,14 +474,29 @@ class DeviceSynapses(WeightStore):
 
     def normalise(self, total: float, *, t_s: float = 0.0) -> None:
         """Scale each column to sum to ``total`` (the sums of the weights the controller
-        believes), programmed as a recovery update."""
-        sums = self._state.w_belief.sum(axis=0)
+        believes): reprogrammed as a recovery update (``normalise = "program"``), or by the
+        column's digital gain, no cell touched (``"gain"``)."""
+        D = self._state
+        sums = D.w_belief.sum(axis=0)
         factors = np.where(sums > 0, total / np.where(sums > 0, sums, 1.0), 1.0)
-        factors[np.abs(factors - 1.0) <= self.config.normalise_tol] = 1.0
         self._t_s = t_s
+        if self.config.normalise == "gain":
+            moved = factors != 1.0
+            if not moved.any():
+                return
+            D.col_scale_S[moved] /= factors[moved]
+            A.derive_all(D)  # the weights in the new effective units (the cells unchanged)
+            if self._w_raw is not None:
+                self._apply_read_corrections()
+            return
+        factors[np.abs(factors - 1.0) <= self.config.normalise_tol] = 1.0
         self._make_room(int(self._settings["step_room"]))
-        G.scale_columns(self._state, factors, t_s)
+        G.scale_columns(D, factors, t_s)
         self._after_update()
+
+    def column_gains(self) -> np.ndarray:
+        """Each weight column's digital gain (1 unless ``normalise = "gain"``), ``(n_outputs,)``."""
+        return self.scale_S / self._state.col_scale_S
 
     def weights(self) -> np.ndarray:
         """The programmed weights: the cells' true conductances through the mapping, noise
@@ -446,7 +531,9 @@ class DeviceSynapses(WeightStore):
         """A nodal read's refresh that :meth:`begin_image` scheduled, if any."""
         if self._refresh_pending:
             self._refresh_pending = False
-            if self._stale():
+            if self._calibration_due():
+                self._refresh_nodal(calibrate=True)
+            elif self._stale():
                 self._refresh_nodal()
 
     def kernel_state(self) -> DeviceState:
@@ -478,7 +565,12 @@ class DeviceSynapses(WeightStore):
                 self._refresh_nodal()
             return
         if self.config.refresh == "update":
-            if self._stale():
+            if image is not None and image != self._last_image:
+                self._last_image = image
+                self._images_since_calibration += 1
+            if self._calibration_due():
+                self._refresh_nodal(calibrate=True)
+            elif self._stale():
                 self._refresh_nodal()
             return
         # once per training image (a boosted repetition of an image is the same image), after
@@ -486,7 +578,8 @@ class DeviceSynapses(WeightStore):
         if image is not None and image != self._last_image:
             self._last_image = image
             self._since_refresh += 1
-            if self._since_refresh >= self.config.refresh_images:
+            self._images_since_calibration += 1
+            if self._since_refresh >= self.config.refresh_images or self._calibration_due():
                 self._refresh_pending = True
 
     def resume(self, t_s: float) -> None:
@@ -514,7 +607,9 @@ class DeviceSynapses(WeightStore):
         k = int(self._counters["n_records"])
         if k == 0:
             return
-        self._records.append(records_frame(self._state.records[:k]))
+        rec = self._state.records[:k].copy()
+        rec["tile"], rec["row"], rec["col"] = self.tiles.to_local(rec["row"], rec["col"])
+        self._records.append(records_frame(rec))
         self._counters["n_records"] = 0
 
     def take_records(self) -> pd.DataFrame:
@@ -550,6 +645,15 @@ class DeviceSynapses(WeightStore):
             A records table (:meth:`take_records`, or rows of a run's ``pulses.parquet``).
         """
         rec = records_array(records)
+        ok = self.tiles.local_in_range(rec["tile"], rec["row"], rec["col"])
+        if not ok.all():
+            k = int(np.flatnonzero(~ok)[0])
+            raise InputError(
+                f"record {k} names cell (tile {rec['tile'][k]}, row {rec['row'][k]}, col "
+                f"{rec['col'][k]}), outside this store's {self.tiles.n_tiles} tile(s)",
+                field="tile",
+            )
+        rec["row"], rec["col"] = self.tiles.to_global(rec["tile"], rec["row"], rec["col"])
         record = bool(self._settings["record"])
         self._state.settings["record"] = False
         try:

@@ -28,9 +28,9 @@ def _read_row(store, i, gain, ge, held, learn):
     cnt = store.counters[0]
     row = store.w_read[i]
     row_g = store.row_g_S[i]
-    if R.noise_or_adc(S):
-        for j in range(held.size):
-            held[j] += row[j]
+    acc = store.tile_acc
+    if R.noise_or_adc(S):  # summed per tile; finish_read takes them through the periphery
+        R.accumulate_row(S, acc, row, i)
     else:
         for j in range(ge.size):
             ge[j] += gain * row[j]
@@ -41,12 +41,20 @@ def _read_row(store, i, gain, ge, held, learn):
 @seam.finish_read.implement(DeviceState)
 def _finish_read(store, ev_inp, lo, hi, gain, ge, held):
     S = load_settings(store.settings[0])
-    ref_var = store.ref_var
+    col_scale = store.col_scale_S
+    cal_gain = store.cal_gain
+    cal_offset = store.cal_offset
     noise_var = store.noise_var
+    ref_var = store.ref_var
+    acc = store.tile_acc
+    racc = store.ref_acc
     rng = store.rng_read
     if hi > lo:
         if R.noise_or_adc(S):
-            R.noise_and_convert(S, ref_var, noise_var, rng, ev_inp, lo, hi, held)
+            R.tile_outputs(
+                S, col_scale, cal_gain, cal_offset, noise_var, ref_var, acc, racc,
+                rng, ev_inp, lo, hi, held,
+            )
             for j in range(ge.size):
                 ge[j] += gain * held[j]
                 held[j] = 0.0

@@ -4,7 +4,8 @@
 and its own compiled kernels.  A *mapping* ties the network's weights ``W[i, j]`` (input ``i``
 -> neuron ``j``, in ``[0, w_max]``) to the cells: ``differential`` (cell ``(i, j)`` is ``G+``,
 cell ``(i, j + n)`` is ``G-``) or ``reference`` (cell ``(i, j)`` against the reference cell
-``(i, n)``); either way ``w = (G - G_other) / scale_S``.  ``w = 0`` is the conductance
+``(i, n + ct)`` of its tile's column ``ct``, :mod:`xbar.synapses.tiles`); either way
+``w = (G - G_other) / scale_S``.  ``w = 0`` is the conductance
 ``G_other`` a cell relaxes to (:func:`zero_weight_conductance`): an SNO cell's undoped state,
 ``g_max`` (so ``scale_S = -(g_max - g_min) / w_max``: a weight is the conductance its dopant
 took away), an RRAM or spin cell's ``g_min`` (``scale_S = (g_max - g_min) / w_max``); the
@@ -42,6 +43,11 @@ SETTINGS = np.dtype(
         ("rows", np.int64),
         ("n_out", np.int64),
         ("cols", np.int64),
+        # tiles (:mod:`xbar.synapses.tiles`): rows and weight columns per tile, as used
+        ("tile_rows", np.int64),
+        ("tile_cols", np.int64),
+        ("n_row_tiles", np.int64),
+        ("n_col_tiles", np.int64),
         ("param_stride", np.int64),  # 1: a parameter record per cell (spread); 0: one for all
         ("any_stuck", np.bool_),
         # the controller decides from the cells' own states: the oracle, or a model controller
@@ -58,7 +64,7 @@ SETTINGS = np.dtype(
         ("adc_bits", np.int64),
         ("dac_bits", np.int64),
         ("stop_on_update", np.bool_),
-        ("scale_S", np.float64),
+        ("scale_S", np.float64),  # conductance per weight unit before any digital gain
         ("w_max", np.float64),
         ("amplitude_V", np.float64),
         ("width_s", np.float64),
@@ -145,11 +151,25 @@ class DeviceState(NamedTuple):
         ``belief_is_cells``.
     w_read
         ``(rows, n_out)``: what a read sees (``w`` itself for an ideal read; the nodal read's
-        weights, refreshed from the transfer matrix, otherwise).
+        weights, refreshed from each tile's transfer matrix and corrected by its
+        calibration, otherwise).
+    col_scale_S
+        ``(n_out,)``: conductance per weight unit of each weight column, ``scale_S`` over the
+        column's digital gain (``normalise = "gain"``; else ``scale_S``).  Weights ``w``,
+        ``w_belief`` and ``w_read`` are in these (effective) units.
+    cal_gain, cal_offset
+        ``(n_row_tiles, n_out)``: each tile's column calibration (gain 1, offset 0 when
+        uncalibrated): a tile's raw output ``x`` (weight units of ``scale_S``) of ``k`` driven
+        rows reads as ``(x - offset k) / gain``.
     noise_var
-        ``(rows, n_out)``: the read noise variance of each weight's cell(s), weight units².
+        ``(rows, n_out)``: the read noise variance of each weight's cell(s), raw weight units²
+        (``scale_S``).
     ref_var
-        ``(rows,)``: the read noise variance of each row's reference cell, weight units².
+        ``(rows, n_col_tiles)``: the read noise variance of each row's reference cell in each
+        column tile, raw weight units².
+    tile_acc, ref_acc
+        ``(n_row_tiles, n_out)`` and ``(n_row_tiles, n_col_tiles)`` scratch of a read through
+        noise or an ADC (each tile's outputs are digitised apart).
     row_g_S
         ``(rows,)``: each row's conductance as a read sees it (for the read energy), S.
     records
@@ -161,7 +181,7 @@ class DeviceState(NamedTuple):
         ``(cols,)``: per physical column, the latest time at which all its cells were made
         current (a whole-column leak, a sync), so a sync can pass over it.
     col_carry
-        ``(cols,)``: per physical column, the fraction of a leak pulse the decay phases owe
+        ``(n_row_tiles, cols)``: per tile's physical column, the fraction of a leak pulse the decay phases owe
         it (a column's leak-pulse count is whole; the remainder carries to its next decay).
     """
 
@@ -174,9 +194,14 @@ class DeviceState(NamedTuple):
     w: np.ndarray
     w_belief: np.ndarray
     w_read: np.ndarray
+    col_scale_S: np.ndarray
+    cal_gain: np.ndarray
+    cal_offset: np.ndarray
     noise_var: np.ndarray
     ref_var: np.ndarray
     row_g_S: np.ndarray
+    tile_acc: np.ndarray
+    ref_acc: np.ndarray
     records: np.ndarray
     rng_round: np.ndarray
     rng_cycle: np.ndarray

@@ -46,6 +46,15 @@ def _clip(x, w_max):
 
 
 @numba.njit(cache=True, inline="always")
+def weight_cap(S, scale_j):
+    """The largest weight a column of conductance-per-weight ``scale_j`` can be programmed to:
+    ``w_max``, or less where the column's digital gain is below 1 (the cells' window then
+    spans less than ``w_max`` of effective weight)."""
+    gain = S.scale_S / scale_j
+    return S.w_max * gain if gain < 1.0 else S.w_max
+
+
+@numba.njit(cache=True, inline="always")
 def round_count(S, cnt, n_real, u):
     """A real pulse count as an integer: floor plus a Bernoulli remainder with the uniform
     draw ``u``, or (``u < 0``) the nearest count, at least 1; at most ``max_pulses`` (a cut
@@ -100,9 +109,10 @@ def _read_back(S, D, b, r, j, w_read, g_b_other, t_s):
     (:func:`xbar.devices.nominal.state_reading`), unless it already reads so."""
     pn = load_params(D.nominal[0])
     x0, x1, g_b, _ = C.believed(S, pn, b, t_s, C.NO_HOLD)
-    if w_read == (g_b - g_b_other) / S.scale_S:
+    scale = D.col_scale_S[j]
+    if w_read == (g_b - g_b_other) / scale:
         return
-    g = w_read * S.scale_S + g_b_other
+    g = w_read * scale + g_b_other
     y0, y1 = N.state_reading(S.model, S.positions, pn, x0, x1, g)
     b.x0 = y0
     b.x1 = y1
@@ -124,7 +134,8 @@ def _verify_weight(D, r, j, dw, t_s, phase):
     cell = D.cells[c]
     b = D.belief[c]
     p = p0 if S.param_stride == 0 else load_params(D.params[c])
-    scale = S.scale_S
+    scale = D.col_scale_S[j]
+    gain = S.scale_S / scale
     oc = C.other_cell(S, r, j)
     g_other = D.cells[oc].g_S
     g_b_other = D.belief[oc].g_S
@@ -139,7 +150,7 @@ def _verify_weight(D, r, j, dw, t_s, phase):
         w_now = (C.present(S, p, x0, x1, cell.stuck, t_s - cell.t_pulse_s) - g_other) / scale
     else:
         w_now = (C.believed(S, pn, b, t_s, C.NO_HOLD)[2] - g_b_other) / scale
-    w_tgt = _clip(w_now + dw, S.w_max)
+    w_tgt = _clip(w_now + dw, weight_cap(S, scale))
     tol = S.verify_tol
     sigma = S.read_noise
     amp = S.amplitude_V
@@ -156,8 +167,8 @@ def _verify_weight(D, r, j, dw, t_s, phase):
             g_read = max(g_read * (1.0 + sigma * X.normal(D.rng_read)), 0.0)
         cnt.e_read_J += S.v_read_V**2 * g_read * S.read_width_s
         w_read = (g_read - g_other) / scale
-        if adc_bits > 0:
-            w_read = adc(w_read, adc_bits, S.adc_full_scale)
+        if adc_bits > 0:  # the ADC digitises the raw output; the digital gain follows it
+            w_read = adc(w_read / gain, adc_bits, S.adc_full_scale) * gain
         err = w_tgt - w_read
         if abs(err) <= tol:
             if not is_cells:
@@ -187,8 +198,7 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
     """The loop of :func:`_open_loop_line` (``uniform``: every cell has the parameters
     ``p0``)."""
     rows = S.rows
-    scale = S.scale_S
-    w_max = S.w_max
+    col_scale = D.col_scale_S
     amp = S.amplitude_V
     width = S.width_s
     ideal = not S.nodal
@@ -219,6 +229,7 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
         stuck = cell.stuck
         oc = C.other_cell(S, r, j)
         g_other = D.cells[oc].g_S
+        scale = col_scale[j]
         if is_cells:  # decide at the cell's own state
             bx0 = x0
             bx1 = x1
@@ -228,7 +239,7 @@ def _open_loop_cells(D, S, p0, line, along_column, dw, t_s, phase, ups, downs, u
             bx0, bx1, g_b, hold_b = C.believed(S, pn, b, t_s, hold_b)
             g_b_other = belief[oc].g_S
         w_now = (g_b - g_b_other) / scale
-        w_tgt = _clip(w_now + d, w_max)
+        w_tgt = _clip(w_now + d, weight_cap(S, scale))
         u = X.uniform(D.rng_round)
         n, pol, qn = count_for(S, cnt, pn, bx0, bx1, (w_tgt - w_now) * scale, amp, width, u, qn)
         if n <= 0:
@@ -282,42 +293,68 @@ def _open_loop_line(D, line, along_column, dw, t_s, phase, ups, downs):
 
 @numba.njit(cache=True)
 def disturb_line(D, ups, downs, t_s, line, along_column):
-    """V/2 disturb of programming ``line`` (a weight column, or an input row) with ``ups`` and
-    ``downs`` pulses per programmed position (rows of the column, or weight columns of the
-    row): the pulse slots of each polarity run in parallel along the line, so a half-selected
-    cell takes, at half the amplitude, every slot of its line it is not programmed in."""
+    """V/2 disturb of programming ``line`` (a physical column, or an input row) with ``ups``
+    and ``downs`` pulses per programmed position (rows of the column, or weight columns of
+    the row): the pulse slots of each polarity run in parallel along the line within each
+    tile, so a half-selected cell takes, at half the amplitude, every slot of its line in
+    its tile it is not programmed in.  Cells of other tiles share no wire with the line and
+    see nothing."""
     S = load_settings(D.settings[0])
     cols = S.cols
     rows = S.rows
     n = S.n_out
+    tr = S.tile_rows
     amp = 0.5 * S.amplitude_V
     width = S.width_s
-    n_up = 0
-    n_down = 0
-    for k in range(ups.size):
-        n_up = max(n_up, ups[k])
-        n_down = max(n_down, downs[k])
     memo = C.NO_CELL_MEMO
     ph = PHASE_DISTURB
     if along_column:
         j = line
-        for r in range(rows):  # the column's own cells, outside their slots
-            memo = C.pulse_cell(D, r, j, t_s, n_up - ups[r], 1, amp, width, ph, memo)
-            memo = C.pulse_cell(D, r, j, t_s, n_down - downs[r], -1, amp, width, ph, memo)
-        for r in range(rows):  # the programmed rows' other cells, in those rows' slots
+        ct = C.col_tile(S, j)
+        for rt in range(S.n_row_tiles):  # the column's own cells, outside their slots
+            lo = rt * tr
+            hi = min(rows, lo + tr)
+            n_up = 0
+            n_down = 0
+            for r in range(lo, hi):
+                n_up = max(n_up, ups[r])
+                n_down = max(n_down, downs[r])
+            if n_up == 0 and n_down == 0:
+                continue
+            for r in range(lo, hi):
+                memo = C.pulse_cell(D, r, j, t_s, n_up - ups[r], 1, amp, width, ph, memo)
+                memo = C.pulse_cell(D, r, j, t_s, n_down - downs[r], -1, amp, width, ph, memo)
+        for r in range(rows):  # the programmed rows' other cells in the tile, in their slots
+            if ups[r] == 0 and downs[r] == 0:
+                continue
             for col in range(cols):
-                if col != j:
+                if col != j and C.col_tile(S, col) == ct:
                     memo = C.pulse_cell(D, r, col, t_s, ups[r], 1, amp, width, ph, memo)
                     memo = C.pulse_cell(D, r, col, t_s, downs[r], -1, amp, width, ph, memo)
     else:
         r = line
-        for col in range(cols):  # the row's own cells, outside their slots
-            up = n_up - (ups[col] if col < n else 0)
-            down = n_down - (downs[col] if col < n else 0)
-            memo = C.pulse_cell(D, r, col, t_s, up, 1, amp, width, ph, memo)
-            memo = C.pulse_cell(D, r, col, t_s, down, -1, amp, width, ph, memo)
-        for j in range(n):  # the programmed columns' cells in the other rows
-            for other in range(rows):
+        lo = (r // tr) * tr
+        hi = min(rows, lo + tr)
+        for ct in range(S.n_col_tiles):  # the row's own cells in each tile, outside their slots
+            jlo, jhi = C.tile_cols_span(S, ct)
+            n_up = 0
+            n_down = 0
+            for k in range(jlo, jhi):
+                n_up = max(n_up, ups[k])
+                n_down = max(n_down, downs[k])
+            if n_up == 0 and n_down == 0:
+                continue
+            for col in range(cols):
+                if C.col_tile(S, col) != ct:
+                    continue
+                up = n_up - (ups[col] if col < n else 0)
+                down = n_down - (downs[col] if col < n else 0)
+                memo = C.pulse_cell(D, r, col, t_s, up, 1, amp, width, ph, memo)
+                memo = C.pulse_cell(D, r, col, t_s, down, -1, amp, width, ph, memo)
+        for j in range(n):  # the programmed columns' cells in the other rows of the tile
+            if ups[j] == 0 and downs[j] == 0:
+                continue
+            for other in range(lo, hi):
                 if other != r:
                     memo = C.pulse_cell(D, other, j, t_s, ups[j], 1, amp, width, ph, memo)
                     memo = C.pulse_cell(D, other, j, t_s, downs[j], -1, amp, width, ph, memo)

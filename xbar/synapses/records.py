@@ -4,7 +4,8 @@
 device run's ``pulses.parquet`` has its columns, in its order (with the run's ``rule``,
 ``seed`` and ``task`` after ``time_s``, :data:`RUN_COLUMNS`), and a replay reads them back.  A
 train is ``count`` pulses of ``amplitude_V`` and ``width_s`` at ``time_s`` on cell ``(row,
-col)`` of the array (physical columns: a reference or ``G-`` column included) with
+col)`` of array ``tile`` (:mod:`xbar.synapses.tiles`; 0 for an untiled store; rows and
+physical columns within the tile, a reference or ``G-`` column included) with
 ``polarity`` +1 (potentiating) or -1; an SNO gate-leak interval is one record with
 ``polarity`` 0, ``count`` 1, ``amplitude_V`` the gate bias, ``width_s`` its length and
 ``row`` -1 when it spans a whole column.  ``phase`` is one of :data:`PHASES`.
@@ -27,6 +28,7 @@ RECORD = np.dtype(
     [
         ("time_s", np.float64),
         ("image", np.int64),
+        ("tile", np.int64),
         ("row", np.int64),
         ("col", np.int64),
         ("polarity", np.int64),

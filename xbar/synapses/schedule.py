@@ -163,9 +163,10 @@ def schedule_netlist(
     *,
     title: str,
     schedule_name: str = "the schedule",
+    tile: int = 0,
 ):
-    """A transient netlist of a device run's array driving ``cells`` with their recorded
-    pulses over ``[t0, t1)``.
+    """A transient netlist of one array (``tile``) of a device run driving ``cells`` with
+    their recorded pulses over ``[t0, t1)``.
 
     The store (a fresh :class:`~xbar.synapses.DeviceSynapses` of the run) replays every record
     before ``t0``; its conductances at ``t0`` and the wires (``[synapses]``, a
@@ -182,13 +183,16 @@ def schedule_netlist(
     records
         The run's records of one rule and seed (``pulses.parquet`` rows).
     cells
-        ``(row, col)`` cells to drive (:func:`parse_cells`).
+        ``(row, col)`` cells of the tile to drive (:func:`parse_cells`).
     t0_s, t1_s
         The window, s.
     title
         The netlist's title line.
     schedule_name
         The schedule file's name, for the comments.
+    tile
+        The array of a tiled store (:mod:`xbar.synapses.tiles`): its cells, rows and
+        columns as its records name them, and its wires.
 
     Returns
     -------
@@ -199,20 +203,26 @@ def schedule_netlist(
     from xbar.spice import crossbar_netlist
 
     store.replay(records_before(records, t0_s))
-    g = store.conductances(t0_s)
-    wf = word_line_waveforms(records, cells, t0_s, t1_s)
+    grid = store.tiles
+    tile = grid.check_tile(tile, field="--tile")
+    rows, cols = grid.rows_of(tile), grid.cols_of(tile)
+    g = store.conductances(t0_s)[rows][:, cols]
+    mine = records[records["tile"] == tile] if "tile" in records.columns else records
+    wf = word_line_waveforms(mine, cells, t0_s, t1_s)
     # the print step; ngspice also steps to every PWL corner (a breakpoint), so each edge is
     # resolved however coarse this is
     step = wf.duration_s / 500
     net = crossbar_netlist(
-        wires.crossbar(store.n_inputs, store.n_cols),
+        wires.crossbar(*g.shape),
         g,
-        np.zeros(store.n_inputs),
+        np.zeros(g.shape[0]),
         sources=wf.pwl,
         analysis=f".tran {step!r} {wf.duration_s!r}",
         title=title,
     )
     net.comments += [
+        f"tile {tile} of {grid.n_tiles}: rows {rows.start}..{rows.stop - 1} of the weight "
+        f"matrix, physical columns {', '.join(str(c) for c in cols)} of the store",
         f"conductances as replayed from {schedule_name} up to t = {t0_s!r} s; netlist time 0"
         f" is network time {t0_s!r} s, the window lasts {wf.duration_s!r} s",
         "cells driven: " + ", ".join(f"{r}:{c}" for r, c in cells) + " (their word lines carry "
