@@ -19,6 +19,10 @@ figures and pulse records off) for every rule and seed on these synapses:
 * ``sno_wires`` -- the noiseless card read by nodal analysis with 2.5 ohm wires: the cost of
   wire resistance alone;
 * ``sno_variable_wires`` -- both (``examples/sequential_digits_sno_variable.toml``);
+* ``sno_gain`` -- ``sno`` with the column normalisation as each column's digital gain
+  (``normalise = "gain"``) in place of reprogramming the cells;
+* ``sno_wires_calibrated`` -- ``sno_wires`` with each column's read calibrated once
+  (``calibrate = "once"``);
 * ``<kind>_oracle`` -- ``rram``, ``spin``, ``sno_variable`` and ``sno_variable_wires``
   programmed by the oracle controller (each cell's hidden state: an upper bound) in place of
   the model controller (the nominal card and the pulses applied).
@@ -66,6 +70,8 @@ SYNAPSES: dict[str, tuple[str, dict]] = {
     "spin": ("sequential_digits_spin.toml", {}),
     "sno_variable": ("sequential_digits_sno.toml", {"card": VARIABLE_CARD}),
     "sno_wires": ("sequential_digits_sno.toml", WIRES),
+    "sno_gain": ("sequential_digits_sno.toml", {"normalise": "gain"}),
+    "sno_wires_calibrated": ("sequential_digits_sno.toml", {**WIRES, "calibrate": "once"}),
     "sno_variable_wires": ("sequential_digits_sno_variable.toml", {}),
 }
 #: Changes to the rules' tables, per kind.
@@ -206,7 +212,14 @@ def main(argv=None) -> int:
             if f"{k}_oracle" in a.synapses:
                 for r in a.rules:
                     print(f"  {k} model - oracle, {r}: {paired(acc(k, r), acc(f'{k}_oracle', r))}")
-        for k in ("sno_commanded", "sno_variable", "sno_wires", "sno_variable_wires"):
+        for k in (
+            "sno_commanded",
+            "sno_variable",
+            "sno_wires",
+            "sno_variable_wires",
+            "sno_gain",
+            "sno_wires_calibrated",
+        ):
             if k in a.synapses and "sno" in a.synapses:
                 for r in a.rules:
                     print(f"  {k} - sno, {r}: {paired(acc(k, r), acc('sno', r))}")

@@ -116,3 +116,57 @@ def test_schedule_netlist_errors_name_the_option(device_run, tmp_path, capsys):
     assert main(base + ["--cells", "1:1", "--rule", "stdp"]) == 2
     assert "stdp" in capsys.readouterr().err
     assert not (tmp_path / "x.cir").exists()
+
+
+@pytest.fixture(scope="module")
+def tiled_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tiled")
+    doc = {
+        "experiment": {"rules": ["asp"], "seeds": [0]},
+        "data": {"assign_per_class": 5, "test_per_class": 5},
+        "network": {"n_exc": 4},
+        "synapses": {"card": "sno_synapse", "r_wire_row": 2.5, "r_wire_col": 2.5,
+                     "tile_rows": 32, "tile_cols": 2},
+        "tasks": [{"classes": [0], "count": 3}],
+        "output": {"figures": False},
+    }
+    cfg = out / "cfg.toml"
+    cfg.write_text(dumps(doc))
+    assert main(["run", str(cfg), "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+@pytest.mark.slow
+def test_a_tiled_runs_netlist_is_one_tile_and_runs_in_ngspice(tiled_run, tmp_path, capsys):
+    table = pd.read_parquet(tiled_run / "pulses.parquet")
+    assert set(table["tile"]) == {0, 1, 2, 3}  # 64 inputs x 4 neurons in 32 x 2 tiles
+    assert table["row"].max() < 32 and table["col"].max() < 3
+    trains = table[(table.tile == 3) & (table.polarity != 0) & (table.time_s > 0)]
+    train = trains.iloc[0]
+    r, c, t0 = int(train.row), int(train.col), float(train.time_s)
+    cir = tmp_path / "tile.cir"
+    base = ["netlist", str(tiled_run / "config.toml"), "--schedule",
+            str(tiled_run / "pulses.parquet"), "--cells", f"{r}:{c}", "--from", repr(t0),
+            "--to", repr(t0 + 1e-3), "--out", str(cir)]
+    assert main(base) == 2  # four tiles: which one?
+    assert "--tile" in capsys.readouterr().err
+    assert main(base + ["--tile", "4"]) == 2
+    assert "--tile" in capsys.readouterr().err
+    assert main(base + ["--tile", "3"]) == 0
+    text = cir.read_text()
+    assert f"vin_{r} drv_{r} 0 pwl(" in text
+    assert "vin_31 " in text and "vin_32 " not in text  # the tile's 32 rows
+    assert "vsense_2 " in text and "vsense_3 " not in text  # 2 weight columns + reference
+    program = find_program()
+    if program is None:
+        if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
+            pytest.fail(f"XBAR_REQUIRE_NGSPICE=1 but ngspice is not on PATH: {INSTALL_HINT}")
+        pytest.skip(f"the ngspice program is not on PATH: {INSTALL_HINT}")
+    raw = tmp_path / "tile.raw"
+    subprocess.run([str(program), "-b", "-r", str(raw), str(cir)], check=True,
+                   capture_output=True, cwd=tmp_path, timeout=120)
+    plot = read_raw(raw)[0]
+    t = plot.vector("time")
+    v = plot.vector(f"v(drv_{r})")
+    amp = float(train.amplitude_V) * int(train.polarity)
+    assert np.interp(0.5 * float(train.width_s), t, v) == pytest.approx(amp, rel=1e-9)
