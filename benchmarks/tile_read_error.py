@@ -1,6 +1,7 @@
 """How far a tiled array's nodal read is from the weights it holds, with and without calibration.
 
-    python benchmarks/tile_read_error.py [--rows 784] [--cols 100] [--tiles 784x0,196x0,196x26,98x13]
+    python benchmarks/tile_read_error.py [--rows 784] [--cols 100]
+        [--tiles 784x0,392x0,196x0,98x0,196x26,98x13]
 
 A 784 x 100 weight matrix of ``sno_synapse`` cells (reference mapping, 2.5 ohm wire segments,
 1 ohm driver and sense, nodal read) is split over tiles ``ROWSxCOLS`` (weight columns per tile;
@@ -45,8 +46,9 @@ def measure(rows: int, cols: int, tile_rows: int, tile_cols: int, calibrate: str
     dense = rng.random((rows, cols)) * 0.3
     sparse = np.where(rng.random((rows, cols)) < 0.1, 0.8, 0.0)
     table = {**WIRES, "tile_rows": tile_rows, "tile_cols": tile_cols, "calibrate": calibrate}
-    s = DeviceSynapses(synapse_config(table, source="tile_read_error.py", base_dir=None), dense,
-                       rng=seed)
+    s = DeviceSynapses(
+        synapse_config(table, source="tile_read_error.py", base_dir=None), dense, rng=seed
+    )
     out = {}
     for name, target in (("dense", dense), ("sparse", sparse)):
         if name == "sparse":

@@ -65,13 +65,17 @@ def test_device_learning_script_small(shared_dir, capsys):
         str(shared_dir / "data" / "mnist"),
     ]
     assert _script("device_learning").main(args) == 0
-    speed, pulses = capsys.readouterr().out.strip().splitlines()[-2:]
+    speed, program, gain = capsys.readouterr().out.strip().splitlines()[-3:]
     assert re.fullmatch(
-        r"images_per_s ideal=\S+ device=\S+ device_nodal=\S+ "
+        r"images_per_s ideal=\S+ device=\S+ device_nodal=\S+ device_tiled=\S+ "
         r"ratio_device=\S+",
         speed,
     )
-    assert re.fullmatch(r"pulses_per_image device=\d+", pulses) and int(pulses.split("=")[1]) > 0
+    for name, line in (("program", program), ("gain", gain)):
+        m = re.fullmatch(
+            rf"normalise_{name} pulses_per_image=(\d+) e_program_per_image_J=\S+", line
+        )
+        assert m and int(m.group(1)) > 0
 
 
 @pytest.mark.slow

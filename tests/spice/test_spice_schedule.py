@@ -125,8 +125,13 @@ def tiled_run(tmp_path_factory):
         "experiment": {"rules": ["asp"], "seeds": [0]},
         "data": {"assign_per_class": 5, "test_per_class": 5},
         "network": {"n_exc": 4},
-        "synapses": {"card": "sno_synapse", "r_wire_row": 2.5, "r_wire_col": 2.5,
-                     "tile_rows": 32, "tile_cols": 2},
+        "synapses": {
+            "card": "sno_synapse",
+            "r_wire_row": 2.5,
+            "r_wire_col": 2.5,
+            "tile_rows": 32,
+            "tile_cols": 2,
+        },
         "tasks": [{"classes": [0], "count": 3}],
         "output": {"figures": False},
     }
@@ -145,9 +150,20 @@ def test_a_tiled_runs_netlist_is_one_tile_and_runs_in_ngspice(tiled_run, tmp_pat
     train = trains.iloc[0]
     r, c, t0 = int(train.row), int(train.col), float(train.time_s)
     cir = tmp_path / "tile.cir"
-    base = ["netlist", str(tiled_run / "config.toml"), "--schedule",
-            str(tiled_run / "pulses.parquet"), "--cells", f"{r}:{c}", "--from", repr(t0),
-            "--to", repr(t0 + 1e-3), "--out", str(cir)]
+    base = [
+        "netlist",
+        str(tiled_run / "config.toml"),
+        "--schedule",
+        str(tiled_run / "pulses.parquet"),
+        "--cells",
+        f"{r}:{c}",
+        "--from",
+        repr(t0),
+        "--to",
+        repr(t0 + 1e-3),
+        "--out",
+        str(cir),
+    ]
     assert main(base) == 2  # four tiles: which one?
     assert "--tile" in capsys.readouterr().err
     assert main(base + ["--tile", "4"]) == 2
@@ -163,8 +179,13 @@ def test_a_tiled_runs_netlist_is_one_tile_and_runs_in_ngspice(tiled_run, tmp_pat
             pytest.fail(f"XBAR_REQUIRE_NGSPICE=1 but ngspice is not on PATH: {INSTALL_HINT}")
         pytest.skip(f"the ngspice program is not on PATH: {INSTALL_HINT}")
     raw = tmp_path / "tile.raw"
-    subprocess.run([str(program), "-b", "-r", str(raw), str(cir)], check=True,
-                   capture_output=True, cwd=tmp_path, timeout=120)
+    subprocess.run(
+        [str(program), "-b", "-r", str(raw), str(cir)],
+        check=True,
+        capture_output=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
     plot = read_raw(raw)[0]
     t = plot.vector("time")
     v = plot.vector(f"v(drv_{r})")

@@ -110,8 +110,17 @@ def test_a_tiled_ideal_read_equals_the_untiled_ideal_read(mapping):
 # -- each tile reads through its own wires ----------------------------------------------------
 def test_each_tiles_nodal_read_after_a_change_equals_a_fresh_solve():
     w0 = w_init(20, 7)
-    s = store({"card": "sno_synapse", "read": "nodal", "refresh": "update", **WIRES,
-               "tile_rows": 8, "tile_cols": 3}, w0)
+    s = store(
+        {
+            "card": "sno_synapse",
+            "read": "nodal",
+            "refresh": "update",
+            **WIRES,
+            "tile_rows": 8,
+            "tile_cols": 3,
+        },
+        w0,
+    )
     dw = np.zeros((20, 7))
     dw[:, 4] = 0.08
     dw[3, :] = -0.05
@@ -127,8 +136,12 @@ def test_each_tiles_nodal_read_after_a_change_equals_a_fresh_solve():
         np.testing.assert_allclose(w_read[rows][:, wcols], fresh, rtol=1e-12, atol=1e-15)
     # smaller tiles lose less to the wires than one array of the same cells
     one = store({"card": "sno_synapse", "read": "nodal", **WIRES}, w0)
-    err_tiled = np.abs(store({"card": "sno_synapse", "read": "nodal", **WIRES, "tile_rows": 5},
-                             w0).read_weights().sum(0) - w0.sum(0))
+    err_tiled = np.abs(
+        store({"card": "sno_synapse", "read": "nodal", **WIRES, "tile_rows": 5}, w0)
+        .read_weights()
+        .sum(0)
+        - w0.sum(0)
+    )
     err_one = np.abs(one.read_weights().sum(0) - w0.sum(0))
     assert np.all(err_tiled < err_one)
 
@@ -140,8 +153,7 @@ def test_a_tiles_netlist_in_ngspice_matches_its_nodal_read():
     if not available():
         pytest.skip("ngspice is not available")
     w0 = w_init(20, 7)
-    s = store({"card": "sno_synapse", "read": "nodal", **WIRES, "tile_rows": 8,
-               "tile_cols": 3}, w0)
+    s = store({"card": "sno_synapse", "read": "nodal", **WIRES, "tile_rows": 8, "tile_cols": 3}, w0)
     grid = s.tiles
     k = 4  # row tile 1, column tile 1
     rows, cols, wcols = grid.rows_of(k), grid.cols_of(k), grid.weight_cols_of(k)
@@ -173,8 +185,16 @@ def test_calibration_corrects_a_tiles_column_sums():
 
 def test_calibrate_every_recalibrates_with_the_images():
     w0 = w_init(16, 3)
-    s = store({"card": "sno_synapse", "read": "nodal", **WIRES, "calibrate": "every",
-               "calibrate_images": 2}, w0)
+    s = store(
+        {
+            "card": "sno_synapse",
+            "read": "nodal",
+            **WIRES,
+            "calibrate": "every",
+            "calibrate_images": 2,
+        },
+        w0,
+    )
     for image in range(6):
         s.begin_image(0.1 * image, learn=True, image=image)
         s.kernel_state()
@@ -202,8 +222,9 @@ def test_normalise_by_gain_programs_nothing_and_scales_the_reads():
     dw[2, 1] = 0.05
     gain.update(dw)
     dg = gain.conductances() - g0
-    np.testing.assert_allclose(gain.weights()[2, 1], w0[2, 1] * total / w0[:, 1].sum() + 0.05,
-                               rtol=0.05)
+    np.testing.assert_allclose(
+        gain.weights()[2, 1], w0[2, 1] * total / w0[:, 1].sum() + 0.05, rtol=0.05
+    )
     assert np.count_nonzero(dg) == 1
 
 
@@ -234,8 +255,7 @@ def test_write_disturb_stays_within_a_tile():
     s.update(dw)
     pulses = s.pulse_counts()
     grid = s.tiles
-    touched = {k for k in range(grid.n_tiles)
-               if pulses[grid.rows_of(k)][:, grid.cols_of(k)].any()}
+    touched = {k for k in range(grid.n_tiles) if pulses[grid.rows_of(k)][:, grid.cols_of(k)].any()}
     assert touched == {0}
     assert pulses[:8, grid.cols_of(0)].all()  # every cell of the programmed tile is disturbed
 

@@ -81,7 +81,7 @@ def run_image(ev_ptr, ev_inp, n_from, s0, net, rule, traces, neurons, store, scr
     v_e, ge_e, gi_e, theta, last_e, v_i, ge_i, gi_i, last_i = neurons
     spk_e = np.empty(n_exc, dtype=np.int64)
     spk_i = np.empty(n_exc, dtype=np.int64)
-    held = np.zeros(n_exc)
+    held = np.zeros(seam.held_size(store, n_exc))
     dw_row = np.zeros(n_exc)
     dw_col = np.zeros(n_in)
     decaying = learn & hooks.has_decay_phase(rule)

@@ -22,7 +22,6 @@ state one :class:`~xbar.synapses.layout.DeviceState`:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
 
 import numpy as np
 import pandas as pd
@@ -36,65 +35,25 @@ from xbar.synapses import decay as K
 from xbar.synapses import entry  # noqa: F401  (registers the loop's entry points)
 from xbar.synapses import programming as G
 from xbar.synapses import reads as R
+from xbar.synapses import tileread as T
 from xbar.synapses.config import SynapseConfig
 from xbar.synapses.interface import WeightStore
 from xbar.synapses.layout import CELL, COUNTERS, SETTINGS, DeviceState, zero_weight_conductance
-from xbar.synapses.tiles import TileGrid
 from xbar.synapses.records import (
     PHASE_RECOVERY,
     RECORD,
+    Counters,
     empty_records,
     records_array,
     records_frame,
 )
+from xbar.synapses.tiles import TileGrid
 
 #: Times closer than this are the same instant (the network's clock adds steps and rests).
 TIME_RESOLUTION_S = 1e-9
 
 #: Largest record buffer (pulse trains) a store allocates.
 MAX_RECORD_BUFFER = 1 << 22
-
-
-@dataclass(frozen=True)
-class Counters:
-    """Pulses and energy of a store since it was built.
-
-    Attributes
-    ----------
-    pulses_program
-        Programming pulses (the rules' updates and their verify corrections).
-    pulses_decay
-        Leak pulses and leak intervals of the decay phase.
-    pulses_verify
-        Verify corrections (also in ``pulses_program``).
-    pulses_disturb
-        Half-amplitude pulses of half-selected cells (V/2 scheme).
-    e_program_J
-        Energy of every programming, decay and disturb pulse, J.
-    e_read_J
-        Energy of the training reads and the verify reads, J.
-    capped
-        Updates whose count was cut at ``max_pulses``.
-    verify_failed
-        Verified updates that missed ``verify_tol`` after every correction.
-    """
-
-    pulses_program: int
-    pulses_decay: int
-    pulses_verify: int
-    pulses_disturb: int
-    e_program_J: float
-    e_read_J: float
-    capped: int
-    verify_failed: int
-
-    def minus(self, other: Counters) -> Counters:
-        """The counts between ``other`` (earlier) and these."""
-        return Counters(*(a - b for a, b in zip(self.as_tuple(), other.as_tuple(), strict=True)))
-
-    def as_tuple(self) -> tuple:
-        """The fields in order."""
-        return tuple(getattr(self, f.name) for f in fields(self))
 
 
 def _step_room(config: SynapseConfig, rows: int, n_out: int, cols: int) -> int:
@@ -162,7 +121,10 @@ class DeviceSynapses(WeightStore):
         differential = config.mapping == "differential"
         #: the grid of physical arrays the weights are split over (one, untiled)
         self.tiles = TileGrid.create(
-            n_in, n, differential=differential, tile_rows=config.tile_rows,
+            n_in,
+            n,
+            differential=differential,
+            tile_rows=config.tile_rows,
             tile_cols=config.tile_cols,
         )
         self.n_cols = self.tiles.n_cols
@@ -275,8 +237,6 @@ class DeviceSynapses(WeightStore):
             noise_var=np.zeros((n_in, n)),
             ref_var=np.zeros((n_in, n_ct)),
             row_g_S=np.zeros(n_in),
-            tile_acc=np.zeros((n_rt, 2 * n)),
-            ref_acc=np.zeros((n_rt, n_ct + 1)),
             records=np.zeros(cap, dtype=RECORD),
             rng_round=xoshiro.stream_from(np.random.default_rng(round_ss)),
             rng_cycle=xoshiro.stream_from(streams.cycle),
@@ -302,7 +262,9 @@ class DeviceSynapses(WeightStore):
         self._images_since_calibration = 0
         self._volatile = bool(settings["volatile"][0])
         if config.read == "nodal":
-            self._solver_params = [config.crossbar(*self.tiles.shape_of(k)) for k in range(self.tiles.n_tiles)]
+            self._solver_params = [
+                config.crossbar(*self.tiles.shape_of(k)) for k in range(self.tiles.n_tiles)
+            ]
             self._refresh_nodal(calibrate=config.calibrate != "none")
 
     @property
@@ -317,67 +279,25 @@ class DeviceSynapses(WeightStore):
     def _refresh_nodal(self, *, calibrate: bool = False) -> None:
         """Recompute the reads from the exact transfer matrix of each tile's present
         conductances; with ``calibrate``, fit each tile's column calibration first."""
-        from xbar.array.nodal import CrossbarSolver
-
         D = self._state
-        grid = self.tiles
-        G = D.cells["g_S"].reshape(self.n_cols, self.n_inputs).T
-        sigma = self.cells.card.variability.read_noise
-        w_raw = np.empty((self.n_inputs, self.n_outputs))
-        D.row_g_S[...] = 0.0
-        for k in range(grid.n_tiles):
-            rows, cols = grid.rows_of(k), grid.cols_of(k)
-            wcols = grid.weight_cols_of(k)
-            T = CrossbarSolver(self._solver_params[k], G[rows][:, cols]).transfer_matrix()
-            raw, noise_var, ref_var, row_g = R.nodal_read_terms(
-                T,
-                n_out=wcols.size,
-                differential=grid.differential,
-                scale_S=self.scale_S,
-                read_noise=sigma,
-            )
-            w_raw[rows, wcols] = raw
-            D.noise_var[rows, wcols] = noise_var
-            D.ref_var[rows, k % grid.n_col_tiles] = ref_var
-            D.row_g_S[rows] += row_g
-            if calibrate:
-                self._calibrate_tile(k, raw, row_g)
-        self._w_raw = w_raw
-        self._apply_read_corrections()
+        self._w_raw, e_cal = T.refresh_tiles(
+            D,
+            self.tiles,
+            self._solver_params,
+            scale_S=self.scale_S,
+            read_noise=self.cells.card.variability.read_noise,
+            calibrate=calibrate,
+            read_energy_per_S=self.cells.card.read.v_read_V**2 * self.config.read_width_s,
+        )
+        T.corrected_reads(D, self._w_raw, self.tiles.tile_rows, self.scale_S)
         if calibrate:
+            self._counters["e_read_J"] += e_cal
             self.calibration_count += 1
             self._images_since_calibration = 0
         self._refreshed_updates = int(self._counters["updates"])
         self._refreshed_at = self._t_s
         self._since_refresh = 0
         self.refresh_count += 1
-
-    def _calibrate_tile(self, k: int, raw: np.ndarray, row_g: np.ndarray) -> None:
-        """Fit tile ``k``'s column calibration: its known-input reads (``raw``, the tile's raw
-        read weights) against the weights the controller believes it programmed; the reads'
-        energy is counted."""
-        D = self._state
-        grid = self.tiles
-        rows, wcols = grid.rows_of(k), grid.weight_cols_of(k)
-        gain = self.scale_S / D.col_scale_S[wcols]
-        expected = D.w_belief[rows][:, wcols] / gain
-        patterns = R.calibration_patterns(raw.shape[0])
-        a, b = R.fit_calibration(raw, expected, patterns)
-        rt = k // grid.n_col_tiles
-        D.cal_gain[rt, wcols] = a
-        D.cal_offset[rt, wcols] = b
-        v = self.cells.card.read.v_read_V
-        self._counters["e_read_J"] += v * v * self.config.read_width_s * float((patterns @ row_g).sum())
-
-    def _apply_read_corrections(self) -> None:
-        """A nodal read's weights from its raw ones: each tile's calibration, then each
-        column's digital gain."""
-        D = self._state
-        rt_of_row = np.arange(self.n_inputs) // self.tiles.tile_rows
-        gain = self.scale_S / D.col_scale_S
-        a = D.cal_gain[rt_of_row]
-        b = D.cal_offset[rt_of_row]
-        D.w_read[...] = (self._w_raw - b) / a * gain
 
     def _calibration_due(self) -> bool:
         return (
@@ -487,7 +407,7 @@ class DeviceSynapses(WeightStore):
             D.col_scale_S[moved] /= factors[moved]
             A.derive_all(D)  # the weights in the new effective units (the cells unchanged)
             if self._w_raw is not None:
-                self._apply_read_corrections()
+                T.corrected_reads(D, self._w_raw, self.tiles.tile_rows, self.scale_S)
             return
         factors[np.abs(factors - 1.0) <= self.config.normalise_tol] = 1.0
         self._make_room(int(self._settings["step_room"]))

@@ -22,15 +22,19 @@ from xbar.synapses.records import PHASE_RECOVERY
 # the read.
 
 
+@seam.held_size.implement(DeviceState)
+def _held_size(store, n_out):
+    return n_out + R.scratch_size(load_settings(store.settings[0]))
+
+
 @seam.read_row.implement(DeviceState)
 def _read_row(store, i, gain, ge, held, learn):
     S = load_settings(store.settings[0])
     cnt = store.counters[0]
     row = store.w_read[i]
     row_g = store.row_g_S[i]
-    acc = store.tile_acc
     if R.noise_or_adc(S):  # summed per tile; finish_read takes them through the periphery
-        R.accumulate_row(S, acc, row, i)
+        R.accumulate_row(S, held, ge.size, row, i)
     else:
         for j in range(ge.size):
             ge[j] += gain * row[j]
@@ -46,16 +50,27 @@ def _finish_read(store, ev_inp, lo, hi, gain, ge, held):
     cal_offset = store.cal_offset
     noise_var = store.noise_var
     ref_var = store.ref_var
-    acc = store.tile_acc
-    racc = store.ref_acc
     rng = store.rng_read
     if hi > lo:
         if R.noise_or_adc(S):
+            n = ge.size
+            out = held[:n]
             R.tile_outputs(
-                S, col_scale, cal_gain, cal_offset, noise_var, ref_var, acc, racc,
-                rng, ev_inp, lo, hi, held,
+                S,
+                col_scale,
+                cal_gain,
+                cal_offset,
+                noise_var,
+                ref_var,
+                held,
+                n,
+                rng,
+                ev_inp,
+                lo,
+                hi,
+                out,
             )
-            for j in range(ge.size):
+            for j in range(n):
                 ge[j] += gain * held[j]
                 held[j] = 0.0
 

@@ -167,9 +167,7 @@ class DeviceState(NamedTuple):
     ref_var
         ``(rows, n_col_tiles)``: the read noise variance of each row's reference cell in each
         column tile, raw weight units².
-    tile_acc, ref_acc
-        ``(n_row_tiles, n_out)`` and ``(n_row_tiles, n_col_tiles)`` scratch of a read through
-        noise or an ADC (each tile's outputs are digitised apart).
+
     row_g_S
         ``(rows,)``: each row's conductance as a read sees it (for the read energy), S.
     records
@@ -181,8 +179,8 @@ class DeviceState(NamedTuple):
         ``(cols,)``: per physical column, the latest time at which all its cells were made
         current (a whole-column leak, a sync), so a sync can pass over it.
     col_carry
-        ``(n_row_tiles, cols)``: per tile's physical column, the fraction of a leak pulse the decay phases owe
-        it (a column's leak-pulse count is whole; the remainder carries to its next decay).
+        ``(n_row_tiles, cols)``: per tile's physical column, the fraction of a leak pulse the
+        decay phases owe it (a count is whole; the remainder carries to its next decay).
     """
 
     settings: np.ndarray
@@ -200,8 +198,6 @@ class DeviceState(NamedTuple):
     noise_var: np.ndarray
     ref_var: np.ndarray
     row_g_S: np.ndarray
-    tile_acc: np.ndarray
-    ref_acc: np.ndarray
     records: np.ndarray
     rng_round: np.ndarray
     rng_cycle: np.ndarray

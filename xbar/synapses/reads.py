@@ -9,9 +9,10 @@ Each tile reads apart (:mod:`xbar.synapses.tiles`): the card's read noise, a nor
 column output whose variance is the sum of its cells' (``(sigma_read G / scale)^2``; the
 tile's reference column's draw is subtracted from its outputs in a reference-mapped array),
 then the column ADC (``adc_bits`` over ``[0, adc_full_scale]``), then the calibration and the
-column's digital gain; a neuron's input is the sum over its tiles (:func:`tile_outputs`).  A training read costs ``v_read^2 t_read G_row``
-per driven row.  The compiled loop (through :mod:`xbar.synapses.seam`) and
-:meth:`~xbar.synapses.DeviceSynapses.forward` read through the same functions.
+column's digital gain; a neuron's input is the sum over its tiles (:func:`tile_outputs`).
+A training read costs ``v_read^2 t_read G_row`` per driven row.  The compiled loop (through
+:mod:`xbar.synapses.seam`) and :meth:`~xbar.synapses.DeviceSynapses.forward` read through the
+same functions.
 """
 
 from __future__ import annotations
@@ -41,61 +42,76 @@ def noise_or_adc(S):
 
 
 @numba.njit(cache=True)
-def accumulate_row(S, acc, row, i):
-    """A read's driven row ``i`` (its read weights ``row``) added to its tile's outputs in
-    the scratch ``acc`` ``(n_row_tiles, 2 n_out)``, its first ``n_out`` columns."""
-    a = acc[i // S.tile_rows]
-    for j in range(row.size):
-        a[j] += row[j]
+def scratch_size(S):
+    """The length of a read's per-tile scratch (:func:`accumulate_row`, :func:`tile_outputs`):
+    each row tile's ``2 n_out`` sums and variances, then its ``n_col_tiles`` reference
+    variances and its count of driven rows."""
+    return S.n_row_tiles * (2 * S.n_out + S.n_col_tiles + 1)
 
 
 @numba.njit(cache=True)
-def tile_outputs(S, col_scale, cal_gain, cal_offset, noise_var, ref_var, acc, racc,
-                 rng_read, ev_inp, lo, hi, out):
-    """The read of the rows ``ev_inp[lo:hi]`` (their read weights summed per tile into
-    ``acc`` by :func:`accumulate_row`) through each tile's periphery, into ``out``
-    (effective weight units, overwritten): per tile the raw column outputs (weight units of
-    ``scale_S``: the sums undone of the column's calibration and digital gain), the card's
-    read noise (variances ``noise_var``, ``ref_var``; the reference column's draw subtracted
-    from its tile's outputs; draws from ``rng_read``), the ADC, then the calibration
-    ``(x - offset k) / gain`` of ``k`` driven rows and the column's digital gain, summed over
-    the row tiles.  ``acc`` is zeroed for the next read; ``racc``
-    ``(n_row_tiles, n_col_tiles + 1)`` is scratch."""
+def accumulate_row(S, acc, at, row, i):
+    """A read's driven row ``i`` (its read weights ``row``) added to its tile's outputs in
+    the scratch ``acc[at:]`` (:func:`scratch_size`)."""
+    base = at + (i // S.tile_rows) * 2 * S.n_out
+    for j in range(row.size):
+        acc[base + j] += row[j]
+
+
+@numba.njit(cache=True)
+def tile_outputs(
+    S, col_scale, cal_gain, cal_offset, noise_var, ref_var, acc, at, rng_read, ev_inp, lo, hi, out
+):
+    """The read of the rows ``ev_inp[lo:hi]`` (their read weights summed per tile into the
+    scratch ``acc[at:]`` by :func:`accumulate_row`) through each tile's periphery, into ``out``
+    ``(n_out,)`` (effective weight units, overwritten): per tile the raw column outputs
+    (weight units of ``scale_S``: the sums undone of the column's calibration and digital
+    gain), the card's read noise (variances ``noise_var``, ``ref_var``; the reference column's
+    draw subtracted from its tile's outputs; draws from ``rng_read``), the ADC, then the
+    calibration ``(x - offset k) / gain`` of ``k`` driven rows and the column's digital gain,
+    summed over the row tiles.  The scratch is zeroed for the next read."""
     n = out.size
     n_ct = S.n_col_tiles
+    n_rt = S.n_row_tiles
     tr = S.tile_rows
     noisy = S.noisy_read
-    racc[:, :] = 0.0
+    ra = at + n_rt * 2 * n  # the reference variances and row counts, n_ct + 1 per row tile
     for q in range(lo, hi):
         i = ev_inp[q]
         rt = i // tr
-        racc[rt, n_ct] += 1.0
+        base = at + rt * 2 * n
+        racc = ra + rt * (n_ct + 1)
+        acc[racc + n_ct] += 1.0
         if noisy:
             for j in range(n):
-                acc[rt, n + j] += noise_var[i, j]
+                acc[base + n + j] += noise_var[i, j]
             if not S.differential:
                 for ct in range(n_ct):
-                    racc[rt, ct] += ref_var[i, ct]
+                    acc[racc + ct] += ref_var[i, ct]
     for j in range(n):
         out[j] = 0.0
-    for rt in range(S.n_row_tiles):
-        k = racc[rt, n_ct]
+    for rt in range(n_rt):
+        base = at + rt * 2 * n
+        racc = ra + rt * (n_ct + 1)
+        k = acc[racc + n_ct]
         if noisy and not S.differential:
             for ct in range(n_ct):  # the reference columns' draws, one per tile
-                racc[rt, ct] = math.sqrt(racc[rt, ct]) * X.normal(rng_read)
+                acc[racc + ct] = math.sqrt(acc[racc + ct]) * X.normal(rng_read)
         for j in range(n):
             gain = S.scale_S / col_scale[j]
             a = cal_gain[rt, j]
             b = cal_offset[rt, j]
-            x = acc[rt, j] / gain * a + b * k
+            x = acc[base + j] / gain * a + b * k
             if noisy:
-                ref = 0.0 if S.differential else racc[rt, j // S.tile_cols]
-                x += math.sqrt(acc[rt, n + j]) * X.normal(rng_read) - ref
+                ref = 0.0 if S.differential else acc[racc + j // S.tile_cols]
+                x += math.sqrt(acc[base + n + j]) * X.normal(rng_read) - ref
             if S.adc_bits > 0:
                 x = adc(x, S.adc_bits, S.adc_full_scale)
             out[j] += (x - b * k) / a * gain
-            acc[rt, j] = 0.0
-            acc[rt, n + j] = 0.0
+            acc[base + j] = 0.0
+            acc[base + n + j] = 0.0
+        for c in range(n_ct + 1):
+            acc[racc + c] = 0.0
 
 
 @numba.njit(cache=True)
@@ -105,18 +121,29 @@ def read_batch(D, ev_ptr, ev_inp, out):
     ADC and calibration (:func:`tile_outputs`)."""
     S = load_settings(D.settings[0])
     w_read = D.w_read
-    acc = D.tile_acc
     through = noise_or_adc(S)
+    acc = np.zeros(scratch_size(S))
     for b in range(out.shape[0]):
         o = out[b]
         lo = ev_ptr[b]
         hi = ev_ptr[b + 1]
         if through:
             for q in range(lo, hi):
-                accumulate_row(S, acc, w_read[ev_inp[q]], ev_inp[q])
+                accumulate_row(S, acc, 0, w_read[ev_inp[q]], ev_inp[q])
             tile_outputs(
-                S, D.col_scale_S, D.cal_gain, D.cal_offset, D.noise_var, D.ref_var,
-                acc, D.ref_acc, D.rng_read, ev_inp, lo, hi, o,
+                S,
+                D.col_scale_S,
+                D.cal_gain,
+                D.cal_offset,
+                D.noise_var,
+                D.ref_var,
+                acc,
+                0,
+                D.rng_read,
+                ev_inp,
+                lo,
+                hi,
+                o,
             )
             continue
         for j in range(o.size):
@@ -203,7 +230,8 @@ def fit_calibration(
     det = see * skk - sek * sek
     ok = det > 1e-9 * np.maximum(see * skk, 1e-300)
     safe = np.where(ok, det, 1.0)
-    gain = np.where(ok, (sme * skk - smk * sek) / safe, np.where(see > 0, sme / np.where(see > 0, see, 1.0), 1.0))
+    alone = np.where(see > 0, sme / np.where(see > 0, see, 1.0), 1.0)  # a gain, no offset
+    gain = np.where(ok, (sme * skk - smk * sek) / safe, alone)
     offset = np.where(ok, (see * smk - sek * sme) / safe, 0.0)
     bad = ~(gain > 1e-6) | ~np.isfinite(gain) | ~np.isfinite(offset)
     return np.where(bad, 1.0, gain), np.where(bad, 0.0, offset)

@@ -9,9 +9,12 @@ physical columns within the tile, a reference or ``G-`` column included) with
 ``polarity`` +1 (potentiating) or -1; an SNO gate-leak interval is one record with
 ``polarity`` 0, ``count`` 1, ``amplitude_V`` the gate bias, ``width_s`` its length and
 ``row`` -1 when it spans a whole column.  ``phase`` is one of :data:`PHASES`.
+:class:`Counters` are a store's totals of them.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass, fields
 
 import numpy as np
 import pandas as pd
@@ -91,6 +94,8 @@ def records_array(table: pd.DataFrame, *, source: str | None = None) -> np.ndarr
     DataError
         A column is missing or a phase is unknown.
     """
+    if "tile" not in table.columns:  # a schedule of an untiled store, written before tiles
+        table = table.assign(tile=0)
     missing = [name for name in RECORD.names if name not in table.columns]
     if missing:
         raise DataError(f"is not a pulse schedule (missing columns {missing})", source=source)
@@ -109,3 +114,45 @@ def records_array(table: pd.DataFrame, *, source: str | None = None) -> np.ndarr
         else:
             out[name] = table[name].to_numpy(RECORD[name])
     return out
+
+
+@dataclass(frozen=True)
+class Counters:
+    """Pulses and energy of a store since it was built.
+
+    Attributes
+    ----------
+    pulses_program
+        Programming pulses (the rules' updates and their verify corrections).
+    pulses_decay
+        Leak pulses and leak intervals of the decay phase.
+    pulses_verify
+        Verify corrections (also in ``pulses_program``).
+    pulses_disturb
+        Half-amplitude pulses of half-selected cells (V/2 scheme).
+    e_program_J
+        Energy of every programming, decay and disturb pulse, J.
+    e_read_J
+        Energy of the training reads and the verify reads, J.
+    capped
+        Updates whose count was cut at ``max_pulses``.
+    verify_failed
+        Verified updates that missed ``verify_tol`` after every correction.
+    """
+
+    pulses_program: int
+    pulses_decay: int
+    pulses_verify: int
+    pulses_disturb: int
+    e_program_J: float
+    e_read_J: float
+    capped: int
+    verify_failed: int
+
+    def minus(self, other: Counters) -> Counters:
+        """The counts between ``other`` (earlier) and these."""
+        return Counters(*(a - b for a, b in zip(self.as_tuple(), other.as_tuple(), strict=True)))
+
+    def as_tuple(self) -> tuple:
+        """The fields in order."""
+        return tuple(getattr(self, f.name) for f in fields(self))

@@ -11,8 +11,9 @@ the rule changes its column.  A presentation's decay phase is one :data:`decay`.
 
 Times are seconds on the network's clock; ``ge`` is the excitatory neurons' conductance
 (``(n_out,)``, in units of their leak); ``held`` is scratch the loop gives each call
-(``(n_out,)``, zero at the start of every step) for a store that reads a step's rows as one
-read; weight changes are in weight units, and the store clips the result to its window.
+(:data:`held_size` long, its first ``n_out`` zero at the start of every step) for a store
+that reads a step's rows as one read; weight changes are in weight units, and the store
+clips the result to its window.
 """
 
 from __future__ import annotations
@@ -30,6 +31,19 @@ def _nothing_held(store, ev_inp, lo, hi, gain, ge, held):
 @numba.njit(cache=True)
 def _never(store):
     return False
+
+
+@numba.njit(cache=True)
+def _outputs_only(store, n_out):
+    return n_out
+
+
+@generic(default=_outputs_only, inline="always")
+def held_size(store, n_out):
+    """The length of the scratch ``held`` the loop gives :data:`read_row` and
+    :data:`finish_read`: at least ``n_out`` (default: ``n_out``).  Each image has its own
+    (images of an inference run in parallel threads), so a store keeps its per-read scratch
+    there, never in its state record."""
 
 
 @generic(inline="always")
