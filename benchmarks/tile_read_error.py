@@ -36,6 +36,7 @@ WIRES = {
     "r_wire_col": 2.5,
     "r_driver": 1.0,
     "r_sense": 1.0,
+    "refresh": "update",  # every read sees the present conductances (the calibration kept)
     "record_pulses": False,
 }
 
@@ -53,7 +54,6 @@ def measure(rows: int, cols: int, tile_rows: int, tile_cols: int, calibrate: str
     for name, target in (("dense", dense), ("sparse", sparse)):
         if name == "sparse":
             s.update(target - s.believed_weights())
-            s._refresh_nodal()  # the read of the new weights, the calibration kept
         w, wr = s.weights(), s.read_weights()
         out[name] = (float(np.mean(wr.sum(0) / w.sum(0))), float(np.abs(wr - w).mean()))
     return out

@@ -18,27 +18,25 @@ from xbar.tomlwrite import dumps
 REPO = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="module")
-def device_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("run")
+def _device_run(out: Path, synapses: dict, count: int) -> Path:
+    """A small ASP device run (4 neurons, digit 0 for ``count`` images) into ``out``."""
     doc = {
         "experiment": {"rules": ["asp"], "seeds": [0]},
         "data": {"assign_per_class": 5, "test_per_class": 5},
         "network": {"n_exc": 4},
-        "synapses": {
-            "card": "sno_synapse",
-            "r_wire_row": 2.5,
-            "r_wire_col": 2.5,
-            "r_driver": 1.0,
-            "r_sense": 1.0,
-        },
-        "tasks": [{"classes": [0], "count": 4}],
+        "synapses": {"card": "sno_synapse", "r_wire_row": 2.5, "r_wire_col": 2.5, **synapses},
+        "tasks": [{"classes": [0], "count": count}],
         "output": {"figures": False},
     }
     cfg = out / "cfg.toml"
     cfg.write_text(dumps(doc))
     assert main(["run", str(cfg), "--out", str(out), "--no-progress"]) == 0
     return out
+
+
+@pytest.fixture(scope="module")
+def device_run(tmp_path_factory):
+    return _device_run(tmp_path_factory.mktemp("run"), {"r_driver": 1.0, "r_sense": 1.0}, 4)
 
 
 def _a_train(run: Path):
@@ -120,25 +118,7 @@ def test_schedule_netlist_errors_name_the_option(device_run, tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def tiled_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("tiled")
-    doc = {
-        "experiment": {"rules": ["asp"], "seeds": [0]},
-        "data": {"assign_per_class": 5, "test_per_class": 5},
-        "network": {"n_exc": 4},
-        "synapses": {
-            "card": "sno_synapse",
-            "r_wire_row": 2.5,
-            "r_wire_col": 2.5,
-            "tile_rows": 32,
-            "tile_cols": 2,
-        },
-        "tasks": [{"classes": [0], "count": 3}],
-        "output": {"figures": False},
-    }
-    cfg = out / "cfg.toml"
-    cfg.write_text(dumps(doc))
-    assert main(["run", str(cfg), "--out", str(out), "--no-progress"]) == 0
-    return out
+    return _device_run(tmp_path_factory.mktemp("tiled"), {"tile_rows": 32, "tile_cols": 2}, 3)
 
 
 @pytest.mark.slow
