@@ -5,6 +5,7 @@
     [array]
     rows = 64               # word lines (inputs)
     cols = 64               # bit lines (outputs)
+    tile_rows = 0           # rows per physical array (0: one array); tile_cols likewise
     topology = "1R"         # "1R" or "1T1R"
     r_wire_row = 2.5        # ohm per segment along a word line
     r_wire_col = 2.5        # ohm per segment along a bit line
@@ -17,6 +18,12 @@
     [read]
     voltages_file = "v.csv"       # reads×rows volts (.npy or .csv)
 
+With ``tile_rows`` or ``tile_cols`` the ``rows x cols`` cells are split over a grid of physical
+arrays (tiles, numbered row by row from 0; the last of a row or column of the grid may be
+smaller), each with its own wires, drivers and sense amplifiers: column ``j``'s output is the
+sum of the sense currents of the tiles that hold it, as a tiled chip sums partial outputs
+digitally.  ``xbar netlist CONFIG --tile K`` writes one tile.
+
 Relative paths resolve against the config file's folder.  Every problem is a
 :class:`~xbar.errors.ConfigError` naming the file and the field.
 """
@@ -24,7 +31,7 @@ Relative paths resolve against the config file's folder.  Every problem is a
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +51,22 @@ class ArrayTable(WireTable):
 
     rows: int = param(doc="Word lines (inputs).", lo=1)
     cols: int = param(doc="Bit lines (outputs).", lo=1)
+    tile_rows: int = param(
+        0,
+        "Rows per physical array: the cells are split over a grid of arrays, each with its "
+        "own wires, drivers and sense amplifiers, and a column's output is the sum of its "
+        "tiles' sense currents (0, or at least rows: one array).",
+        lo=0,
+    )
+    tile_cols: int = param(
+        0, "Columns per physical array (0, or at least cols: one array across).", lo=0
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        """The wires' ranges, and a tile of at least two rows."""
+        if self.tile_rows == 1:
+            return [("tile_rows", "a tile needs at least 2 rows (got 1; 0: one array)")]
+        return super().check()
 
 
 @dataclass(frozen=True)
@@ -141,6 +164,47 @@ class ArrayConfig:
     seed: int | None = None
     resolved: dict[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    tile_rows: int = 0
+    tile_cols: int = 0
+
+    @property
+    def tile_shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of a full tile (the whole array when untiled)."""
+        r, c = self.params.shape
+        return _span(self.tile_rows, r), _span(self.tile_cols, c)
+
+    @property
+    def n_tiles(self) -> int:
+        """Tiles in all (1: one array)."""
+        (r, c), (tr, tc) = self.params.shape, self.tile_shape
+        return -(-r // tr) * -(-c // tc)
+
+    def tile_block(self, tile: int) -> tuple[slice, slice]:
+        """The rows and columns of the whole array that tile ``tile`` holds (tiles numbered
+        row by row from 0); :class:`~xbar.errors.ConfigError` naming ``--tile`` for one
+        that does not exist."""
+        (r, c), (tr, tc) = self.params.shape, self.tile_shape
+        n_ct = -(-c // tc)
+        if not 0 <= tile < self.n_tiles:
+            raise ConfigError(
+                f"--tile {tile} does not exist: this array has {self.n_tiles} tile(s), "
+                f"0 .. {self.n_tiles - 1}",
+                source=str(self.path),
+                field="--tile",
+                value=tile,
+            )
+        rt, ct = divmod(tile, n_ct)
+        return slice(rt * tr, min(r, (rt + 1) * tr)), slice(ct * tc, min(c, (ct + 1) * tc))
+
+    def tile_params(self, tile: int) -> CrossbarParams:
+        """The :class:`CrossbarParams` of tile ``tile``: its size, the array's wires."""
+        rows, cols = self.tile_block(tile)
+        return replace(self.params, rows=rows.stop - rows.start, cols=cols.stop - cols.start)
+
+
+def _span(size: int, total: int) -> int:
+    """A tile size as used: 0, or one at least ``total``, is ``total``."""
+    return total if size <= 0 or size >= total else int(size)
 
 
 def load_matrix(path: Path, *, source: str, field: str) -> np.ndarray:
@@ -246,6 +310,9 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
     resolved: dict[str, Any] = {
         "array": {"rows": params.rows, "cols": params.cols, "topology": topology, **res}
     }
+    tiling = {"tile_rows": arr.tile_rows, "tile_cols": arr.tile_cols}
+    if arr.tile_rows or arr.tile_cols:
+        resolved["array"].update(tiling)
     notes: list[str] = []
     if topology == "1R" and res["r_access_on"] != 0:
         notes.append(
@@ -292,6 +359,7 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
             seed=seed,
             resolved=resolved,
             notes=tuple(notes),
+            **tiling,
         )
     vpath = (folder / read.voltages_file).resolve()
     v = load_matrix(vpath, source=source, field="read.voltages_file")
@@ -314,6 +382,7 @@ def array_config_from_dict(data: dict[str, Any], *, path: Path) -> ArrayConfig:
         seed=seed,
         resolved=resolved,
         notes=tuple(notes),
+        **tiling,
     )
 
 

@@ -131,8 +131,9 @@ def register(subparsers) -> None:
         "--tile",
         type=int,
         metavar="K",
-        help="with --schedule: the array of a tiled run (tiles numbered row by row, from 0; "
-        "required when the run's [synapses] splits the weights over several tiles)",
+        help="the tile to write, numbered row by row from 0: of an array config's [array] "
+        "tile_rows/tile_cols, or with --schedule of a tiled device run (required when "
+        "there are several tiles)",
     )
     net.add_argument(
         "--rule",
@@ -251,14 +252,19 @@ def cmd_solve(args: argparse.Namespace) -> int:
     try:
         if args.backend == "ideal":
             currents = ideal_element_read(cfg.params, cfg.g_S, cfg.v_V, cfg.iv)
-        elif args.backend == "nodal":
-            solver = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv)
-            currents = solver.read(cfg.v_V)
-            _note_fallback(solver)
         else:
-            from xbar.spice import solve_ngspice
+            currents = np.zeros((cfg.v_V.shape[0], cfg.params.cols))
+            for k in range(cfg.n_tiles):  # a column's output: the sum over its tiles
+                rows, cols = cfg.tile_block(k)
+                p, g, v = cfg.tile_params(k), cfg.g_S[rows, cols], cfg.v_V[:, rows]
+                if args.backend == "nodal":
+                    solver = CrossbarSolver(p, g, iv=cfg.iv)
+                    currents[:, cols] += solver.read(v)
+                    _note_fallback(solver)
+                else:
+                    from xbar.spice import solve_ngspice
 
-            currents = solve_ngspice(cfg.params, cfg.g_S, cfg.v_V, iv=cfg.iv).currents_A
+                    currents[:, cols] += solve_ngspice(p, g, v, iv=cfg.iv).currents_A
     except SolverError as exc:
         return _fail(str(exc))
     elapsed = time.perf_counter() - t0
@@ -295,14 +301,19 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
     _prepare_out(cfg, args)
     k = args.read
     v_k = cfg.v_V[k : k + 1]
+    actual = np.zeros((1, cfg.params.cols))
+    cell_v = np.zeros((1, *cfg.params.shape))
     try:
-        solver = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv)
-        res = solver.solve(v_k)  # read K only
-        _note_fallback(solver)
+        for t in range(cfg.n_tiles):  # each tile its own array; a column sums its tiles
+            rows, cols = cfg.tile_block(t)
+            solver = CrossbarSolver(cfg.tile_params(t), cfg.g_S[rows, cols], iv=cfg.iv)
+            res = solver.solve(v_k[:, rows])  # read K only
+            _note_fallback(solver)
+            actual[:, cols] += res.currents_A
+            cell_v[:, rows, cols] = res.cell_v_V
     except SolverError as exc:
         return _fail(str(exc))
     ideal = ideal_element_read(cfg.params, cfg.g_S, v_k, cfg.iv)
-    actual = res.currents_A
     rel = relative_error(actual, ideal)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -311,7 +322,7 @@ def cmd_irdrop(args: argparse.Namespace) -> int:
         for j in range(cfg.params.cols):
             fh.write(f"{j},{float(ideal[0, j])!r},{float(actual[0, j])!r},{float(rel[0, j])!r}\n")
 
-    v_in, v_cell, drop = ir_drop_V(v_k[0], res.cell_v_V[0])
+    v_in, v_cell, drop = ir_drop_V(v_k[0], cell_v[0])
     rows_i, cols_j = np.indices(drop.shape)
     with open(out / "ir_drop.csv", "w", encoding="utf-8", newline="\n") as fh:
         fh.write("row,col,v_in_V,v_cell_V,drop_V\n")
@@ -359,25 +370,34 @@ def cmd_netlist(args: argparse.Namespace) -> int:
 
     if args.schedule is not None:
         return _schedule_netlist(args)
-    if args.tile is not None:
+    cfg = _load(args)
+    _check_read(cfg, args.read)
+    if args.tile is None and cfg.n_tiles > 1:
         raise ConfigError(
-            "--tile selects an array of a tiled device run: give it with --schedule",
+            f"the array is split over {cfg.n_tiles} tiles: give --tile K (0 .. {cfg.n_tiles - 1})",
             source=str(args.config),
             field="--tile",
         )
-    cfg = _load(args)
-    _check_read(cfg, args.read)
+    tile = 0 if args.tile is None else args.tile
+    rows, cols = cfg.tile_block(tile)
     if any(args.out.resolve() == p.resolve() for p in config_inputs(cfg).values()):
         raise ConfigError(
             "--out would overwrite an input (the config or one of its data files)",
             source=str(args.out),
             field="--out",
         )
-    text = crossbar_netlist(cfg.params, cfg.g_S, cfg.v_V[args.read], iv=cfg.iv).render()
+    text = crossbar_netlist(
+        cfg.tile_params(tile), cfg.g_S[rows, cols], cfg.v_V[args.read, rows], iv=cfg.iv
+    ).render()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(text)
-    print(f"wrote {args.out} (read {args.read}; column j current is i(vsense_<j>))")
+    where = (
+        f"; tile {tile}: rows {rows.start}..{rows.stop - 1}, columns {cols.start}..{cols.stop - 1}"
+        if cfg.n_tiles > 1
+        else ""
+    )
+    print(f"wrote {args.out} (read {args.read}{where}; column j current is i(vsense_<j>))")
     return 0
 
 
