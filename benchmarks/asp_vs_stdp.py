@@ -31,7 +31,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from xbar.experiments.config import load_config  # noqa: E402
+from xbar.experiments.config import config_from_dict  # noqa: E402
 from xbar.experiments.sequential import run_experiment  # noqa: E402
 
 #: run name -> (rule, overrides of that rule's parameters)
@@ -52,23 +52,26 @@ def _value(text: str):
     if low == "none":
         return None
     try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
         return float(text)
     except ValueError:
         return text
 
 
-def _apply(cfg, sets):
-    rp = dict(cfg.rule_params)
-    net = cfg.network
+def _apply(path: Path, sets):
+    """The config at ``path`` with each ``TABLE.FIELD=VALUE`` of ``sets`` written into its
+    document before it is validated (so ``asp.preset=tuned`` brings the preset's values)."""
+    from xbar.tomlread import read_toml
+
+    doc = read_toml(path)
     for s in sets:
         key, _, val = s.partition("=")
         table, _, field = key.partition(".")
-        v = _value(val)
-        if table == "network":
-            net = dataclasses.replace(net, **{field: int(v) if field == "n_exc" else v})
-        else:
-            rp[table] = dataclasses.replace(rp[table], **{field: v})
-    return dataclasses.replace(cfg, rule_params=rp, network=net)
+        doc.setdefault(table, {})[field] = _value(val)
+    return config_from_dict(doc, source=str(path), base_dir=path.parent)
 
 
 def _run(job):
@@ -171,7 +174,7 @@ def main(argv=None) -> int:
     ap.add_argument("--csv", type=Path, default=None, help="write every accuracy to this file")
     a = ap.parse_args(argv)
     datas = a.data or ["digits", "mnist:" + str(REPO.parent / "shared" / "data" / "mnist")]
-    base = _apply(load_config(a.config), a.set)
+    base = _apply(a.config, a.set)
     chunk = max(1, len(a.seeds) // max(1, a.workers))
     jobs = [
         (base, d, name, a.seeds[i : i + chunk])

@@ -93,7 +93,7 @@ def rate(
         params,
         data.n_pixels,
         data.max_intensity,
-        ASPParams(),
+        ASPParams.from_preset("tuned"),  # the preset the README numbers were measured with
         rng=np.random.default_rng(seed),
         store=store,
         mean_fill=data.mean_fill,

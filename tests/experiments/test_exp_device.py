@@ -129,7 +129,10 @@ def _pair(rule, normalise: bool):
 
 
 # ASP's recovery phase with the paper's decay phase at a 1e5 s leak (nearly off)
-ASP_RECOVERY = ASPParams(tau_leak_s=1e5, recency="post", significance="theta", forget_theta=False)
+# (and Diehl & Cook's homeostasis, the network's)
+ASP_RECOVERY = ASPParams(
+    tau_leak_s=1e5, recency="post", significance="theta", forget_theta=False, homeostasis="network"
+)
 
 
 @pytest.mark.parametrize("rule", [PowerLawParams(), ASP_RECOVERY], ids=["powerlaw", "asp"])

@@ -60,7 +60,12 @@ def test_device_run_is_bit_identical_to_the_stored_one(tmp_path, name):
     and pulse schedule, to the last bit."""
     tools = _golden_tools()
     run_experiment(load_config(GOLDEN / f"{name}.toml"), tmp_path, progress=False)
-    assert (tmp_path / "metrics.csv").read_text() == (GOLDEN / f"{name}_metrics.csv").read_text()
+    # the stored columns, to the last digit (columns added since are not in the stored file)
+    stored_text = (GOLDEN / f"{name}_metrics.csv").read_text().splitlines()
+    columns = stored_text[0].split(",")
+    with open(tmp_path / "metrics.csv", newline="") as fh:
+        got_rows = [[row[c] for c in columns] for row in csv.DictReader(fh)]
+    assert [",".join(r) for r in got_rows] == stored_text[1:]
     stored = np.load(GOLDEN / f"{name}_state.npz")
     got = tools.state_arrays(tmp_path)
     assert sorted(got) == sorted(stored.files)

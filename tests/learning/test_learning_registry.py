@@ -44,8 +44,8 @@ def test_constants_carry_each_parameter_under_its_own_name(name):
         assert rc.tau_acc_s == 10.0 * values["tau_rec_s"]
         assert rc.tau_post_s == 20.0 * values["tau_rec_s"]
         assert rc.v_th_rel_V == NET.v_th_rel_V
-        # the defaults: recency "slow", significance "none", forget_theta true
-        assert (rc.slow, rc.theta_significance, rc.forget_theta) == (True, False, True)
+        # the defaults, the paper's: recency "post", significance "theta", no theta forgetting
+        assert (rc.slow, rc.theta_significance, rc.forget_theta) == (False, True, False)
     t = traces(5, 3)
     assert all(isinstance(a, np.ndarray) and a.shape in ((5,), (3,)) for a in t)
 

@@ -1,4 +1,5 @@
-"""ASP's decay phase at its defaults: how much an old, insignificant neuron forgets in a task,
+"""ASP's decay phase under the tuned preset, in synthetic cases (hand-set traces and weights):
+how much an old, insignificant neuron forgets in a task,
 how little a recent one does, and that a forgotten neuron learns again."""
 
 from __future__ import annotations
@@ -35,8 +36,8 @@ def _net(rule, n_exc=3, **net):
     )
 
 
-def test_defaults_erase_half_of_an_old_insignificant_neuron_s_pattern_in_one_task():
-    rule = ASPParams(w_base=0.1)
+def test_tuned_erases_half_of_an_old_insignificant_neuron_s_pattern_in_one_task():
+    rule = ASPParams.from_preset("tuned", w_base=0.1)
     net = _net(rule)
     s = net.state
     s.traces.post_slow[:] = [0.0, 20.0, 0.0]  # neuron 1 is recent on the slow trace
@@ -61,7 +62,7 @@ def test_defaults_erase_half_of_an_old_insignificant_neuron_s_pattern_in_one_tas
 
 
 def test_with_theta_as_significance_a_significant_neuron_forgets_more_slowly():
-    net = _net(ASPParams(w_base=0.1, significance="theta"))
+    net = _net(ASPParams.from_preset("tuned", w_base=0.1, significance="theta"))
     net.state.theta[:] = [0.0, 0.0, 0.013]
     w_before = net.weights()
     net.train(np.zeros((TASK_IMAGES, 64)), rng=np.random.default_rng(1))
@@ -108,14 +109,16 @@ def test_a_forgotten_neuron_fires_for_and_learns_the_next_class():
     means = class_mean_images(data.images, data.labels, list(range(10)))
     silent_without = 0
     for seed in range(4):
-        got = _forget_then_learn(ASPParams(), seed, data, means)
+        got = _forget_then_learn(ASPParams.from_preset("tuned"), seed, data, means)
         assert got["cls0"] == 0
         assert got["spread"][1] < 0.5 * got["spread"][0]  # most of the 0 is erased
         assert got["theta"][1] < 0.5 * got["theta"][0]  # and its threshold with it
         assert got["spikes"] > 0  # it fires for the next class
         assert got["cls"] == 1 and got["r"] > 0.5  # and learns it
         # keeping the threshold (forget_theta = false), the same neuron may stay silent
-        kept = _forget_then_learn(ASPParams(forget_theta=False), seed, data, means)
+        kept = _forget_then_learn(
+            ASPParams.from_preset("tuned", forget_theta=False), seed, data, means
+        )
         silent_without += kept["spikes"] == 0
     assert silent_without >= 1
 

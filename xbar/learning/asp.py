@@ -31,14 +31,27 @@ where no synapse is active, in closed form (:func:`leak_exponent`).
 
 How ``tau_leak`` reads recency and significance is configurable:
 ``recency = "post"`` is the paper's ``Post`` (``tau_post`` = 1 s: a neuron is
-"recent" for a few images); ``recency = "slow"`` (the default) replaces it in
+"recent" for a few images); ``recency = "slow"`` replaces it in
 ``tau_leak`` only by a second post trace with time constant ``tau_recency_s``
 (60 s, about a task), so a neuron that fired in this task leaks far more slowly
 than one that last fired in an earlier task, while ``eta = eta0 / Post`` is
-unchanged.  ``significance = "none"`` (the default) drops the ``theta`` factor.  With
-``forget_theta`` (the default) the decay phase relaxes ``theta`` with the
+unchanged.  ``significance = "none"`` drops the ``theta`` factor.  With
+``forget_theta`` the decay phase relaxes ``theta`` with the
 weights, ``theta -> theta exp(-Lambda)``, so that a neuron whose pattern has
 been erased is not left silent behind the high threshold of what it forgot.
+
+Presets (:data:`PRESETS`, ``[asp] preset``; keys given beside a preset override it):
+
+- ``"paper"`` (the default): Supplementary III as written -- ``recency = "post"``,
+  ``significance = "theta"``, no ``theta`` forgetting, and the paper's homeostasis
+  (``homeostasis = "paper"``: 0.1 mV per spike, decay time constant 10^8 ms, which the ASP
+  run's network uses in place of its own);
+- ``"tuned"``: this simulator's earlier defaults -- ``recency = "slow"``, ``significance =
+  "none"``, ``forget_theta``, and the network's own (Diehl & Cook's) homeostasis.
+
+The values the paper does not give (``tau_rec_s``, ``eta0``, ``offset``, ``k_const``,
+``alpha``, ``tau_leak_s``, ``post_eps``) are the same in both; docs/network.md gives the
+reason for each.
 """
 
 from __future__ import annotations
@@ -61,17 +74,43 @@ from xbar.schemadoc import documented
 RECENCY = ("post", "slow")
 #: What ``tau_leak`` may read as significance (:attr:`ASPParams.significance`).
 SIGNIFICANCE = ("theta", "none")
+#: Where the ASP run's adaptive threshold comes from (:attr:`ASPParams.homeostasis`).
+HOMEOSTASIS = ("paper", "network")
+#: The paper's homeostasis: ``theta`` += 0.1 mV per spike, decay time constant 10^8 ms.
+PAPER_THETA_PLUS_V = 1e-4
+PAPER_TAU_THETA_S = 1e5
+#: Preset name -> the values it sets (every other field keeps its default); see the module
+#: notes.  The record's defaults are the ``"paper"`` preset's.
+PRESETS: dict[str, dict[str, object]] = {
+    "paper": {},
+    "tuned": {
+        "recency": "slow",
+        "significance": "none",
+        "forget_theta": True,
+        "homeostasis": "network",
+    },
+}
 
 
 @documented
 @dataclass(frozen=True)
 class ASPParams:
-    """Parameters of ASP.  The paper gives none of these values; see docs/network.md.
+    """Parameters of ASP; the defaults are the ``"paper"`` preset (module notes).  The paper
+    gives the form and the homeostasis, not the other values; see docs/network.md.
 
     Each field's meaning, unit and allowed range are in its ``metadata``
     (:func:`xbar.schema.spec`); the one rule between fields (``w_base <= w_max``) is
-    :meth:`check`.
+    :meth:`check`.  A config's ``[asp] preset`` starts from that preset's values
+    (:meth:`from_preset`); in Python, ``ASPParams.from_preset("tuned", alpha=0.5)``.
     """
+
+    preset: str = param(
+        "paper",
+        'The preset the other values start from: ``"paper"`` (Supplementary III as written) '
+        'or ``"tuned"`` (recency = "slow", significance = "none", forget_theta, the '
+        "network's homeostasis); keys given beside it override it.",
+        choices=tuple(PRESETS),
+    )
 
     tau_rec_s: float = param(
         0.050,
@@ -113,7 +152,7 @@ class ASPParams:
     )
     w_max: float = param(1.0, "Upper weight bound (the lower bound is 0).", lo=0, lo_open=True)
     recency: str = param(
-        "slow",
+        "post",
         'The trace ``tau_leak`` reads as recency: ``"post"`` (the paper\'s ``Post``) or '
         '``"slow"`` (a second post trace, ``+= 1`` at a post spike, time constant '
         "``tau_recency_s``, read only by ``tau_leak``: ``eta = eta0 / Post`` is unchanged).",
@@ -127,19 +166,28 @@ class ASPParams:
         lo_open=True,
     )
     significance: str = param(
-        "none",
+        "theta",
         'What ``tau_leak`` reads as significance: ``"theta"`` (the factor '
         '``(V_th_rel + theta) / V_th_rel``, the paper\'s) or ``"none"`` (factor 1).',
         choices=SIGNIFICANCE,
     )
     forget_theta: bool = param(
-        True,
+        False,
         "The decay phase also relaxes the neuron's adaptive threshold: over a leak of "
         "exponent ``Lambda``, ``theta -> theta exp(-Lambda)`` (a forgotten neuron may fire "
-        "again).",
+        "again).  Not in the paper.",
+    )
+    homeostasis: str = param(
+        "paper",
+        "The adaptive threshold of the ASP run's network: ``\"paper\"`` (Supplementary III's "
+        "'theta = 0.1' per spike, read as 0.1 mV, Diehl & Cook's unit, and its decay time "
+        "constant 10^8 ms, in place of ``[network] theta_plus_V``, ``tau_theta_s``) or "
+        "``\"network\"`` (the network's own, Diehl & Cook's 0.05 mV and 10^7 ms by default).",
+        choices=HOMEOSTASIS,
     )
 
     name = "asp"
+    presets = PRESETS
 
     @property
     def tau_acc_s(self) -> float:
@@ -150,6 +198,34 @@ class ASPParams:
     def tau_post_s(self) -> float:
         """Post trace time constant, ``2 tau_acc``."""
         return 2.0 * self.tau_acc_s
+
+    @classmethod
+    def from_preset(cls, preset: str = "paper", **values: object) -> ASPParams:
+        """The record of ``preset`` (:data:`PRESETS`) with ``values`` overriding it.
+
+        Raises
+        ------
+        ConfigError
+            An unknown preset or field, or a value out of its range, naming ``asp.<field>``.
+        """
+        from xbar import schema
+        from xbar.errors import ConfigError
+
+        if preset not in PRESETS:
+            raise ConfigError(
+                f"must be one of {', '.join(map(repr, PRESETS))} (got {preset!r})",
+                field="asp.preset",
+                value=preset,
+            )
+        table = {**PRESETS[preset], **values, "preset": preset}
+        return schema.build(cls, table, source="", prefix="asp", error=ConfigError)
+
+    def network_overrides(self) -> dict[str, float]:
+        """The network parameters the ASP run's network takes from this record: the paper's
+        homeostasis with ``homeostasis = "paper"``, else none."""
+        if self.homeostasis == "paper":
+            return {"theta_plus_V": PAPER_THETA_PLUS_V, "tau_theta_s": PAPER_TAU_THETA_S}
+        return {}
 
     def check(self) -> list[tuple[str, str]]:
         """Problems between fields, as ``(field name, message)`` pairs (none: ``[]``)."""

@@ -10,6 +10,7 @@ call the hooks and never name a rule.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -102,9 +103,35 @@ def rule_from_dict(
             field="rules",
             value=name,
         )
-    return schema.build(
-        REGISTRY[name].params, values or {}, source=source or "", prefix=name, error=ConfigError
-    )
+    cls = REGISTRY[name].params
+    values = dict(values or {})
+    if not isinstance(values, dict):
+        values = {}
+    known = {f.name for f in dataclasses.fields(cls)}
+    for key in values:
+        others = [r for r, e in REGISTRY.items() if r != name and _has_field(e.params, key)]
+        if key not in known and others:
+            raise ConfigError(
+                f"is a key of [{others[0]}], not of [{name}]",
+                source=source,
+                field=f"{name}.{key}",
+                value=values[key],
+            )
+    presets = getattr(cls, "presets", None)
+    if presets is not None:
+        preset = values.get("preset", _default(cls, "preset"))
+        if isinstance(preset, str) and preset in presets:
+            values = {**presets[preset], **values}
+        # else: the schema refuses the value, naming <rule>.preset and the choices
+    return schema.build(cls, values, source=source or "", prefix=name, error=ConfigError)
+
+
+def _has_field(cls: type, key: str) -> bool:
+    return any(f.name == key for f in dataclasses.fields(cls))
+
+
+def _default(cls: type, key: str) -> Any:
+    return next(f.default for f in dataclasses.fields(cls) if f.name == key)
 
 
 def kernel_rule(

@@ -6,6 +6,7 @@ threshold -> one-to-one -> inhibitory LIF -> every other excitatory neuron.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -92,7 +93,9 @@ class Network:
     max_intensity
         The pixel value that maps to ``params.max_rate_Hz``.
     rule
-        Learning rule parameters, or ``None`` for a frozen network.
+        Learning rule parameters, or ``None`` for a frozen network.  A rule record with
+        ``network_overrides()`` sets those network values (ASP's ``homeostasis = "paper"``:
+        the paper's adaptive threshold); ``self.params`` holds the values used.
     rng
         Random generator for the initial weights (keyword-only).
     store
@@ -116,6 +119,10 @@ class Network:
         params.validate()
         if not max_intensity > 0:
             raise DataError(f"must be > 0 (got {max_intensity})", field="max_intensity")
+        # a rule may bring network values of its own (ASP's paper homeostasis)
+        overrides = rule.network_overrides() if hasattr(rule, "network_overrides") else {}
+        if overrides:
+            params = dataclasses.replace(params, **overrides)
         self.params = params.resolve(n_inputs, mean_fill)
         self.n_inputs = int(n_inputs)
         self.max_intensity = float(max_intensity)
@@ -196,7 +203,19 @@ class Network:
 
             if learn and p.normalise:
                 store.normalise(p.column_total, t_s=t0_s)
-            R.run_image(store, ptr, inp, s.step, self._nc, rc, s, self._scratch.counts, learn, True)
+            R.run_image(
+                store,
+                ptr,
+                inp,
+                s.step,
+                self._nc,
+                rc,
+                s,
+                self._scratch.counts,
+                learn,
+                True,
+                tally=self._scratch,
+            )
         s.step += p.n_steps
         self._rest(learn)
         s.step += rest_steps
@@ -209,11 +228,49 @@ class Network:
         s = self.state
         rc = self._rc if learn else hooks.NoRule()
         if learn and hooks.rest_leak(rc, s.traces, s.theta, p.t_rest_s, self._leak):
-            self.store.decay(
-                p.t_rest_s, self._leak, w_base=hooks.decay_baseline(rc), t_s=s.step * p.dt_s
-            )
+            base = hooks.decay_baseline(rc)
+            tally = self._scratch
+            self._distances(base, tally.dist_before)
+            self.store.decay(p.t_rest_s, self._leak, w_base=base, t_s=s.step * p.dt_s)
+            self._distances(base, tally.dist_after)
+            K.tally_decay(tally, self._leak)
             hooks.forget(rc, s.theta, self._leak)
         K.rest(self._nc, rc, s.traces, s.neurons, p.t_rest_s, learn, True)
+
+    def _distances(self, w_base: float, out: np.ndarray) -> None:
+        """Each column's distance from ``w_base`` of the weights the network reads."""
+        if self._compiled:
+            from xbar.synapses import seam
+
+            seam.pattern_distance(self.store.kernel_state(), w_base, out)
+        else:
+            out[:] = np.abs(self.store.weights() - w_base).sum(axis=0)
+
+    def decay_tally(self, *, reset: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """What the decay phases did to each neuron's synapses since the tally was last reset
+        (or since the network was built).
+
+        Parameters
+        ----------
+        reset
+            Zero the tally after reading it (e.g. at a task's start).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(exponent, removed)``, each ``(n_exc,)``: the decay exponent the neuron's
+            synapses received, ``Lambda = sum of integral alpha / tau_leak dt`` over the decay
+            phases (a presentation's acts on its silent inputs only), and the fraction of the
+            pattern's distance from the baseline, ``sum_i |w_ij - w_base|``, that the decay
+            phases removed, ``1 - prod(d_after / d_before)`` (on ideal weights, a rest's decay
+            removes exactly ``1 - exp(-Lambda)``; a device's realised removal is its cells').
+        """
+        t = self._scratch
+        out = t.lam_total.copy(), -np.expm1(t.log_keep)
+        if reset:
+            t.lam_total[:] = 0.0
+            t.log_keep[:] = 0.0
+        return out
 
     def train(
         self,
