@@ -22,6 +22,15 @@ from xbar.experiments.config import ExperimentConfig
 from xbar.experiments.retention import NEURON_COLUMNS, transition_table
 
 BASE_COLUMNS = ["rule", "seed", "task", "classes_seen", "acc_seen", "acc_latest", "forgetting"]
+#: The decay phase's share of a task (``neurons.csv``'s ``decay_exponent`` and
+#: ``decay_removed``), averaged over the neurons that won the previous task (labelled with one
+#: of its classes after it; empty for the first task) and over the rest.
+DECAY_COLUMNS = [
+    "decay_exponent_winners",
+    "decay_removed_winners",
+    "decay_exponent_rest",
+    "decay_removed_rest",
+]
 DEVICE_COLUMNS = [
     "pulses_program",
     "pulses_decay",
@@ -48,8 +57,8 @@ RUN_FILES = (
 
 def metric_columns(cfg: ExperimentConfig) -> list[str]:
     """The columns of ``metrics.csv`` for ``cfg``: the refitted readout's, the continual-learning
-    readout's, the pattern-class counts (device runs add ``synapses`` and the pulse and energy
-    counts)."""
+    readout's, the pattern-class counts, the decay phase's share (:data:`DECAY_COLUMNS`;
+    device runs add ``synapses`` and the pulse and energy counts)."""
     classes = sorted(cfg.classes)
     acc = [f"acc_{c}" for c in classes]
     retained = (
@@ -57,6 +66,7 @@ def metric_columns(cfg: ExperimentConfig) -> list[str]:
         + [f"acc_cl_{c}" for c in classes]
         + [f"n_pattern_{c}" for c in classes]
     )
+    retained += DECAY_COLUMNS
     if cfg.synapses is None:
         return BASE_COLUMNS + acc + retained
     return BASE_COLUMNS[:3] + ["synapses"] + BASE_COLUMNS[3:] + acc + retained + DEVICE_COLUMNS

@@ -34,6 +34,8 @@ NEURON_COLUMNS = [
     "pattern_class",
     "pattern_r",
     "theta_mV",
+    "decay_exponent",
+    "decay_removed",
 ]
 TRANSITION_COLUMNS = [
     "rule",

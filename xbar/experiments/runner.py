@@ -397,10 +397,13 @@ def iter_tasks(
     # what they were without it
     rng_cl = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(5,)))
     seen: list[int] = []
+    prev_assignments = np.full(net.params.n_exc, -1)
     for k, task in enumerate(cfg.tasks):
         idx = task_indices(train, task, rng=rng_order)
         before_counts = store.counters() if store is not None else None
+        net.decay_tally(reset=True)
         net.train(train.images[idx], rng=rng_train, progress=on_images)
+        lam_task, removed_task = net.decay_tally()
         before = list(seen)
         seen += [c for c in task.classes if c not in seen]
         acc, assignments, t_lab, pred = evaluate(
@@ -448,6 +451,17 @@ def iter_tasks(
             row[f"acc_{c}"] = round(acc[c], 6) if c in acc else ""
             row[f"acc_cl_{c}"] = round(acc_cl[c], 6) if c in acc_cl else ""
             row[f"n_pattern_{c}"] = int(np.sum(p_cls == c))
+        winners = (
+            np.isin(prev_assignments, cfg.tasks[k - 1].classes)
+            if k > 0
+            else np.zeros(p_cls.size, dtype=bool)
+        )
+        for name, mask in (("winners", winners), ("rest", ~winners)):
+            for what, values in (("exponent", lam_task), ("removed", removed_task)):
+                row[f"decay_{what}_{name}"] = (
+                    _sig(float(np.mean(values[mask]))) if mask.any() else ""
+                )
+        prev_assignments = np.asarray(assignments)
         theta_mV = net.state.theta * 1e3
         neurons = [
             {
@@ -460,6 +474,8 @@ def iter_tasks(
                 "pattern_class": int(p_cls[j]),
                 "pattern_r": round(float(p_r[j]), 6),
                 "theta_mV": round(float(theta_mV[j]), 6),
+                "decay_exponent": _sig(float(lam_task[j])),
+                "decay_removed": _sig(float(removed_task[j])),
             }
             for j in range(p_cls.size)
         ]
@@ -495,6 +511,11 @@ def iter_tasks(
             window_S=window_S,
             pulse_counts=counts,
         )
+
+
+def _sig(x: float) -> float:
+    """``x`` to six significant digits (a decay exponent may be 1e-7 or 10)."""
+    return float(f"{x:.6g}")
 
 
 def run_group(

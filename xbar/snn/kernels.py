@@ -39,18 +39,46 @@ class Scratch(NamedTuple):
         ``(n_exc,)``: what the rule's decay phase noted at the presentation's start.
     pre_active
         ``(n_in,)`` bool: the inputs that spike in the presentation.
+    lam_total
+        ``(n_exc,)``: the decay exponents each neuron's synapses received since the tally was
+        last zeroed (presentations and rests; :func:`tally_decay`).
+    log_keep
+        ``(n_exc,)``: the sum over those decay phases of ``ln(d_after / d_before)``, ``d`` the
+        column's distance from the baseline (:data:`xbar.synapses.seam.pattern_distance`):
+        ``1 - exp(log_keep)`` is the fraction of the pattern the decay removed.
+    dist_before, dist_after
+        ``(n_exc,)`` scratch of :func:`tally_decay`.
     """
 
     counts: np.ndarray
     start: np.ndarray
     pre_active: np.ndarray
+    lam_total: np.ndarray
+    log_keep: np.ndarray
+    dist_before: np.ndarray
+    dist_after: np.ndarray
 
 
 def new_scratch(n_inputs: int, n_neurons: int) -> Scratch:
     """Zeroed :class:`Scratch` for ``n_inputs`` inputs and ``n_neurons`` neurons."""
     return Scratch(
-        np.zeros(n_neurons, dtype=np.int64), np.zeros(n_neurons), np.zeros(n_inputs, np.bool_)
+        np.zeros(n_neurons, dtype=np.int64),
+        np.zeros(n_neurons),
+        np.zeros(n_inputs, np.bool_),
+        *(np.zeros(n_neurons) for _ in range(4)),
     )
+
+
+@numba.njit(cache=True)
+def tally_decay(scratch, lam):
+    """Add one decay phase of exponents ``lam`` to the tally (:class:`Scratch`), its realised
+    removal from ``dist_before`` and ``dist_after`` (a column already at the baseline, or
+    one that did not leak, adds nothing to ``log_keep``)."""
+    for j in range(lam.size):
+        scratch.lam_total[j] += lam[j]
+        d0 = scratch.dist_before[j]
+        if lam[j] > 0.0 and d0 > 0.0:
+            scratch.log_keep[j] += math.log(max(scratch.dist_after[j], 1e-300) / d0)
 
 
 @numba.njit(cache=True)
@@ -174,7 +202,10 @@ def run_image(ev_ptr, ev_inp, n_from, s0, net, rule, traces, neurons, store, scr
             for i in range(n_in):
                 silent[i] = not scratch.pre_active[i]
             base = hooks.decay_baseline(rule)
+            seam.pattern_distance(store, base, scratch.dist_before)
             seam.decay(store, lam, base, s0 * dt, duration, silent, False)
+            seam.pattern_distance(store, base, scratch.dist_after)
+            tally_decay(scratch, lam)
         hooks.forget(rule, theta, lam)
     return n_steps
 
@@ -244,7 +275,16 @@ def _infer_image(store, ev_ptr, ev_inp, b, n_steps, net, theta, counts):
         np.zeros(n_exc),
         np.full(n_exc, NEVER, dtype=np.int64),
     )
-    scratch = Scratch(np.zeros(n_exc, dtype=np.int64), np.zeros(1), np.zeros(1, dtype=np.bool_))
+    no_tally = np.zeros(1)  # inference has no decay phase
+    scratch = Scratch(
+        np.zeros(n_exc, dtype=np.int64),
+        np.zeros(1),
+        np.zeros(1, dtype=np.bool_),
+        no_tally,
+        no_tally,
+        no_tally,
+        no_tally,
+    )
     lo = b * n_steps
     traces = hooks.NoTraces(np.zeros(0))
     run_image(

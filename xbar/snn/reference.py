@@ -25,11 +25,14 @@ def _v(v, ge, gi, e_rest, e_exc, e_inh, dt_over_tau):
     return v_inf + (v - v_inf) * np.exp(-dt_over_tau * g)
 
 
-def run_image(store: WeightStore, ev_ptr, ev_inp, s0, net, rule, st, counts, learn, adapt) -> None:
+def run_image(
+    store: WeightStore, ev_ptr, ev_inp, s0, net, rule, st, counts, learn, adapt, tally=None
+) -> None:
     """Same contract as :func:`xbar.snn.kernels.run_image`, with a :class:`WeightStore`.
 
     ``st`` is a :class:`xbar.snn.network.NetworkState` (updated in place), ``counts`` the
-    ``(n_exc,)`` spike counts it fills.
+    ``(n_exc,)`` spike counts it fills, ``tally`` a :class:`xbar.snn.kernels.Scratch` whose
+    decay tally the presentation's decay phase adds to (``None``: none kept).
     """
     n_steps = len(ev_ptr) - 1
     n_in, n_exc = store.n_inputs, store.n_outputs
@@ -120,7 +123,13 @@ def run_image(store: WeightStore, ev_ptr, ev_inp, s0, net, rule, st, counts, lea
         lam = np.zeros(n_exc)
         duration = n_steps * dt
         if hooks.presentation_leak(rule, tr, start, counts, nu.theta, duration, lam):
-            store.decay(
-                duration, lam, w_base=hooks.decay_baseline(rule), rows=~pre_active, t_s=s0 * dt
-            )
+            base = hooks.decay_baseline(rule)
+            before = np.abs(store.weights() - base).sum(axis=0)
+            store.decay(duration, lam, w_base=base, rows=~pre_active, t_s=s0 * dt)
+            if tally is not None:
+                from xbar.snn.kernels import tally_decay
+
+                tally.dist_before[:] = before
+                tally.dist_after[:] = np.abs(store.weights() - base).sum(axis=0)
+                tally_decay(tally, lam)
         hooks.forget(rule, nu.theta, lam)

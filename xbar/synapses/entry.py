@@ -90,6 +90,11 @@ def _programmed(store):
     return store.w_belief
 
 
+@seam.pattern_distance.implement(DeviceState)
+def _pattern_distance(store, w_base, out):
+    seam.column_distances(store.w, w_base, out)
+
+
 @seam.decay.implement(DeviceState)
 def _decay(store, lam, w_base, t0_s, duration_s, rows, whole):
     K.decay_cells(store, lam, t0_s, duration_s, rows, whole)

@@ -74,6 +74,30 @@ def programmed(store):
     """The weights as programmed, ``(n_in, n_out)`` (what weight-dependent rules read)."""
 
 
+@numba.njit(cache=True)
+def column_distances(w, w_base, out):
+    """``out[j] = sum_i |w[i, j] - w_base|``: each column's distance from the baseline."""
+    n_in, n_out = w.shape
+    for j in range(n_out):
+        out[j] = 0.0
+    for i in range(n_in):
+        for j in range(n_out):
+            out[j] += abs(w[i, j] - w_base)
+
+
+@numba.njit(cache=True)
+def _distance_of_programmed(store, w_base, out):
+    column_distances(programmed(store), w_base, out)
+
+
+@generic(default=_distance_of_programmed)
+def pattern_distance(store, w_base, out):
+    """Each column's distance from the baseline, ``out[j] = sum_i |w[i, j] - w_base|``, of
+    the weights the network reads (a device's true weights, not its controller's belief;
+    default: :data:`programmed`).  What the decay phase's tally
+    (:class:`xbar.snn.kernels.Scratch`) measures its realised removal by."""
+
+
 @generic
 def decay(store, lam, w_base, t0_s, duration_s, rows, whole):
     """A decay phase over ``[t0_s, t0_s + duration_s]``: column ``j``'s distance from the
