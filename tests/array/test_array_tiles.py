@@ -152,3 +152,19 @@ def test_bad_tile_settings_exit_2_naming_the_field(tiled, tmp_path, capsys, edit
     assert main(["array", "solve", str(path), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and message in err
+
+
+def test_an_array_sweep_point_reads_its_tiles(tiled):
+    """A sweep of kind array reads a tiled config as xbar array solve does."""
+    from xbar.sweeps.jobs import _array_rows
+    from xbar.tomlread import read_toml
+
+    path, g, v = tiled
+    doc = read_toml(path)
+    row = _array_rows(doc, path.parent)[0]
+    assert row["mean_current_A"] == pytest.approx(float(np.mean(_expected(g, v))), rel=1e-12)
+    doc["array"]["tile_rows"] = 0
+    doc["array"]["tile_cols"] = 0
+    whole = CrossbarSolver(CrossbarParams(7, 5, "1R", 2.5, 2.5, 1.0, 1.0), g).read(v)
+    row = _array_rows(doc, path.parent)[0]
+    assert row["mean_current_A"] == pytest.approx(float(np.mean(whole)), rel=1e-12)

@@ -110,3 +110,9 @@ def test_the_paper_homeostasis_is_the_asp_networks_own():
     spikes = paper.state.theta / 1e-4
     assert spikes.sum() > 0
     np.testing.assert_allclose(spikes, np.round(spikes), atol=0.05)  # whole spikes, barely decayed
+
+
+@pytest.mark.parametrize("values", ["tuned", 5, [("alpha", 0.5)]])
+def test_a_rule_table_that_is_not_a_table_is_refused(values):
+    with pytest.raises(ConfigError, match="asp must be a table"):
+        rule_from_dict("asp", values, source="run.toml")

@@ -241,7 +241,7 @@ def _fail(msg: str) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """``xbar array solve CONFIG --backend nodal|ngspice|ideal --out DIR``."""
-    from xbar.array import CrossbarSolver, SolverError
+    from xbar.array import SolverError
     from xbar.array.nodal import ideal_element_read
 
     cfg = _load(args)
@@ -253,18 +253,11 @@ def cmd_solve(args: argparse.Namespace) -> int:
         if args.backend == "ideal":
             currents = ideal_element_read(cfg.params, cfg.g_S, cfg.v_V, cfg.iv)
         else:
-            currents = np.zeros((cfg.v_V.shape[0], cfg.params.cols))
-            for k in range(cfg.n_tiles):  # a column's output: the sum over its tiles
-                rows, cols = cfg.tile_block(k)
-                p, g, v = cfg.tile_params(k), cfg.g_S[rows, cols], cfg.v_V[:, rows]
-                if args.backend == "nodal":
-                    solver = CrossbarSolver(p, g, iv=cfg.iv)
-                    currents[:, cols] += solver.read(v)
-                    _note_fallback(solver)
-                else:
-                    from xbar.spice import solve_ngspice
+            from xbar.array.tiledread import tiled_read_notes
 
-                    currents[:, cols] += solve_ngspice(p, g, v, iv=cfg.iv).currents_A
+            currents, notes = tiled_read_notes(cfg, cfg.v_V, backend=args.backend)
+            for note in notes:
+                print(f"xbar: warning: {note}", file=sys.stderr)
     except SolverError as exc:
         return _fail(str(exc))
     elapsed = time.perf_counter() - t0

@@ -11,7 +11,7 @@ call the hooks and never name a rule.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -104,9 +104,13 @@ def rule_from_dict(
             value=name,
         )
     cls = REGISTRY[name].params
-    values = dict(values or {})
-    if not isinstance(values, dict):
+    if values is None:
         values = {}
+    elif not isinstance(values, Mapping):
+        raise ConfigError(
+            f"must be a table, got {type(values).__name__}", source=source, field=name
+        )
+    values = dict(values)
     known = {f.name for f in dataclasses.fields(cls)}
     for key in values:
         others = [r for r, e in REGISTRY.items() if r != name and _has_field(e.params, key)]

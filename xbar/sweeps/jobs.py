@@ -120,14 +120,13 @@ def _number(v):
 
 
 def _array_rows(doc: dict, base_dir: Path) -> list[dict]:
-    from xbar.array import CrossbarSolver
     from xbar.array.config import array_config_from_dict
     from xbar.array.reads import ideal_element_read
+    from xbar.array.tiledread import tiled_read
 
     cfg = array_config_from_dict(doc, path=base_dir / "base.toml")
     t0 = time.perf_counter()
-    solver = CrossbarSolver(cfg.params, cfg.g_S, iv=cfg.iv)
-    actual = solver.read(cfg.v_V)
+    actual = tiled_read(cfg, cfg.v_V)  # each tile its own array; one tile: the whole
     solve_s = time.perf_counter() - t0
     ideal = ideal_element_read(cfg.params, cfg.g_S, cfg.v_V, cfg.iv)
     scale = np.abs(ideal)
