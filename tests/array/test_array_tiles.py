@@ -168,3 +168,16 @@ def test_an_array_sweep_point_reads_its_tiles(tiled):
     whole = CrossbarSolver(CrossbarParams(7, 5, "1R", 2.5, 2.5, 1.0, 1.0), g).read(v)
     row = _array_rows(doc, path.parent)[0]
     assert row["mean_current_A"] == pytest.approx(float(np.mean(whole)), rel=1e-12)
+
+
+def test_tiled_solve_through_ngspice_matches_the_nodal_tiles(tiled, tmp_path):
+    if not available():
+        if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
+            pytest.fail("XBAR_REQUIRE_NGSPICE=1 but ngspice is not available")
+        pytest.skip("ngspice is not available")
+    path, g, v = tiled
+    out = tmp_path / "o"
+    assert main(["array", "solve", str(path), "--backend", "ngspice", "--out", str(out)]) == 0
+    got = _currents(out / "currents.csv")
+    expected = _expected(g, v)
+    assert np.max(np.abs(got - expected) / np.abs(expected)) <= 1e-9

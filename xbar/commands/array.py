@@ -255,7 +255,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
         else:
             from xbar.array.tiledread import tiled_read_notes
 
-            currents, notes = tiled_read_notes(cfg, cfg.v_V, backend=args.backend)
+            solve = None
+            if args.backend == "ngspice":
+                from xbar.spice import solve_ngspice
+
+                def solve(p, g, v):
+                    return solve_ngspice(p, g, v, iv=cfg.iv).currents_A
+
+            currents, notes = tiled_read_notes(cfg, cfg.v_V, solve=solve)
             for note in notes:
                 print(f"xbar: warning: {note}", file=sys.stderr)
     except SolverError as exc:
