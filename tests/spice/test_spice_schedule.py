@@ -71,20 +71,7 @@ def test_schedule_netlist_runs_in_ngspice_and_shows_the_pulses(device_run, tmp_p
     )
     text = cir.read_text()
     assert f"vin_{r} drv_{r} 0 pwl(" in text and ".tran" in text
-    program = find_program()
-    if program is None:
-        if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
-            pytest.fail(f"XBAR_REQUIRE_NGSPICE=1 but ngspice is not on PATH: {INSTALL_HINT}")
-        pytest.skip(f"the ngspice program is not on PATH: {INSTALL_HINT}")
-    raw = tmp_path / "out.raw"
-    subprocess.run(
-        [str(program), "-b", "-r", str(raw), str(cir)],
-        check=True,
-        capture_output=True,
-        cwd=tmp_path,
-        timeout=120,
-    )
-    plot = read_raw(raw)[0]
+    plot = _ngspice(cir, tmp_path / "out.raw")
     t = plot.vector("time")
     v = plot.vector(f"v(drv_{r})")
     width, amp = float(train.width_s), float(train.amplitude_V) * int(train.polarity)
@@ -153,21 +140,26 @@ def test_a_tiled_runs_netlist_is_one_tile_and_runs_in_ngspice(tiled_run, tmp_pat
     assert f"vin_{r} drv_{r} 0 pwl(" in text
     assert "vin_31 " in text and "vin_32 " not in text  # the tile's 32 rows
     assert "vsense_2 " in text and "vsense_3 " not in text  # 2 weight columns + reference
+    plot = _ngspice(cir, tmp_path / "tile.raw")
+    t = plot.vector("time")
+    v = plot.vector(f"v(drv_{r})")
+    amp = float(train.amplitude_V) * int(train.polarity)
+    assert np.interp(0.5 * float(train.width_s), t, v) == pytest.approx(amp, rel=1e-9)
+
+
+def _ngspice(cir, raw):
+    """Run netlist ``cir`` through the ngspice program unmodified; its first plot (skips, or
+    fails under XBAR_REQUIRE_NGSPICE=1, without the program)."""
     program = find_program()
     if program is None:
         if os.environ.get("XBAR_REQUIRE_NGSPICE") == "1":
             pytest.fail(f"XBAR_REQUIRE_NGSPICE=1 but ngspice is not on PATH: {INSTALL_HINT}")
         pytest.skip(f"the ngspice program is not on PATH: {INSTALL_HINT}")
-    raw = tmp_path / "tile.raw"
     subprocess.run(
         [str(program), "-b", "-r", str(raw), str(cir)],
         check=True,
         capture_output=True,
-        cwd=tmp_path,
+        cwd=raw.parent,
         timeout=120,
     )
-    plot = read_raw(raw)[0]
-    t = plot.vector("time")
-    v = plot.vector(f"v(drv_{r})")
-    amp = float(train.amplitude_V) * int(train.polarity)
-    assert np.interp(0.5 * float(train.width_s), t, v) == pytest.approx(amp, rel=1e-9)
+    return read_raw(raw)[0]
