@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
 from xbar.synapses import DeviceSynapses, synapse_config
+from xbar.synapses import cellstep as C
+from xbar.synapses import decay as K
 from xbar.synapses.records import PHASE_DECAY
 
 
@@ -141,3 +144,57 @@ def test_leak_pulses_only_ever_go_toward_the_relaxed_state(controller):
     assert len(decay) > 0 and set(decay["polarity"]) == {-1}
     assert s.counters().capped == 0
     assert np.all(s.weights().mean(axis=0) < before.mean(axis=0))
+
+
+@numba.njit
+def _cell_by_cell(D, lam, t_s):
+    """The reference decay: every cell through ``pulse_cell`` (the general path)."""
+    S = D.settings[0]
+    rows = S.rows
+    bx0 = np.empty(rows)
+    bx1 = np.empty(rows)
+    mask = np.zeros(rows, dtype=np.bool_)
+    for j in range(S.n_out):
+        if lam[j] <= 0.0:
+            continue
+        for side in range(2 if S.differential else 1):
+            col = j + side * S.n_out
+            memo = C.NO_CELL_MEMO
+            for rt in range(S.n_row_tiles):
+                n, pol = K.leak_pulse_count(D, col, rt, lam[j], t_s, mask, True, bx0, bx1)
+                for r in range(rt * S.tile_rows, min(rows, (rt + 1) * S.tile_rows)):
+                    memo = C.pulse_cell(
+                        D, r, col, t_s, n, pol, S.amplitude_V, S.width_s, PHASE_DECAY, memo
+                    )
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        {},
+        {"mapping": "differential"},
+        {"controller": "oracle"},
+        {"read": "nodal", "tile_rows": 8},
+    ],
+)
+def test_a_clean_sno_column_train_equals_pulsing_cell_by_cell(extra):
+    """The noiseless one-record SNO card's column trains (factors once per train) give the
+    numbers of the general path bit for bit: cells, beliefs, weights, counters."""
+    rng = np.random.default_rng(7)
+    w0 = rng.uniform(0.05, 0.6, (20, 3))
+    table = {"card": "sno_synapse", "max_pulses": 100000, **extra}
+    fast, slow = store(table, w0), store(table, w0)
+    dw = 0.2 * (rng.uniform(size=w0.shape) > 0.5)
+    for s in (fast, slow):  # cells anchored at different times, so the relax differs per cell
+        s.update(dw, t_s=1e-3)
+    lam = np.array([0.4, 0.0, 1.3])
+    fast.decay(1e-3, lam, w_base=0.0, t_s=2e-3)
+    _cell_by_cell(slow.kernel_state(), lam, 3e-3)
+    a, b = fast.kernel_state(), slow.kernel_state()
+    for field in ("x0", "x1", "g_S", "t_anchor_s", "pulses"):
+        np.testing.assert_array_equal(a.cells[field], b.cells[field], err_msg=field)
+        np.testing.assert_array_equal(a.belief[field], b.belief[field], err_msg=field)
+    np.testing.assert_array_equal(a.w, b.w)
+    np.testing.assert_array_equal(a.w_belief, b.w_belief)
+    assert fast.counters().pulses_decay == slow.counters().pulses_decay > 0
+    assert fast.counters().e_program_J == slow.counters().e_program_J

@@ -384,29 +384,43 @@ def pulse(m, levels, positions, abrupt, p, x0, x1, polarity, amplitude_V, q0, q1
 
 
 @numba.njit(cache=True, inline="always")
-def sno_train(p, x0, x1, count, polarity, amplitude_V, width_s, q0, q1):
-    """``count`` noiseless SNO gate pulses in closed form: each maps ``x -> t + (x - t) q``,
-    so ``x_n = t + (x - t) q^n``; returns the state and the energy, which sums the
-    geometric series of the conductances before each pulse, J."""
+def sno_train_factors(p, count, polarity, q0, q1):
+    """What ``count`` noiseless SNO pulses of factors ``q0, q1`` do to any state of a cell
+    of parameters ``p`` (:func:`sno_train_apply`): each pulse maps ``x -> t + (x - t) q``, so
+    the train keeps ``q^n`` of the distance to the target ``t`` and the conductances before
+    its pulses sum a geometric series ``(1 - q^n) / (1 - q)``; returns ``(count, t_fast,
+    q_fast^n, geo_fast, t_slow, q_slow^n, geo_slow)``.  A train of one count over many cells
+    of one card computes these once."""
     _, _, t_f, t_s = sno_law(p, polarity)
+    qn0 = q0**count
+    u0 = 1.0 - q0
+    geo0 = (1.0 - qn0) / u0 if u0 > 1e-300 else float(count)
+    qn1 = q1**count
+    u1 = 1.0 - q1
+    geo1 = (1.0 - qn1) / u1 if u1 > 1e-300 else float(count)
+    return count, t_f, qn0, geo0, t_s, qn1, geo1
+
+
+@numba.njit(cache=True, inline="always")
+def sno_train_apply(p, x0, x1, amplitude_V, width_s, F):
+    """State ``(x0, x1)`` after the train of :func:`sno_train_factors` ``F``, and the train's
+    energy ``sum V^2 G width`` at the conductance before each pulse, J."""
+    count, t_f, qn0, geo0, t_s, qn1, geo1 = F
+    d0 = x0 - t_f
+    d1 = x1 - t_s
     sum_g = float(count)
-    out0 = x0
-    out1 = x1
-    for k in range(2):
-        q = q0 if k == 0 else q1
-        x = x0 if k == 0 else x1
-        target = t_f if k == 0 else t_s
-        amp = p.sno_amp_fast if k == 0 else p.sno_amp_slow
-        qn = q**count
-        d = x - target
-        one_minus_q = 1.0 - q
-        geo = (1.0 - qn) / one_minus_q if one_minus_q > 1e-300 else float(count)
-        sum_g -= amp * (count * target + d * geo)
-        if k == 0:
-            out0 = target + d * qn
-        else:
-            out1 = target + d * qn
-    return out0, out1, amplitude_V * amplitude_V * width_s * p.sno_g0_S * sum_g
+    sum_g -= p.sno_amp_fast * (count * t_f + d0 * geo0)
+    sum_g -= p.sno_amp_slow * (count * t_s + d1 * geo1)
+    e = amplitude_V * amplitude_V * width_s * p.sno_g0_S * sum_g
+    return t_f + d0 * qn0, t_s + d1 * qn1, e
+
+
+@numba.njit(cache=True, inline="always")
+def sno_train(p, x0, x1, count, polarity, amplitude_V, width_s, q0, q1):
+    """``count`` noiseless SNO gate pulses in closed form (:func:`sno_train_factors`);
+    returns the state and the energy, J."""
+    F = sno_train_factors(p, count, polarity, q0, q1)
+    return sno_train_apply(p, x0, x1, amplitude_V, width_s, F)
 
 
 @numba.njit(cache=True, inline="always")

@@ -2,9 +2,10 @@
 
 What derives from the cells -- the programmed weights ``w``, the read noise variances, the
 rows' conductance sums -- is kept current by every change (:mod:`xbar.synapses.cellstep`);
-these kernels set it up (:func:`initialise`), recompute it (:func:`derive_all`), bring the
-stored conductances of relaxing cells to a time (:func:`sync`), read every conductance at a
-time (:func:`conductances_at`) and apply a recorded schedule (:func:`replay_records`).
+these kernels set it up (:func:`initialise`), recompute it (:func:`derive_all`,
+:func:`derive_rows`, :func:`derive_columns`), bring the stored conductances of relaxing cells
+to a time (:func:`sync`), read every conductance at a time (:func:`conductances_at`) and apply
+a recorded schedule (:func:`replay_records`).
 """
 
 from __future__ import annotations
@@ -20,50 +21,82 @@ from xbar.synapses.layout import load_settings
 
 
 @numba.njit(cache=True)
-def derive_row(D, r):
-    """Row ``r``'s weights (true and believed), and for an ideal read its noise variances and
-    conductance sum, from the stored conductances."""
+def derive_columns(D, cols_mask):
+    """Weight columns ``cols_mask``'s weights, true and believed, from the stored
+    conductances and the columns' scales (what a change of a column's digital gain changes;
+    the noise variances and conductance sums do not depend on it)."""
+    S = load_settings(D.settings[0])
+    derive_columns_rows(D, S, cols_mask, np.ones(S.rows, dtype=np.bool_))
+
+
+@numba.njit(cache=True)
+def derive_rows(D, rows_mask):
+    """Rows ``rows_mask``'s weights (true and believed), and for an ideal read their noise
+    variances and conductance sums, from the stored conductances (the loops run down the
+    columns, the order the cells are stored in)."""
     S = load_settings(D.settings[0])
     cols = S.cols
     rows = S.rows
     n = S.n_out
-    scale = D.col_scale_S
-    sigma2 = C.noise_scale(S)
-    differential = S.differential
-    cells = D.cells
-    for j in range(n):
-        g = cells[j * rows + r].g_S
-        g_other = cells[C.other_cell(S, r, j)].g_S
-        D.w[r, j] = (g - g_other) / scale[j]
-    if not S.belief_is_cells:
-        B = D.belief
-        for j in range(n):
-            g = B[j * rows + r].g_S
-            D.w_belief[r, j] = (g - B[C.other_cell(S, r, j)].g_S) / scale[j]
+    every = np.ones(n, dtype=np.bool_)
+    derive_columns_rows(D, S, every, rows_mask)
     if S.nodal:
         return
-    total = 0.0
+    cells = D.cells
+    sigma2 = C.noise_scale(S)
+    differential = S.differential
+    for r in range(rows):
+        if rows_mask[r]:
+            D.row_g_S[r] = 0.0
     for col in range(cols):
-        total += cells[col * rows + r].g_S
-    D.row_g_S[r] = total
+        base = col * rows
+        for r in range(rows):
+            if rows_mask[r]:
+                D.row_g_S[r] += cells[base + r].g_S
     for j in range(n):
-        g = cells[j * rows + r].g_S
-        if differential:
-            g2 = cells[(j + n) * rows + r].g_S
-            D.noise_var[r, j] = sigma2 * (g * g + g2 * g2)
-        else:
-            D.noise_var[r, j] = sigma2 * g * g
+        for r in range(rows):
+            if not rows_mask[r]:
+                continue
+            g = cells[j * rows + r].g_S
+            if differential:
+                g2 = cells[(j + n) * rows + r].g_S
+                D.noise_var[r, j] = sigma2 * (g * g + g2 * g2)
+            else:
+                D.noise_var[r, j] = sigma2 * g * g
     if not differential:
         for ct in range(S.n_col_tiles):
-            g_ref = cells[(n + ct) * rows + r].g_S
-            D.ref_var[r, ct] = sigma2 * g_ref * g_ref
+            base = (n + ct) * rows
+            for r in range(rows):
+                if rows_mask[r]:
+                    g_ref = cells[base + r].g_S
+                    D.ref_var[r, ct] = sigma2 * g_ref * g_ref
+
+
+@numba.njit(cache=True, inline="always")
+def derive_columns_rows(D, S, cols_mask, rows_mask):
+    """The weights, true and believed, of columns ``cols_mask`` on rows ``rows_mask``."""
+    rows = S.rows
+    scale = D.col_scale_S
+    cells = D.cells
+    B = D.belief
+    for j in range(S.n_out):
+        if not cols_mask[j]:
+            continue
+        for r in range(rows):
+            if rows_mask[r]:
+                g_other = cells[C.other_cell(S, r, j)].g_S
+                D.w[r, j] = (cells[j * rows + r].g_S - g_other) / scale[j]
+        if not S.belief_is_cells:
+            for r in range(rows):
+                if rows_mask[r]:
+                    g_other = B[C.other_cell(S, r, j)].g_S
+                    D.w_belief[r, j] = (B[j * rows + r].g_S - g_other) / scale[j]
 
 
 @numba.njit(cache=True)
 def derive_all(D):
-    """:func:`derive_row` of every row."""
-    for r in range(D.settings[0].rows):
-        derive_row(D, r)
+    """:func:`derive_rows` of every row."""
+    derive_rows(D, np.ones(D.settings[0].rows, dtype=np.bool_))
 
 
 @numba.njit(cache=True)
@@ -111,6 +144,7 @@ def sync(D, t_s):
     rows = S.rows
     changed = np.zeros(rows, dtype=np.bool_)
     hold = C.NO_HOLD
+    hold_b = C.NO_HOLD
     for col in range(S.cols):
         if nu <= 0.0 and D.col_t_s[col] >= t_s - 1e-9:
             continue  # every cell of the column was made current at t_s
@@ -131,13 +165,12 @@ def sync(D, t_s):
                 b = D.belief[col * rows + r]
                 if nu <= 0.0 and b.t_anchor_s >= t_s - 1e-9:
                     continue
-                g = C.believed(S, pn, b, t_s, C.NO_HOLD)[2]
+                _, _, g, hold_b = C.believed(S, pn, b, t_s, hold_b)
                 if g != b.g_S:
                     b.g_S = g
                     changed[r] = True
-    for r in range(rows):
-        if changed[r]:
-            derive_row(D, r)
+    if changed.any():
+        derive_rows(D, changed)
 
 
 @numba.njit(cache=True)

@@ -117,10 +117,11 @@ def leak_column(D, j, t0_s, duration_s, bias_V, rows_mask, whole):
 
 
 @numba.njit(cache=True)
-def leak_pulse_count(D, col, rt, lam, t_s, rows_mask, whole):
+def leak_pulse_count(D, col, rt, lam, t_s, rows_mask, whole, bx0, bx1):
     """The leak pulses (count, polarity) physical column ``col`` of row tile ``rt`` takes at
     ``t_s`` for the exponent ``lam`` (module notes): from the mean believed state of its
-    cells in the tile, plus its carry (updated); ``(0, 0)`` when they are at ``w = 0``."""
+    cells in the tile, plus its carry (updated); ``(0, 0)`` when they are at ``w = 0``.
+    Each cell's believed state at ``t_s`` is left in ``bx0[r], bx1[r]`` for the train."""
     S = load_settings(D.settings[0])
     m = S.model
     rows = S.rows
@@ -144,6 +145,8 @@ def leak_pulse_count(D, col, rt, lam, t_s, rows_mask, whole):
         else:
             p = load_params(D.params[c])
         x0, x1, hold = C.relax(m, p, b.x0, b.x1, t_s - b.t_anchor_s, hold)
+        bx0[r] = x0
+        bx1[r] = x1
         s0 += x0
         s1 += x1
         k += 1
@@ -175,6 +178,70 @@ def leak_pulse_count(D, col, rt, lam, t_s, rows_mask, whole):
 
 
 @numba.njit(cache=True)
+def _train_rows_clean(D, S, p0, pn, col, lo, hi, n, pol, t_s, rows_mask, whole, bx0, bx1):
+    """One leak train of ``n`` pulses on physical column ``col``'s rows ``[lo, hi)`` (on
+    ``rows_mask``, or all) of a noiseless SNO card of one parameter record with no levels,
+    drift or stuck cells: :func:`xbar.synapses.cellstep.pulse_cell` cell by cell, with the
+    train's factors computed once for the card and once for the controller's nominal card,
+    and the beliefs ``bx0, bx1`` :func:`leak_pulse_count` relaxed (the same numbers)."""
+    sno = P.MODEL_SNO
+    amp = S.amplitude_V
+    width = S.width_s
+    rows = S.rows
+    n_out = S.n_out
+    diff = S.differential
+    nodal = S.nodal
+    sigma2 = C.noise_scale(S)
+    scale = D.col_scale_S
+    cells = D.cells
+    belief = D.belief
+    q0, q1, _ = C.pulse_factors(sno, p0, pol, amp, width, C.NO_Q)
+    F = P.sno_train_factors(p0, n, pol, q0, q1)
+    model_belief = not S.belief_is_cells
+    qn0, qn1, _ = C.pulse_factors(sno, pn, pol, amp, width, C.NO_Q)
+    Fn = P.sno_train_factors(pn, n, pol, qn0, qn1)
+    j = col if col < n_out else col - n_out  # the weight column (G+ or G- side)
+    cnt = D.counters[0]
+    hold = C.NO_HOLD
+    for r in range(lo, hi):
+        if not (whole or rows_mask[r]):
+            continue
+        c = col * rows + r
+        cell = cells[c]
+        x0, x1, hold = C.relax(sno, p0, cell.x0, cell.x1, t_s - cell.t_anchor_s, hold)
+        y0, y1, e = P.sno_train_apply(p0, x0, x1, amp, width, F)
+        C.anchor(cell, y0, y1, t_s, n)
+        g = P.conductance(sno, 0, p0, y0, y1)
+        if not nodal:
+            D.row_g_S[r] += g - cell.g_S
+        cell.g_S = g
+        if diff:
+            w, var = C.weight_terms(
+                diff, scale[j], sigma2, cells[j * rows + r].g_S, cells[(j + n_out) * rows + r].g_S
+            )
+        else:
+            w, var = C.weight_terms(diff, scale[j], sigma2, g, cells[C.other_cell(S, r, j)].g_S)
+        D.w[r, j] = w
+        if not nodal:
+            D.noise_var[r, j] = var
+        if model_belief:
+            b = belief[c]
+            by0, by1, _ = P.sno_train_apply(pn, bx0[r], bx1[r], amp, 0.0, Fn)
+            C.anchor(b, by0, by1, t_s, n)
+            g_b = P.conductance(sno, 0, pn, by0, by1)
+            b.g_S = g_b
+            if diff:
+                D.w_belief[r, j] = (
+                    belief[j * rows + r].g_S - belief[(j + n_out) * rows + r].g_S
+                ) / scale[j]
+            else:
+                D.w_belief[r, j] = (g_b - belief[C.other_cell(S, r, j)].g_S) / scale[j]
+        C.count_pulses(cnt, PHASE_DECAY, n, e)
+        if S.record:
+            C.record(D.records, cnt, t_s, amp, width, r, col, pol, n, PHASE_DECAY)
+
+
+@numba.njit(cache=True)
 def leak_pulses(D, j, lam, t_s, rows_mask, whole):
     """Weight column ``j``'s decay by leak pulses at ``t_s`` (module notes): each of its
     physical columns one train in each row tile, of one count for all its cells there on
@@ -186,6 +253,20 @@ def leak_pulses(D, j, lam, t_s, rows_mask, whole):
     n_phys = 2 if S.differential else 1
     pulsed = False
     tr = S.tile_rows
+    # a noiseless SNO card of one record, no levels, drift or faults: one train's factors per
+    # column (the same numbers as cell by cell)
+    clean = (
+        S.model == P.MODEL_SNO
+        and S.cycle_noise == 0.0
+        and S.param_stride == 0
+        and S.levels == 0
+        and S.drift_nu <= 0.0
+        and not S.any_stuck
+    )
+    p0 = load_params(D.params[0])
+    pn = load_params(D.nominal[0])
+    bx0 = np.empty(rows)
+    bx1 = np.empty(rows)
     for side in range(n_phys):
         col = j + side * S.n_out
         memo = C.NO_CELL_MEMO
@@ -194,18 +275,28 @@ def leak_pulses(D, j, lam, t_s, rows_mask, whole):
         trained = False
         every_tile = True  # every cell of the column made current at t_s
         for rt in range(S.n_row_tiles):
-            n, pol = leak_pulse_count(D, col, rt, lam, t_s, rows_mask, whole)
+            n, pol = leak_pulse_count(D, col, rt, lam, t_s, rows_mask, whole, bx0, bx1)
             if n <= 0:
                 every_tile = False
                 continue
             trained = True
-            for r in range(rt * tr, min(rows, (rt + 1) * tr)):
-                if whole or rows_mask[r]:
-                    memo = C.pulse_cell(D, r, col, t_s, n, pol, amp, width, PHASE_DECAY, memo)
-                    if pol > 0:
-                        ups[r] = n
-                    else:
-                        downs[r] = n
+            lo = rt * tr
+            hi = min(rows, (rt + 1) * tr)
+            if clean:
+                _train_rows_clean(
+                    D, S, p0, pn, col, lo, hi, n, pol, t_s, rows_mask, whole, bx0, bx1
+                )
+            else:
+                for r in range(lo, hi):
+                    if whole or rows_mask[r]:
+                        memo = C.pulse_cell(D, r, col, t_s, n, pol, amp, width, PHASE_DECAY, memo)
+            if S.v_half:
+                for r in range(lo, hi):
+                    if whole or rows_mask[r]:
+                        if pol > 0:
+                            ups[r] = n
+                        else:
+                            downs[r] = n
         if not trained:
             continue
         pulsed = True

@@ -405,7 +405,7 @@ class DeviceSynapses(WeightStore):
             if not moved.any():
                 return
             D.col_scale_S[moved] /= factors[moved]
-            A.derive_all(D)  # the weights in the new effective units (the cells unchanged)
+            A.derive_columns(D, moved)  # those weights in their new units (cells unchanged)
             if self._w_raw is not None:
                 T.corrected_reads(D, self._w_raw, self.tiles.tile_rows, self.scale_S)
             return
