@@ -11,8 +11,8 @@ two local worker processes and then with one, each from a fresh folder, and prin
 ``overhead_per_point_s`` is the time not spent inside a job, per point: the one-worker
 sweep's wall time less the sum of its points' own run times, or, if larger, twice the
 two-worker wall time less theirs (workers' start-up, scheduling, results travelling back,
-writing each record and the tables); ``speedup_2w`` is W2 / W1 (smaller is better; 0.5 is
-perfect).  Every worker, the single one in this process too, computes on one core.
+writing each record and the tables); ``speedup_2w`` is W1 / W2, the one-worker time over the
+two-worker time (larger is better; 2 is perfect).  Every worker, the single one in this process too, computes on one core.
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def main(argv=None) -> int:
     overhead = max(walls[1] - jobs[1], 2 * walls[2] - jobs[2]) / a.points
     print(
         f"points={a.points} workers=1,2 wall_s={walls[1]:.2f},{walls[2]:.2f} "
-        f"overhead_per_point_s={overhead:.3f} speedup_2w={walls[2] / walls[1]:.3f}"
+        f"overhead_per_point_s={overhead:.3f} speedup_2w={walls[1] / walls[2]:.3f}"
     )
     return 0
 

@@ -6,7 +6,9 @@ arguments and returns the exit status.  Any :class:`xbar.errors.InputError`
 (a bad card, config, protocol or data file) becomes one line on stderr and
 exit status 2, and so does a file-system error (an unwritable ``--out``);
 ``--debug`` shows the traceback instead.  Handlers find the argument list
-they were called with in ``args.argv`` (for the run records they write).
+they were called with in ``args.argv`` (for the run records they write).  A command that
+writes an output folder runs holding that folder's lock
+(:mod:`xbar.commands.folderlock`): a second writer is refused.
 """
 
 from __future__ import annotations
@@ -81,6 +83,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings():
             if not args.debug:  # numpy/matplotlib warnings are not the user's to read
                 warnings.simplefilter("ignore")
+            if getattr(args, "writes_folder", False) and getattr(args, "out", None) is not None:
+                import shlex
+
+                from xbar.commands.folderlock import folder_lock
+
+                with folder_lock(args.out, shlex.join(["xbar", *argv])):
+                    return int(args.func(args) or 0)
             return int(args.func(args) or 0)
     except InputError as exc:
         if args.debug:

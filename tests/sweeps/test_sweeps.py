@@ -293,7 +293,7 @@ def test_overhead_benchmark_prints_its_line(capsys):
     fields = dict(kv.split("=") for kv in line.split())
     assert fields["points"] == "4" and fields["workers"] == "1,2"
     w1, w2 = map(float, fields["wall_s"].split(","))
-    assert float(fields["speedup_2w"]) == pytest.approx(w2 / w1, rel=0.05)  # walls rounded
+    assert float(fields["speedup_2w"]) == pytest.approx(w1 / w2, rel=0.05)  # walls rounded
     assert float(fields["overhead_per_point_s"]) >= 0
 
 

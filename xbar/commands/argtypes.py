@@ -93,8 +93,12 @@ positive_int = int_at_least(1)
 
 
 def add_out(parser: argparse.ArgumentParser, *, what: str = "output folder (created)") -> None:
-    """The required ``--out DIR`` of a command that writes a folder."""
+    """The required ``--out DIR`` of a command that writes a folder (which it then writes
+    holding the folder's lock, :mod:`xbar.commands.folderlock`)."""
+    from xbar.commands.folderlock import writes_folder
+
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help=f"{what}; required")
+    writes_folder(parser)
 
 
 def add_overwrite(parser: argparse.ArgumentParser, what: str, *, resume: bool = False) -> None:

@@ -82,7 +82,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--no-progress", action="store_true", help="no progress bar (default: a bar on a terminal)"
     )
-    p.set_defaults(func=cmd_sweep)
+    p.set_defaults(func=cmd_sweep, writes_folder=True)  # with --out: held locked
 
 
 def _check_scheduler(s: str | None) -> None:
