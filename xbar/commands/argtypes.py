@@ -47,8 +47,9 @@ class HelpParser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
 
-def int_at_least(minimum: int) -> Callable[[str], int]:
-    """An argparse type: an integer >= ``minimum``, with a message naming the rule."""
+def int_at_least(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``minimum`` (and <= ``maximum``), with a message
+    naming the rule."""
 
     def parse(text: str) -> int:
         try:
@@ -57,9 +58,11 @@ def int_at_least(minimum: int) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"must be <= {maximum}, got {value}")
         return value
 
-    parse.__name__ = f"int>={minimum}"
+    parse.__name__ = f"int>={minimum}" if maximum is None else f"int in [{minimum}, {maximum}]"
     return parse
 
 

@@ -42,7 +42,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--workers",
         type=positive_int,
         metavar="N",
-        help=f"worker processes (default: the cores, {os.cpu_count()})",
+        help="worker processes, at most 256 and never more than the points left "
+        f"(default: the cores, {os.cpu_count()})",
     )
     p.add_argument(
         "--scheduler",

@@ -25,6 +25,8 @@ from xbar.sweeps.spec import Point, SweepSpec
 
 #: What a sweep writes into its folder besides ``points/``: the tables and the run record.
 SWEEP_FILES = ("results.csv", "results.parquet", *RECORD_FILES)
+#: The most worker processes a sweep starts (``--workers`` above it is refused).
+MAX_WORKERS = 256
 
 #: Leading columns of the results table, before the axes and the metrics.
 ID_COLUMNS = ["point_id", "status", "error", "wall_s", "xbar_version", "git_commit"]
@@ -302,8 +304,60 @@ def write_sweep_record(spec: SweepSpec, out: Path, argv: Sequence[str] | None = 
         kind=spec.kind,
         axes=list(spec.axes),
         points=len(spec.points),
+        base_sha256=_sha256(spec.base),
         argv=argv,
     )
+
+
+def _sha256(path: str | Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _refuse_changed_sweep(spec: SweepSpec, out: Path) -> None:
+    """Refuse to resume into ``out`` a sweep other than the one its records are of: the kind,
+    how the axes combine, the axes and their values, the base config (its path and the hash of
+    its contents) are compared with the stored run record, and what differs is named."""
+    import json as _json
+
+    from xbar.tomlread import read_toml
+
+    src = str(out)
+    try:
+        record = _json.loads((out / "run.json").read_text(encoding="utf-8"))
+        stored = read_toml(out / "config.toml")
+    except (OSError, ValueError, ConfigError):
+        raise ConfigError(
+            "--resume: the earlier sweep's record (run.json, config.toml) cannot be read; "
+            "use --overwrite or another --out",
+            source=src,
+        ) from None
+    old_sweep = stored.get("sweep", {}) if isinstance(stored, dict) else {}
+    old_axes = stored.get("axes", {}) if isinstance(stored, dict) else {}
+    new_axes = {path: _plain(values) for path, values in spec.axes.items()}
+    diff = []
+    if record.get("kind", old_sweep.get("kind")) != spec.kind:
+        diff.append(f"kind ({record.get('kind')!r} -> {spec.kind!r})")
+    if old_sweep.get("combine", "grid") != spec.combine:
+        diff.append(f"combine ({old_sweep.get('combine', 'grid')!r} -> {spec.combine!r})")
+    if str(old_sweep.get("base")) != spec.base:
+        diff.append(f"base ({old_sweep.get('base')} -> {spec.base})")
+    elif record.get("base_sha256") is None:
+        diff.append("base (the earlier record has no hash of its contents to compare)")
+    elif record["base_sha256"] != _sha256(spec.base):
+        diff.append(f"base (the contents of {spec.base} changed)")
+    if list(old_axes) != list(new_axes):
+        diff.append(f"axes ({', '.join(old_axes)} -> {', '.join(new_axes)})")
+    else:
+        diff += [f"axes.{p} (values)" for p in new_axes if old_axes[p] != new_axes[p]]
+    if diff:
+        raise ConfigError(
+            "--resume: this is not the sweep the folder holds; differs in "
+            + "; ".join(diff)
+            + ". Use --overwrite or another --out",
+            source=src,
+        )
 
 
 def run_sweep(
@@ -357,6 +411,12 @@ def run_sweep(
     if own and Path(spec.source).resolve() == (out / "config.toml").resolve():
         sweep_in = None  # resuming from that record: it is rewritten as it is
     refuse_input_targets(out, {"sweep file": sweep_in, "base config": spec.base}, files=SWEEP_FILES)
+    if workers is not None and not (
+        isinstance(workers, int) and not isinstance(workers, bool) and 1 <= workers <= MAX_WORKERS
+    ):
+        raise ConfigError(
+            f"--workers ({workers}) must be an integer in [1, {MAX_WORKERS}]", source=str(out)
+        )
     workers = workers or os.cpu_count() or 1
     folder = records_dir(out)
     earlier = folder.is_dir() and any(folder.glob("*.json"))
@@ -368,6 +428,8 @@ def run_sweep(
             "it or --overwrite to replace it",
             source=str(out),
         )
+    if resume and earlier:
+        _refuse_changed_sweep(spec, out)
     folder.mkdir(parents=True, exist_ok=True)
     write_sweep_record(spec, out, argv)
     done = (
@@ -379,6 +441,7 @@ def run_sweep(
         for f in folder.glob("*.json"):
             f.unlink()
     todo = [p for p in spec.points if p.point_id not in done]
+    workers = max(1, min(workers, len(todo)))  # no idle processes
     commit = git_commit()
     stream = _local(todo, workers) if scheduler is None else _dask(todo, scheduler, workers)
     first = next(stream, None)  # the pool exists (and its first point is submitted) from here

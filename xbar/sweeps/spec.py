@@ -342,11 +342,13 @@ def load_sweep(path: str | Path) -> SweepSpec:
                     raise ConfigError(
                         f"seeds must be integers >= 0 (got {v!r})", source=source, field="axes.seed"
                     )
-    combos = _combine(axes, combine, samples, rseed, source)
-    if len(combos) > MAX_POINTS:
+    _refuse_shared_paths(axes, kind, source)
+    n_points = _point_count(axes, combine, samples)
+    if n_points > MAX_POINTS:  # counted from the axes' lengths, before any point is built
         raise ConfigError(
-            f"gives {len(combos)} points; at most {MAX_POINTS}", source=source, field="axes"
+            f"gives {n_points} points; at most {MAX_POINTS}", source=source, field="axes"
         )
+    combos = _combine(axes, combine, samples, rseed, source)
     check = _validator(kind)
     base_dir = base_path.parent
     points = []
@@ -373,6 +375,49 @@ def load_sweep(path: str | Path) -> SweepSpec:
         seen.add(pid)
         points.append(Point(pid, kind, pdoc, str(base_dir), dict(values)))
     return SweepSpec(source, kind, str(base_path), combine, axes, tuple(points))
+
+
+#: The config path the ``seed`` axis sets, by sweep kind.
+SEED_PATHS = {"run": "experiment.seeds", "array": "cells.seed", "device": "device.seed"}
+
+
+def _point_count(axes: dict[str, list], combine: str, samples: int | None) -> int:
+    """The points the axes give (``grid``: the product of their lengths, ``zip``: their
+    length, ``random``: ``samples``), without building them."""
+    if combine == "grid":
+        return math.prod(len(v) for v in axes.values())
+    if combine == "zip":
+        return max(len(v) for v in axes.values())
+    return int(samples or 0)
+
+
+def _refuse_shared_paths(axes: dict[str, list], kind: str, source: str) -> None:
+    """Refuse two axes that set one config path (or a path and a table holding it): their
+    values would overwrite each other, mislabelling points or collapsing them into one; and
+    an axis that lists one value twice (two points that are one)."""
+    owner: dict[str, str] = {}
+    for axis, values in axes.items():
+        for part in axis.split(","):
+            path = SEED_PATHS.get(kind, "seed") if part.strip() == "seed" else part.strip()
+            for other, by in owner.items():
+                if path == other or path.startswith(other + ".") or other.startswith(path + "."):
+                    raise ConfigError(
+                        f"axes {by!r} and {axis!r} both set {min(path, other, key=len)}: one "
+                        "path, one axis (link paths that move together as 'a,b')",
+                        source=source,
+                        field=f"axes.{axis}",
+                    )
+            owner[path] = axis
+        seen: set[str] = set()
+        for v in values:
+            key = json.dumps(v, sort_keys=True, default=str)
+            if key in seen:
+                raise ConfigError(
+                    f"lists {v!r} twice (two points would be one)",
+                    source=source,
+                    field=f"axes.{axis}",
+                )
+            seen.add(key)
 
 
 def _axis_of(exc: InputError, values: dict) -> str:
