@@ -39,6 +39,7 @@ RANKS = {
     "resources": 0,
     "schema": 0,
     "schemadoc": 0,
+    "setaside": 0,
     "tomlread": 0,
     "tomlwrite": 0,
     "units": 0,

@@ -8,7 +8,8 @@ exit status 2, and so does a file-system error (an unwritable ``--out``);
 ``--debug`` shows the traceback instead.  Handlers find the argument list
 they were called with in ``args.argv`` (for the run records they write).  A command that
 writes an output folder runs holding that folder's lock
-(:mod:`xbar.commands.folderlock`): a second writer is refused.
+(:mod:`xbar.commands.folderlock`): a second writer is refused; an ``--overwrite`` it does is
+undone if it fails (:mod:`xbar.setaside`).
 """
 
 from __future__ import annotations
@@ -87,8 +88,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 import shlex
 
                 from xbar.commands.folderlock import folder_lock
+                from xbar.setaside import overwrite_guard
 
-                with folder_lock(args.out, shlex.join(["xbar", *argv])):
+                with folder_lock(args.out, shlex.join(["xbar", *argv])), overwrite_guard():
                     return int(args.func(args) or 0)
             return int(args.func(args) or 0)
     except InputError as exc:

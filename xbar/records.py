@@ -201,7 +201,8 @@ def prepare_out(out: str | Path, files: Iterable[str], *, command: str, overwrit
         was written by another command (its ``command`` does not start with this) is
         refused even with ``overwrite``, since its other results would stay beside ours.
     overwrite
-        Remove the earlier run's ``files`` (exactly those) instead of refusing.
+        Remove the earlier run's ``files`` (exactly those) instead of refusing
+        (:func:`xbar.setaside.remove_earlier`: set aside until the command succeeds).
 
     Raises
     ------
@@ -237,5 +238,6 @@ def prepare_out(out: str | Path, files: Iterable[str], *, command: str, overwrit
             "another --out or --overwrite to replace them",
             source=str(out),
         )
-    for n in earlier:
-        (out / n).unlink()
+    from xbar.setaside import remove_earlier
+
+    remove_earlier(out, earlier, files)

@@ -209,3 +209,73 @@ def test_a_data_source_and_a_seed_out_of_range_are_named(tmp_path, capsys):
     assert "bad.toml: data.source must be 'digits' or 'mnist:DIR'" in capsys.readouterr().err
     assert _run(_cfg(tmp_path), tmp_path / "o", "--seed", str(2**64)) == 2
     assert "--seed" in capsys.readouterr().err
+
+
+# -- --overwrite never loses the earlier results to a failed run ------------------------------
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {
+        str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
+
+
+def _failing_after_one_task(monkeypatch, exc: BaseException) -> None:
+    from xbar.experiments import sequential
+
+    real = sequential.append_task
+    calls = []
+
+    def append_then_fail(*args, **kwargs):
+        real(*args, **kwargs)
+        calls.append(1)
+        raise exc
+
+    monkeypatch.setattr(sequential, "append_task", append_then_fail)
+
+
+def test_a_failed_overwrite_puts_the_earlier_run_back(tmp_path, monkeypatch):
+    cfg, out = _cfg(tmp_path), tmp_path / "out"
+    assert _run(cfg, out) == 0
+    before = _files(out)
+    _failing_after_one_task(monkeypatch, RuntimeError("disk on fire"))
+    with pytest.raises(RuntimeError, match="disk on fire"):
+        _run(_cfg(tmp_path, "d.toml", network__n_exc=4), out, "--overwrite")
+    assert _files(out) == before  # the earlier run, whole; nothing of the failed one
+
+
+def test_an_interrupted_overwrite_keeps_both(tmp_path, monkeypatch, capsys):
+    cfg, out = _cfg(tmp_path), tmp_path / "out"
+    assert _run(cfg, out) == 0
+    earlier = (out / "metrics.csv").read_bytes()
+    _failing_after_one_task(monkeypatch, KeyboardInterrupt())
+    assert _run(cfg, out, "--overwrite") == 130
+    assert "kept in" in capsys.readouterr().err
+    assert (out / ".xbar-earlier" / "metrics.csv").read_bytes() == earlier
+    assert (out / "metrics.csv").is_file()  # what the interrupted run computed
+
+
+def test_a_successful_overwrite_leaves_nothing_aside(tmp_path):
+    cfg, out = _cfg(tmp_path), tmp_path / "out"
+    assert _run(cfg, out) == 0
+    assert _run(_cfg(tmp_path, "d.toml", network__n_exc=4), out, "--overwrite") == 0
+    assert not (out / ".xbar-earlier").exists()
+    assert json.loads((out / "run.json").read_text())["config"]["network"]["n_exc"] == 4
+
+
+def test_a_failed_sweep_overwrite_puts_the_earlier_sweep_back(tmp_path, monkeypatch):
+    base = _cfg(tmp_path, "base.toml")
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'[sweep]\nbase = "{base}"\n[axes]\nseed = [0, 1]\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(sweep), "--out", str(out), "--no-progress", "--workers", "1"]) == 0
+    before = _files(out)
+    from xbar.sweeps import engine
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("scheduler lost")
+
+    monkeypatch.setattr(engine, "_local", broken)
+    with pytest.raises(RuntimeError, match="scheduler lost"):
+        main(["sweep", str(sweep), "--out", str(out), "--no-progress", "--overwrite"])
+    assert _files(out) == before

@@ -278,13 +278,11 @@ def prepare_folder(
             f"holds the results of another command (`{other}`); use another --out",
             source=str(out),
         )
-    if overwrite:
-        import shutil
+    if overwrite:  # set aside until the run succeeds (put back if it fails)
+        from xbar.setaside import remove_earlier
 
-        for pattern in RUN_FILES:
-            for f in out.glob(pattern):
-                f.unlink()
-        shutil.rmtree(out / ".pulses", ignore_errors=True)
+        names = [f.name for pattern in RUN_FILES for f in out.glob(pattern)]
+        remove_earlier(out, [*names, ".pulses"], (*RUN_FILES, ".pulses"))
         return []
     if not resume:
         raise ConfigError(

@@ -430,6 +430,12 @@ def run_sweep(
         )
     if resume and earlier:
         _refuse_changed_sweep(spec, out)
+    if overwrite and earlier:  # set aside until the sweep ends (put back if it fails)
+        from xbar.setaside import remove_earlier
+
+        written = (folder.name, *SWEEP_FILES, "summary.md")
+        names = [p.name for pattern in written for p in out.glob(pattern)]
+        remove_earlier(out, names, written)
     folder.mkdir(parents=True, exist_ok=True)
     write_sweep_record(spec, out, argv)
     done = (
@@ -437,9 +443,6 @@ def run_sweep(
         if resume
         else set()
     )
-    if overwrite:
-        for f in folder.glob("*.json"):
-            f.unlink()
     todo = [p for p in spec.points if p.point_id not in done]
     workers = max(1, min(workers, len(todo)))  # no idle processes
     commit = git_commit()
