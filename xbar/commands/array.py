@@ -409,7 +409,7 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
     from xbar.errors import ConfigError, DataError
     from xbar.experiments.config import load_config
     from xbar.experiments.sequential import device_store
-    from xbar.synapses.records import RECORD
+    from xbar.synapses.records import RECORD, check_schedule
     from xbar.synapses.schedule import parse_cells, schedule_netlist
 
     cfg = load_config(args.config)
@@ -446,8 +446,10 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
         )
     if rule not in cfg.rule_params:
         raise ConfigError(f"has no rule {rule!r}", source=str(args.config), field="--rule")
+    check_schedule(mine, source=str(args.schedule), amplitude_max_V=cfg.synapses.amplitude_V)
     data = load_dataset(cfg.data)
     store = device_store(cfg, rule, seed, n_inputs=data.n_pixels, mean_fill=data.mean_fill)
+    store.check_records(mine, source=str(args.schedule))  # every cell inside the run's tiles
     t0 = float(args.t_from)
     last = float((mine["time_s"] + 2 * mine["count"] * mine["width_s"]).max())
     if args.t_to is None and not t0 < last:

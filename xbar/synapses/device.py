@@ -29,7 +29,7 @@ import pandas as pd
 from xbar import xoshiro
 from xbar.devices import CellArray
 from xbar.devices import packed as P
-from xbar.errors import ConfigError, InputError
+from xbar.errors import ConfigError, DataError, InputError
 from xbar.synapses import arraystate as A
 from xbar.synapses import decay as K
 from xbar.synapses import entry  # noqa: F401  (registers the loop's entry points)
@@ -556,24 +556,43 @@ class DeviceSynapses(WeightStore):
         )
 
     # -- replay ------------------------------------------------------------------------------
+    def check_records(self, records: pd.DataFrame, *, source: str | None = None) -> np.ndarray:
+        """A records table checked against this store (:func:`~xbar.synapses.records.
+        check_schedule`; every cell within its tile), as global :data:`RECORD` records.
+
+        Raises
+        ------
+        DataError
+            Naming the column and the first bad row.
+        """
+        rec = records_array(
+            records, source=source, amplitude_max_V=float(self._settings["amplitude_V"])
+        )
+        ok = self.tiles.local_in_range(rec["tile"], rec["row"], rec["col"])
+        if not ok.all():
+            k = int(np.flatnonzero(~ok)[0])
+            t = int(rec["tile"][k])
+            if not 0 <= t < self.tiles.n_tiles:
+                what, value = "tile", f"{t}: this store has {self.tiles.n_tiles} tile(s)"
+            else:
+                rows, cols = self.tiles.shape_of(t)
+                what = "row" if not -1 <= rec["row"][k] < rows else "col"
+                n = rows if what == "row" else cols
+                value = f"{rec[what][k]}: outside tile {t}'s {n} {what}s (0 .. {n - 1})"
+            raise DataError(f"(row {records.index[k]}) is {value}", source=source, field=what)
+        rec["row"], rec["col"] = self.tiles.to_global(rec["tile"], rec["row"], rec["col"])
+        return rec
+
     def replay(self, records: pd.DataFrame) -> None:
         """Apply recorded pulse trains (from a store built the same way) to this fresh store.
 
         Parameters
         ----------
         records
-            A records table (:meth:`take_records`, or rows of a run's ``pulses.parquet``).
+            A records table (:meth:`take_records`, or rows of a run's ``pulses.parquet``),
+            checked first (:meth:`check_records`).
         """
-        rec = records_array(records)
-        ok = self.tiles.local_in_range(rec["tile"], rec["row"], rec["col"])
-        if not ok.all():
-            k = int(np.flatnonzero(~ok)[0])
-            raise InputError(
-                f"record {k} names cell (tile {rec['tile'][k]}, row {rec['row'][k]}, col "
-                f"{rec['col'][k]}), outside this store's {self.tiles.n_tiles} tile(s)",
-                field="tile",
-            )
-        rec["row"], rec["col"] = self.tiles.to_global(rec["tile"], rec["row"], rec["col"])
+        rec = self.check_records(records)
         record = bool(self._settings["record"])
         self._state.settings["record"] = False
         try:

@@ -73,7 +73,9 @@ def empty_records() -> pd.DataFrame:
     return records_frame(np.zeros(0, dtype=RECORD))
 
 
-def records_array(table: pd.DataFrame, *, source: str | None = None) -> np.ndarray:
+def records_array(
+    table: pd.DataFrame, *, source: str | None = None, amplitude_max_V: float | None = None
+) -> np.ndarray:
     """The :data:`RECORD` array of a records table (as :func:`records_frame` makes, or the
     rows of ``pulses.parquet``), for a replay.
 
@@ -83,6 +85,9 @@ def records_array(table: pd.DataFrame, *, source: str | None = None) -> np.ndarr
         Holds at least the columns ``RECORD.names``; ``phase`` as names of :data:`PHASES`.
     source
         The file the table came from, for messages.
+    amplitude_max_V
+        The largest amplitude (pulse or gate bias) the store can apply, V; ``None``: not
+        checked.
 
     Returns
     -------
@@ -92,13 +97,11 @@ def records_array(table: pd.DataFrame, *, source: str | None = None) -> np.ndarr
     Raises
     ------
     DataError
-        A column is missing or a phase is unknown.
+        A value no schedule can hold (:func:`check_schedule`).
     """
     if "tile" not in table.columns:  # a schedule of an untiled store, written before tiles
         table = table.assign(tile=0)
-    missing = [name for name in RECORD.names if name not in table.columns]
-    if missing:
-        raise DataError(f"is not a pulse schedule (missing columns {missing})", source=source)
+    check_schedule(table, source=source, amplitude_max_V=amplitude_max_V)
     out = np.zeros(len(table), dtype=RECORD)
     for name in RECORD.names:
         if name == "phase":
@@ -114,6 +117,94 @@ def records_array(table: pd.DataFrame, *, source: str | None = None) -> np.ndarr
         else:
             out[name] = table[name].to_numpy(RECORD[name])
     return out
+
+
+#: The integer columns of a record.
+INTEGER_COLUMNS = tuple(n for n in RECORD.names if RECORD[n].kind == "i" and n != "phase")
+
+
+def _first_bad(table: pd.DataFrame, bad: np.ndarray, column: str, rule: str, source) -> None:
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise DataError(
+            f"(row {table.index[k]}) is {table[column].iloc[k]!r}: {rule}",
+            source=source,
+            field=column,
+        )
+
+
+def check_schedule(
+    table: pd.DataFrame, *, source: str | None = None, amplitude_max_V: float | None = None
+) -> None:
+    """Refuse a pulse schedule with a value no schedule can hold, naming the column and the
+    first bad row: the columns of :data:`RECORD`, numbers where numbers belong; integer
+    ``image``, ``tile``, ``row``, ``col``, ``count``, ``polarity``; ``count >= 0``;
+    ``polarity`` in {-1, 0, +1}; ``row >= 0`` (-1 only for a whole column's leak interval,
+    ``polarity`` 0), ``tile, col >= 0``; ``time_s`` finite, ``>= 0`` and in order;
+    ``width_s`` finite and ``> 0``; ``amplitude_V`` finite, and for a pulse ``>= 0`` and at most
+    ``amplitude_max_V``; ``phase`` one of :data:`PHASES`.  (Whether a cell lies inside the
+    store's tiles is the replay's check, which knows them.)
+
+    Raises
+    ------
+    DataError
+        Naming the column, the row and the rule broken.
+    """
+    missing = [name for name in RECORD.names if name not in table.columns]
+    if missing:
+        raise DataError(f"is not a pulse schedule (missing columns {missing})", source=source)
+    values = {}
+    for name in RECORD.names:
+        if name == "phase":
+            continue
+        col = table[name]
+        if not (pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)):
+            raise DataError(
+                f"must hold numbers (the column holds {col.dtype})",
+                source=source,
+                field=name,
+            )
+        values[name] = col.to_numpy(np.float64)
+    for name in INTEGER_COLUMNS:
+        v = values[name]
+        _first_bad(table, ~np.isfinite(v) | (v != np.round(v)), name, "not an integer", source)
+    _first_bad(table, values["count"] < 0, "count", "counts are >= 0", source)
+    pol = values["polarity"]
+    _first_bad(
+        table, ~np.isin(pol, (-1.0, 0.0, 1.0)), "polarity", "polarity is -1, 0 or +1", source
+    )
+    row = values["row"]
+    whole_column = (row == -1) & (pol == 0)
+    _first_bad(
+        table, (row < 0) & ~whole_column, "row", "rows are >= 0 (-1: a column's leak)", source
+    )
+    for name in ("tile", "col"):
+        _first_bad(table, values[name] < 0, name, f"{name}s are >= 0", source)
+    _first_bad(table, values["image"] < -1, "image", "images are >= 0 (-1: before any)", source)
+    t = values["time_s"]
+    _first_bad(table, ~np.isfinite(t) | (t < 0), "time_s", "times are finite and >= 0", source)
+    _first_bad(
+        table,
+        np.r_[False, np.diff(t) < 0],
+        "time_s",
+        "earlier than the row before (out of order)",
+        source,
+    )
+    w = values["width_s"]
+    _first_bad(table, ~np.isfinite(w) | (w <= 0), "width_s", "widths are finite and > 0", source)
+    a = values["amplitude_V"]
+    _first_bad(table, ~np.isfinite(a), "amplitude_V", "amplitudes are finite", source)
+    pulse = pol != 0  # a leak interval's amplitude is its gate bias
+    bad = pulse & (a < 0)
+    rule = "a pulse's amplitude is >= 0"
+    if amplitude_max_V is not None:
+        bad |= pulse & (a > amplitude_max_V * (1 + 1e-12))
+        rule = f"a pulse's amplitude is in [0, {amplitude_max_V:g}] V, the store's"
+    _first_bad(table, bad, "amplitude_V", rule, source)
+    phase = table["phase"].astype(str)
+    _first_bad(
+        table, ~phase.isin(PHASES).to_numpy(), "phase", f"one of {', '.join(PHASES)}", source
+    )
 
 
 @dataclass(frozen=True)
