@@ -149,3 +149,44 @@ def test_relaxation_moves_toward_the_condition_target(condition):
     cells.relax(3600, condition)
     g = cells.conductance()[0]
     assert (g < g_mid) if condition == "h2" else (g > g_mid)
+
+
+def _sample_by_sample(cells, phases, points):
+    """The reference: every sample by relaxing the cells from the previous one."""
+    from xbar.devices.simulate import phase_sample_offsets_s
+
+    out = [cells.conductance().reshape(-1).copy()]
+    for ph in phases:
+        prev = 0.0
+        for off in phase_sample_offsets_s(ph.duration_s, points):
+            cells.relax(off - prev, ph.condition)
+            prev = off
+            out.append(cells.conductance().reshape(-1).copy())
+    return np.array(out)
+
+
+@pytest.mark.parametrize(
+    "card,protocol,n",
+    [
+        ("sno_gas", "3*(h2:30min,air:10min),air:2h,h2:5min", 1),
+        ("sno_gas", "2*(h2:1h,air:20min)", 3),
+        ("rram", "rest:1h,rest:10h", 2),
+        ("spin_dw", "rest:1h", 2),
+    ],
+)
+def test_a_protocol_in_closed_form_equals_relaxing_sample_by_sample(card, protocol, n):
+    """Every sample of every phase from the phase's start state in closed form (and the
+    phases chained as affine maps) = the cells relaxed from sample to sample."""
+    from xbar.devices.protocol import parse_protocol
+    from xbar.devices.simulate import simulate_protocol
+
+    a = CellArray.create(card, (n,), rng=3)
+    b = a.copy()
+    phases = parse_protocol(protocol, conditions=a.conditions)
+    trace, _ = simulate_protocol(a, phases, points_per_phase=7)
+    want = _sample_by_sample(b, phases, 7)
+    got = trace["conductance_S"].to_numpy().reshape(-1, n)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
+    for k in a.state:  # the cells end where relaxing phase by phase leaves them
+        np.testing.assert_allclose(a.state[k], b.state[k], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(a.t_since_pulse_s, b.t_since_pulse_s, rtol=1e-12)

@@ -161,6 +161,62 @@ class CellArray:
         """
         if not np.isfinite(dt_s) or dt_s < 0:
             raise InputError(f"must be a finite duration >= 0 s (got {dt_s!r})", field="dt_s")
+        condition = self._check_condition(condition)
+        self.state = self._kernel.relax(self.card, self.params, self.state, dt_s, condition)
+        self.t_since_pulse_s = self.t_since_pulse_s + dt_s
+
+    def conductances_after(self, dt_s, condition: str | None = None) -> np.ndarray:
+        """The conductances the cells would present after each of the durations ``dt_s`` under
+        ``condition``, from their present state, which is left as it is (the kinetics in
+        closed form for every duration at once).
+
+        Parameters
+        ----------
+        dt_s
+            Durations, s, shape ``(m,)``, each finite and >= 0.
+        condition
+            As for :meth:`relax`.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(m, *shape)``, S: what :meth:`relax` by ``dt_s[k]`` then :meth:`conductance`
+            would give.
+        """
+        dt = np.asarray(dt_s, dtype=float).reshape(-1)
+        if not np.all(np.isfinite(dt)) or np.any(dt < 0):
+            raise InputError("must be finite durations >= 0 s", field="dt_s")
+        condition = self._check_condition(condition)
+        b = dt.reshape((dt.size,) + (1,) * len(self.shape))
+        return self.present_after(self.state, self.t_since_pulse_s, b, condition)
+
+    def relaxed_state(self, state: dict, dt_s, condition: str) -> dict[str, np.ndarray]:
+        """States ``state`` (arrays broadcastable against this array's shape) after ``dt_s``
+        (broadcastable against them) under ``condition`` (checked by the caller), in closed
+        form; this array's own state is left as it is."""
+        return self._kernel.relax(self.card, self.params, state, dt_s, condition)
+
+    def present_after(self, state: dict, t_since_pulse_s, dt_s, condition: str) -> np.ndarray:
+        """The conductances states ``state`` (this array's cells in other states: arrays
+        broadcastable against its shape, e.g. ``(k, *shape)``) present after ``dt_s`` (any
+        shape broadcastable against them) under ``condition`` (checked by the caller), with
+        ``t_since_pulse_s`` since their last pulse; the kinetics in closed form."""
+        new = self.relaxed_state(state, dt_s, condition)
+        shape = np.broadcast_shapes(np.shape(dt_s), *(np.shape(v) for v in state.values()))
+        g = np.broadcast_to(self._kernel.conductance(self.card, self.params, new), shape)
+        g_min, g_max = self.window_S
+        return variability.present(
+            self.card,
+            g,
+            g_min_S=g_min,
+            g_max_S=g_max,
+            t_since_pulse_s=t_since_pulse_s + dt_s,
+            stuck_on=self.stuck_on,
+            stuck_off=self.stuck_off,
+        )
+
+    def _check_condition(self, condition: str | None) -> str:
+        """``condition``, or the rest condition for ``None``; refused if the card lacks it."""
         if condition is None:
             condition = self._rest_condition()
         if condition not in self.conditions:
@@ -169,8 +225,7 @@ class CellArray:
                 f"(defined: {', '.join(self.conditions)})",
                 source=self.card.source or self.card.name,
             )
-        self.state = self._kernel.relax(self.card, self.params, self.state, dt_s, condition)
-        self.t_since_pulse_s = self.t_since_pulse_s + dt_s
+        return condition
 
     def _rest_condition(self) -> str:
         if self.card.model == "sno":

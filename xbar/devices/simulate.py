@@ -19,6 +19,53 @@ def phase_sample_offsets_s(duration_s: float, points: int) -> np.ndarray:
     return np.unique(np.concatenate([linear, early]))
 
 
+def _phase_starts(cells: CellArray, phases: list[Phase]) -> list[tuple[dict, np.ndarray]]:
+    """Each phase's start state and time since the last pulse (per cell, flat), the cells
+    advanced to the protocol's end.  A phase relaxes each state variable by an affine map
+    ``x -> a x + b`` (exponential relaxation toward a target): the maps of all phases of one
+    condition come from two relaxations (of the states 0 and 1, every duration at once), checked
+    on a third, and are chained phase by phase; a kinetics that is not affine is relaxed phase
+    by phase instead."""
+    n = cells.size
+    keys = list(cells.state)
+    P = len(phases)
+    dur = np.array([ph.duration_s for ph in phases])
+    a = {k: np.empty((P, n)) for k in keys}
+    b = {k: np.empty((P, n)) for k in keys}
+    probe = np.random.default_rng(0).uniform(0.1, 0.9, n)
+    affine = True
+    for condition in dict.fromkeys(ph.condition for ph in phases):
+        idx = np.array([i for i, ph in enumerate(phases) if ph.condition == condition])
+        dt = dur[idx][:, None]
+        at = {
+            v: cells.relaxed_state({k: np.full((1, n), v) for k in keys}, dt, condition)
+            for v in (0.0, 1.0)
+        }
+        check = cells.relaxed_state({k: probe[None, :] for k in keys}, dt, condition)
+        for k in keys:
+            b0 = np.broadcast_to(at[0.0][k], (idx.size, n))
+            a0 = np.broadcast_to(at[1.0][k], (idx.size, n)) - b0
+            a[k][idx], b[k][idx] = a0, b0
+            scale = np.maximum(np.abs(a0) + np.abs(b0), 1e-300)
+            affine &= bool(np.all(np.abs(a0 * probe + b0 - check[k]) <= 1e-12 * scale))
+    starts = []
+    t_since = np.broadcast_to(cells.t_since_pulse_s, cells.shape).reshape(n).astype(float)
+    if not affine:
+        for ph in phases:
+            state = {k: v.reshape(n).copy() for k, v in cells.state.items()}
+            starts.append((state, np.broadcast_to(cells.t_since_pulse_s, cells.shape).reshape(n)))
+            cells.relax(ph.duration_s, ph.condition)
+        return starts
+    x = {k: np.asarray(v, dtype=float).reshape(n).copy() for k, v in cells.state.items()}
+    for i in range(P):
+        starts.append((dict(x), t_since))
+        x = {k: a[k][i] * x[k] + b[k][i] for k in keys}
+        t_since = t_since + dur[i]
+    cells.state = {k: x[k].reshape(cells.shape).astype(cells.state[k].dtype) for k in keys}
+    cells.t_since_pulse_s = t_since.reshape(cells.shape)
+    return starts
+
+
 def simulate_protocol(
     cells: CellArray, phases: list[Phase], *, points_per_phase: int = 60
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -46,47 +93,75 @@ def simulate_protocol(
     """
     n = cells.size
     g0 = cells.conductance().reshape(n).copy()
-    times = [np.zeros(1)]
-    conds = [phases[0].condition]
-    g_rows = [g0[None, :]]
-    bounds = []  # (phase index, condition, start_s, g_start, g_end)
-    t0 = 0.0
+    # the state at each phase's start: each phase's kinetics are exact exponentials, an affine
+    # map of each state variable (probed once per condition for all its phases), chained
+    starts = _phase_starts(cells, phases)
+    offsets_of: dict[float, np.ndarray] = {}
+    samples: list[np.ndarray | None] = [None] * len(phases)
+    groups: dict[tuple[str, float], list[int]] = {}
     for i, ph in enumerate(phases):
-        g_start = cells.conductance().reshape(n).copy()
-        offsets = phase_sample_offsets_s(ph.duration_s, points_per_phase)
-        g_phase = np.empty((offsets.size, n))
-        prev = 0.0
-        for k, off in enumerate(offsets):
-            cells.relax(off - prev, ph.condition)
-            prev = off
-            g_phase[k] = cells.conductance().reshape(n)
-        bounds.append((i, ph.condition, t0, g_start, g_phase[-1].copy()))
-        times.append(t0 + offsets)
-        conds.extend([ph.condition] * offsets.size)
-        g_rows.append(g_phase)
-        t0 += ph.duration_s
-    t = np.concatenate(times)
-    g = np.concatenate(g_rows, axis=0)
+        groups.setdefault((ph.condition, ph.duration_s), []).append(i)
+    for (condition, duration), members in groups.items():
+        offsets = offsets_of.setdefault(
+            duration, phase_sample_offsets_s(duration, points_per_phase)
+        )
+        for lo in range(0, len(members), 4096):  # bounded memory: 4096 phases at a time
+            chunk = members[lo : lo + 4096]
+            state = {
+                k: np.stack([starts[i][0][k] for i in chunk])[:, None, :] for k in starts[0][0]
+            }
+            t_since = np.stack([starts[i][1] for i in chunk])[:, None, :]
+            g = cells.present_after(state, t_since, offsets[None, :, None], condition)
+            for j, i in enumerate(chunk):
+                samples[i] = g[j]
+    names = sorted({ph.condition for ph in phases})
+    code = {c: k for k, c in enumerate(names)}
+    sizes = np.array([offsets_of[ph.duration_s].size for ph in phases])
+    starts_s = np.concatenate([[0.0], np.cumsum([ph.duration_s for ph in phases])])
+    t = np.concatenate(
+        [
+            [0.0],
+            np.repeat(starts_s[:-1], sizes)
+            + np.concatenate([offsets_of[ph.duration_s] for ph in phases]),
+        ]
+    )
+    cond_codes = np.concatenate(
+        [[code[phases[0].condition]], np.repeat([code[ph.condition] for ph in phases], sizes)]
+    )
+    conds = np.array(names, dtype=object)[cond_codes]
+    g = np.concatenate([g0[None, :], *samples], axis=0)
+    ends = np.array([x[-1] for x in samples])  # (phases, cells)
+    begins = np.concatenate([g0[None, :], ends[:-1]])
+    bounds = [(i, ph.condition, starts_s[i], begins[i], ends[i]) for i, ph in enumerate(phases)]
     trace = pd.DataFrame(
         {
             "time_s": np.repeat(t, n),
-            "condition": np.repeat(np.array(conds, dtype=object), n),
+            "condition": np.repeat(conds, n),
             "conductance_S": g.reshape(-1),
             "response": ((g0[None, :] - g) / g0[None, :]).reshape(-1),
             "cell": np.tile(np.arange(n), t.size),
         }
     )
     stimulus = cells.card.sno.stimulus if cells.card.model == "sno" else None
-    rows = []
-    for i, cond, start, gs, ge in bounds:
-        if cond != stimulus:
-            continue
+    stim = [b for b in bounds if b[1] == stimulus]
+    if stim:
+        gs = np.array([b[3] for b in stim])  # (phases, cells)
+        ge = np.array([b[4] for b in stim])
         rs, re_ = (g0 - gs) / g0, (g0 - ge) / g0
-        for c in range(n):
-            rows.append((i, start, rs[c], re_[c], re_[c] - rs[c], c))
-    cycles = pd.DataFrame(
-        rows, columns=["phase", "start_s", "response_start", "response_end", "delta", "cell"]
-    )
+        cycles = pd.DataFrame(
+            {
+                "phase": np.repeat([b[0] for b in stim], n),
+                "start_s": np.repeat([b[2] for b in stim], n),
+                "response_start": rs.reshape(-1),
+                "response_end": re_.reshape(-1),
+                "delta": (re_ - rs).reshape(-1),
+                "cell": np.tile(np.arange(n), len(stim)),
+            }
+        )
+    else:
+        cycles = pd.DataFrame(
+            columns=["phase", "start_s", "response_start", "response_end", "delta", "cell"]
+        )
     return trace, cycles
 
 
