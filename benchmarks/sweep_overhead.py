@@ -12,7 +12,8 @@ two local worker processes and then with one, each from a fresh folder, and prin
 sweep's wall time less the sum of its points' own run times, or, if larger, twice the
 two-worker wall time less theirs (workers' start-up, scheduling, results travelling back,
 writing each record and the tables); ``speedup_2w`` is W1 / W2, the one-worker time over the
-two-worker time (larger is better; 2 is perfect).  Every worker, the single one in this process too, computes on one core.
+two-worker time (larger is better; 2 is perfect).  Every worker, the single one in this
+process too, computes on one core.
 """
 
 from __future__ import annotations
