@@ -88,7 +88,10 @@ def test_the_same_under_numba_cache_dir(tmp_path):
     assert _run(root, "guard", cache) == 20.0
 
 
-def test_clear_stale_removes_only_the_kernel_modules_caches_and_only_after_a_change(tmp_path):
+def test_clear_stale_removes_only_the_kernel_modules_caches_and_only_after_a_change(
+    tmp_path, monkeypatch
+):
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)  # the in-tree layout (__pycache__)
     pkg = tmp_path / "pkg"
     (pkg / "__pycache__").mkdir(parents=True)
     (pkg / "k.py").write_text("import numba\n")
