@@ -8,6 +8,9 @@ from typing import Any
 
 from xbar.errors import ConfigError, InputError
 
+#: The largest TOML file read, bytes (a config is a few kB).
+MAX_TOML_BYTES = 16 << 20
+
 
 def read_toml(path: str | Path, *, error: type[InputError] = ConfigError) -> dict[str, Any]:
     """Parse ``path`` as UTF-8 TOML.
@@ -15,12 +18,21 @@ def read_toml(path: str | Path, *, error: type[InputError] = ConfigError) -> dic
     Raises
     ------
     InputError
-        (of type ``error``) for a missing or unreadable file, a file that is not UTF-8 text
+        (of type ``error``) for a missing or unreadable file, one that is not a regular file or
+        is larger than :data:`MAX_TOML_BYTES`, a file that is not UTF-8 text
         (saying which encoding it looks like), or invalid TOML (its first line and position).
     """
     path = Path(path)
     source = str(path)
     try:
+        if path.exists() and not path.is_file():
+            raise error("is not a regular file", source=source)
+        size = path.stat().st_size
+        if size > MAX_TOML_BYTES:
+            raise error(
+                f"is {size} bytes, above the {MAX_TOML_BYTES} a config file may have",
+                source=source,
+            )
         raw = path.read_bytes()
     except FileNotFoundError:
         raise error("file not found", source=source) from None

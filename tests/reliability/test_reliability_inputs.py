@@ -340,3 +340,40 @@ def test_an_interrupted_fetch_leaves_no_part_file_and_no_empty_folder(tmp_path, 
         fetch.fetch_mnist(dest, base_url="http://127.0.0.1:9/")
     assert not dest.exists()
     assert not list(tmp_path.rglob("*.part"))
+
+
+def test_a_max_pulses_no_schedule_needs_is_refused(tmp_path, capsys):
+    from xbar.synapses.config import MAX_PULSES_PER_UPDATE
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(
+        '[experiment]\nrules = ["stdp"]\nseeds = [0]\n[network]\nn_exc = 3\n'
+        '[synapses]\ncard = "sno_synapse"\nmax_pulses = 10000000000000\n'
+        "[[tasks]]\nclasses = [0]\ncount = 2\n"
+    )
+    assert main(["config", "check", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "synapses.max_pulses" in err and f"{MAX_PULSES_PER_UPDATE}" in err.replace(",", "")
+
+
+def test_a_device_file_or_a_huge_file_is_not_read_as_a_config(tmp_path, capsys):
+    assert main(["config", "check", "/dev/zero"]) == 2
+    assert "is not a regular file" in capsys.readouterr().err
+    big = tmp_path / "big.toml"
+    with open(big, "wb") as fh:
+        fh.truncate(17 << 20)  # sparse: larger than a config may be, no disk used
+    assert main(["config", "check", str(big)]) == 2
+    assert "above the" in capsys.readouterr().err
+
+
+def test_a_corrupt_gzip_names_the_file(tmp_path):
+    import gzip
+
+    from xbar.data.idx import read_idx
+    from xbar.errors import DataError
+
+    good = gzip.compress(bytes(range(256)) * 64, mtime=0)
+    bad = tmp_path / "t10k-labels-idx1-ubyte.gz"
+    bad.write_bytes(good[:20] + bytes(200) + good[220:])  # a damaged deflate stream
+    with pytest.raises(DataError, match=r"t10k-labels-idx1-ubyte\.gz: is a damaged gzip file"):
+        read_idx(bad)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import gzip
 import math
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -25,15 +26,32 @@ IDX_DTYPES: dict[int, str] = {
 }
 
 
+#: The largest IDX file read (after decompression), bytes: MNIST's largest is 47 MB.
+MAX_IDX_BYTES = 1 << 30
+
+
 def _open_bytes(path: Path) -> bytes:
+    if not path.is_file():
+        raise DataError("is not a regular file", source=path)
+    if path.stat().st_size > MAX_IDX_BYTES:
+        raise DataError(
+            f"is {path.stat().st_size} bytes, above the {MAX_IDX_BYTES} an IDX file may have",
+            source=path,
+        )
     with open(path, "rb") as fh:
         head = fh.read(2)
     try:
         if head == b"\x1f\x8b":
             with gzip.open(path, "rb") as fh:
-                return fh.read()
+                data = fh.read(MAX_IDX_BYTES + 1)
+            if len(data) > MAX_IDX_BYTES:
+                raise DataError(
+                    f"decompresses to more than the {MAX_IDX_BYTES} bytes an IDX file may have",
+                    source=path,
+                )
+            return data
         return path.read_bytes()
-    except (OSError, EOFError) as exc:
+    except (OSError, EOFError, zlib.error) as exc:
         what = "is a damaged gzip file" if head == b"\x1f\x8b" else "cannot be read"
         raise DataError(f"{what} ({exc})", source=path) from None
 

@@ -35,6 +35,10 @@ from xbar.schema import build, param
 from xbar.schemadoc import documented
 from xbar.synapses.layout import zero_weight_conductance
 
+#: The most pulses one update may give a cell (``max_pulses``' upper bound): a million
+#: 10 us pulses are 10 s of programming, beyond any schedule a network makes.
+MAX_PULSES_PER_UPDATE = 1_000_000
+
 
 @documented
 @dataclass(frozen=True, kw_only=True)
@@ -169,6 +173,7 @@ class SynapseConfig(WireTable):
         "At most this many pulses per cell and update: near a bound the step of a "
         "saturating cell vanishes, and an open-loop count would grow without limit.",
         lo=1,
+        hi=MAX_PULSES_PER_UPDATE,
     )
     read_width_s: float = param(
         1e-6, "Duration of one read pulse, for the read energy.", unit="s", lo=0, lo_open=True
