@@ -125,3 +125,33 @@ def test_a_column_leak_interval_may_name_row_minus_one():
     check_schedule(table)  # a whole column's gate leak: row -1, any finite bias
     with pytest.raises(DataError, match=r"row \(row 0\) is -1"):
         check_schedule(table.assign(polarity=1, amplitude_V=0.5))
+
+
+@pytest.mark.parametrize(
+    "window,message",
+    [
+        (["--from", "nan"], "--from (nan) must be a finite time >= 0 s"),
+        (["--from", "-1"], "--from (-1.0) must be a finite time >= 0 s"),
+        (["--from", "2", "--to", "1"], "--to (1.0) must be a finite time later than --from (2.0)"),
+        (["--to", "nan"], "--to (nan) must be a finite time later than --from (0.0)"),
+    ],
+)
+def test_a_bad_window_names_each_option_once(device_run, tmp_path, capsys, window, message):
+    rc = main(
+        ["netlist", str(device_run / "config.toml"), "--schedule"]
+        + [str(device_run / "pulses.parquet"), "--cells", "0:0", "--out", str(tmp_path / "x.cir")]
+        + window
+    )
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err and err.count("--from") == 1
+    assert err.count("\n") == 1
+
+
+def test_a_seed_without_pulses_is_named_as_the_seed(device_run, tmp_path, capsys):
+    rc = main(
+        ["netlist", str(device_run / "config.toml"), "--schedule"]
+        + [str(device_run / "pulses.parquet"), "--cells", "0:0", "--out", str(tmp_path / "x.cir")]
+        + ["--seed", "7"]
+    )
+    err = capsys.readouterr().err
+    assert rc == 2 and "--seed holds no pulses of seed 7" in err.replace("pulses.parquet: ", "")

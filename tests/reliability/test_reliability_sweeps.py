@@ -135,3 +135,22 @@ def test_resume_of_the_same_sweep_goes_on(tmp_path):
         main(["sweep", str(out / "config.toml"), "--out", str(out), "--resume", "--no-progress"])
         == 0
     )
+
+
+def test_sweep_plot_refuses_bad_columns_and_a_damaged_table(tmp_path, capsys):
+    path = _sweep(tmp_path, "seed = [0, 1]\n")
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--no-progress"]) == 0
+    capsys.readouterr()
+    for extra, fragment in (
+        (["--y", "point_id"], "--y ('point_id') is not numeric"),
+        (["--y", "nope"], "--y ('nope') is not a column"),
+        (["--x", "nope"], "--x ('nope') is not a column"),
+    ):
+        assert main(["sweep", "plot", str(out), *extra]) == 2
+        err = capsys.readouterr().err
+        assert fragment in err and err.count("\n") == 1
+    (out / "results.parquet").write_bytes(b"PAR1 not really")
+    assert main(["sweep", "plot", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be read as Parquet" in err and err.count("\n") == 1

@@ -15,6 +15,7 @@ success, 2 for a bad config (one line on stderr), 1 when a solve fails
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -419,6 +420,11 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
             source=str(args.config),
             field="synapses",
         )
+    t0 = float(args.t_from)
+    if not (math.isfinite(t0) and t0 >= 0.0):
+        raise ConfigError(f"--from ({t0!r}) must be a finite time >= 0 s")
+    if args.t_to is not None and not (math.isfinite(args.t_to) and args.t_to > t0):
+        raise ConfigError(f"--to ({args.t_to!r}) must be a finite time later than --from ({t0!r})")
     if args.out.resolve() in (args.config.resolve(), args.schedule.resolve()):
         raise ConfigError("--out would overwrite an input", source=str(args.out), field="--out")
     if not args.schedule.is_file():
@@ -437,6 +443,13 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
     rule = args.rule or str(table["rule"].iloc[0])
     seed = int(table["seed"].iloc[0]) if args.seed is None else args.seed
     mine = table[(table["rule"] == rule) & (table["seed"] == seed)]
+    if not len(mine) and (table["rule"] == rule).any():
+        raise DataError(
+            f"holds no pulses of seed {seed} (rule {rule!r} has seeds "
+            f"{sorted(set(table.loc[table['rule'] == rule, 'seed']))})",
+            source=str(args.schedule),
+            field="--seed",
+        )
     if not len(mine):
         raise DataError(
             f"holds no pulses of rule {rule!r} seed {seed} (it has rules "
@@ -450,7 +463,6 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
     data = load_dataset(cfg.data)
     store = device_store(cfg, rule, seed, n_inputs=data.n_pixels, mean_fill=data.mean_fill)
     store.check_records(mine, source=str(args.schedule))  # every cell inside the run's tiles
-    t0 = float(args.t_from)
     last = float((mine["time_s"] + 2 * mine["count"] * mine["width_s"]).max())
     if args.t_to is None and not t0 < last:
         raise DataError(
