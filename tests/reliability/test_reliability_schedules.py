@@ -155,3 +155,14 @@ def test_a_seed_without_pulses_is_named_as_the_seed(device_run, tmp_path, capsys
     )
     err = capsys.readouterr().err
     assert rc == 2 and "--seed holds no pulses of seed 7" in err.replace("pulses.parquet: ", "")
+
+
+def test_a_netlist_above_its_size_limit_is_refused_before_it_is_built(device_run, tmp_path, capsys):
+    out = tmp_path / "x.cir"
+    args = ["netlist", str(device_run / "config.toml"), "--schedule"]
+    args += [str(device_run / "pulses.parquet"), "--cells", "0:0", "--out", str(out)]
+    assert main([*args, "--max-mb", "0.001"]) == 2
+    err = capsys.readouterr().err
+    assert "above --max-mb (0.001); raise --max-mb" in err and not out.exists()
+    assert main([*args, "--max-mb", "0"]) == 2
+    assert "--max-mb (0.0) must be a finite size > 0" in capsys.readouterr().err

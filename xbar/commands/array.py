@@ -147,7 +147,32 @@ def register(subparsers) -> None:
         metavar="SEED",
         help="with --schedule: the run's seed (default: the first in the schedule)",
     )
+    net.add_argument(
+        "--max-mb",
+        type=float,
+        default=NETLIST_MAX_MB,
+        metavar="MB",
+        help=f"refuse a netlist estimated above this size, MB (default {NETLIST_MAX_MB:g})",
+    )
     net.set_defaults(func=cmd_netlist)
+
+
+#: The largest netlist ``xbar netlist`` writes unless ``--max-mb`` says more, MB.
+NETLIST_MAX_MB = 200.0
+#: Bytes a crossing of the array takes in a netlist: its cell and two wire segments.
+NETLIST_BYTES_PER_CELL = 120
+
+
+def _check_netlist_size(rows: int, cols: int, extra_bytes: float, max_mb: float) -> None:
+    """Refuse, before it is built, a netlist estimated above ``max_mb``."""
+    if not (math.isfinite(max_mb) and max_mb > 0):
+        raise ConfigError(f"--max-mb ({max_mb!r}) must be a finite size > 0")
+    mb = (NETLIST_BYTES_PER_CELL * rows * cols + extra_bytes) / 1e6
+    if mb > max_mb:
+        raise ConfigError(
+            f"the netlist of a {rows} x {cols} array would be about {mb:.0f} MB, above "
+            f"--max-mb ({max_mb:g}); raise --max-mb to write it"
+        )
 
 
 #: What ``xbar array solve`` and ``xbar array irdrop`` leave in their folder; the last two
@@ -381,6 +406,7 @@ def cmd_netlist(args: argparse.Namespace) -> int:
         )
     tile = 0 if args.tile is None else args.tile
     rows, cols = cfg.tile_block(tile)
+    _check_netlist_size(rows.stop - rows.start, cols.stop - cols.start, 0.0, args.max_mb)
     if any(args.out.resolve() == p.resolve() for p in config_inputs(cfg).values()):
         raise ConfigError(
             "--out would overwrite an input (the config or one of its data files)",
@@ -482,6 +508,11 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
         )
     tile = grid.check_tile(0 if args.tile is None else args.tile, field="--tile")
     cells = parse_cells(args.cells or "", *grid.shape_of(tile))
+    in_tile = mine["tile"] == tile if "tile" in mine.columns else True
+    pairs = pd.MultiIndex.from_arrays([mine["row"], mine["col"]]).isin(cells)
+    window = (mine["time_s"] >= t0) & (mine["time_s"] <= t1)
+    edges = float(mine.loc[in_tile & pairs & window, "count"].sum())  # the PWL points' pulses
+    _check_netlist_size(*grid.shape_of(tile), 60.0 * edges, args.max_mb)
     net, wf = schedule_netlist(
         store,
         cfg.synapses,

@@ -557,24 +557,15 @@ class DeviceSynapses(WeightStore):
 
     # -- replay ------------------------------------------------------------------------------
     def check_records(self, records: pd.DataFrame, *, source: str | None = None) -> np.ndarray:
-        """A records table checked against this store (:func:`~xbar.synapses.records.
-        check_schedule`; every cell within its tile), as global :data:`RECORD` records.
-
-        Raises
-        ------
-        DataError
-            Naming the column and the first bad row.
-        """
-        rec = records_array(
-            records, source=source, amplitude_max_V=float(self._settings["amplitude_V"])
-        )
-        ok = self.tiles.local_in_range(rec["tile"], rec["row"], rec["col"])
-        if not ok.all():
-            k = int(np.flatnonzero(~ok)[0])
-            t = int(rec["tile"][k])
-            if not 0 <= t < self.tiles.n_tiles:
-                what, value = "tile", f"{t}: this store has {self.tiles.n_tiles} tile(s)"
-            else:
+        """``records`` checked (:func:`~xbar.synapses.records.check_schedule`, every cell in
+        its tile; :class:`DataError` naming the column and row), as global records."""
+        amp = float(self._settings["amplitude_V"])
+        rec = records_array(records, source=source, amplitude_max_V=amp)
+        bad = np.flatnonzero(~self.tiles.local_in_range(rec["tile"], rec["row"], rec["col"]))
+        if bad.size:
+            k, t = int(bad[0]), int(rec["tile"][bad[0]])
+            what, value = "tile", f"{t}: this store has {self.tiles.n_tiles} tile(s)"
+            if 0 <= t < self.tiles.n_tiles:
                 rows, cols = self.tiles.shape_of(t)
                 what = "row" if not -1 <= rec["row"][k] < rows else "col"
                 n = rows if what == "row" else cols

@@ -119,6 +119,10 @@ def records_array(
     return out
 
 
+#: How far (s, relative above 1 s) a record may precede the one before it: times made by
+#: different sums of the same steps (a rest's end, the next image's start) differ in the last bit.
+TIME_ORDER_TOL_S = 1e-9
+
 #: The integer columns of a record.
 INTEGER_COLUMNS = tuple(n for n in RECORD.names if RECORD[n].kind == "i" and n != "phase")
 
@@ -140,10 +144,10 @@ def check_schedule(
     first bad row: the columns of :data:`RECORD`, numbers where numbers belong; integer
     ``image``, ``tile``, ``row``, ``col``, ``count``, ``polarity``; ``count >= 0``;
     ``polarity`` in {-1, 0, +1}; ``row >= 0`` (-1 only for a whole column's leak interval,
-    ``polarity`` 0), ``tile, col >= 0``; ``time_s`` finite, ``>= 0`` and in order;
-    ``width_s`` finite and ``> 0``; ``amplitude_V`` finite, and for a pulse ``>= 0`` and at most
-    ``amplitude_max_V``; ``phase`` one of :data:`PHASES`.  (Whether a cell lies inside the
-    store's tiles is the replay's check, which knows them.)
+    ``polarity`` 0), ``tile, col >= 0``; ``time_s`` finite, ``>= 0`` and in order (to
+    :data:`TIME_ORDER_TOL_S`); ``width_s`` finite and ``> 0``; ``amplitude_V`` finite, and for
+    a pulse ``>= 0`` and at most ``amplitude_max_V``; ``phase`` one of :data:`PHASES`.
+    (Whether a cell lies inside the store's tiles is the replay's check, which knows them.)
 
     Raises
     ------
@@ -183,13 +187,9 @@ def check_schedule(
     _first_bad(table, values["image"] < -1, "image", "images are >= 0 (-1: before any)", source)
     t = values["time_s"]
     _first_bad(table, ~np.isfinite(t) | (t < 0), "time_s", "times are finite and >= 0", source)
-    _first_bad(
-        table,
-        np.r_[False, np.diff(t) < 0],
-        "time_s",
-        "earlier than the row before (out of order)",
-        source,
-    )
+    back = np.diff(t) < -TIME_ORDER_TOL_S * np.maximum(1.0, np.abs(t[1:]))
+    rule = "earlier than the row before (out of order)"
+    _first_bad(table, np.r_[False, back], "time_s", rule, source)
     w = values["width_s"]
     _first_bad(table, ~np.isfinite(w) | (w <= 0), "width_s", "widths are finite and > 0", source)
     a = values["amplitude_V"]
