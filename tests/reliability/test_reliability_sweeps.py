@@ -144,8 +144,8 @@ def test_sweep_plot_refuses_bad_columns_and_a_damaged_table(tmp_path, capsys):
     capsys.readouterr()
     for extra, fragment in (
         (["--y", "point_id"], "--y ('point_id') is not numeric"),
-        (["--y", "nope"], "--y ('nope') is not a column"),
-        (["--x", "nope"], "--x ('nope') is not a column"),
+        (["--y", "nope"], "no metric 'nope' in the results"),
+        (["--x", "nope"], "no axis 'nope' in the results"),
     ):
         assert main(["sweep", "plot", str(out), *extra]) == 2
         err = capsys.readouterr().err

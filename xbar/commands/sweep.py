@@ -175,14 +175,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         table = pd.read_parquet(path)
     except Exception as exc:  # pyarrow raises its own types for a damaged file
         raise ConfigError(f"cannot be read as Parquet ({exc})", source=str(path)) from None
-    for option, name in (("--x", args.x), ("--hue", args.hue)):
-        if name is not None and name not in table.columns:
-            raise ConfigError(f"{option} ({name!r}) is not a column of results.parquet")
-    if args.y is not None:
-        if args.y not in table.columns:
-            raise ConfigError(f"--y ({args.y!r}) is not a column of results.parquet")
-        if not pd.api.types.is_numeric_dtype(table[args.y]):
-            raise ConfigError(f"--y ({args.y!r}) is not numeric: it cannot be averaged")
+    if args.y in table.columns and not pd.api.types.is_numeric_dtype(table[args.y]):
+        raise ConfigError(f"--y ({args.y!r}) is not numeric: it cannot be averaged")
     from xbar.records import read_record
 
     meta = read_record(folder)
