@@ -85,12 +85,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not args.debug:  # numpy/matplotlib warnings are not the user's to read
                 warnings.simplefilter("ignore")
             if getattr(args, "writes_folder", False) and getattr(args, "out", None) is not None:
-                import shlex
-
                 from xbar.commands.folderlock import folder_lock
+                from xbar.records import command_line
                 from xbar.setaside import overwrite_guard
 
-                with folder_lock(args.out, shlex.join(["xbar", *argv])), overwrite_guard():
+                with folder_lock(args.out, command_line(argv)), overwrite_guard():
                     return int(args.func(args) or 0)
             return int(args.func(args) or 0)
     except InputError as exc:

@@ -319,13 +319,11 @@ def _refuse_changed_sweep(spec: SweepSpec, out: Path) -> None:
     """Refuse to resume into ``out`` a sweep other than the one its records are of: the kind,
     how the axes combine, the axes and their values, the base config (its path and the hash of
     its contents) are compared with the stored run record, and what differs is named."""
-    import json as _json
-
     from xbar.tomlread import read_toml
 
     src = str(out)
     try:
-        record = _json.loads((out / "run.json").read_text(encoding="utf-8"))
+        record = json.loads((out / "run.json").read_text(encoding="utf-8"))
         stored = read_toml(out / "config.toml")
     except (OSError, ValueError, ConfigError):
         raise ConfigError(
@@ -333,8 +331,7 @@ def _refuse_changed_sweep(spec: SweepSpec, out: Path) -> None:
             "use --overwrite or another --out",
             source=src,
         ) from None
-    old_sweep = stored.get("sweep", {}) if isinstance(stored, dict) else {}
-    old_axes = stored.get("axes", {}) if isinstance(stored, dict) else {}
+    old_sweep, old_axes = stored.get("sweep", {}), stored.get("axes", {})
     new_axes = {path: _plain(values) for path, values in spec.axes.items()}
     diff = []
     if record.get("kind", old_sweep.get("kind")) != spec.kind:
