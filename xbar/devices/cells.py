@@ -165,31 +165,6 @@ class CellArray:
         self.state = self._kernel.relax(self.card, self.params, self.state, dt_s, condition)
         self.t_since_pulse_s = self.t_since_pulse_s + dt_s
 
-    def conductances_after(self, dt_s, condition: str | None = None) -> np.ndarray:
-        """The conductances the cells would present after each of the durations ``dt_s`` under
-        ``condition``, from their present state, which is left as it is (the kinetics in
-        closed form for every duration at once).
-
-        Parameters
-        ----------
-        dt_s
-            Durations, s, shape ``(m,)``, each finite and >= 0.
-        condition
-            As for :meth:`relax`.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(m, *shape)``, S: what :meth:`relax` by ``dt_s[k]`` then :meth:`conductance`
-            would give.
-        """
-        dt = np.asarray(dt_s, dtype=float).reshape(-1)
-        if not np.all(np.isfinite(dt)) or np.any(dt < 0):
-            raise InputError("must be finite durations >= 0 s", field="dt_s")
-        condition = self._check_condition(condition)
-        b = dt.reshape((dt.size,) + (1,) * len(self.shape))
-        return self.present_after(self.state, self.t_since_pulse_s, b, condition)
-
     def relaxed_state(self, state: dict, dt_s, condition: str) -> dict[str, np.ndarray]:
         """States ``state`` (arrays broadcastable against this array's shape) after ``dt_s``
         (broadcastable against them) under ``condition`` (checked by the caller), in closed

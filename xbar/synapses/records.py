@@ -104,15 +104,8 @@ def records_array(
     check_schedule(table, source=source, amplitude_max_V=amplitude_max_V)
     out = np.zeros(len(table), dtype=RECORD)
     for name in RECORD.names:
-        if name == "phase":
+        if name == "phase":  # known names (check_schedule)
             codes = table["phase"].astype(str).map({p: k for k, p in enumerate(PHASES)})
-            if codes.isna().any():
-                bad = table["phase"].astype(str)[codes.isna()].iloc[0]
-                raise DataError(
-                    f"phase {bad!r} is not one of {', '.join(PHASES)}",
-                    source=source,
-                    field="phase",
-                )
             out["phase"] = codes.to_numpy(np.int64)
         else:
             out[name] = table[name].to_numpy(RECORD[name])
