@@ -350,22 +350,33 @@ class LineSolver:
         ``rows^2 cols^2`` flops: the faster sweep when rows <= 2 cols)."""
         R, C = self.params.shape
         g_b, g_s, g_d = self.g_b, self.g_s, self.g_d
-        eye = np.zeros((C, 1, C))
-        eye[np.arange(C), 0, np.arange(C)] = 1.0
-        z = np.empty_like(eye)
-        P = None  # lower triangle of the inverse of the previous Sigma
+        schur_block = _lines.get("schur_block")
+        # two Sigma buffers in turn: the Cholesky factor and then P overwrite Sigma in place,
+        # and the next row's Sigma is built from P
+        buffers = (np.empty((C, C), order="F"), np.empty((C, C), order="F"))
+        h = np.empty(C)
+        P = buffers[1]  # lower triangle of the inverse of the previous Sigma
         G = None  # Sigma^-1 H of the previous row, (C, i)
         H = np.zeros((C, R), order="F")
         for i in range(R):
-            gi = self.g[i]
-            _lines.get("solve_rows")(self.winv[i : i + 1], self.we[i : i + 1], eye, z)
-            Z = z[:, 0, :]  # (T_i + D_i)^-1, symmetric
-            sigma = Z * np.multiply.outer(-gi, gi)
-            sigma[np.diag_indices(C)] += gi + self.db[i]
-            if P is not None:
-                sigma -= (g_b * g_b) * P  # only the lower triangle is used below
+            sigma = buffers[i % 2]
+            # sigma = diag(db + g) - D Z D - g_b^2 P (Z the word line's inverse), h = g_d D Z e_0,
+            # filled as its transpose (C order) so that the lower triangles of sigma and P meet
+            schur_block(
+                self.winv[i],
+                self.we[i],
+                self.g[i],
+                self.db[i],
+                g_b * g_b,
+                P.T,
+                i == 0,
+                sigma.T,
+                h,
+                g_d,
+            )
+            if i > 0:
                 H[:, :i] = g_b * G
-            H[:, i] = gi * (g_d * Z[:, 0])
+            H[:, i] = h
             chol, info = _lapack.dpotrf(sigma, lower=1, overwrite_a=1, clean=0)
             if info != 0:
                 raise ConvergenceError(f"transfer-matrix elimination lost definiteness at row {i}")
