@@ -24,6 +24,7 @@ from xbar.commands.argtypes import (
     positive_int,
     positive_seconds,
 )
+from xbar.commands.csvout import write_csv
 from xbar.devices.cards import Card, Variability, load_card, shipped_cards
 from xbar.devices.cells import KERNELS, CellArray
 from xbar.devices.model import check_pulses
@@ -31,7 +32,6 @@ from xbar.devices.protocol import parse_protocol
 from xbar.errors import CardError
 from xbar.records import RECORD_FILES, prepare_out, refuse_input_targets, write_record
 
-FLOAT_FORMAT = "%.15g"
 #: Where ``xbar device pulses`` starts: ``--start`` choices.
 START_CHOICES = ("auto", "initial", "mid")
 
@@ -394,8 +394,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.cells is None:
         trace = trace.drop(columns="cell")
         cycles = cycles.drop(columns="cell")
-    trace.to_csv(args.out / "trace.csv", index=False, float_format=FLOAT_FORMAT)
-    cycles.to_csv(args.out / "cycles.csv", index=False, float_format=FLOAT_FORMAT)
+    write_csv(trace, args.out / "trace.csv")
+    write_csv(cycles, args.out / "cycles.csv")
     stimulus = card.sno.stimulus if card.model == "sno" else None
     plot_trace(
         trace.assign(cell=trace.get("cell", 0)),
@@ -452,7 +452,7 @@ def cmd_pulses(args: argparse.Namespace) -> int:
     plot_pulses(table, args.out / "pulses.png", title=card.name)
     if args.cells is None:
         table = table.drop(columns="cell")
-    table.to_csv(args.out / "pulses.csv", index=False, float_format=FLOAT_FORMAT)
+    write_csv(table, args.out / "pulses.csv")
     _write_record(
         args.out,
         card,

@@ -10,6 +10,33 @@ import pandas as pd
 from xbar.devices.protocol import Phase
 
 MAX_CELLS_DRAWN = 50
+#: A drawn series longer than this is drawn as its min/max envelope over half as many bins
+#: (a line of millions of samples looks the same at the figure's resolution and takes
+#: seconds to draw).
+MAX_POINTS_DRAWN = 20_000
+
+
+def envelope(x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS_DRAWN):
+    """``(x, y)`` reduced to each bin's smallest and largest ``y`` in their order along ``x``
+    (``max_points / 2`` bins of consecutive samples); unchanged when no longer than
+    ``max_points``.  The first and last samples are kept."""
+    x, y = np.asarray(x), np.asarray(y)
+    n = y.size
+    if n <= max_points:
+        return x, y
+    bins = max_points // 2
+    edges = np.linspace(0, n, bins + 1).astype(np.int64)
+    lo = np.minimum.reduceat(y, edges[:-1])
+    hi = np.maximum.reduceat(y, edges[:-1])
+    # the sample index of each bin's min and max: the first match after the bin's start
+    which = np.repeat(np.arange(bins), np.diff(edges))
+    i_lo = np.flatnonzero(y == lo[which])
+    i_hi = np.flatnonzero(y == hi[which])
+    keep = np.zeros(n, dtype=bool)
+    keep[i_lo[np.unique(which[i_lo], return_index=True)[1]]] = True
+    keep[i_hi[np.unique(which[i_hi], return_index=True)[1]]] = True
+    keep[[0, n - 1]] = True
+    return x[keep], y[keep]
 
 
 def _time_axis(t_end_s: float) -> tuple[float, str]:
@@ -45,16 +72,18 @@ def plot_trace(
     many = len(cells) > 1
     for c in cells[:MAX_CELLS_DRAWN]:
         d = trace[trace["cell"] == c]
+        t_drawn, g_drawn = envelope(d["time_s"].to_numpy(), d["conductance_S"].to_numpy())
         ax.plot(
-            d["time_s"] / scale,
-            d["conductance_S"] * 1e6,
+            t_drawn / scale,
+            g_drawn * 1e6,
             lw=0.8 if many else 1.4,
             alpha=0.5 if many else 1.0,
             color="tab:blue",
         )
     if many:
         mean = trace.groupby("time_s")["conductance_S"].mean()
-        ax.plot(mean.index / scale, mean.values * 1e6, color="k", lw=1.4, label="mean")
+        t_drawn, g_drawn = envelope(mean.index.to_numpy(), mean.to_numpy())
+        ax.plot(t_drawn / scale, g_drawn * 1e6, color="k", lw=1.4, label="mean")
         ax.legend(loc="best")
     ax.set_xlabel(f"time ({unit})")
     ax.set_ylabel("conductance (uS)")
