@@ -99,16 +99,9 @@ def _run(job):
 
 def _paired(margins: list[float]) -> tuple[float, float, float]:
     """Mean and 95 % paired-t interval of the margins."""
-    import numpy as np
-    from scipy import stats
+    from xbar.sweeps.report import mean_ci
 
-    d = np.asarray(margins, dtype=float)
-    mean = float(d.mean())
-    half = (
-        float(stats.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size))
-        if d.size > 1
-        else float("nan")
-    )
+    mean, half, _ = mean_ci(margins)
     return mean, mean - half, mean + half
 
 

@@ -19,7 +19,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from xbar.sweeps.report import mean_ci  # noqa: E402
 
 CHOOSE = range(0, 20)
 HELD_OUT = range(20, 40)
@@ -27,10 +30,7 @@ HELD_OUT = range(20, 40)
 
 def paired(d: np.ndarray) -> tuple[float, float, float]:
     """Mean of the paired differences ``d`` and its 95 % CI (Student t)."""
-    m = float(d.mean())
-    if d.size < 2:
-        return m, np.nan, np.nan
-    half = float(stats.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size))
+    m, half, _ = mean_ci(d)
     return m, m - half, m + half
 
 

@@ -125,12 +125,10 @@ def _seeds(text: str) -> list[int]:
 
 def paired(a: np.ndarray, b: np.ndarray) -> str:
     """Mean of ``a - b`` with its 95 % paired-t interval and the wins / losses."""
-    from scipy import stats
+    from xbar.sweeps.report import mean_ci
 
     d = np.asarray(a) - np.asarray(b)
-    n = d.size
-    half = float(stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / np.sqrt(n)) if n > 1 else np.nan
-    m = float(d.mean())
+    m, half, _ = mean_ci(d)
     return (
         f"{m:+.3f} [{m - half:+.3f}, {m + half:+.3f}], wins {int((d > 0).sum())}, "
         f"losses {int((d < 0).sum())}"

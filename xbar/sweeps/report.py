@@ -17,8 +17,20 @@ DEFAULT_METRICS = {
 }
 
 
-def _ci(values: np.ndarray) -> tuple[float, float, int]:
-    """Mean and half-width of the 95 % t interval (NaN half-width for one value)."""
+def mean_ci(values: np.ndarray) -> tuple[float, float, int]:
+    """Mean, half-width of its 95 % Student-t interval and count of the finite ``values``
+    (a paired comparison: the values are the per-seed differences).
+
+    Parameters
+    ----------
+    values
+        Numbers; NaN and infinities are left out.
+
+    Returns
+    -------
+    mean, half_width, n
+        NaN half-width for one value; NaN mean and 0 for none.
+    """
     from scipy import stats
 
     v = np.asarray(values, dtype=float)
@@ -37,10 +49,10 @@ def groups(table, keys: list[str], metric: str):
     out = []
     done = table[table["status"] == "done"] if "status" in table else table
     if not keys:
-        return [((), *_ci(done[metric].to_numpy()))]
+        return [((), *mean_ci(done[metric].to_numpy()))]
     for k, df in done.groupby(keys, sort=True, dropna=False):
         k = k if isinstance(k, tuple) else (k,)
-        out.append((k, *_ci(df[metric].to_numpy())))
+        out.append((k, *mean_ci(df[metric].to_numpy())))
     return out
 
 
