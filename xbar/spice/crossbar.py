@@ -12,6 +12,8 @@ elements, as in the nodal solver).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from xbar import __version__
@@ -122,49 +124,101 @@ def crossbar_netlist(
     for lib in LIBRARIES:
         net.add_library(f"circuits/{lib}", (circuits_dir() / lib).read_text())
     net.options.update(TIGHT_OPTIONS)
-    word, bit = node_names(params)
-
     sources = sources or {}
+    drives = {i: sources.get(i, f"dc {_num(v[i])}") for i in range(R)}
+
+    def sense_amplifier(j: int, node: str) -> None:
+        net.add(f"vsense_{j}", (node, f"tin_{j}"), "dc 0")
+        net.add(f"xtia_{j}", (f"tin_{j}", f"out_{j}"), "xbar_tia", (("rf", r_feedback_ohm),))
+
+    add_array(net, params, g, drives, iv=iv if nonlinear else None, on_column=sense_amplifier)
+    net.analyses.append(analysis)
+    return net
+
+
+def add_array(
+    net: Netlist,
+    params: CrossbarParams,
+    g_S: np.ndarray,
+    drives: dict[int, str],
+    *,
+    iv=None,
+    prefix: str = "",
+    on_column: Callable[[int, str], None] | None = None,
+) -> list[str]:
+    """Add one array's drivers, wires, cells and sense resistors to ``net``.
+
+    Parameters
+    ----------
+    net
+        The netlist (it must carry ``xbar_cells.lib``).
+    params
+        The array.
+    g_S
+        ``(rows, cols)`` checked cell conductances, S (a zero cell is left open).
+    drives
+        Word line -> its driver source's value field (``"dc 0.1"``, ``"pwl(...)"``); a row
+        without one is not driven (its source is written at 0 V).
+    iv
+        A nonlinear cell law (:class:`~xbar.array.iv.SinhIV`), or ``None`` for ohmic cells.
+    prefix
+        Put before every node name and after each element's type letter (``"t3_"``:
+        ``vin_t3_0``, node ``t3_drv_0``), so that several arrays share a netlist.
+    on_column
+        Called as ``on_column(j, node)`` right after column ``j``'s sense resistor, to add
+        what senses it (its elements then follow the column's in the netlist).
+
+    Returns
+    -------
+    list of str
+        Each column's sense node (``<prefix>sa_<j>``), where its current leaves the array
+        into a virtual ground the caller adds.
+    """
+    R, C = params.shape
+    p = prefix
+    word, bit = node_names(params)
+    word, bit = np.char.add(p, word), np.char.add(p, bit)
     for i in range(R):
-        net.add(f"vin_{i}", (f"drv_{i}", "0"), sources.get(i, f"dc {_num(v[i])}"))
+        net.add(f"vin_{p}{i}", (f"{p}drv_{i}", "0"), drives.get(i, "dc 0"))
         if params.r_driver_ohm > 0:
-            net.add(f"rdrv_{i}", (f"drv_{i}", word[i, 0]), params.r_driver_ohm)
+            net.add(f"rdrv_{p}{i}", (f"{p}drv_{i}", word[i, 0]), params.r_driver_ohm)
     if params.r_wire_row_ohm > 0:
         for i in range(R):
             for j in range(C - 1):
-                net.add(f"rw_{i}_{j}", (word[i, j], word[i, j + 1]), params.r_wire_row_ohm)
+                net.add(f"rw_{p}{i}_{j}", (word[i, j], word[i, j + 1]), params.r_wire_row_ohm)
     if params.r_wire_col_ohm > 0:
         for j in range(C):
             for i in range(R - 1):
-                net.add(f"rb_{i}_{j}", (bit[i, j], bit[i + 1, j]), params.r_wire_col_ohm)
+                net.add(f"rb_{p}{i}_{j}", (bit[i, j], bit[i + 1, j]), params.r_wire_col_ohm)
     one_t = params.topology == "1T1R"
     for i in range(R):
         for j in range(C):
-            if g[i, j] == 0:
+            if g_S[i, j] == 0:
                 continue
             top = word[i, j]
             if one_t and params.r_access_on_ohm > 0:
-                mid = f"m_{i}_{j}"
+                mid = f"{p}m_{i}_{j}"
                 net.add(
-                    f"xa_{i}_{j}", (top, mid), "xbar_access", (("ron", params.r_access_on_ohm),)
+                    f"xa_{p}{i}_{j}", (top, mid), "xbar_access", (("ron", params.r_access_on_ohm),)
                 )
                 top = mid
-            if nonlinear:
+            if iv is not None:
                 net.add(
-                    f"xc_{i}_{j}",
+                    f"xc_{p}{i}_{j}",
                     (top, bit[i, j]),
                     "xbar_cell_sinh",
-                    (("g", g[i, j]), ("vnl", iv.v_nl_V)),
+                    (("g", g_S[i, j]), ("vnl", iv.v_nl_V)),
                 )
             else:
-                net.add(f"xc_{i}_{j}", (top, bit[i, j]), "xbar_cell", (("r", 1.0 / g[i, j]),))
+                net.add(f"xc_{p}{i}_{j}", (top, bit[i, j]), "xbar_cell", (("r", 1.0 / g_S[i, j]),))
+    sense = []
     for j in range(C):
         if params.r_sense_ohm > 0:
-            net.add(f"rsense_{j}", (bit[R - 1, j], f"sa_{j}"), params.r_sense_ohm)
-        net.add(f"vsense_{j}", (f"sa_{j}", f"tin_{j}"), "dc 0")
-        net.add(f"xtia_{j}", (f"tin_{j}", f"out_{j}"), "xbar_tia", (("rf", r_feedback_ohm),))
-    net.analyses.append(analysis)
-    return net
+            net.add(f"rsense_{p}{j}", (bit[R - 1, j], f"{p}sa_{j}"), params.r_sense_ohm)
+        sense.append(f"{p}sa_{j}")
+        if on_column is not None:
+            on_column(j, sense[j])
+    return sense
 
 
 def _num(x: float) -> str:
