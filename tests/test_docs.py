@@ -17,7 +17,8 @@
   ``xbar --help``, ``xbar device simulate|pulses`` (at most 100 cells),
   ``xbar array solve|irdrop`` and ``xbar netlist`` without ``--schedule``.
   The long ones (``xbar run``, ``xbar sweep``, ``xbar data fetch``, ``xbar
-  device fit``, ``xbar netlist --schedule``) are parsed only.  A ``console``
+  device fit``, ``xbar netlist --schedule|--network``, ``xbar netlist compare``) are
+  parsed only.  A ``console``
   block's shown ``xbar: error:`` lines must be what the command prints, with
   exit status 2.  ``python SCRIPT`` commands must name a script of the
   repository and options that script defines; ``pip install`` extras must be
@@ -219,10 +220,10 @@ def test_toml_kinds_are_told_apart():
 
 def _parse_xbar(argv: list[str], where: str, capsys):
     """The parsed namespace, or None for ``--help``/``--version`` (argparse exits 0)."""
-    from xbar.cli import build_parser
+    from xbar.cli import build_parser, two_word_commands
 
     try:
-        return build_parser().parse_args(argv[1:])
+        return build_parser().parse_args(two_word_commands(argv[1:]))
     except SystemExit as exc:
         err = capsys.readouterr().err.strip().splitlines()
         if exc.code == 0:
@@ -243,6 +244,8 @@ def _inputs(ns) -> list[tuple[str, str]]:
         return [("file", str(ns.config))]
     if c == "netlist":
         return [("file", str(ns.config))] + ([("file", str(ns.schedule))] if ns.schedule else [])
+    if c == "netlist-compare":
+        return [("file", str(ns.config)), ("file", str(ns.raw))]
     if c == "device" and ns.device_command in ("simulate", "pulses"):
         return [("card", ns.card)]
     if c == "device" and ns.device_command == "fit":
@@ -257,7 +260,7 @@ def _quick(ns) -> bool:
     if ns.command == "device":
         return ns.device_command in ("simulate", "pulses") and (ns.cells or 1) <= 100
     if ns.command == "netlist":
-        return ns.schedule is None
+        return ns.schedule is None and not ns.network
     return False
 
 

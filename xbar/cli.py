@@ -63,6 +63,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Commands of two words that argparse holds as one (``xbar netlist compare``: ``netlist``
+#: itself takes a positional CONFIG, so it cannot also have subcommands).
+TWO_WORD_COMMANDS = {("netlist", "compare"): "netlist-compare"}
+
+
+def two_word_commands(argv: list[str]) -> list[str]:
+    """``argv`` with a two-word command (after any leading options) as its one-word name."""
+    k = 0
+    while k < len(argv) and argv[k].startswith("-"):
+        k += 1
+    name = TWO_WORD_COMMANDS.get(tuple(argv[k : k + 2]))
+    return argv if name is None else [*argv[:k], name, *argv[k + 2 :]]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``xbar`` command line and return its exit status.
 
@@ -73,7 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = parser.parse_args(argv)
+    args = parser.parse_args(two_word_commands(argv))
     args.argv = argv
     if not getattr(args, "func", None):
         parser.print_help()

@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from xbar.commands.argtypes import ACTION_METAVAR, add_out, add_overwrite
+from xbar.commands.netnetwork import add_selectors, cmd_network_netlist, register_compare
+from xbar.commands.netsize import NETLIST_MAX_MB, check_netlist_size
 from xbar.errors import ConfigError
 from xbar.records import RECORD_FILES, prepare_out, refuse_input_targets
 
@@ -81,7 +83,9 @@ def register(subparsers) -> None:
         description="Write the netlist of one read of an array CONFIG; or, with --schedule, "
         "the transient netlist of a device run's crossbar (CONFIG is the run's config.toml): "
         "the conductances as replayed up to --from, and the pulses of --cells between --from "
-        "and --to as PWL word-line sources (netlist time 0 is --from).",
+        "and --to as PWL word-line sources (netlist time 0 is --from); or, with --network, "
+        "the whole learnt network presented one test image (`xbar netlist compare CONFIG "
+        "--network ... --raw NET.raw` then compares ngspice's spikes with xbar's).",
     )
     net.add_argument(
         "config", type=Path, metavar="CONFIG", help="array config, or a device run's config.toml"
@@ -139,13 +143,15 @@ def register(subparsers) -> None:
     net.add_argument(
         "--rule",
         metavar="RULE",
-        help="with --schedule: the run's rule (default: the first in the schedule)",
+        help="with --schedule: the run's rule (default: the first in the schedule); with "
+        "--network: the run's rule (default: its first)",
     )
     net.add_argument(
         "--seed",
         type=int,
         metavar="SEED",
-        help="with --schedule: the run's seed (default: the first in the schedule)",
+        help="with --schedule: the run's seed (default: the first in the schedule); with "
+        "--network: the run's seed (default: its first)",
     )
     net.add_argument(
         "--max-mb",
@@ -154,25 +160,16 @@ def register(subparsers) -> None:
         metavar="MB",
         help=f"refuse a netlist estimated above this size, MB (default {NETLIST_MAX_MB:g})",
     )
+    add_selectors(
+        net,
+        network_help="write the transient netlist of a device run's learnt network (CONFIG "
+        "is the run's config.toml) presented test --image K: every array with its "
+        "conductances after --task, the image's input spikes as PWL word-line pulses, "
+        "sense amplifiers and the LIF neurons; compare ngspice's run of it with "
+        "`xbar netlist compare` (default: off)",
+    )
     net.set_defaults(func=cmd_netlist)
-
-
-#: The largest netlist ``xbar netlist`` writes unless ``--max-mb`` says more, MB.
-NETLIST_MAX_MB = 200.0
-#: Bytes a crossing of the array takes in a netlist: its cell and two wire segments.
-NETLIST_BYTES_PER_CELL = 120
-
-
-def _check_netlist_size(rows: int, cols: int, extra_bytes: float, max_mb: float) -> None:
-    """Refuse, before it is built, a netlist estimated above ``max_mb``."""
-    if not (math.isfinite(max_mb) and max_mb > 0):
-        raise ConfigError(f"--max-mb ({max_mb!r}) must be a finite size > 0")
-    mb = (NETLIST_BYTES_PER_CELL * rows * cols + extra_bytes) / 1e6
-    if mb > max_mb:
-        raise ConfigError(
-            f"the netlist of a {rows} x {cols} array would be about {mb:.0f} MB, above "
-            f"--max-mb ({max_mb:g}); raise --max-mb to write it"
-        )
+    register_compare(subparsers)
 
 
 #: What ``xbar array solve`` and ``xbar array irdrop`` leave in their folder; the last two
@@ -394,6 +391,13 @@ def cmd_netlist(args: argparse.Namespace) -> int:
     """``xbar netlist CONFIG --out FILE.cir [--read K]`` (or ``--schedule ...``)."""
     from xbar.spice import crossbar_netlist
 
+    if args.network:
+        if args.schedule is not None:
+            raise ConfigError("give --network or --schedule, not both", field="--network")
+        return cmd_network_netlist(args)
+    for name in ("task", "image"):
+        if getattr(args, name) is not None:
+            raise ConfigError(f"--{name} needs --network", field=f"--{name}")
     if args.schedule is not None:
         return _schedule_netlist(args)
     cfg = _load(args)
@@ -406,7 +410,7 @@ def cmd_netlist(args: argparse.Namespace) -> int:
         )
     tile = 0 if args.tile is None else args.tile
     rows, cols = cfg.tile_block(tile)
-    _check_netlist_size(rows.stop - rows.start, cols.stop - cols.start, 0.0, args.max_mb)
+    check_netlist_size(rows.stop - rows.start, cols.stop - cols.start, 0.0, args.max_mb)
     if any(args.out.resolve() == p.resolve() for p in config_inputs(cfg).values()):
         raise ConfigError(
             "--out would overwrite an input (the config or one of its data files)",
@@ -512,7 +516,7 @@ def _schedule_netlist(args: argparse.Namespace) -> int:
     pairs = pd.MultiIndex.from_arrays([mine["row"], mine["col"]]).isin(cells)
     window = (mine["time_s"] >= t0) & (mine["time_s"] <= t1)
     edges = float(mine.loc[in_tile & pairs & window, "count"].sum())  # the PWL points' pulses
-    _check_netlist_size(*grid.shape_of(tile), 60.0 * edges, args.max_mb)
+    check_netlist_size(*grid.shape_of(tile), 60.0 * edges, args.max_mb)
     net, wf = schedule_netlist(
         store,
         cfg.synapses,

@@ -8,6 +8,7 @@ evaluated (the caller writes it, so an interrupted run keeps every finished task
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -90,17 +91,27 @@ def evaluate(
     test_per_class: int,
     rng: np.random.Generator,
     test_counts: list | None = None,
+    on_test_batch: Callable | None = None,
 ) -> tuple[dict[int, float], np.ndarray, np.ndarray, np.ndarray]:
     """Assign labels on labelled training images of ``seen``, then test on their test images.
 
     Returns per-class accuracies, the neuron assignments, the test labels and predictions.
-    The network's spike counts on the test images are appended to ``test_counts`` if given.
+    The network's spike counts on the test images are appended to ``test_counts`` if given;
+    ``on_test_batch(t_idx, idx, ptr, inp, counts)`` sees each batch of the test images'
+    presentations (``t_idx`` the test images evaluated, into ``test``; ``idx`` positions in
+    it; see :meth:`~xbar.snn.Network.respond`).
     """
     a_idx = _per_class(train, seen, assign_per_class)
     t_idx = _per_class(test, seen, test_per_class)
     counts_a = net.respond(train.images[a_idx], rng=rng)
     assignments = assign_labels(counts_a, train.labels[a_idx], np.asarray(seen), rng=rng)
-    counts_t = net.respond(test.images[t_idx], rng=rng)
+    hook = None
+    if on_test_batch is not None:
+
+        def hook(idx, ptr, inp, counts):
+            on_test_batch(t_idx, idx, ptr, inp, counts)
+
+    counts_t = net.respond(test.images[t_idx], rng=rng, on_batch=hook)
     if test_counts is not None:
         test_counts.append(counts_t)
     pred = predict(counts_t, assignments, np.asarray(seen), rng=rng)
@@ -278,6 +289,9 @@ class TaskResult:
     pulse_counts
         With ``snapshots`` on a device run, after its last task: the pulses each weight cell
         took over the run, ``(n_inputs, n_exc)``; else ``None``.
+    network
+        The run's :class:`~xbar.snn.Network` itself, as the task left it (its store and
+        thresholds): valid until the iteration goes on to the next task.
     """
 
     group: Group
@@ -291,6 +305,7 @@ class TaskResult:
     time_s: float = 0.0
     window_S: tuple[float, float] | None = None
     pulse_counts: np.ndarray | None = None
+    network: Network | None = None
 
 
 @dataclass(frozen=True)
@@ -337,6 +352,7 @@ def iter_tasks(
     *,
     snapshots: bool = False,
     on_images: Callable[[int], None] | None = None,
+    on_test_batch: Callable | None = None,
 ) -> Iterator[TaskResult]:
     """Run one ``(rule, seed, synapses)`` of ``cfg``, yielding each task's result as soon as
     the task is evaluated; writes nothing.
@@ -354,6 +370,10 @@ def iter_tasks(
         last (what the figures draw).
     on_images
         Called with the number of training images just shown (a progress bar's ``update``).
+    on_test_batch
+        Called as ``on_test_batch(task, t_idx, idx, ptr, inp, counts)`` with each batch of
+        the test images' presentations after each task (:func:`evaluate`): what a replay of
+        one test image in another simulator needs (its input events and spike counts).
 
     Yields
     ------
@@ -415,6 +435,7 @@ def iter_tasks(
             test_per_class=cfg.test_per_class,
             rng=rng_eval,
             test_counts=(test_counts := []),
+            on_test_batch=(None if on_test_batch is None else functools.partial(on_test_batch, k)),
         )
         history.append(acc)
         acc_cl, readout, pred_cl = evaluate_continual(
@@ -510,6 +531,7 @@ def iter_tasks(
             time_s=t_s,
             window_S=window_S,
             pulse_counts=counts,
+            network=net,
         )
 
 

@@ -343,7 +343,12 @@ class Network:
 
     # -- inference ----------------------------------------------------------------------------
     def respond(
-        self, images: np.ndarray, *, rng: np.random.Generator, batch_size: int = 1000
+        self,
+        images: np.ndarray,
+        *,
+        rng: np.random.Generator,
+        batch_size: int = 1000,
+        on_batch: Callable | None = None,
     ) -> np.ndarray:
         """Excitatory spike counts for ``images`` with learning and thresholds frozen.
 
@@ -359,6 +364,9 @@ class Network:
             The generator of the input spikes.
         batch_size
             Images per compiled batch (>= 1).
+        on_batch
+            Called after each compiled batch as ``on_batch(idx, ptr, inp, counts)`` (see
+            :func:`respond`).
 
         Returns
         -------
@@ -379,6 +387,7 @@ class Network:
             rng=rng,
             batch_size=batch_size,
             t_s=self.state.step * self.params.dt_s,
+            on_batch=on_batch,
         )
 
     def weights(self) -> np.ndarray:
@@ -426,6 +435,7 @@ def respond(
     rng: np.random.Generator,
     batch_size: int = 1000,
     t_s: float | None = None,
+    on_batch: Callable | None = None,
 ) -> np.ndarray:
     """Batched, frozen-network spike counts (see :meth:`Network.respond`).
 
@@ -453,6 +463,12 @@ def respond(
         Images per compiled batch (>= 1).
     t_s
         The time of the reads on the store's clock, s (``None``: the store's present time).
+    on_batch
+        Called after each compiled batch as ``on_batch(idx, ptr, inp, counts)``: the
+        batch's image indices into ``images``, its input events (the layout of
+        :func:`~xbar.snn.encoding.poisson_events`) and its spike counts.  An image shown
+        again, boosted, comes again in a later batch; its last presentation is the one
+        counted.
 
     Returns
     -------
@@ -513,6 +529,8 @@ def respond(
             else:
                 _respond_reference(store, ptr, inp, idx.size, p, nc, theta, counts)
             out[idx] = counts
+            if on_batch is not None:
+                on_batch(idx, ptr, inp, counts)
         if boost >= p.max_boosts:
             break
         todo = todo[out[todo].sum(axis=1) < p.min_spikes]

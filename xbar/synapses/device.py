@@ -436,6 +436,12 @@ class DeviceSynapses(WeightStore):
         A.conductances_at(self._state, self._t_s if t_s is None else t_s, out)
         return out
 
+    def read_chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Row tiles' calibration ``(gain, offset)`` (a raw read ``w`` is ``(w - offset)/gain``;
+        1, 0 when ideal) and each column's ``col_scale_S`` (digital gain ``scale_S/col``)."""
+        D, ideal = self._state, self.config.read != "nodal"
+        return D.cal_gain ** (not ideal), D.cal_offset * (not ideal), D.col_scale_S.copy()
+
     def pulse_counts(self) -> np.ndarray:
         """Pulses each cell has taken (programming, verify, decay and disturb),
         ``(n_inputs, n_cols)``."""
