@@ -174,3 +174,18 @@ def test_cli_round_trip_and_a_raw_file_of_another_netlist(fig3_config, tmp_path,
     other = ["--network", "--image", "4", "--raw", str(raw)]
     assert main(["netlist", "compare", str(fig3_config), *other]) == 2
     assert "another netlist" in capsys.readouterr().err
+
+
+def test_network_options_without_network_and_a_file_that_is_no_raw_exit_2(
+    fig3_config, tmp_path, capsys
+):
+    array = REPO / "examples" / "arrays" / "small_1r.toml"
+    assert main(["netlist", str(array), "--task", "1", "--out", str(tmp_path / "x.cir")]) == 2
+    assert "--task" in capsys.readouterr().err
+    fake = tmp_path / "fake.raw"
+    fake.write_text("not a raw file\n")
+    args = ["netlist", "compare", str(fig3_config), "--network", "--image", "0", "--raw"]
+    assert main([*args, str(fake)]) == 2
+    assert "not an ngspice raw file" in capsys.readouterr().err
+    assert main([*args, str(tmp_path / "missing.raw")]) == 2
+    assert "not found" in capsys.readouterr().err

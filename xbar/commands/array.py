@@ -397,7 +397,7 @@ def cmd_netlist(args: argparse.Namespace) -> int:
         return cmd_network_netlist(args)
     for name in ("task", "image"):
         if getattr(args, name) is not None:
-            raise ConfigError(f"--{name} needs --network", field=f"--{name}")
+            raise ConfigError("is only for a --network netlist (give --network)", field=f"--{name}")
     if args.schedule is not None:
         return _schedule_netlist(args)
     cfg = _load(args)

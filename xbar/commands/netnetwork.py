@@ -172,11 +172,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from xbar.spice.raw import read_raw
 
     if not args.raw.is_file():
-        raise DataError(f"raw file not found: {args.raw}", source=str(args.raw), field="--raw")
+        raise DataError("raw file not found", source=str(args.raw), field="--raw")
     try:
         plots = read_raw(args.raw)
-    except DataError as exc:
-        raise DataError(str(exc), source=str(args.raw), field="--raw") from None
+    except (DataError, ValueError, IndexError, UnicodeDecodeError) as exc:
+        raise DataError(
+            f"is not an ngspice raw file ({exc})", source=str(args.raw), field="--raw"
+        ) from None
     tran = [p for p in plots if "transient" in p.plotname.lower()]
     if not tran:
         raise DataError("holds no transient analysis", source=str(args.raw), field="--raw")
