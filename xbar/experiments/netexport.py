@@ -13,6 +13,7 @@ periphery, the neurons' constants and adaptive thresholds.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from dataclasses import dataclass
 
@@ -175,12 +176,11 @@ def learnt_images(
             network = res.network
             break
     out = []
+    w_read = network.store.read_weights()
     for k in images:
         ptr, inp, counts = wanted[int(k)]
         circuit = network_circuit(network, ptr, inp, title="", comments=())
-        times, replay = replay_spikes(
-            network.store.read_weights(), circuit, ptr, inp, network.params.input_gain
-        )
+        times, replay = replay_spikes(w_read, circuit, ptr, inp, network.params.input_gain)
         di = int(t_idx[k])
         label = int(data.test.labels[di])
         digest = circuit_digest(circuit)
@@ -189,7 +189,7 @@ def learnt_images(
             f"the run's network after task {task}; test image {k} (test split index {di}, "
             f"class {label}); the run's spike counts: {counts.tolist()}",
         )
-        circuit = network_circuit(network, ptr, inp, title=title, comments=comments)
+        circuit = dataclasses.replace(circuit, title=title, comments=comments)
         out.append(LearntImage(circuit, int(k), di, label, counts, times, replay))
     return out
 
