@@ -537,3 +537,30 @@ def test_parallel_twins_are_cached_under_their_own_name(monkeypatch):
     # numba internals: the index file each build is saved under
     index = par._cache._cache_file._index_name, ser._cache._cache_file._index_name
     assert index[0] != index[1] and index[0].startswith("_lines.solve_rows_parallel-")
+
+
+def test_tiles_solved_in_threads_equal_one_after_another(monkeypatch):
+    from xbar.array.nodal import transfer_matrices
+
+    rng = np.random.default_rng(11)
+    shapes = [(40, 21), (40, 21), (17, 21), (12, 30)]  # wide sweeps of several sizes
+    solvers = [CrossbarSolver(_params(r, c), _rand(rng, r, c)[0]) for r, c in shapes]
+    serial = [CrossbarSolver(s.params, s.g_S).transfer_matrix() for s in solvers]
+    monkeypatch.setenv("XBAR_TILE_THREADS", "3")
+    threaded = transfer_matrices(solvers)
+    for a, b in zip(serial, threaded, strict=True):
+        np.testing.assert_array_equal(a, b)
+    # and each is the transfer matrix: T's rows are the reads of unit inputs
+    r, c = shapes[2]
+    np.testing.assert_allclose(
+        threaded[2], solvers[2]._lines.read(np.eye(r)), rtol=1e-10, atol=1e-22
+    )
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "two"])
+def test_bad_tile_threads_names_the_variable(monkeypatch, value):
+    from xbar.array.nodal import worker_threads
+
+    monkeypatch.setenv("XBAR_TILE_THREADS", value)
+    with pytest.raises(ValueError, match="XBAR_TILE_THREADS must be a positive integer"):
+        worker_threads()

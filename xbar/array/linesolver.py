@@ -64,8 +64,6 @@ import contextlib
 from dataclasses import replace
 
 import numpy as np
-import scipy.linalg as sla
-from scipy.linalg import blas as _blas
 from scipy.linalg import lapack as _lapack
 
 from xbar.array import _lines
@@ -347,45 +345,14 @@ class LineSolver:
 
     def _transfer_sweep_wide(self) -> np.ndarray:
         """Row-by-row elimination carrying each input's injection into the bit nodes (about
-        ``rows^2 cols^2`` flops: the faster sweep when rows <= 2 cols)."""
-        R, C = self.params.shape
-        g_b, g_s, g_d = self.g_b, self.g_s, self.g_d
-        schur_block = _lines.get("schur_block")
-        # two Sigma buffers in turn: the Cholesky factor and then P overwrite Sigma in place,
-        # and the next row's Sigma is built from P
-        buffers = (np.empty((C, C), order="F"), np.empty((C, C), order="F"))
-        h = np.empty(C)
-        P = buffers[1]  # lower triangle of the inverse of the previous Sigma
-        G = None  # Sigma^-1 H of the previous row, (C, i)
-        H = np.zeros((C, R), order="F")
-        for i in range(R):
-            sigma = buffers[i % 2]
-            # sigma = diag(db + g) - D Z D - g_b^2 P (Z the word line's inverse), h = g_d D Z e_0,
-            # filled as its transpose (C order) so that the lower triangles of sigma and P meet
-            schur_block(
-                self.winv[i],
-                self.we[i],
-                self.g[i],
-                self.db[i],
-                g_b * g_b,
-                P.T,
-                i == 0,
-                sigma.T,
-                h,
-                g_d,
-            )
-            if i > 0:
-                H[:, :i] = g_b * G
-            H[:, i] = h
-            chol, info = _lapack.dpotrf(sigma, lower=1, overwrite_a=1, clean=0)
-            if info != 0:
-                raise ConvergenceError(f"transfer-matrix elimination lost definiteness at row {i}")
-            if i < R - 1:
-                P, info = _lapack.dpotri(chol, lower=1, overwrite_c=1)
-                G = _blas.dsymm(1.0, P, H[:, : i + 1], side=0, lower=1)
-            else:
-                G = sla.cho_solve((chol, True), H[:, : i + 1], check_finite=False)
-        return g_s * G.T
+        ``rows^2 cols^2`` flops: the faster sweep when rows <= 2 cols), compiled without the
+        GIL (:func:`xbar.array._transfer.sweep_wide`)."""
+        from xbar.array._transfer import sweep_wide
+
+        T, row = sweep_wide(self.winv, self.we, self.g, self.db, self.g_b, self.g_s, self.g_d)
+        if row >= 0:
+            raise ConvergenceError(f"transfer-matrix elimination lost definiteness at row {row}")
+        return T
 
     def _transfer_sweep(self) -> np.ndarray:
         """Row ``k`` of ``T`` from a forward and a backward sweep over the bit-line blocks.

@@ -28,10 +28,13 @@ are re-exported here for callers that import them from this module.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from xbar.array import network as _net
 from xbar.array.checks import check_conductances, check_rows_on, check_voltages
@@ -65,6 +68,8 @@ __all__ = [
     "ideal_element_read",
     "ideal_read",
     "kcl_residual",
+    "transfer_matrices",
+    "worker_threads",
 ]
 
 _log = logging.getLogger(__name__)
@@ -429,3 +434,37 @@ class CrossbarSolver:
                     return self.transfer_matrix()
             self._transfer = t
         return self._transfer
+
+
+def worker_threads() -> int:
+    """The threads :func:`transfer_matrices` uses at most: the CPUs this process may run on
+    (``XBAR_TILE_THREADS`` in the environment, a positive integer, overrides it)."""
+    env = os.environ.get("XBAR_TILE_THREADS", "").strip()
+    if env:
+        try:
+            n = int(env)
+        except ValueError:
+            n = 0
+        if n < 1:
+            raise ValueError(f"XBAR_TILE_THREADS must be a positive integer, got {env!r}")
+        return n
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def transfer_matrices(solvers: Sequence[CrossbarSolver]) -> list[np.ndarray]:
+    """Each solver's :meth:`~CrossbarSolver.transfer_matrix`, several at once in threads.
+
+    The tiles of a tiled array are independent crossbars.  The line solver's elimination runs
+    without the GIL (:mod:`xbar.array._transfer`), so threads solve tiles side by side, each
+    with single-threaded BLAS (:func:`worker_threads` of them at most); the results are those
+    of solving them one after another, bit for bit.
+    """
+    n = min(len(solvers), worker_threads())
+    if n <= 1:
+        return [s.transfer_matrix() for s in solvers]
+    # threads of BLAS threads only contend
+    with threadpool_limits(limits=1, user_api="blas"), ThreadPoolExecutor(n) as pool:
+        return list(pool.map(CrossbarSolver.transfer_matrix, solvers))

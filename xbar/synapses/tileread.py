@@ -28,7 +28,8 @@ def refresh_tiles(
     calibrate: bool,
     read_energy_per_S: float,
 ) -> tuple[np.ndarray, float]:
-    """Solve every tile of ``D`` at its present conductances (and calibrate it).
+    """Solve every tile of ``D`` at its present conductances (and calibrate it); the tiles'
+    transfer matrices side by side in threads (:func:`xbar.array.nodal.transfer_matrices`).
 
     Parameters
     ----------
@@ -53,17 +54,20 @@ def refresh_tiles(
     w_raw, e_calibration_J
         ``(rows, n_out)`` raw read weights; the calibration reads' energy (0 without).
     """
-    from xbar.array.nodal import CrossbarSolver
+    from xbar.array.nodal import CrossbarSolver, transfer_matrices
 
     rows_all, n_cols = D.w.shape[0], grid.n_cols
     G = D.cells["g_S"].reshape(n_cols, rows_all).T
     w_raw = np.empty(D.w.shape)
     D.row_g_S[...] = 0.0
     energy = 0.0
-    for k in range(grid.n_tiles):
-        rows, cols = grid.rows_of(k), grid.cols_of(k)
+    solvers = [
+        CrossbarSolver(solver_params[k], G[grid.rows_of(k)][:, grid.cols_of(k)])
+        for k in range(grid.n_tiles)
+    ]
+    for k, T in enumerate(transfer_matrices(solvers)):
+        rows = grid.rows_of(k)
         wcols = grid.weight_cols_of(k)
-        T = CrossbarSolver(solver_params[k], G[rows][:, cols]).transfer_matrix()
         raw, noise_var, ref_var, row_g = R.nodal_read_terms(
             T,
             n_out=wcols.size,
