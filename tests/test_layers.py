@@ -35,6 +35,7 @@ RANKS = {
     "compiled": 0,
     "errors": 0,
     "numba_cache": 0,
+    "ranges": 0,
     "records": 0,
     "resources": 0,
     "schema": 0,

@@ -343,7 +343,7 @@ def test_an_interrupted_fetch_leaves_no_part_file_and_no_empty_folder(tmp_path, 
 
 
 def test_a_max_pulses_no_schedule_needs_is_refused(tmp_path, capsys):
-    from xbar.synapses.config import MAX_PULSES_PER_UPDATE
+    from xbar.ranges import MAX_PULSES_PER_UPDATE
 
     cfg = tmp_path / "c.toml"
     cfg.write_text(
@@ -354,6 +354,75 @@ def test_a_max_pulses_no_schedule_needs_is_refused(tmp_path, capsys):
     assert main(["config", "check", str(cfg)]) == 2
     err = capsys.readouterr().err
     assert "synapses.max_pulses" in err and f"{MAX_PULSES_PER_UPDATE}" in err.replace(",", "")
+
+
+@pytest.mark.parametrize(
+    ("where", "text", "field"),
+    [
+        ("synapses", "pulse_amplitude_V = 1e7", "synapses.pulse_amplitude_V"),
+        ("synapses", "r_wire_row = 1e13", "synapses.r_wire_row"),
+    ],
+)
+def test_synapses_values_share_the_one_range_table(tmp_path, capsys, where, text, field):
+    # the bounds of xbar.ranges: the same quantity has the same limits in every config
+    from xbar.ranges import MAX_RESISTANCE_OHM, MAX_VOLTAGE_V
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(
+        '[experiment]\nrules = ["stdp"]\nseeds = [0]\n[network]\nn_exc = 3\n'
+        f'[{where}]\ncard = "sno_synapse"\n{text}\n'
+        "[[tasks]]\nclasses = [0]\ncount = 2\n"
+    )
+    assert main(["config", "check", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    bound = MAX_VOLTAGE_V if "amplitude" in field else MAX_RESISTANCE_OHM
+    assert field.split(".")[1] in err and f"{bound:g}" in err
+
+
+def test_a_card_pulse_amplitude_beyond_the_voltage_range_is_refused(tmp_path):
+    from xbar.devices.cards import load_card
+    from xbar.errors import CardError
+    from xbar.resources import device_models_dir
+
+    text = (device_models_dir() / "sno_synapse.toml").read_text()
+    assert "[pulse]" in text
+    head, tail = text.split("[pulse]", 1)
+    lines = tail.split("\n")
+    lines = [
+        "amplitude_V = 1e9" if ln.strip().startswith("amplitude_V") else ln for ln in lines
+    ]
+    bad = tmp_path / "card.toml"
+    bad.write_text(head + "[pulse]" + "\n".join(lines))
+    with pytest.raises(CardError, match="amplitude_V"):
+        load_card(str(bad))
+
+
+def test_a_schedule_amplitude_beyond_the_voltage_range_is_refused():
+    import pandas as pd
+
+    from xbar.errors import DataError
+    from xbar.synapses.records import check_schedule
+
+    table = pd.DataFrame(
+        {
+            "rule": ["stdp"],
+            "seed": [0],
+            "task": [0],
+            "image": [0],
+            "tile": [0],
+            "row": [0],
+            "col": [0],
+            "polarity": [1],
+            "count": [1],
+            "amplitude_V": [1e9],
+            "width_s": [1e-6],
+            "time_s": [0.0],
+            "phase": ["recovery"],
+        }
+    )
+    with pytest.raises(DataError, match="amplitude_V"):
+        check_schedule(table)
 
 
 def test_a_device_file_or_a_huge_file_is_not_read_as_a_config(tmp_path, capsys):

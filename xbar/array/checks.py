@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from xbar.array.params import MAX_CONDUCTANCE_S, MAX_VOLTAGE_V, CrossbarParams
+from xbar.array.params import CrossbarParams
 from xbar.errors import DataError
+from xbar.ranges import MAX_CONDUCTANCE_S, MAX_VOLTAGE_V
 
 
 def _refuse_first(bad: np.ndarray, values: np.ndarray, message: str, name: str) -> None:

@@ -6,20 +6,11 @@ import math
 from dataclasses import dataclass, field
 
 from xbar.errors import ConfigError
+from xbar.ranges import MAX_RESISTANCE_OHM, MIN_RESISTANCE_OHM
 from xbar.schema import param, spec
 
 #: Array topologies understood by the solvers and the netlist exporter.
 TOPOLOGIES: tuple[str, ...] = ("1R", "1T1R")
-
-
-#: The range of wire, driver, sense and access resistances a user may give (array configs,
-#: [synapses]): below 1 nOhm a segment's conductance (> 1e9 S) swamps every cell's in double
-#: precision.  (The solvers themselves use tiny resistances internally.)
-MIN_RESISTANCE_OHM = 1e-9
-MAX_RESISTANCE_OHM = 1e12
-#: The cell conductances and read voltages the solvers support.
-MAX_CONDUCTANCE_S = 1e3
-MAX_VOLTAGE_V = 1e6
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ from xbar.devices.cardmodels import (  # noqa: F401  (re-exported: the cards' mo
     SpinParams,
 )
 from xbar.errors import CardError
+from xbar.ranges import MAX_VOLTAGE_V
 from xbar.resources import device_models_dir
 from xbar.schema import build, closest, field_rule, numeric_paths, spec
 from xbar.schemadoc import documented
@@ -101,7 +102,9 @@ class ReadSpec:
 class PulseDefaults:
     """Default programming pulse."""
 
-    amplitude_V: float = field(metadata=spec("Pulse amplitude.", unit="V", lo=0, lo_open=True))
+    amplitude_V: float = field(
+        metadata=spec("Pulse amplitude.", unit="V", lo=0, lo_open=True, hi=MAX_VOLTAGE_V)
+    )
     width_s: float = field(metadata=spec("Pulse width.", unit="s", lo=0, lo_open=True))
 
 

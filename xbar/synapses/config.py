@@ -31,13 +31,10 @@ from typing import Any
 from xbar.array.params import WireTable
 from xbar.devices.cards import Card, load_card
 from xbar.errors import CardError, ConfigError
+from xbar.ranges import MAX_PULSES_PER_UPDATE, MAX_VOLTAGE_V
 from xbar.schema import build, param
 from xbar.schemadoc import documented
 from xbar.synapses.layout import zero_weight_conductance
-
-#: The most pulses one update may give a cell (``max_pulses``' upper bound): a million
-#: 10 us pulses are 10 s of programming, beyond any schedule a network makes.
-MAX_PULSES_PER_UPDATE = 1_000_000
 
 
 @documented
@@ -157,7 +154,11 @@ class SynapseConfig(WireTable):
         choices=("none", "v_half"),
     )
     pulse_amplitude_V: float = param(
-        0.0, "Programming pulse amplitude (0: the card's [pulse] value).", unit="V", lo=0
+        0.0,
+        "Programming pulse amplitude (0: the card's [pulse] value).",
+        unit="V",
+        lo=0,
+        hi=MAX_VOLTAGE_V,
     )
     pulse_width_s: float = param(
         0.0, "Programming pulse width (0: the card's [pulse] value).", unit="s", lo=0

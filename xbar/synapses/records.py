@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from xbar.errors import DataError
+from xbar.ranges import MAX_VOLTAGE_V
 
 #: What a pulse train was for: a rule's update, a decay phase, a verify correction, or the
 #: write disturb of a half-selected cell.
@@ -188,8 +189,8 @@ def check_schedule(
     a = values["amplitude_V"]
     _first_bad(table, ~np.isfinite(a), "amplitude_V", "amplitudes are finite", source)
     pulse = pol != 0  # a leak interval's amplitude is its gate bias
-    bad = pulse & (a < 0)
-    rule = "a pulse's amplitude is >= 0"
+    bad = pulse & ((a < 0) | (a > MAX_VOLTAGE_V))
+    rule = f"a pulse's amplitude is in [0, {MAX_VOLTAGE_V:g}] V"
     if amplitude_max_V is not None:
         bad |= pulse & (a > amplitude_max_V * (1 + 1e-12))
         rule = f"a pulse's amplitude is in [0, {amplitude_max_V:g}] V, the store's"
