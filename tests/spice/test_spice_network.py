@@ -189,3 +189,37 @@ def test_network_options_without_network_and_a_file_that_is_no_raw_exit_2(
     assert "not an ngspice raw file" in capsys.readouterr().err
     assert main([*args, str(tmp_path / "missing.raw")]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def _benchmark():
+    import importlib.util
+
+    path = REPO / "benchmarks" / "network_spice.py"
+    spec = importlib.util.spec_from_file_location("network_spice", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_benchmark_image_ranges():
+    import argparse
+
+    bench = _benchmark()
+    assert bench.image_range("0-3,7") == [0, 1, 2, 3, 7]
+    for bad in ("3-1", "x", "1-"):
+        with pytest.raises(argparse.ArgumentTypeError, match="--images"):
+            bench.image_range(bad)
+
+
+@pytest.mark.slow
+@pytest.mark.ngspice
+def test_benchmark_prints_the_tally_line(capsys):
+    _ngspice()
+    assert _benchmark().main(["--images", "3", "--workers", "1"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[0].startswith("image=3 spikes xbar=[")
+    assert re.fullmatch(
+        r"images=1 same_winner=[01] counts_equal=\d/9 counts_within_1=\d/9 netlist_kB=\d+ "
+        r"ngspice_s_per_image=[0-9.]+",
+        out[-1],
+    ), out[-1]
