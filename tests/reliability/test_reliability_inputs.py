@@ -389,9 +389,7 @@ def test_a_card_pulse_amplitude_beyond_the_voltage_range_is_refused(tmp_path):
     assert "[pulse]" in text
     head, tail = text.split("[pulse]", 1)
     lines = tail.split("\n")
-    lines = [
-        "amplitude_V = 1e9" if ln.strip().startswith("amplitude_V") else ln for ln in lines
-    ]
+    lines = ["amplitude_V = 1e9" if ln.strip().startswith("amplitude_V") else ln for ln in lines]
     bad = tmp_path / "card.toml"
     bad.write_text(head + "[pulse]" + "\n".join(lines))
     with pytest.raises(CardError, match="amplitude_V"):
