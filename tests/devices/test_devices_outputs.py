@@ -34,6 +34,25 @@ def test_csv_quotes_a_string_that_needs_it(tmp_path):
     assert back["v"].tolist() == [0.1, 0.2]
 
 
+def test_csv_in_chunks_by_threads_is_the_same_bytes_as_one_call(tmp_path, monkeypatch):
+    import xbar.commands.csvout as csvout
+
+    rng = np.random.default_rng(1)
+    n = 1037
+    frame = pd.DataFrame(
+        {"time_s": rng.random(n) * 1e5, "phase": np.arange(n) // 7, "g_S": rng.random(n) * 1e-5}
+    )
+    write_csv(frame, tmp_path / "one.csv")  # shorter than a chunk: one call
+    monkeypatch.setattr(csvout, "CHUNK_ROWS", 100)  # 11 chunks, threads, a window of 4
+    monkeypatch.setattr(csvout, "_cpus", lambda: 2)
+    write_csv(frame, tmp_path / "chunks.csv")
+    assert (tmp_path / "chunks.csv").read_bytes() == (tmp_path / "one.csv").read_bytes()
+    monkeypatch.setattr(csvout, "CHUNK_ROWS", 1)  # a quoted string in a later chunk: pandas
+    quoted = pd.DataFrame({"name": ["a", "b", "c,d"], "v": [1.0, 2.0, 3.0]})
+    write_csv(quoted, tmp_path / "q.csv")
+    assert pd.read_csv(tmp_path / "q.csv")["name"].tolist() == ["a", "b", "c,d"]
+
+
 def test_envelope_keeps_each_bins_extremes_in_order():
     rng = np.random.default_rng(1)
     x = np.arange(100_000.0)
@@ -53,3 +72,15 @@ def test_envelope_leaves_a_short_series_alone():
     x, y = np.arange(10.0), np.arange(10.0) ** 2
     xs, ys = envelope(x, y, max_points=100)
     assert xs is x and ys is y
+
+
+def test_many_shaded_phases_merge_below_the_figures_resolution():
+    from xbar.devices.plots import merged_spans
+
+    few = [(0.0, 1.0), (2.0, 1.0)]
+    assert merged_spans(few, 10.0, max_spans=5) == few
+    many = [(3.0 * k, 2.0) for k in range(100)]  # gaps of 1 on an axis of 300
+    out = merged_spans(many, 300.0, max_spans=10)  # gaps under 30 join: one span
+    assert out == [(0.0, 299.0)]
+    apart = [(0.0, 1.0), (50.0, 1.0), (51.5, 1.0), (200.0, 1.0)]
+    assert merged_spans(apart, 30.0, max_spans=3) == [(0.0, 1.0), (50.0, 2.5), (200.0, 1.0)]

@@ -14,6 +14,9 @@ MAX_CELLS_DRAWN = 50
 #: (a line of millions of samples looks the same at the figure's resolution and takes
 #: seconds to draw).
 MAX_POINTS_DRAWN = 20_000
+#: More stimulus phases than this are shaded as merged spans: two spans closer than
+#: ``1 / MAX_SPANS_DRAWN`` of the time axis (below the figure's pixel) are drawn as one.
+MAX_SPANS_DRAWN = 2_000
 
 
 def envelope(x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS_DRAWN):
@@ -37,6 +40,22 @@ def envelope(x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS_DRAWN):
     keep[i_hi[np.unique(which[i_hi], return_index=True)[1]]] = True
     keep[[0, n - 1]] = True
     return x[keep], y[keep]
+
+
+def merged_spans(spans: list[tuple[float, float]], t_end: float, max_spans: int = MAX_SPANS_DRAWN):
+    """``(start, width)`` spans in time order, those closer than ``t_end / max_spans`` joined
+    (unchanged when there are at most ``max_spans``)."""
+    if len(spans) <= max_spans:
+        return spans
+    gap = t_end / max_spans
+    out = [list(spans[0])]
+    for start, width in spans[1:]:
+        last = out[-1]
+        if start - (last[0] + last[1]) < gap:
+            last[1] = start + width - last[0]
+        else:
+            out.append([start, width])
+    return [tuple(s) for s in out]
 
 
 def _time_axis(t_end_s: float) -> tuple[float, str]:
@@ -64,6 +83,7 @@ def plot_trace(
         for a, p in zip(starts, phases, strict=True)
         if p.condition == stimulus
     ]
+    spans = merged_spans(spans, t_end / scale)
     if spans:  # one collection however many phases (was one patch a phase)
         ax.broken_barh(
             spans, (0, 1), transform=ax.get_xaxis_transform(), color="tab:orange", alpha=0.18, lw=0
