@@ -11,10 +11,10 @@ line per image (``image=K`` and the compare line) and then
 
     images=N same_winner=W counts_equal=E/M counts_within_1=C/M netlist_kB=… ngspice_s_per_image=…
 
-(``M`` = images x excitatory neurons; the time is ngspice's wall time per image, the mean over the
-images).  The comparator widths of ``circuits/xbar_lif.lib`` were chosen on test images 0-19 of
-the default run; ``--images 20-39`` is the held-out check.  Exits 0 with a message when ngspice is
-absent.
+(``M`` = images x excitatory neurons; the time is ngspice's wall time per image, the mean over
+the images, with ``--workers`` of them sharing the machine).  The comparator widths of
+``circuits/xbar_lif.lib`` were chosen on test images 0-19 of the default run; ``--images 20-39``
+is the held-out check.  Exits 0 with a message when ngspice is absent.
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ def image_range(text: str) -> list[int]:
         if hi < lo:
             raise argparse.ArgumentTypeError(f"--images: {part!r} runs backwards")
         out.extend(range(lo, hi + 1))
-    return out
+    return list(dict.fromkeys(out))  # each image once
 
 
 def one_rule_config(path: Path, rule: str, seed: int, folder: Path) -> Path:
@@ -95,9 +95,14 @@ def main(argv=None) -> int:
             cir, raw = folder / f"n{im.image}.cir", folder / f"n{im.image}.raw"
             cir.write_text(network_netlist(im.circuit).render())
             t0 = time.perf_counter()
-            subprocess.run(
-                [str(ngspice), "-b", "-r", str(raw), str(cir)], check=True, capture_output=True
+            proc = subprocess.run(
+                [str(ngspice), "-b", "-r", str(raw), str(cir)], capture_output=True, text=True
             )
+            if proc.returncode != 0:
+                raise RuntimeError(
+                    f"ngspice failed on image {im.image} (exit {proc.returncode}): "
+                    f"{proc.stderr.strip()[-2000:]}"
+                )
             wall = time.perf_counter() - t0
             (plot,) = [p for p in read_raw(raw) if "transient" in p.plotname.lower()]
             return compare_spikes(im, plot), wall, cir.stat().st_size

@@ -1,9 +1,10 @@
 """The ranges of physical quantities a user may give, one table for every config and command.
 
-An array config's ``[array]``, an experiment's ``[synapses]``, a device card's ``[pulse]``, a
-pulse schedule and ``xbar device simulate``'s options check their values against these bounds,
-so that the same quantity has the same limits wherever it is given.  Inside them double
-precision and the solvers stay accurate; outside them a value is a typo or a unit slip.
+An array config's ``[array]`` (resistances, conductances, read voltages), an experiment's
+``[synapses]`` (resistances, the pulse amplitude, ``max_pulses``), a device card's ``[pulse]``
+amplitude and a pulse schedule's amplitudes check their values against these bounds.  Inside
+them double precision and the solvers stay accurate; outside them a value is a typo or a unit
+slip.
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ MAX_RESISTANCE_OHM = 1e12
 MAX_CONDUCTANCE_S = 1e3
 #: Read and pulse voltages, V (magnitude).
 MAX_VOLTAGE_V = 1e6
-#: The most pulses one update may give a cell (``[synapses] max_pulses``' upper bound, and a
-#: schedule row's ``count``): a million 10 us pulses are 10 s of programming, beyond any
-#: schedule a network makes.
+#: The most pulses one update may give a cell (``[synapses] max_pulses``' upper bound): a
+#: million 10 us pulses are 10 s of programming, beyond any schedule a network makes.
 MAX_PULSES_PER_UPDATE = 1_000_000

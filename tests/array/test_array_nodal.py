@@ -543,7 +543,7 @@ def test_tiles_solved_in_threads_equal_one_after_another(monkeypatch):
     from xbar.array.nodal import transfer_matrices
 
     rng = np.random.default_rng(11)
-    shapes = [(40, 21), (40, 21), (17, 21), (12, 30)]  # wide sweeps of several sizes
+    shapes = [(40, 21), (40, 21), (17, 21), (12, 30), (50, 10)]  # wide sweeps, one tall
     solvers = [CrossbarSolver(_params(r, c), _rand(rng, r, c)[0]) for r, c in shapes]
     serial = [CrossbarSolver(s.params, s.g_S).transfer_matrix() for s in solvers]
     monkeypatch.setenv("XBAR_TILE_THREADS", "3")
@@ -562,5 +562,7 @@ def test_bad_tile_threads_names_the_variable(monkeypatch, value):
     from xbar.array.nodal import worker_threads
 
     monkeypatch.setenv("XBAR_TILE_THREADS", value)
-    with pytest.raises(ValueError, match="XBAR_TILE_THREADS must be a positive integer"):
+    from xbar.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="XBAR_TILE_THREADS.*positive integer"):
         worker_threads()

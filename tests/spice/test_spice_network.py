@@ -206,6 +206,7 @@ def test_benchmark_image_ranges():
 
     bench = _benchmark()
     assert bench.image_range("0-3,7") == [0, 1, 2, 3, 7]
+    assert bench.image_range("0-2,1") == [0, 1, 2]  # each image once
     for bad in ("3-1", "x", "1-"):
         with pytest.raises(argparse.ArgumentTypeError, match="--images"):
             bench.image_range(bad)

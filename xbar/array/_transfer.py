@@ -8,7 +8,8 @@ those holds the GIL, so the tiles of a tiled store could only be solved one afte
 Here the whole sweep is one numba kernel compiled with ``nogil=True`` that calls the same
 LAPACK and BLAS routines through SciPy's Cython exports (``scipy.linalg.cython_lapack``,
 ``cython_blas``), registered once as symbols for LLVM so that the kernel is cached on disk
-like every other; threads then solve tiles side by side (:func:`transfer_matrices`).
+like every other; threads then solve tiles side by side
+(:func:`xbar.array.nodal.transfer_matrices`).
 
 Every matrix is kept as a C-order array whose transpose is the Fortran matrix LAPACK sees;
 the Schur complements are symmetric, so only which triangle is valid needs care: LAPACK's

@@ -53,6 +53,7 @@ from xbar.array.reads import (
     kcl_residual,
     kcl_terms,
 )
+from xbar.errors import ConfigError
 
 __all__ = [
     "ZERO_END_FRACTION",
@@ -438,7 +439,14 @@ class CrossbarSolver:
 
 def worker_threads() -> int:
     """The threads :func:`transfer_matrices` uses at most: the CPUs this process may run on
-    (``XBAR_TILE_THREADS`` in the environment, a positive integer, overrides it)."""
+    (``XBAR_TILE_THREADS`` in the environment, a positive integer, overrides it; a sweep's
+    worker processes set it to 1).
+
+    Raises
+    ------
+    ConfigError
+        When ``XBAR_TILE_THREADS`` is not a positive integer.
+    """
     env = os.environ.get("XBAR_TILE_THREADS", "").strip()
     if env:
         try:
@@ -446,7 +454,7 @@ def worker_threads() -> int:
         except ValueError:
             n = 0
         if n < 1:
-            raise ValueError(f"XBAR_TILE_THREADS must be a positive integer, got {env!r}")
+            raise ConfigError(f"must be a positive integer, got {env!r}", field="XBAR_TILE_THREADS")
         return n
     try:
         return len(os.sched_getaffinity(0))
@@ -457,11 +465,16 @@ def worker_threads() -> int:
 def transfer_matrices(solvers: Sequence[CrossbarSolver]) -> list[np.ndarray]:
     """Each solver's :meth:`~CrossbarSolver.transfer_matrix`, several at once in threads.
 
-    The tiles of a tiled array are independent crossbars.  The line solver's elimination runs
-    without the GIL (:mod:`xbar.array._transfer`), so threads solve tiles side by side, each
-    with single-threaded BLAS (:func:`worker_threads` of them at most); the results are those
-    of solving them one after another, bit for bit.
+    The tiles of a tiled array are independent crossbars.  The line solver's wide elimination
+    (rows <= 2 cols, every tile of 128 or 196 rows by 102 columns) runs without the GIL
+    (:mod:`xbar.array._transfer`), so threads solve such tiles side by side, each with
+    single-threaded BLAS (:func:`worker_threads` of them at most); other paths (tall tiles,
+    the sparse fallback) take turns on the GIL and gain little.  Each solver owns its state;
+    with ``XBAR_PARALLEL`` unset the results are those of solving the tiles one after
+    another, bit for bit.
     """
+    if len(solvers) <= 1:
+        return [s.transfer_matrix() for s in solvers]
     n = min(len(solvers), worker_threads())
     if n <= 1:
         return [s.transfer_matrix() for s in solvers]

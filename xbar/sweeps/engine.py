@@ -128,7 +128,9 @@ def _record(result: dict, commit: str) -> dict:
 
 def _one_thread() -> None:
     """A worker process computes on one core: the workers, not threads inside each, share the
-    machine (numba's parallel kernels and BLAS would otherwise oversubscribe it)."""
+    machine (numba's parallel kernels, BLAS and a tiled store's tile threads would otherwise
+    oversubscribe it)."""
+    os.environ["XBAR_TILE_THREADS"] = "1"
     try:
         import numba
 
