@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from xbar.cli import main
@@ -87,3 +88,41 @@ def test_the_same_inputs_run_into_another_folder(tmp_path):
     assert load_sweep(tmp_path / "o" / "config.toml").base == str(
         (tmp_path / "st" / "config.toml").resolve()
     )
+
+
+def test_fig_s9b_report_pairs_asp_with_power_law_by_seed(tmp_path, capsys):
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "fig_s9b_report.py"
+    spec = importlib.util.spec_from_file_location("fig_s9b_report", path)
+    report = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(report)
+    rows = []
+    for preset, shift in (("paper", -0.3), ("tuned", 0.0)):
+        for seed in range(4):
+            base = 0.5 + 0.01 * seed
+            for rule, acc in (("asp", base + shift), ("powerlaw", base)):
+                rows.append(
+                    {
+                        "point_id": f"{preset}{seed}",
+                        "status": "done",
+                        "wall_s": 10.0,
+                        "asp.preset": preset,
+                        "seed": seed,
+                        "rule": rule,
+                        "acc_seen": acc,
+                        "acc_seen_cl": acc,
+                        "decay_removed_winners": 0.4 if preset == "paper" else 0.1,
+                    }
+                )
+    pd.DataFrame(rows).to_csv(tmp_path / "results.csv", index=False)
+    assert report.main([str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    # a constant per-seed difference: its mean exactly, a zero-width interval; the means of
+    # 0.50..0.53 have the half-width t(0.975, 3) * sd / 2 = 3.182 * 0.01291 / 2 = 0.021
+    assert (
+        "| paper | acc_seen | 0.215 ± 0.021 | 0.515 ± 0.021 | -0.300 [-0.300, -0.300] (n=4)" in out
+    )
+    assert "| tuned | acc_seen | 0.515 ± 0.021 | 0.515 ± 0.021 | +0.000 [+0.000, +0.000]" in out
+    assert "ASP paper − tuned, acc_seen: -0.300 [-0.300, -0.300] (n=4)" in out
+    assert "compute: 0.0 h" in out
