@@ -90,13 +90,12 @@ def _learnt(args: argparse.Namespace):
 
 def cmd_network_netlist(args: argparse.Namespace) -> int:
     """``xbar netlist DIR/config.toml --network --image K --out NET.cir``."""
-    from xbar.commands.netsize import check_netlist_size
+    from xbar.commands.netsize import check_max_mb, check_netlist_size
     from xbar.spice.network import network_netlist
 
     if args.out.resolve() == args.config.resolve():
         raise ConfigError("--out would overwrite the config", source=str(args.out), field="--out")
-    if not np.isfinite(args.max_mb) or args.max_mb <= 0:
-        raise ConfigError(f"--max-mb ({args.max_mb!r}) must be a finite size > 0")
+    check_max_mb(args.max_mb)  # before the run is trained again
     _, im = _learnt(args)
     c = im.circuit
     spikes = sum(s.size for s in c.input_steps)

@@ -12,10 +12,15 @@ NETLIST_MAX_MB = 200.0
 NETLIST_BYTES_PER_CELL = 120
 
 
-def check_netlist_size(rows: int, cols: int, extra_bytes: float, max_mb: float) -> None:
-    """Refuse, before it is built, a netlist estimated above ``max_mb``."""
+def check_max_mb(max_mb: float) -> None:
+    """Refuse a ``--max-mb`` that is no size (callers check it before any work)."""
     if not (math.isfinite(max_mb) and max_mb > 0):
         raise ConfigError(f"--max-mb ({max_mb!r}) must be a finite size > 0")
+
+
+def check_netlist_size(rows: int, cols: int, extra_bytes: float, max_mb: float) -> None:
+    """Refuse, before it is built, a netlist estimated above ``max_mb``."""
+    check_max_mb(max_mb)
     mb = (NETLIST_BYTES_PER_CELL * rows * cols + extra_bytes) / 1e6
     if mb > max_mb:
         raise ConfigError(
