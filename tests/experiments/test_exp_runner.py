@@ -173,3 +173,14 @@ def test_run_help_defines_the_metrics():
         assert re.search(rf"^  {re.escape(name)}[ ,]", text, re.M), name
     assert re.search(r"^  acc_seen after task 0$", text, re.M)
     assert max(len(line) for line in text.splitlines()) <= 80
+
+
+def test_seen_classes_in_order_of_first_appearance():
+    from types import SimpleNamespace
+
+    from xbar.experiments.runner import seen_classes
+
+    tasks = [SimpleNamespace(classes=c) for c in ([0, 1], [1, 2], [0, 3])]
+    assert seen_classes(tasks, -1) == []
+    assert seen_classes(tasks, 0) == [0, 1]
+    assert seen_classes(tasks, 2) == [0, 1, 2, 3]

@@ -22,7 +22,7 @@ import numpy as np
 from xbar.array.params import CrossbarParams
 from xbar.errors import ConfigError, DataError
 from xbar.experiments.config import ExperimentConfig
-from xbar.experiments.runner import _per_class, iter_tasks, prepare_data
+from xbar.experiments.runner import _per_class, iter_tasks, prepare_data, seen_classes
 from xbar.spice.network import LIFParams, NetworkCircuit, TileCircuit
 
 
@@ -106,10 +106,7 @@ def selectors(
 
 def _test_images(cfg: ExperimentConfig, data, task: int) -> np.ndarray:
     """The test images (indices into the test split) evaluated after ``task``, in order."""
-    seen: list[int] = []
-    for t in cfg.tasks[: task + 1]:
-        seen += [c for c in t.classes if c not in seen]
-    return _per_class(data.test, seen, cfg.test_per_class)
+    return _per_class(data.test, seen_classes(cfg.tasks, task), cfg.test_per_class)
 
 
 def learnt_images(

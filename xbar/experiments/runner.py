@@ -81,6 +81,15 @@ def _per_class(ds: Dataset, classes, limit: int) -> np.ndarray:
     return np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64)
 
 
+def seen_classes(tasks, through: int) -> list[int]:
+    """The classes of ``tasks[0 .. through]`` in the order they first appear (what a run has
+    been shown after task ``through``; none for ``through = -1``)."""
+    seen: list[int] = []
+    for t in tasks[: through + 1]:
+        seen += [c for c in t.classes if c not in seen]
+    return seen
+
+
 def evaluate(
     net: Network,
     train: Dataset,
@@ -416,7 +425,6 @@ def iter_tasks(
     # the continual-learning readout's own stream: the refitted readout's draws stay
     # what they were without it
     rng_cl = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(5,)))
-    seen: list[int] = []
     prev_assignments = np.full(net.params.n_exc, -1)
     for k, task in enumerate(cfg.tasks):
         idx = task_indices(train, task, rng=rng_order)
@@ -424,8 +432,8 @@ def iter_tasks(
         net.decay_tally(reset=True)
         net.train(train.images[idx], rng=rng_train, progress=on_images)
         lam_task, removed_task = net.decay_tally()
-        before = list(seen)
-        seen += [c for c in task.classes if c not in seen]
+        before = seen_classes(cfg.tasks, k - 1)
+        seen = seen_classes(cfg.tasks, k)
         acc, assignments, t_lab, pred = evaluate(
             net,
             train,
