@@ -191,6 +191,34 @@ def test_transfer_matrix_gives_the_reads():
     np.testing.assert_allclose(s._lines.read(np.eye(30)), t, rtol=1e-10, atol=1e-22)
 
 
+@pytest.mark.parametrize("n", [1, 5, 32, 33, 64, 102, 203])
+def test_blocked_triangular_inverse_is_the_inverse(n):
+    # the halving reaches one, two and three levels below TRTRI_BLOCK = 32
+    from xbar.array._transfer import invert_lower
+
+    rng = np.random.default_rng(n)
+    lower = np.tril(rng.uniform(-1, 1, (n, n))) + n * np.eye(n)
+    a = np.array(lower.T, order="C")  # the C array whose transpose LAPACK sees
+    other = np.tril(np.ones((n, n), dtype=bool), -1)  # LAPACK's upper triangle: untouched
+    before = a.copy()
+    chars = np.array([ord("L"), ord("N"), ord("R")], dtype=np.uint8)
+    info = invert_lower(a, n, chars, np.zeros(5, dtype=np.int32), np.zeros(2))
+    assert info == 0
+    np.testing.assert_allclose(np.triu(a).T @ lower, np.eye(n), atol=1e-13)
+    np.testing.assert_array_equal(a[other], before[other])
+
+
+def test_wide_transfer_matrix_with_many_columns_gives_the_reads():
+    # cols > 2 * 32: the Schur inverses go through the blocked triangular inverse
+    rng = np.random.default_rng(12)
+    g, v = _rand(rng, 45, 70, n=3)
+    s = CrossbarSolver(_params(45, 70), g)
+    direct = s._lines.read(np.eye(45))
+    np.testing.assert_allclose(s.transfer_matrix(), direct, rtol=1e-10, atol=1e-22)
+    ref = CrossbarSolver(_params(45, 70), g, method="sparse").read(v)
+    np.testing.assert_allclose(v @ s.transfer_matrix(), ref, rtol=1e-10)
+
+
 def test_update_columns_equals_rebuild():
     rng = np.random.default_rng(6)
     g, v = _rand(rng, 20, 24)

@@ -269,33 +269,40 @@ def schur_block(inv, e, g, db, gb2, p_prev, first, sigma, h, g_d):  # pragma: no
 
     With ``Z = (T_i + D_i)^-1`` from the word line's factors ``inv, e`` (row ``i``),
     ``sigma = diag(db + g) - D Z D - gb2 * p_prev`` (the last term unless ``first``) and
-    ``h = g_d * g * Z[:, 0]``.  ``Z`` is symmetric; its column ``k`` is the solve with the
-    unit vector ``e_k``, computed here into ``sigma``'s row ``k`` directly.
+    ``h = g_d * g * Z[:, 0]``.  Only ``sigma``'s upper triangle (``sigma[k, j]``, ``j >= k``:
+    the lower triangle LAPACK sees in the Fortran transpose) is written, and only
+    ``p_prev``'s upper triangle is read.
+
+    ``Z`` is the inverse of a symmetric tridiagonal matrix, so its entries factor: the solve
+    with ``e_k`` is ``y_j = inv_k e_{k+1}...e_j`` forwards, then ``x_j = y_j + e_j x_{j+1}``
+    backwards, so ``Z[j, k] = inv_k s_j e_{k+1}...e_j`` for ``j >= k`` with ``s_{c-1} = 1``,
+    ``s_j = 1 + e_j e_{j+1} s_{j+1}`` (each ``s_j >= 1``).  Down a column of the upper
+    triangle ``Z[k, j] = Z[k, j-1] phi_j`` with ``phi_j = e_j s_j / s_{j-1}`` for every
+    ``k < j``: one vector product per column, no recursion per entry.
     """
     c = g.size
-    col = np.empty(c)
-    for k in range(c):
-        # forward recursion of the solve with e_k: zero before k
-        for j in range(k):
-            col[j] = 0.0
-        y = inv[k]
-        col[k] = y
-        for j in range(k + 1, c):
-            y = e[j] * y
-            col[j] = y
-        # backward recursion
-        x = col[c - 1]
-        for j in range(c - 2, -1, -1):
-            x = col[j] + e[j] * x
-            col[j] = x
-        gk = g[k]
-        for j in range(c):
-            sigma[k, j] = -gk * col[j] * g[j]
-        sigma[k, k] += gk + db[k]
-        h[k] = g_d * gk * col[0]
+    s = np.empty(c)
+    s[c - 1] = 1.0
+    for j in range(c - 2, -1, -1):
+        s[j] = 1.0 + e[j] * e[j + 1] * s[j + 1]
+    z = np.empty(c)  # z[k] = Z[k, j] for k <= j, as j advances
+    gz = np.empty(c)
+    for j in range(c):
+        if j > 0:
+            phi = e[j] * s[j] / s[j - 1]
+            for k in range(j):
+                z[k] *= phi
+        z[j] = inv[j] * s[j]
+        gj = g[j]
+        for k in range(j + 1):
+            gz[k] = -g[k] * z[k] * gj
+        for k in range(j + 1):
+            sigma[k, j] = gz[k]
+        sigma[j, j] += gj + db[j]
+        h[j] = g_d * gj * z[0]
     if not first:
         for k in range(c):
-            for j in range(c):
+            for j in range(k, c):
                 sigma[k, j] -= gb2 * p_prev[k, j]
 
 

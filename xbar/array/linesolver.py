@@ -377,7 +377,7 @@ class LineSolver:
         schur_block = _lines.get("schur_block")
         P = np.zeros((C, C))
         for i in range(R):
-            # sigma is symmetric: its C-order fill is its Fortran-order transpose
+            # the upper triangle of sigma.T (C order) is the lower one dpotrf reads
             schur_block(
                 self.winv[i],
                 self.we[i],
