@@ -391,14 +391,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     trace, cycles = simulate_protocol(cells, phases, points_per_phase=args.points)
-    if args.cells is None:
-        trace = trace.drop(columns="cell")
-        cycles = cycles.drop(columns="cell")
+    if args.cells is None:  # one nominal cell: no cell column (dropped in place, not copied)
+        del trace["cell"]
+        del cycles["cell"]
     write_csv(trace, args.out / "trace.csv")
     write_csv(cycles, args.out / "cycles.csv")
     stimulus = card.sno.stimulus if card.model == "sno" else None
     plot_trace(
-        trace.assign(cell=trace.get("cell", 0)),
+        trace,
         phases,
         stimulus,
         args.out / "trace.png",

@@ -68,7 +68,8 @@ def _time_axis(t_end_s: float) -> tuple[float, str]:
 def plot_trace(
     trace: pd.DataFrame, phases: list[Phase], stimulus: str | None, path: Path, *, title: str
 ) -> None:
-    """Conductance against time with the stimulus phases shaded (cf. the paper's Fig. 2b, S2)."""
+    """Conductance against time with the stimulus phases shaded (cf. the paper's Fig. 2b, S2);
+    ``trace`` has the columns ``time_s, conductance_S`` and, for several cells, ``cell``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -88,11 +89,14 @@ def plot_trace(
         ax.broken_barh(
             spans, (0, 1), transform=ax.get_xaxis_transform(), color="tab:orange", alpha=0.18, lw=0
         )
-    cells = trace["cell"].unique()
+    t_all = trace["time_s"].to_numpy()
+    g_all = trace["conductance_S"].to_numpy()
+    cell = trace["cell"].to_numpy() if "cell" in trace else np.zeros(t_all.size, np.int64)
+    cells = pd.unique(cell)
     many = len(cells) > 1
     for c in cells[:MAX_CELLS_DRAWN]:
-        d = trace[trace["cell"] == c]
-        t_drawn, g_drawn = envelope(d["time_s"].to_numpy(), d["conductance_S"].to_numpy())
+        mine = cell == c if many else slice(None)
+        t_drawn, g_drawn = envelope(t_all[mine], g_all[mine])
         ax.plot(
             t_drawn / scale,
             g_drawn * 1e6,

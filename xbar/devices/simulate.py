@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pandas as pd
 
@@ -19,13 +20,27 @@ def phase_sample_offsets_s(duration_s: float, points: int) -> np.ndarray:
     return np.unique(np.concatenate([linear, early]))
 
 
-def _phase_starts(cells: CellArray, phases: list[Phase]) -> list[tuple[dict, np.ndarray]]:
-    """Each phase's start state and time since the last pulse (per cell, flat), the cells
-    advanced to the protocol's end.  A phase relaxes each state variable by an affine map
-    ``x -> a x + b`` (exponential relaxation toward a target): the maps of all phases of one
-    condition come from two relaxations (of the states 0 and 1, every duration at once), checked
-    on a third, and are chained phase by phase; a kinetics that is not affine is relaxed phase
-    by phase instead."""
+@numba.njit(cache=True)
+def _chain_affine(a, b, x0, out):  # pragma: no cover
+    """``out[i]`` the state at phase ``i``'s start: ``out[0] = x0``, ``out[i+1] = a[i] out[i] +
+    b[i]`` (``(phases, cells)``); returns the state after the last phase."""
+    x = x0.copy()
+    for i in range(a.shape[0]):
+        for c in range(x.size):
+            out[i, c] = x[c]
+            x[c] = a[i, c] * x[c] + b[i, c]
+    return x
+
+
+def _phase_starts(
+    cells: CellArray, phases: list[Phase]
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Each phase's start state and time since the last pulse, ``(phases, cells)`` arrays (the
+    state one per state variable), the cells advanced to the protocol's end.  A phase relaxes
+    each state variable by an affine map ``x -> a x + b`` (exponential relaxation toward a
+    target): the maps of all phases of one condition come from two relaxations (of the states 0
+    and 1, every duration at once), checked on a third, and are chained phase by phase in one
+    compiled loop; a kinetics that is not affine is relaxed phase by phase instead."""
     n = cells.size
     keys = list(cells.state)
     P = len(phases)
@@ -34,8 +49,9 @@ def _phase_starts(cells: CellArray, phases: list[Phase]) -> list[tuple[dict, np.
     b = {k: np.empty((P, n)) for k in keys}
     probe = np.random.default_rng(0).uniform(0.1, 0.9, n)
     affine = True
-    for condition in dict.fromkeys(ph.condition for ph in phases):
-        idx = np.array([i for i, ph in enumerate(phases) if ph.condition == condition])
+    condition_of = np.array([ph.condition for ph in phases], dtype=object)
+    for condition in dict.fromkeys(condition_of):
+        idx = np.flatnonzero(condition_of == condition)
         dt = dur[idx][:, None]
         at = {
             v: cells.relaxed_state({k: np.full((1, n), v) for k in keys}, dt, condition)
@@ -48,22 +64,23 @@ def _phase_starts(cells: CellArray, phases: list[Phase]) -> list[tuple[dict, np.
             a[k][idx], b[k][idx] = a0, b0
             scale = np.maximum(np.abs(a0) + np.abs(b0), 1e-300)
             affine &= bool(np.all(np.abs(a0 * probe + b0 - check[k]) <= 1e-12 * scale))
-    starts = []
-    t_since = np.broadcast_to(cells.t_since_pulse_s, cells.shape).reshape(n).astype(float)
+    t0 = np.broadcast_to(cells.t_since_pulse_s, cells.shape).reshape(n).astype(float)
+    # added phase by phase, as relaxing the cells adds each duration
+    t_since = np.cumsum(np.vstack([t0[None, :], np.repeat(dur[:, None], n, axis=1)]), axis=0)
+    starts = {k: np.empty((P, n)) for k in keys}
     if not affine:
-        for ph in phases:
-            state = {k: v.reshape(n).copy() for k, v in cells.state.items()}
-            starts.append((state, np.broadcast_to(cells.t_since_pulse_s, cells.shape).reshape(n)))
+        for i, ph in enumerate(phases):
+            for k, v in cells.state.items():
+                starts[k][i] = np.broadcast_to(v, cells.shape).reshape(n)
             cells.relax(ph.duration_s, ph.condition)
-        return starts
-    x = {k: np.asarray(v, dtype=float).reshape(n).copy() for k, v in cells.state.items()}
-    for i in range(P):
-        starts.append((dict(x), t_since))
-        x = {k: a[k][i] * x[k] + b[k][i] for k in keys}
-        t_since = t_since + dur[i]
-    cells.state = {k: x[k].reshape(cells.shape).astype(cells.state[k].dtype) for k in keys}
-    cells.t_since_pulse_s = t_since.reshape(cells.shape)
-    return starts
+        return starts, t_since[:-1]
+    ends = {}
+    for k, v in cells.state.items():
+        x0 = np.array(np.broadcast_to(v, cells.shape), dtype=float).reshape(n)
+        ends[k] = _chain_affine(a[k], b[k], x0, starts[k])
+    cells.state = {k: ends[k].reshape(cells.shape).astype(cells.state[k].dtype) for k in keys}
+    cells.t_since_pulse_s = t_since[-1].reshape(cells.shape)
+    return starts, t_since[:-1]
 
 
 def simulate_protocol(
@@ -95,67 +112,62 @@ def simulate_protocol(
     g0 = cells.conductance().reshape(n).copy()
     # the state at each phase's start: each phase's kinetics are exact exponentials, an affine
     # map of each state variable (probed once per condition for all its phases), chained
-    starts = _phase_starts(cells, phases)
-    offsets_of: dict[float, np.ndarray] = {}
-    samples: list[np.ndarray | None] = [None] * len(phases)
-    groups: dict[tuple[str, float], list[int]] = {}
-    for i, ph in enumerate(phases):
-        groups.setdefault((ph.condition, ph.duration_s), []).append(i)
-    for (condition, duration), members in groups.items():
-        offsets = offsets_of.setdefault(
-            duration, phase_sample_offsets_s(duration, points_per_phase)
-        )
-        for lo in range(0, len(members), 4096):  # bounded memory: 4096 phases at a time
-            chunk = members[lo : lo + 4096]
-            state = {
-                k: np.stack([starts[i][0][k] for i in chunk])[:, None, :] for k in starts[0][0]
-            }
-            t_since = np.stack([starts[i][1] for i in chunk])[:, None, :]
-            g = cells.present_after(state, t_since, offsets[None, :, None], condition)
-            for j, i in enumerate(chunk):
-                samples[i] = g[j]
+    starts, t_since = _phase_starts(cells, phases)
+    durations = np.array([ph.duration_s for ph in phases])
     names = sorted({ph.condition for ph in phases})
     code = {c: k for k, c in enumerate(names)}
-    sizes = np.array([offsets_of[ph.duration_s].size for ph in phases])
-    starts_s = np.concatenate([[0.0], np.cumsum([ph.duration_s for ph in phases])])
+    phase_code = np.array([code[ph.condition] for ph in phases], dtype=np.int64)
+    offsets_of = {d: phase_sample_offsets_s(d, points_per_phase) for d in np.unique(durations)}
+    sizes = np.array([offsets_of[d].size for d in durations])
+    first_row = 1 + np.concatenate([[0], np.cumsum(sizes)[:-1]])  # row 0: the initial state
+    g = np.empty((1 + int(sizes.sum()), n))
+    g[0] = g0
+    # phases of one condition and duration share their sample offsets: sampled together
+    group_of = phase_code * len(offsets_of) + np.searchsorted(list(offsets_of), durations)
+    for group in np.unique(group_of):
+        members = np.flatnonzero(group_of == group)
+        condition = names[phase_code[members[0]]]
+        offsets = offsets_of[durations[members[0]]]
+        for lo in range(0, members.size, 4096):  # bounded memory: 4096 phases at a time
+            chunk = members[lo : lo + 4096]
+            state = {k: v[chunk][:, None, :] for k, v in starts.items()}
+            g_chunk = cells.present_after(
+                state, t_since[chunk][:, None, :], offsets[None, :, None], condition
+            )
+            g[(first_row[chunk][:, None] + np.arange(offsets.size)).reshape(-1)] = g_chunk.reshape(
+                -1, n
+            )
+    starts_s = np.concatenate([[0.0], np.cumsum(durations)])
     t = np.concatenate(
         [
             [0.0],
-            np.repeat(starts_s[:-1], sizes)
-            + np.concatenate([offsets_of[ph.duration_s] for ph in phases]),
+            np.repeat(starts_s[:-1], sizes) + np.concatenate([offsets_of[d] for d in durations]),
         ]
     )
-    cond_codes = np.concatenate(
-        [[code[phases[0].condition]], np.repeat([code[ph.condition] for ph in phases], sizes)]
-    )
-    conds = np.array(names, dtype=object)[cond_codes]
-    g = np.concatenate([g0[None, :], *samples], axis=0)
-    ends = np.array([x[-1] for x in samples])  # (phases, cells)
+    cond_codes = np.concatenate([[phase_code[0]], np.repeat(phase_code, sizes)])
+    ends = g[first_row + sizes - 1]  # (phases, cells)
     begins = np.concatenate([g0[None, :], ends[:-1]])
-    bounds = [(i, ph.condition, starts_s[i], begins[i], ends[i]) for i, ph in enumerate(phases)]
     trace = pd.DataFrame(
         {
             "time_s": np.repeat(t, n),
-            "condition": np.repeat(conds, n),
+            "condition": pd.Categorical.from_codes(np.repeat(cond_codes, n), categories=names),
             "conductance_S": g.reshape(-1),
             "response": ((g0[None, :] - g) / g0[None, :]).reshape(-1),
             "cell": np.tile(np.arange(n), t.size),
         }
     )
     stimulus = cells.card.sno.stimulus if cells.card.model == "sno" else None
-    stim = [b for b in bounds if b[1] == stimulus]
-    if stim:
-        gs = np.array([b[3] for b in stim])  # (phases, cells)
-        ge = np.array([b[4] for b in stim])
-        rs, re_ = (g0 - gs) / g0, (g0 - ge) / g0
+    stim = np.flatnonzero(phase_code == code[stimulus]) if stimulus in code else np.empty(0, int)
+    if stim.size:
+        rs, re_ = (g0 - begins[stim]) / g0, (g0 - ends[stim]) / g0
         cycles = pd.DataFrame(
             {
-                "phase": np.repeat([b[0] for b in stim], n),
-                "start_s": np.repeat([b[2] for b in stim], n),
+                "phase": np.repeat(stim, n),
+                "start_s": np.repeat(starts_s[stim], n),
                 "response_start": rs.reshape(-1),
                 "response_end": re_.reshape(-1),
                 "delta": (re_ - rs).reshape(-1),
-                "cell": np.tile(np.arange(n), len(stim)),
+                "cell": np.tile(np.arange(n), stim.size),
             }
         )
     else:
