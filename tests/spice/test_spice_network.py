@@ -105,7 +105,7 @@ def test_netlist_names_every_neuron_and_the_clock(fig3_images):
         (["--seed", "7"], "--seed"),
         (["--task", "3"], "--task"),
         (["--image", "100000"], "--image"),
-        (["--tile", "0"], "--tile"),
+        (["--tile", "1"], "--tile"),  # the digits run has one array
     ],
 )
 def test_bad_selectors_exit_2_naming_the_option(fig3_config, tmp_path, capsys, extra, field):
@@ -116,6 +116,86 @@ def test_bad_selectors_exit_2_naming_the_option(fig3_config, tmp_path, capsys, e
     err = capsys.readouterr().err
     assert err.startswith("xbar: error:") and field in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "n.cir").exists()
+
+
+def _tiled_nodal(fig3_config: Path, tmp_path: Path) -> Path:
+    """The digits run over two 32-row tiles read by nodal analysis with 2.5 ohm wires."""
+    text = fig3_config.read_text()
+    assert 'read = "ideal"' in text
+    text = text.replace(
+        'read = "ideal"',
+        'read = "nodal"\ntile_rows = 32\nr_wire_row = 2.5\nr_wire_col = 2.5\nr_driver = 1.0\n'
+        "r_sense = 1.0",
+    )
+    path = tmp_path / "tiled.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.slow
+def test_tile_k_at_circuit_level_and_the_others_as_exact_transfer_matrices(
+    fig3_config, tmp_path, capsys
+):
+    from xbar.array import CrossbarSolver
+
+    cfg = load_config(_tiled_nodal(fig3_config, tmp_path))
+    (full,) = learnt_images(cfg, [0])
+    (one,) = learnt_images(cfg, [0], tile=0)
+    assert [t.transfer_S is None for t in full.circuit.tiles] == [True, True]
+    t0, t1 = one.circuit.tiles
+    assert t0.transfer_S is None
+    # tile 1 is its nodal transfer matrix: wires make it differ from the cells themselves
+    T = CrossbarSolver(t1.params, t1.g_S).transfer_matrix()
+    np.testing.assert_array_equal(t1.transfer_S, T)
+    assert np.max(np.abs(T - t1.g_S)) > 1e-3 * np.max(t1.g_S)
+    # the same network, the same xbar spikes; the netlists differ in how tile 1 is written
+    assert np.array_equal(one.counts, full.counts)
+    assert one.circuit.title != full.circuit.title
+    text = network_netlist(one.circuit).render()
+    assert "\nxc_t0_0_0 " in text and "\nxc_t1_" not in text and "\nrw_t1_" not in text
+    assert text.count("\ng_t1_") == np.count_nonzero(T)
+    assert "\ng_t0_" not in text
+    # a tile the run does not have: exit 2 naming --tile and the tiles there are
+    args = ["netlist", str(tmp_path / "tiled.toml"), "--network", "--image", "0"]
+    assert main([*args, "--tile", "2", "--out", str(tmp_path / "n.cir")]) == 2
+    err = capsys.readouterr().err
+    assert "--tile" in err and "0 .. 1" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.ngspice
+def test_a_tile_as_its_transfer_matrix_gives_the_circuits_column_currents_in_ngspice():
+    from xbar.array import CrossbarParams, CrossbarSolver
+    from xbar.resources import circuits_dir
+    from xbar.spice import available
+    from xbar.spice.crossbar import TIGHT_OPTIONS, add_array, add_transfer
+    from xbar.spice.netlist import Netlist
+    from xbar.spice.ngspice import run_netlist
+
+    if not available():
+        _ngspice()
+    rng = np.random.default_rng(3)
+    p = CrossbarParams(12, 7, "1T1R", 2.5, 2.5, 1.0, 1.0, 1000.0)
+    g = rng.uniform(1e-6, 1e-3, (12, 7))
+    g[3, 4] = 0.0  # an open cell
+    v = rng.uniform(0.0, 0.3, 12)
+    drives = {i: f"dc {float(v[i])!r}" for i in range(12)}
+    currents = []
+    for reduced in (False, True):
+        net = Netlist("transfer check")
+        net.add_library("circuits/xbar_cells.lib", (circuits_dir() / "xbar_cells.lib").read_text())
+        net.options.update(TIGHT_OPTIONS)
+        if reduced:
+            sense = add_transfer(net, CrossbarSolver(p, g).transfer_matrix(), drives, prefix="t0_")
+        else:
+            sense = add_array(net, p, g, drives, prefix="t0_")
+        for j, node in enumerate(sense):
+            net.add(f"vsense_t0_{j}", (node, "0"), "dc 0")
+        net.analyses.append(".op")
+        vec = run_netlist(net.render())
+        currents.append(np.array([vec[f"i(vsense_t0_{j})"][0] for j in range(7)]))
+    ref = CrossbarSolver(p, g).read(v)
+    np.testing.assert_allclose(currents[0], ref, rtol=1e-9)
+    np.testing.assert_allclose(currents[1], currents[0], rtol=1e-9)
 
 
 def test_network_needs_a_device_config(tmp_path, capsys):

@@ -138,7 +138,8 @@ def register(subparsers) -> None:
         metavar="K",
         help="the tile to write, numbered row by row from 0: of an array config's [array] "
         "tile_rows/tile_cols, or with --schedule of a tiled device run (required when "
-        "there are several tiles)",
+        "there are several tiles); with --network, the one tile written at circuit level, "
+        "every other tile as its exact transfer matrix (default: every tile at circuit level)",
     )
     net.add_argument(
         "--rule",

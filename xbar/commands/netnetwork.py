@@ -60,7 +60,7 @@ def register_compare(subparsers) -> None:
         "--tile",
         type=int,
         metavar="K",
-        help="refused: a network netlist holds every tile of the run (default: none)",
+        help="the --tile the netlist was written with (default: none, every tile at circuit level)",
     )
     cmp.add_argument(
         "--raw", type=Path, required=True, metavar="RAW", help="ngspice's raw file; required"
@@ -74,16 +74,17 @@ def _learnt(args: argparse.Namespace):
 
     if not args.network:
         raise ConfigError("give --network (the only netlist compared)", field="--network")
-    if args.tile is not None:
-        raise ConfigError(
-            "--tile selects one array; a --network netlist holds every tile of the run",
-            field="--tile",
-        )
     if args.image is None:
         raise ConfigError("--network needs --image K (a test image)", field="--image")
     cfg = load_config(args.config)
     (im,) = learnt_images(
-        cfg, [args.image], rule=args.rule, seed=args.seed, task=args.task, source=str(args.config)
+        cfg,
+        [args.image],
+        rule=args.rule,
+        seed=args.seed,
+        task=args.task,
+        tile=args.tile,
+        source=str(args.config),
     )
     return cfg, im
 
@@ -99,7 +100,7 @@ def cmd_network_netlist(args: argparse.Namespace) -> int:
     _, im = _learnt(args)
     c = im.circuit
     spikes = sum(s.size for s in c.input_steps)
-    cells = sum(t.g_S.size for t in c.tiles)
+    cells = sum(t.g_S.size for t in c.tiles)  # a reduced tile: one VCCS line a cell
     check_netlist_size(
         cells, 1, BYTES_PER_SPIKE * spikes * len(c.tiles) + BYTES_PER_NEURON * c.n_exc, args.max_mb
     )
@@ -108,12 +109,18 @@ def cmd_network_netlist(args: argparse.Namespace) -> int:
     with open(args.out, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(text)
     print(
-        f"wrote {args.out}: {len(c.tiles)} array(s), {c.n_inputs} inputs, {c.n_exc} excitatory "
-        f"neurons, test image {im.image} (class {im.label}), {spikes} input spikes in "
-        f"{c.t_present_s:g} s; xbar's spikes {im.counts.tolist()}; run it with: "
+        f"wrote {args.out}: {len(c.tiles)} array(s){_reduced(c)}, {c.n_inputs} inputs, "
+        f"{c.n_exc} excitatory neurons, test image {im.image} (class {im.label}), {spikes} "
+        f"input spikes in {c.t_present_s:g} s; xbar's spikes {im.counts.tolist()}; run it with: "
         f"ngspice -b -r {args.out.with_suffix('.raw')} {args.out}"
     )
     return 0
+
+
+def _reduced(c) -> str:
+    """How many of the circuit's tiles are written as their transfer matrices ('' if none)."""
+    n = sum(t.transfer_S is not None for t in c.tiles)
+    return f" ({n} as transfer matrices)" if n else ""
 
 
 def winner(counts: np.ndarray, times) -> int:

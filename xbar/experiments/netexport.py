@@ -19,11 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xbar.array.nodal import CrossbarSolver
 from xbar.array.params import CrossbarParams
 from xbar.errors import ConfigError, DataError
 from xbar.experiments.config import ExperimentConfig
 from xbar.experiments.runner import _per_class, iter_tasks, prepare_data, seen_classes
 from xbar.spice.network import LIFParams, NetworkCircuit, TileCircuit
+from xbar.synapses.tiles import TileGrid
 
 
 @dataclass(frozen=True)
@@ -116,6 +118,7 @@ def learnt_images(
     rule: str | None = None,
     seed: int | None = None,
     task: int | None = None,
+    tile: int | None = None,
     source: str = "<config>",
 ) -> list[LearntImage]:
     """Run ``(rule, seed)`` of ``cfg`` up to the end of ``task`` and take test ``images``.
@@ -128,6 +131,9 @@ def learnt_images(
         Indices among the test images evaluated after ``task`` (``0 ..`` their count - 1).
     rule, seed, task
         The run (:func:`selectors`).
+    tile
+        ``None``: every tile at circuit level; else only tile ``tile`` is, and every other
+        tile is its exact transfer matrix (:func:`network_circuit`).
     source
         The config's file, for messages.
 
@@ -142,9 +148,20 @@ def learnt_images(
         A bad selector (:func:`selectors`).
     DataError
         An image index outside the test images (field ``--image``).
+    InputError
+        A tile the run's arrays do not have (field ``--tile``).
     """
     rule, seed, task = selectors(cfg, rule=rule, seed=seed, task=task, source=source)
     data = prepare_data(cfg)
+    if tile is not None:  # checked before the run is trained again
+        syn = cfg.synapses
+        TileGrid.create(
+            data.data.n_pixels,
+            cfg.network.n_exc,
+            differential=syn.mapping == "differential",
+            tile_rows=syn.tile_rows,
+            tile_cols=syn.tile_cols,
+        ).check_tile(tile, field="--tile")
     t_idx = _test_images(cfg, data, task)
     for k in images:
         if not 0 <= k < t_idx.size:
@@ -176,7 +193,7 @@ def learnt_images(
     w_read = network.store.read_weights()
     for k in images:
         ptr, inp, counts = wanted[int(k)]
-        circuit = network_circuit(network, ptr, inp, title="", comments=())
+        circuit = network_circuit(network, ptr, inp, title="", comments=(), circuit_tile=tile)
         times, replay = replay_spikes(w_read, circuit, ptr, inp, network.params.input_gain)
         di = int(t_idx[k])
         label = int(data.test.labels[di])
@@ -186,14 +203,23 @@ def learnt_images(
             f"the run's network after task {task}; test image {k} (test split index {di}, "
             f"class {label}); the run's spike counts: {counts.tolist()}",
         )
+        if tile is not None:
+            title += f" tile={tile}"
         circuit = dataclasses.replace(circuit, title=title, comments=comments)
         out.append(LearntImage(circuit, int(k), di, label, counts, times, replay))
     return out
 
 
-def network_circuit(network, ptr: np.ndarray, inp: np.ndarray, *, title: str, comments):
+def network_circuit(
+    network, ptr: np.ndarray, inp: np.ndarray, *, title: str, comments, circuit_tile=None
+):
     """The :class:`NetworkCircuit` of ``network`` (a device-store
-    :class:`~xbar.snn.Network`) presented the input events ``ptr, inp`` (one image)."""
+    :class:`~xbar.snn.Network`) presented the input events ``ptr, inp`` (one image).
+
+    ``circuit_tile``: ``None``, every tile at circuit level; else that tile only, and every
+    other one as its exact transfer matrix (:meth:`xbar.array.CrossbarSolver.transfer_matrix`
+    of its conductances, wires and resistances; the conductances themselves for an ideal read).
+    """
     store = network.store
     p = network.params
     grid = store.tiles
@@ -214,10 +240,15 @@ def network_circuit(network, ptr: np.ndarray, inp: np.ndarray, *, title: str, co
         gain = p.input_gain / (a * col_scale[wcols] * v_read * t_read)
         offset = p.input_gain * b * store.scale_S / (a * col_scale[wcols] * v_read * t_read)
         other = np.arange(n_w) + n_w if grid.differential else np.full(n_w, n_w)
+        g_tile = np.ascontiguousarray(g_all[rows][:, cols])
+        transfer = None
+        if circuit_tile is not None and k != circuit_tile:
+            transfer = CrossbarSolver(params, g_tile).transfer_matrix()
         tiles.append(
             TileCircuit(
                 params=params,
-                g_S=np.ascontiguousarray(g_all[rows][:, cols]),
+                g_S=g_tile,
+                transfer_S=transfer,
                 inputs=np.arange(rows.start, rows.stop),
                 neurons=wcols,
                 other=other,

@@ -221,6 +221,44 @@ def add_array(
     return sense
 
 
+def add_transfer(
+    net: Netlist, transfer_S: np.ndarray, drives: dict[int, str], *, prefix: str = ""
+) -> list[str]:
+    """Add one ohmic array as its exact linear reduction: its word-line driver sources and, per
+    cell, a voltage-controlled current source from the driver's node into the column's sense
+    node (``g_<prefix><i>_<j>``, transconductance ``T[i, j]``).
+
+    With every sense node held at a virtual ground, an ohmic array's column currents are
+    ``V_drive @ T`` exactly (:meth:`xbar.array.CrossbarSolver.transfer_matrix`: wires,
+    drivers, sense resistors and access transistors included), so this block and
+    :func:`add_array`'s give the same currents; it has no internal nodes, so a large network
+    stays small for the simulator.  A zero entry is left out.
+
+    Parameters
+    ----------
+    net
+        The netlist.
+    transfer_S
+        ``(rows, cols)`` transfer matrix, S.
+    drives, prefix
+        As for :func:`add_array` (the same source and node names).
+
+    Returns
+    -------
+    list of str
+        Each column's sense node (``<prefix>sa_<j>``), which the caller holds at a virtual
+        ground.
+    """
+    R, C = transfer_S.shape
+    p = prefix
+    for i in range(R):
+        net.add(f"vin_{p}{i}", (f"{p}drv_{i}", "0"), drives.get(i, "dc 0"))
+    for j in range(C):
+        for i in np.flatnonzero(transfer_S[:, j]):
+            net.add(f"g_{p}{i}_{j}", ("0", f"{p}sa_{j}", f"{p}drv_{i}", "0"), transfer_S[i, j])
+    return [f"{p}sa_{j}" for j in range(C)]
+
+
 def _num(x: float) -> str:
     from xbar.spice.netlist import format_value
 

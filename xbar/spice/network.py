@@ -4,9 +4,10 @@
 from a run by :mod:`xbar.experiments.netexport`:
 
 * every array (tile) with its conductances, wires, drivers and sense resistors
-  (:func:`~xbar.spice.crossbar.add_array`); its word lines driven by the image's input spikes
-  as PWL pulses at the read voltage (one trapezoid per spike, its area ``v_read t_read``);
-  each column's current sensed at a virtual ground (``vsense_t<k>_<c>``);
+  (:func:`~xbar.spice.crossbar.add_array`), or, where the circuit says so, as its exact
+  transfer matrix (:func:`~xbar.spice.crossbar.add_transfer`); its word lines driven by the
+  image's input spikes as PWL pulses at the read voltage (one trapezoid per spike, its area
+  ``v_read t_read``); each column's current sensed at a virtual ground (``vsense_t<k>_<c>``);
 * per excitatory neuron an ideal sense amplifier ``bsa_<j>``: the output voltage
   ``v(sa_out_<j>)`` is the rate its neuron's excitatory conductance rises at, the sum over
   the neuron's tiles of ``gain (I_col - I_ref)`` (``I_ref`` the tile's reference column, or
@@ -39,7 +40,7 @@ import numpy as np
 from xbar import __version__
 from xbar.array.params import CrossbarParams
 from xbar.resources import circuits_dir
-from xbar.spice.crossbar import add_array
+from xbar.spice.crossbar import add_array, add_transfer
 from xbar.spice.netlist import Netlist, format_value
 
 #: Libraries of ``circuits/`` copied into every network netlist.
@@ -95,6 +96,12 @@ class TileCircuit:
     offset
         ``(n_w,)`` conductance increment taken off per V s of drive on each of the tile's
         word lines (a calibration offset; zero without one).
+    transfer_S
+        ``None``: the tile is written at circuit level (cells, wires, drivers, sense
+        resistors: :func:`~xbar.spice.crossbar.add_array`); else its exact ``(rows, cols)``
+        transfer matrix, S, and the tile is written as that linear reduction
+        (:func:`~xbar.spice.crossbar.add_transfer`: the same column currents, no internal
+        nodes).
     """
 
     params: CrossbarParams
@@ -104,6 +111,7 @@ class TileCircuit:
     other: np.ndarray
     gain: np.ndarray
     offset: np.ndarray
+    transfer_S: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -220,6 +228,12 @@ def network_netlist(c: NetworkCircuit) -> Netlist:
         "spike of excitatory neuron j: v(spk_e_<j>) rises through 0.5",
         "run: ngspice -b -r NET.raw THIS_FILE",
     ]
+    reduced = [k for k, t in enumerate(c.tiles) if t.transfer_S is not None]
+    if reduced:
+        net.comments.append(
+            f"tile(s) {', '.join(map(str, reduced))} as their exact transfer matrices (one "
+            "VCCS g_t<k>_<i>_<j> a cell); the others at circuit level"
+        )
     for lib in NETWORK_LIBRARIES:
         net.add_library(f"circuits/{lib}", (circuits_dir() / lib).read_text())
     net.options.update(NETWORK_OPTIONS)
@@ -232,7 +246,10 @@ def network_netlist(c: NetworkCircuit) -> Netlist:
             if int(i) not in trains:
                 trains[int(i)] = pulse_train(c.input_steps[i], c.dt_s, c.v_read_V, c.t_read_s)
             drives[r] = trains[int(i)]
-        sense = add_array(net, tile.params, tile.g_S, drives, prefix=p)
+        if tile.transfer_S is None:
+            sense = add_array(net, tile.params, tile.g_S, drives, prefix=p)
+        else:
+            sense = add_transfer(net, tile.transfer_S, drives, prefix=p)
         for col, node in enumerate(sense):
             net.add(f"vsense_{p}{col}", (node, "0"), "dc 0")
         if np.any(tile.offset != 0):
