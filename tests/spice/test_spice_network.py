@@ -155,11 +155,18 @@ def test_tile_k_at_circuit_level_and_the_others_as_exact_transfer_matrices(
     assert "\nxc_t0_0_0 " in text and "\nxc_t1_" not in text and "\nrw_t1_" not in text
     assert text.count("\ng_t1_") == np.count_nonzero(T)
     assert "\ng_t0_" not in text
+    # --arrays transfer without --tile: every tile reduced, no wire node left
+    (both,) = learnt_images(cfg, [0], reduce=True)
+    assert all(t.transfer_S is not None for t in both.circuit.tiles)
+    text = network_netlist(both.circuit).render()
+    assert "\nxc_" not in text and "\nrw_" not in text and "\ng_t0_" in text
     # a tile the run does not have: exit 2 naming --tile and the tiles there are
     args = ["netlist", str(tmp_path / "tiled.toml"), "--network", "--image", "0"]
     assert main([*args, "--tile", "2", "--out", str(tmp_path / "n.cir")]) == 2
     err = capsys.readouterr().err
     assert "--tile" in err and "0 .. 1" in err and len(err.strip().splitlines()) == 1
+    assert main([*args, "--tile", "0", "--arrays", "circuit", "--out", "n.cir"]) == 2
+    assert "--arrays" in capsys.readouterr().err
 
 
 @pytest.mark.ngspice

@@ -396,7 +396,7 @@ def cmd_netlist(args: argparse.Namespace) -> int:
         if args.schedule is not None:
             raise ConfigError("give --network or --schedule, not both", field="--network")
         return cmd_network_netlist(args)
-    for name in ("task", "image"):
+    for name in ("task", "image", "arrays"):
         if getattr(args, name) is not None:
             raise ConfigError("is only for a --network netlist (give --network)", field=f"--{name}")
     if args.schedule is not None:

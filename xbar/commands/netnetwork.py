@@ -22,6 +22,10 @@ BYTES_PER_SPIKE = 100
 BYTES_PER_NEURON = 600
 
 
+#: How ``--arrays`` writes the tiles: at circuit level, or as their exact transfer matrices.
+ARRAYS = ("circuit", "transfer")
+
+
 def add_selectors(p: argparse.ArgumentParser, *, network_help: str) -> None:
     """The options that pick a run's network and test image (shared by both commands)."""
     p.add_argument("--network", action="store_true", help=network_help)
@@ -37,6 +41,13 @@ def add_selectors(p: argparse.ArgumentParser, *, network_help: str) -> None:
         metavar="K",
         help="with --network: test image K, among the test images the run evaluates after "
         "--task (from 0); required with --network",
+    )
+    p.add_argument(
+        "--arrays",
+        choices=ARRAYS,
+        help="with --network: 'circuit' writes every array with its cells and wires, "
+        "'transfer' every array as its exact transfer matrix (one VCCS a cell; no wire nodes), "
+        "except the --tile one (default: circuit, or transfer with --tile)",
     )
 
 
@@ -76,6 +87,12 @@ def _learnt(args: argparse.Namespace):
         raise ConfigError("give --network (the only netlist compared)", field="--network")
     if args.image is None:
         raise ConfigError("--network needs --image K (a test image)", field="--image")
+    if args.arrays == "circuit" and args.tile is not None:
+        raise ConfigError(
+            "--tile K writes every other tile as its transfer matrix: give --arrays transfer "
+            "or leave --arrays out",
+            field="--arrays",
+        )
     cfg = load_config(args.config)
     (im,) = learnt_images(
         cfg,
@@ -84,6 +101,7 @@ def _learnt(args: argparse.Namespace):
         seed=args.seed,
         task=args.task,
         tile=args.tile,
+        reduce=args.arrays == "transfer" or args.tile is not None,
         source=str(args.config),
     )
     return cfg, im

@@ -119,6 +119,7 @@ def learnt_images(
     seed: int | None = None,
     task: int | None = None,
     tile: int | None = None,
+    reduce: bool | None = None,
     source: str = "<config>",
 ) -> list[LearntImage]:
     """Run ``(rule, seed)`` of ``cfg`` up to the end of ``task`` and take test ``images``.
@@ -131,9 +132,10 @@ def learnt_images(
         Indices among the test images evaluated after ``task`` (``0 ..`` their count - 1).
     rule, seed, task
         The run (:func:`selectors`).
-    tile
-        ``None``: every tile at circuit level; else only tile ``tile`` is, and every other
-        tile is its exact transfer matrix (:func:`network_circuit`).
+    tile, reduce
+        Which tiles are written as their exact transfer matrices (:func:`network_circuit`):
+        with ``reduce`` (default: whether ``tile`` is given) every tile but ``tile``
+        (``None``: every tile); without, none.
     source
         The config's file, for messages.
 
@@ -153,6 +155,12 @@ def learnt_images(
     """
     rule, seed, task = selectors(cfg, rule=rule, seed=seed, task=task, source=source)
     data = prepare_data(cfg)
+    if reduce is None:
+        reduce = tile is not None
+    if tile is not None and not reduce:
+        raise ConfigError(
+            "a circuit-level tile is only chosen when the others are reduced", field="--tile"
+        )
     if tile is not None:  # checked before the run is trained again
         syn = cfg.synapses
         TileGrid.create(
@@ -193,7 +201,9 @@ def learnt_images(
     w_read = network.store.read_weights()
     for k in images:
         ptr, inp, counts = wanted[int(k)]
-        circuit = network_circuit(network, ptr, inp, title="", comments=(), circuit_tile=tile)
+        circuit = network_circuit(
+            network, ptr, inp, title="", comments=(), reduce=reduce, circuit_tile=tile
+        )
         times, replay = replay_spikes(w_read, circuit, ptr, inp, network.params.input_gain)
         di = int(t_idx[k])
         label = int(data.test.labels[di])
@@ -203,22 +213,30 @@ def learnt_images(
             f"the run's network after task {task}; test image {k} (test split index {di}, "
             f"class {label}); the run's spike counts: {counts.tolist()}",
         )
-        if tile is not None:
-            title += f" tile={tile}"
+        if reduce:
+            title += " arrays=transfer" + ("" if tile is None else f" tile={tile}")
         circuit = dataclasses.replace(circuit, title=title, comments=comments)
         out.append(LearntImage(circuit, int(k), di, label, counts, times, replay))
     return out
 
 
 def network_circuit(
-    network, ptr: np.ndarray, inp: np.ndarray, *, title: str, comments, circuit_tile=None
+    network,
+    ptr: np.ndarray,
+    inp: np.ndarray,
+    *,
+    title: str,
+    comments,
+    reduce: bool = False,
+    circuit_tile: int | None = None,
 ):
     """The :class:`NetworkCircuit` of ``network`` (a device-store
     :class:`~xbar.snn.Network`) presented the input events ``ptr, inp`` (one image).
 
-    ``circuit_tile``: ``None``, every tile at circuit level; else that tile only, and every
-    other one as its exact transfer matrix (:meth:`xbar.array.CrossbarSolver.transfer_matrix`
-    of its conductances, wires and resistances; the conductances themselves for an ideal read).
+    ``reduce``: every tile but ``circuit_tile`` (``None``: every tile) is written as its exact
+    transfer matrix (:meth:`xbar.array.CrossbarSolver.transfer_matrix` of its conductances,
+    wires and resistances; the conductances themselves for an ideal read); without, every tile
+    is at circuit level.
     """
     store = network.store
     p = network.params
@@ -242,7 +260,7 @@ def network_circuit(
         other = np.arange(n_w) + n_w if grid.differential else np.full(n_w, n_w)
         g_tile = np.ascontiguousarray(g_all[rows][:, cols])
         transfer = None
-        if circuit_tile is not None and k != circuit_tile:
+        if reduce and k != circuit_tile:
             transfer = CrossbarSolver(params, g_tile).transfer_matrix()
         tiles.append(
             TileCircuit(
