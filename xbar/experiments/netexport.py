@@ -23,7 +23,7 @@ from xbar.array.nodal import CrossbarSolver
 from xbar.array.params import CrossbarParams
 from xbar.errors import ConfigError, DataError
 from xbar.experiments.config import ExperimentConfig
-from xbar.experiments.runner import _per_class, iter_tasks, prepare_data, seen_classes
+from xbar.experiments.runner import iter_tasks, per_class_indices, prepare_data, seen_classes
 from xbar.spice.network import LIFParams, NetworkCircuit, TileCircuit
 from xbar.synapses.tiles import TileGrid
 
@@ -108,7 +108,7 @@ def selectors(
 
 def _test_images(cfg: ExperimentConfig, data, task: int) -> np.ndarray:
     """The test images (indices into the test split) evaluated after ``task``, in order."""
-    return _per_class(data.test, seen_classes(cfg.tasks, task), cfg.test_per_class)
+    return per_class_indices(data.test, seen_classes(cfg.tasks, task), cfg.test_per_class)
 
 
 def learnt_images(

@@ -73,7 +73,17 @@ def task_indices(train: Dataset, task: TaskSpec, *, rng: np.random.Generator) ->
     return seq[: task.count]
 
 
-def _per_class(ds: Dataset, classes, limit: int) -> np.ndarray:
+def per_class_indices(ds: Dataset, classes, limit: int) -> np.ndarray:
+    """Indices into ``ds`` of its images of ``classes``, class by class in the order given,
+    the first ``limit`` of each (every one for ``limit <= 0``): the images a run evaluates.
+
+    Examples
+    --------
+    >>> from xbar.data import Dataset
+    >>> ds = Dataset("digits", np.zeros((5, 2)), np.array([1, 0, 1, 1, 0]), (1, 2), 16.0)
+    >>> per_class_indices(ds, [1, 0], 2).tolist()
+    [0, 2, 1, 4]
+    """
     idx = []
     for c in classes:
         sel = np.flatnonzero(ds.labels == c)
@@ -110,8 +120,8 @@ def evaluate(
     presentations (``t_idx`` the test images evaluated, into ``test``; ``idx`` positions in
     it; see :meth:`~xbar.snn.Network.respond`).
     """
-    a_idx = _per_class(train, seen, assign_per_class)
-    t_idx = _per_class(test, seen, test_per_class)
+    a_idx = per_class_indices(train, seen, assign_per_class)
+    t_idx = per_class_indices(test, seen, test_per_class)
     counts_a = net.respond(train.images[a_idx], rng=rng)
     assignments = assign_labels(counts_a, train.labels[a_idx], np.asarray(seen), rng=rng)
     hook = None
@@ -146,7 +156,7 @@ def evaluate_continual(
 
     Returns per-class accuracies, the updated readout and the predictions.
     """
-    a_idx = _per_class(train, task_classes, assign_per_class)
+    a_idx = per_class_indices(train, task_classes, assign_per_class)
     counts_a = net.respond(train.images[a_idx], rng=rng)
     readout = readout.after_task(counts_a, train.labels[a_idx], task_classes)
     pred = predict(test_counts, readout.labels, np.asarray(seen), rng=rng)
