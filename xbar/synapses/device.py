@@ -439,10 +439,8 @@ class DeviceSynapses(WeightStore):
     def read_chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Row tiles' calibration ``(gain, offset)`` (a raw read ``w`` is ``(w - offset)/gain``;
         1, 0 when ideal) and each column's ``col_scale_S`` (digital gain ``scale_S/col``)."""
-        D = self._state
-        if self.config.read != "nodal":  # an ideal read is never calibrated
-            return np.ones_like(D.cal_gain), np.zeros_like(D.cal_offset), D.col_scale_S.copy()
-        return D.cal_gain.copy(), D.cal_offset.copy(), D.col_scale_S.copy()
+        D, ideal = self._state, self.config.read != "nodal"
+        return D.cal_gain ** (not ideal), D.cal_offset * (not ideal), D.col_scale_S.copy()
 
     def pulse_counts(self) -> np.ndarray:
         """Pulses each cell has taken (programming, verify, decay and disturb),
