@@ -87,12 +87,6 @@ def _learnt(args: argparse.Namespace):
         raise ConfigError("give --network (the only netlist compared)", field="--network")
     if args.image is None:
         raise ConfigError("--network needs --image K (a test image)", field="--image")
-    if args.arrays == "circuit" and args.tile is not None:
-        raise ConfigError(
-            "--tile K writes every other tile as its transfer matrix: give --arrays transfer "
-            "or leave --arrays out",
-            field="--arrays",
-        )
     cfg = load_config(args.config)
     (im,) = learnt_images(
         cfg,
@@ -101,7 +95,7 @@ def _learnt(args: argparse.Namespace):
         seed=args.seed,
         task=args.task,
         tile=args.tile,
-        reduce=args.arrays == "transfer" or args.tile is not None,
+        reduce=None if args.arrays is None else args.arrays == "transfer",
         source=str(args.config),
     )
     return cfg, im
@@ -137,7 +131,7 @@ def cmd_network_netlist(args: argparse.Namespace) -> int:
 
 def _reduced(c) -> str:
     """How many of the circuit's tiles are written as their transfer matrices ('' if none)."""
-    n = sum(t.transfer_S is not None for t in c.tiles)
+    n = len(c.reduced_tiles)
     return f" ({n} as transfer matrices)" if n else ""
 
 

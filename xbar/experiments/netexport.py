@@ -133,7 +133,7 @@ def learnt_images(
     rule, seed, task
         The run (:func:`selectors`).
     tile, reduce
-        Which tiles are written as their exact transfer matrices (:func:`network_circuit`):
+        Which tiles are written as their exact transfer matrices (:func:`network_tiles`):
         with ``reduce`` (default: whether ``tile`` is given) every tile but ``tile``
         (``None``: every tile); without, none.
     source
@@ -147,29 +147,26 @@ def learnt_images(
     Raises
     ------
     ConfigError
-        A bad selector (:func:`selectors`).
+        A bad selector (:func:`selectors`), or ``tile`` with ``reduce`` false (field
+        ``--arrays``).
     DataError
         An image index outside the test images (field ``--image``).
     InputError
         A tile the run's arrays do not have (field ``--tile``).
     """
     rule, seed, task = selectors(cfg, rule=rule, seed=seed, task=task, source=source)
-    data = prepare_data(cfg)
     if reduce is None:
         reduce = tile is not None
     if tile is not None and not reduce:
         raise ConfigError(
-            "a circuit-level tile is only chosen when the others are reduced", field="--tile"
+            "--tile K writes every other tile as its transfer matrix: give --arrays transfer "
+            "or leave --arrays out",
+            field="--arrays",
         )
+    data = prepare_data(cfg)
     if tile is not None:  # checked before the run is trained again
-        syn = cfg.synapses
-        TileGrid.create(
-            data.data.n_pixels,
-            cfg.network.n_exc,
-            differential=syn.mapping == "differential",
-            tile_rows=syn.tile_rows,
-            tile_cols=syn.tile_cols,
-        ).check_tile(tile, field="--tile")
+        grid = TileGrid.of_synapses(cfg.synapses, data.data.n_pixels, cfg.network.n_exc)
+        grid.check_tile(tile, field="--tile")
     t_idx = _test_images(cfg, data, task)
     for k in images:
         if not 0 <= k < t_idx.size:
@@ -199,11 +196,10 @@ def learnt_images(
             break
     out = []
     w_read = network.store.read_weights()
+    tiles = network_tiles(network, reduce=reduce, circuit_tile=tile)  # one network: solved once
     for k in images:
         ptr, inp, counts = wanted[int(k)]
-        circuit = network_circuit(
-            network, ptr, inp, title="", comments=(), reduce=reduce, circuit_tile=tile
-        )
+        circuit = network_circuit(network, tiles, ptr, inp, title="", comments=())
         times, replay = replay_spikes(w_read, circuit, ptr, inp, network.params.input_gain)
         di = int(t_idx[k])
         label = int(data.test.labels[di])
@@ -220,18 +216,11 @@ def learnt_images(
     return out
 
 
-def network_circuit(
-    network,
-    ptr: np.ndarray,
-    inp: np.ndarray,
-    *,
-    title: str,
-    comments,
-    reduce: bool = False,
-    circuit_tile: int | None = None,
-):
-    """The :class:`NetworkCircuit` of ``network`` (a device-store
-    :class:`~xbar.snn.Network`) presented the input events ``ptr, inp`` (one image).
+def network_tiles(
+    network, *, reduce: bool = False, circuit_tile: int | None = None
+) -> tuple[TileCircuit, ...]:
+    """The :class:`TileCircuit` of each array of ``network`` (a device-store
+    :class:`~xbar.snn.Network`): what every image's netlist of the frozen network shares.
 
     ``reduce``: every tile but ``circuit_tile`` (``None``: every tile) is written as its exact
     transfer matrix (:meth:`xbar.array.CrossbarSolver.transfer_matrix` of its conductances,
@@ -274,6 +263,23 @@ def network_circuit(
                 offset=offset,
             )
         )
+    return tuple(tiles)
+
+
+def network_circuit(
+    network,
+    tiles: tuple[TileCircuit, ...],
+    ptr: np.ndarray,
+    inp: np.ndarray,
+    *,
+    title: str,
+    comments,
+):
+    """The :class:`NetworkCircuit` of ``network`` (a device-store
+    :class:`~xbar.snn.Network`), its arrays ``tiles`` (:func:`network_tiles`), presented the
+    input events ``ptr, inp`` (one image)."""
+    store = network.store
+    p = network.params
     n_steps = ptr.size - 1
     step_of = np.repeat(np.arange(n_steps), np.diff(ptr))
     order = np.lexsort((step_of, inp))
@@ -282,14 +288,14 @@ def network_circuit(
     return NetworkCircuit(
         title=title,
         comments=tuple(comments),
-        tiles=tuple(tiles),
+        tiles=tiles,
         n_inputs=store.n_inputs,
         n_exc=p.n_exc,
         input_steps=steps,
         dt_s=p.dt_s,
         t_present_s=n_steps * p.dt_s,
-        v_read_V=v_read,
-        t_read_s=t_read,
+        v_read_V=store.cells.card.read.v_read_V,
+        t_read_s=store.config.read_width_s,
         exc=LIFParams(
             p.e_rest_exc_V,
             p.e_exc_V,

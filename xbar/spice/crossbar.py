@@ -179,7 +179,7 @@ def add_array(
     word, bit = node_names(params)
     word, bit = np.char.add(p, word), np.char.add(p, bit)
     for i in range(R):
-        net.add(f"vin_{p}{i}", (f"{p}drv_{i}", "0"), drives.get(i, "dc 0"))
+        _add_driver(net, i, drives, p)
         if params.r_driver_ohm > 0:
             net.add(f"rdrv_{p}{i}", (f"{p}drv_{i}", word[i, 0]), params.r_driver_ohm)
     if params.r_wire_row_ohm > 0:
@@ -252,11 +252,17 @@ def add_transfer(
     R, C = transfer_S.shape
     p = prefix
     for i in range(R):
-        net.add(f"vin_{p}{i}", (f"{p}drv_{i}", "0"), drives.get(i, "dc 0"))
+        _add_driver(net, i, drives, p)
     for j in range(C):
         for i in np.flatnonzero(transfer_S[:, j]):
             net.add(f"g_{p}{i}_{j}", ("0", f"{p}sa_{j}", f"{p}drv_{i}", "0"), transfer_S[i, j])
     return [f"{p}sa_{j}" for j in range(C)]
+
+
+def _add_driver(net: Netlist, row: int, drives: dict[int, str], prefix: str) -> None:
+    """Word line ``row``'s driver source ``vin_<prefix><row>`` into node ``<prefix>drv_<row>``
+    (its ``drives`` value; ``dc 0`` when it has none): the same for a circuit and a reduction."""
+    net.add(f"vin_{prefix}{row}", (f"{prefix}drv_{row}", "0"), drives.get(row, "dc 0"))
 
 
 def _num(x: float) -> str:

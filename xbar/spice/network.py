@@ -158,6 +158,11 @@ class NetworkCircuit:
     w_ei: float
     w_ie: float
 
+    @property
+    def reduced_tiles(self) -> list[int]:
+        """The tiles written as their transfer matrices (``transfer_S`` given)."""
+        return [k for k, t in enumerate(self.tiles) if t.transfer_S is not None]
+
 
 def pulse_train(steps: np.ndarray, dt_s: float, v_V: float, t_read_s: float) -> str:
     """A word line's PWL source: one trapezoid per spike step (rise and fall ``t_read/10``,
@@ -228,7 +233,7 @@ def network_netlist(c: NetworkCircuit) -> Netlist:
         "spike of excitatory neuron j: v(spk_e_<j>) rises through 0.5",
         "run: ngspice -b -r NET.raw THIS_FILE",
     ]
-    reduced = [k for k, t in enumerate(c.tiles) if t.transfer_S is not None]
+    reduced = c.reduced_tiles
     if reduced:
         net.comments.append(
             f"tile(s) {', '.join(map(str, reduced))} as their exact transfer matrices (one "

@@ -120,13 +120,7 @@ class DeviceSynapses(WeightStore):
         n_in, n = w0.shape
         differential = config.mapping == "differential"
         #: the grid of physical arrays the weights are split over (one, untiled)
-        self.tiles = TileGrid.create(
-            n_in,
-            n,
-            differential=differential,
-            tile_rows=config.tile_rows,
-            tile_cols=config.tile_cols,
-        )
+        self.tiles = TileGrid.of_synapses(config, n_in, n)
         self.n_cols = self.tiles.n_cols
         card = config.card_record
         ss = (

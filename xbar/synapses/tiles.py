@@ -55,6 +55,18 @@ class TileGrid:
         """The grid of ``tile_rows x tile_cols`` tiles (0: one tile that way)."""
         return cls(rows, n_out, bool(differential), _span(tile_rows, rows), _span(tile_cols, n_out))
 
+    @classmethod
+    def of_synapses(cls, config, rows: int, n_out: int) -> TileGrid:
+        """The grid a ``[synapses]`` config (``mapping``, ``tile_rows``, ``tile_cols``) gives a
+        ``(rows, n_out)`` weight matrix."""
+        return cls.create(
+            rows,
+            n_out,
+            differential=config.mapping == "differential",
+            tile_rows=config.tile_rows,
+            tile_cols=config.tile_cols,
+        )
+
     @property
     def n_row_tiles(self) -> int:
         """Tiles down the inputs."""
